@@ -1,0 +1,171 @@
+"""Walker parameters: Table A1 of the paper, the foot arc, gravity and the gait parameters.
+
+Every number lives here once; both engines (analytic and MuJoCo) derive their
+geometry and inertia from a :class:`WalkerParams`.
+
+Conventions (see ``shared/spec/MODEL.md``): SI units, segment angles from the
+vertical, positive when the distal end is ahead of the proximal end (+x).
+Foot-frame offsets are measured in the frame that rotates with the shank+foot
+body: "forward" is +x and "up" is +y when the shank is vertical.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["WalkerParams", "ParamError"]
+
+
+class ParamError(ValueError):
+    """A parameter is out of its allowed range; the message names the field."""
+
+
+def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, unit: str = "") -> dict:
+    return {"range": (lo, hi, lo_open, hi_open), "unit": unit}
+
+
+@dataclass(frozen=True)
+class WalkerParams:
+    """All parameters of the planar passive-knee walker.
+
+    Values without a comment are Table A1 of the paper (body segment data after
+    Van Soest et al., foot arc after Hansen et al.).
+    """
+
+    # --- gait parameters (the studies vary these) --------------------------------
+    #: stance knee flexion (crouch) angle c; also the swing knee's extension limit.
+    crouch_deg: float = field(default=0.0, metadata=_rng(0.0, 60.0, hi_open=True, unit="deg"))
+    #: magnitude of the push-off impulse under the trailing foot, directed at the hip.
+    pushoff_Ns: float = field(default=40.0, metadata=_rng(0.0, 400.0, lo_open=True, unit="N s"))
+    #: inter-leg hip spring stiffness k (torque -k*(thigh_a - thigh_b), neutral 0).
+    hip_k_Nm_per_rad: float = field(default=0.0, metadata=_rng(0.0, 100.0, unit="N m/rad"))
+
+    # --- Table A1 ------------------------------------------------------------------
+    #: head-arms-trunk as a point mass at the hip.
+    upper_body_mass_kg: float = field(default=55.8, metadata=_rng(0.0, 500.0, unit="kg"))
+    thigh_mass_kg: float = field(default=8.47, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
+    thigh_inertia_kgm2: float = field(default=0.21, metadata=_rng(0.0, 10.0, unit="kg m^2"))
+    thigh_length_m: float = field(default=0.485, metadata=_rng(0.0, 2.0, lo_open=True, unit="m"))
+    #: thigh CoM distance along the thigh from the hip.
+    thigh_com_m: float = field(default=0.210, metadata=_rng(0.0, 2.0, unit="m"))
+    shank_mass_kg: float = field(default=3.53, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
+    shank_inertia_kgm2: float = field(default=0.07, metadata=_rng(0.0, 10.0, unit="kg m^2"))
+    shank_length_m: float = field(default=0.458, metadata=_rng(0.0, 2.0, lo_open=True, unit="m"))
+    #: shank CoM distance along the shank from the knee.
+    shank_com_m: float = field(default=0.198, metadata=_rng(0.0, 2.0, unit="m"))
+    foot_mass_kg: float = field(default=1.24, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
+    foot_inertia_kgm2: float = field(default=0.01, metadata=_rng(0.0, 10.0, unit="kg m^2"))
+    #: ankle to sole (the lowest point of the arc when the foot is flat).
+    foot_length_m: float = field(default=0.050, metadata=_rng(0.0, 1.0, unit="m"))
+    #: foot CoM below the ankle (Table A1 "vert. dist. CoM", measured from the
+    #: ankle, the foot's proximal joint, like the thigh and shank values).
+    foot_com_down_m: float = field(default=0.015, metadata=_rng(-1.0, 1.0, unit="m"))
+    #: foot CoM ahead of the ankle (Table A1 "hor. offset CoM").
+    foot_com_forward_m: float = field(default=0.050, metadata=_rng(-1.0, 1.0, unit="m"))
+    #: foot arc radius R.
+    foot_radius_m: float = field(default=0.30, metadata=_rng(0.0, 5.0, lo_open=True, unit="m"))
+    #: arc centre ahead of the ankle (C_x).
+    foot_centre_forward_m: float = field(default=0.05, metadata=_rng(-1.0, 1.0, unit="m"))
+    #: arc centre above the ankle (C_y); R - C_y must equal foot_length_m.
+    foot_centre_up_m: float = field(default=0.25, metadata=_rng(-5.0, 5.0, unit="m"))
+
+    # --- not in the paper: chosen and calibrated here --------------------------------
+    #: Toe end of the arc, as the horizontal distance ahead of the ankle in the foot
+    #: frame. The paper gives no toe. The nominal gait barely depends on it, but the
+    #: largest attainable crouch does (about 2 deg per cm). 0.16 m (arc angle 21.5 deg
+    #: ahead of the arc's lowest point) reproduces the nominal gait and a crouch limit
+    #: near the paper's 28 deg; see README "Where each number comes from".
+    toe_forward_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m"))
+    #: Heel end of the arc, as the horizontal distance behind the ankle. The paper
+    #: gives none. 0.10 m puts the heel end 30 deg behind the arc's lowest point, well
+    #: past the contact point of every heel strike in the studied gaits (leading shank
+    #: at about 20-25 deg), so the heel corner is never the first contact; it only
+    #: bounds the sole for the foot-clearance measure.
+    heel_back_m: float = field(default=0.10, metadata=_rng(-1.0, 1.0, unit="m"))
+    gravity_m_s2: float = field(default=9.81, metadata=_rng(0.0, 100.0, unit="m/s^2"))
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            try:
+                x = float(value)
+            except (TypeError, ValueError):
+                raise ParamError(f"{f.name} must be a number, got {value!r}") from None
+            if isinstance(value, bool) or not math.isfinite(x):
+                raise ParamError(f"{f.name} must be a finite number, got {value!r}")
+            lo, hi, lo_open, hi_open = f.metadata["range"]
+            below = x <= lo if lo_open else x < lo
+            above = x >= hi if hi_open else x > hi
+            if below or above:
+                unit = f.metadata["unit"]
+                raise ParamError(
+                    f"{f.name} = {x:g} is out of range: allowed "
+                    f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'} {unit}".rstrip()
+                )
+            object.__setattr__(self, f.name, x)
+        if abs(self.foot_radius_m - self.foot_centre_up_m - self.foot_length_m) > 1e-9:
+            raise ParamError(
+                "foot_radius_m - foot_centre_up_m must equal foot_length_m (the arc's lowest point "
+                f"is the sole): {self.foot_radius_m:g} - {self.foot_centre_up_m:g} != {self.foot_length_m:g}"
+            )
+        if not (self.heel_arc_angle_rad < 0.0 < self.toe_arc_angle_rad):
+            raise ParamError(
+                "heel_back_m and toe_forward_m must put the heel behind and the toe ahead of the "
+                f"arc's lowest point (arc centre {self.foot_centre_forward_m:g} m ahead of the ankle)"
+            )
+        if self.thigh_com_m > self.thigh_length_m or self.shank_com_m > self.shank_length_m:
+            raise ParamError("thigh_com_m/shank_com_m must lie within the segment length")
+
+    # --- derived quantities -------------------------------------------------------
+    @property
+    def crouch_rad(self) -> float:
+        return math.radians(self.crouch_deg)
+
+    @property
+    def toe_arc_angle_rad(self) -> float:
+        """Arc angle of the toe end, measured at the arc centre from straight down, + forward."""
+        s = (self.toe_forward_m - self.foot_centre_forward_m) / self.foot_radius_m
+        return math.asin(max(-1.0, min(1.0, s)))
+
+    @property
+    def heel_arc_angle_rad(self) -> float:
+        """Arc angle of the heel end (negative: behind the arc's lowest point)."""
+        s = (-self.heel_back_m - self.foot_centre_forward_m) / self.foot_radius_m
+        return math.asin(max(-1.0, min(1.0, s)))
+
+    def arc_point_foot_frame(self, arc_angle_rad: float) -> tuple[float, float]:
+        """(forward, up) of the sole point at ``arc_angle_rad``, relative to the ankle."""
+        R = self.foot_radius_m
+        return (self.foot_centre_forward_m + R * math.sin(arc_angle_rad),
+                self.foot_centre_up_m - R * math.cos(arc_angle_rad))
+
+    @property
+    def toe_foot_frame(self) -> tuple[float, float]:
+        return self.arc_point_foot_frame(self.toe_arc_angle_rad)
+
+    @property
+    def heel_foot_frame(self) -> tuple[float, float]:
+        return self.arc_point_foot_frame(self.heel_arc_angle_rad)
+
+    @property
+    def leg_length_m(self) -> float:
+        """Hip to floor with a straight, flat-footed leg."""
+        return self.thigh_length_m + self.shank_length_m + self.foot_length_m
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self.upper_body_mass_kg + 2 * (self.thigh_mass_kg + self.shank_mass_kg + self.foot_mass_kg)
+
+    def replace(self, **changes: Any) -> "WalkerParams":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in dataclasses.fields(cls)]

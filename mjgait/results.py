@@ -1,0 +1,105 @@
+"""Engine-independent results: one step (:class:`StepResult`) and one periodic gait.
+
+Both engines (analytic, MuJoCo) return a :class:`StepResult`, so the shooting
+solver, the measures, the plots and the cross-check never ask which engine made
+it.
+
+Coordinates of a trajectory row ``q`` (shape (6,)), always labelled by the role
+the legs have *in this step* (leg "st" = stance leg of the step, "sw" = swing leg):
+
+    index  0      1      2         3         4         5
+    name   hip_x  hip_y  thigh_st  shank_st  thigh_sw  shank_sw
+    unit   m      m      rad       rad       rad       rad
+
+Angles are segment angles from the vertical, positive when the distal end is
+ahead of the proximal end (+x). The foot is rigid with the shank (ankle locked
+at 0), so the foot angle equals the shank angle. Knee flexion = thigh - shank.
+
+The Poincare section is "just after heel strike, legs swapped". Its reduced
+state (shape (3,)) is::
+
+    v = (shank_st [rad], d shank_st/dt [rad/s], d thigh_sw/dt [rad/s])
+
+Everything else at the section follows from it: the stance knee is locked at the
+crouch angle and its foot rolls on its arc (so the hip follows from shank_st);
+the swing (trailing) leg's knee is locked at the crouch angle with zero relative
+velocity, and its foot touches the floor (so its thigh angle follows from the
+geometry). See :func:`mjgait.analytic.geometry.section_to_full`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .params import WalkerParams
+
+__all__ = [
+    "COORD_NAMES", "SECTION_NAMES", "ENERGY_KEYS", "MEASURE_KEYS", "StepResult", "Status",
+]
+
+COORD_NAMES = ("hip_x", "hip_y", "thigh_st", "shank_st", "thigh_sw", "shank_sw")
+SECTION_NAMES = ("shank_st_rad", "shank_st_rad_s", "thigh_sw_rad_s")
+ENERGY_KEYS = ("pushoff", "pushoff_swing_leg", "pushoff_body", "heel_strike_loss", "knee_strike_loss")
+#: scalar outcome measures, in the order of MODEL.md's table (energy_J and floquet_abs apart).
+MEASURE_KEYS = (
+    "speed_m_s", "step_frequency_steps_s", "step_length_m", "peak_knee_flexion_deg",
+    "delta_kfs_deg", "peak_knee_flexion_pct", "knee_strike_pct", "foot_clearance_mm",
+)
+
+
+class Status:
+    """Status codes of a step or a gait search (strings, so they go into CSV/JSON as they are)."""
+
+    OK = "ok"
+    STANCE_FOOT_LIFT = "stance_foot_lift"          # normal force under the stance foot < 0
+    TRAILING_FOOT_STUCK = "trailing_foot_stuck"    # trailing foot does not leave the floor
+    HEEL_IMPULSE_TENSILE = "heel_impulse_tensile"  # leading-foot impulse would pull the floor
+    FALL = "fall"                                  # hip below the fall height
+    NO_HEEL_STRIKE = "no_heel_strike"              # no heel strike within the time limit
+    HIP_BACKWARDS = "hip_backwards"                # hip moves backwards (x velocity < 0)
+    CONTACT_OFF_ARC = "contact_off_arc"            # heel strike contact outside the arc
+    INVALID_STATE = "invalid_state"                # the section state has no valid configuration
+    SIM_ERROR = "sim_error"                        # integrator or simulator failure
+    # gait-search outcomes (cycle.py)
+    NOT_CONVERGED = "not_converged"
+    UNSTABLE = "unstable"
+
+
+@dataclass
+class StepResult:
+    """One step of the walker, from just after a heel strike to just after the next.
+
+    Arrays: ``t`` (n,) s from the start of the step; ``q``, ``qd`` (n, 6) in the
+    coordinates of :data:`COORD_NAMES` (m, rad; m/s, rad/s). Event times are in s
+    from the start of the step. ``v_end`` is the reduced section state after the
+    next heel strike with the legs swapped (None when the step failed).
+    """
+
+    engine: str
+    params: WalkerParams
+    status: str
+    reason: str
+    v_start: np.ndarray
+    v_end: np.ndarray | None = None
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    q: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    qd: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    step_time_s: float = float("nan")
+    step_length_m: float = float("nan")
+    t_knee_strike_s: float | None = None
+    t_toe_pivot_s: float | None = None
+    #: (event name, time s) in the order they happened
+    events: list[tuple[str, float]] = field(default_factory=list)
+    #: energies of the impulses at the end of the step and of the knee strike, J (ENERGY_KEYS)
+    energy_J: dict[str, float] = field(default_factory=dict)
+    #: True when the heel strike came before the knee strike (the impact locked the knee)
+    knee_locked_by_impact: bool = False
+    #: engine-specific extras (not relied on by generic code)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OK
