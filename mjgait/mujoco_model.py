@@ -1,0 +1,365 @@
+"""The MuJoCo walker: build the MjModel from ``models/scene.xml`` and :class:`WalkerParams`.
+
+The XML holds the structure, the names and the solver settings; every physical
+number (masses, inertias, centres of mass, segment lengths, the foot arc, the
+toe, the knee lock angle, the hip stiffness, gravity) is written into the
+``MjSpec`` here from :class:`~mjgait.params.WalkerParams`, then compiled.
+
+MuJoCo coordinates (8 dofs): ``rootx``, ``rootz`` (the hip's x and height above
+the floor, m), then ``hip``, ``knee``, ``ankle`` per leg (rad; hip = thigh angle,
+knee = shank - thigh = -knee flexion, ankle = foot - shank = 0 when locked).
+The trajectory convention of :mod:`mjgait.results` (``hip_x, hip_y, thigh_st,
+shank_st, thigh_sw, shank_sw``) labels legs by role; which MuJoCo leg is the
+stance leg is passed as ``stance`` (``"right"`` or ``"left"``).
+
+:class:`WalkerModel` is a readout object: it reports quantities (sole heights,
+contact points, energies) and maps coordinates; the decisions are in
+:mod:`mjgait.controller`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .params import WalkerParams
+
+__all__ = [
+    "MODELS_DIR", "SCENE_XML", "WALKER_XML", "LEGS", "TOE_SPHERE_RADIUS_M",
+    "build_spec", "build_model", "WalkerModel", "walker_model", "other_leg",
+]
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+SCENE_XML = MODELS_DIR / "scene.xml"
+WALKER_XML = MODELS_DIR / "walker.xml"
+LEGS = ("right", "left")
+
+#: radius of the toe sphere, read from the XML (the pivot of the toe phase).
+TOE_SPHERE_RADIUS_M = 0.001
+
+
+def other_leg(leg: str) -> str:
+    """The other leg's name (``"right"`` <-> ``"left"``)."""
+    if leg not in LEGS:
+        raise ValueError(f"leg must be one of {LEGS}, got {leg!r}")
+    return "left" if leg == "right" else "right"
+
+
+def build_spec(params: WalkerParams, *, scene: bool = True) -> mujoco.MjSpec:
+    """The walker's MjSpec with every physical number taken from ``params``.
+
+    ``scene=True`` loads ``models/scene.xml`` (floor, light, camera) which includes
+    ``models/walker.xml``; ``scene=False`` the walker alone (no floor).
+    """
+    spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else WALKER_XML))
+    p = params
+    spec.option.gravity = np.array([0.0, 0.0, -p.gravity_m_s2])
+
+    pelvis = spec.body("pelvis")
+    pelvis.mass = p.upper_body_mass_kg
+    pelvis.ipos = np.zeros(3)
+    # rotational inertia of the upper body: irrelevant (the pelvis only translates),
+    # tiny but positive because MuJoCo needs one
+    pelvis.inertia = np.full(3, 1e-6)
+
+    # visual sizes (not physics)
+    thigh_r, shank_r = 0.04, 0.03
+    toe_r = float(spec.geom("right_toe").size[0])
+    if abs(toe_r - TOE_SPHERE_RADIUS_M) > 1e-12:
+        raise RuntimeError("walker.xml toe sphere radius differs from TOE_SPHERE_RADIUS_M")
+    R = p.foot_radius_m
+    centre = np.array([p.foot_centre_forward_m, 0.0, p.foot_centre_up_m])
+    toe = np.array([*p.toe_foot_frame])
+    heel = np.array([*p.heel_foot_frame])
+    a_toe = p.toe_arc_angle_rad
+    toe_sphere = np.array([p.foot_centre_forward_m + (R - toe_r) * math.sin(a_toe), 0.0,
+                           p.foot_centre_up_m - (R - toe_r) * math.cos(a_toe)])
+    for leg in LEGS:
+        thigh = spec.body(f"{leg}_thigh")
+        thigh.mass = p.thigh_mass_kg
+        thigh.ipos = np.array([0.0, 0.0, -p.thigh_com_m])
+        thigh.inertia = np.full(3, max(p.thigh_inertia_kgm2, 1e-9))
+        spec.geom(f"{leg}_thigh_geom").fromto = np.array([0, 0, 0, 0, 0, -p.thigh_length_m], float)
+        spec.geom(f"{leg}_thigh_geom").size = np.array([thigh_r, 0, 0])
+
+        shank = spec.body(f"{leg}_shank")
+        shank.pos = np.array([0.0, 0.0, -p.thigh_length_m])
+        shank.mass = p.shank_mass_kg
+        shank.ipos = np.array([0.0, 0.0, -p.shank_com_m])
+        shank.inertia = np.full(3, max(p.shank_inertia_kgm2, 1e-9))
+        spec.geom(f"{leg}_shank_geom").fromto = np.array([0, 0, 0, 0, 0, -p.shank_length_m], float)
+        spec.geom(f"{leg}_shank_geom").size = np.array([shank_r, 0, 0])
+
+        foot = spec.body(f"{leg}_foot")
+        foot.pos = np.array([0.0, 0.0, -p.shank_length_m])
+        foot.mass = p.foot_mass_kg
+        foot.ipos = np.array([p.foot_com_forward_m, 0.0, -p.foot_com_down_m])
+        foot.inertia = np.full(3, max(p.foot_inertia_kgm2, 1e-9))
+        arc = spec.geom(f"{leg}_arc")
+        arc.pos = centre.copy()
+        arc.size = np.array([R, arc.size[1], 0.0])
+        spec.geom(f"{leg}_toe").pos = toe_sphere
+        spec.site(f"{leg}_arc_centre").pos = centre.copy()
+        spec.site(f"{leg}_toe_site").pos = np.array([toe[0], 0.0, toe[1]])
+        spec.site(f"{leg}_heel_site").pos = np.array([heel[0], 0.0, heel[1]])
+
+        knee_lock = spec.equality(f"{leg}_knee_lock")
+        data = np.zeros_like(knee_lock.data)
+        data[0] = -p.crouch_rad  # knee qpos = -flexion; qpos0 = 0
+        knee_lock.data = data
+        ankle_lock = spec.equality(f"{leg}_ankle_lock")
+        ankle_lock.data = np.zeros_like(ankle_lock.data)
+
+    tendon = spec.tendon("hip_spring")
+    stiff = np.zeros_like(tendon.stiffness)
+    stiff[0] = p.hip_k_Nm_per_rad
+    tendon.stiffness = stiff
+    tendon.springlength = np.zeros(2)
+    return spec
+
+
+def build_model(params: WalkerParams, *, scene: bool = True) -> mujoco.MjModel:
+    """Compile :func:`build_spec` (a fresh, uncached model)."""
+    return build_spec(params, scene=scene).compile()
+
+
+@dataclass(frozen=True)
+class LegIds:
+    """Ids of one leg's elements (MuJoCo indices, looked up by name once)."""
+
+    hip_q: int        # qpos address of the hip hinge
+    knee_q: int
+    ankle_q: int
+    hip_v: int        # dof address of the hip hinge
+    knee_v: int
+    ankle_v: int
+    thigh: int        # body ids
+    shank: int
+    foot: int
+    arc: int          # geom ids
+    toe: int
+    knee_lock: int    # equality ids
+    ankle_lock: int
+    toe_site: int     # site ids
+    heel_site: int
+    arc_centre_site: int
+
+
+class WalkerModel:
+    """A compiled walker and its readouts.
+
+    Holds ``model`` (``mujoco.MjModel``) and the ids of every element the
+    controller uses (``ids[leg]`` a :class:`LegIds`, ``rootx_q``, ``rootz_q``).
+    Geometry readouts work on ``qpos`` directly (pure float arithmetic, no
+    ``mj_kinematics``), so they are cheap enough to run every time step.
+    """
+
+    def __init__(self, params: WalkerParams, model: mujoco.MjModel | None = None) -> None:
+        self.params = params
+        self.model = model if model is not None else build_model(params)
+        m = self.model
+
+        def req(obj: mujoco.mjtObj, name: str) -> int:
+            i = mujoco.mj_name2id(m, obj, name)
+            if i < 0:
+                raise KeyError(f"walker model has no {obj.name} named {name!r}")
+            return i
+
+        J, B, G, E, S = (mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM,
+                         mujoco.mjtObj.mjOBJ_EQUALITY, mujoco.mjtObj.mjOBJ_SITE)
+        self.rootx_q = int(m.jnt_qposadr[req(J, "rootx")])
+        self.rootz_q = int(m.jnt_qposadr[req(J, "rootz")])
+        self.rootx_v = int(m.jnt_dofadr[req(J, "rootx")])
+        self.rootz_v = int(m.jnt_dofadr[req(J, "rootz")])
+        self.pelvis = req(B, "pelvis")
+        self.floor = req(G, "floor")
+        self.hip_spring = req(mujoco.mjtObj.mjOBJ_TENDON, "hip_spring")
+        self.ids: dict[str, LegIds] = {}
+        for leg in LEGS:
+            h, k, a = req(J, f"{leg}_hip"), req(J, f"{leg}_knee"), req(J, f"{leg}_ankle")
+            self.ids[leg] = LegIds(
+                hip_q=int(m.jnt_qposadr[h]), knee_q=int(m.jnt_qposadr[k]), ankle_q=int(m.jnt_qposadr[a]),
+                hip_v=int(m.jnt_dofadr[h]), knee_v=int(m.jnt_dofadr[k]), ankle_v=int(m.jnt_dofadr[a]),
+                thigh=req(B, f"{leg}_thigh"), shank=req(B, f"{leg}_shank"), foot=req(B, f"{leg}_foot"),
+                arc=req(G, f"{leg}_arc"), toe=req(G, f"{leg}_toe"),
+                knee_lock=req(E, f"{leg}_knee_lock"), ankle_lock=req(E, f"{leg}_ankle_lock"),
+                toe_site=req(S, f"{leg}_toe_site"), heel_site=req(S, f"{leg}_heel_site"),
+                arc_centre_site=req(S, f"{leg}_arc_centre"),
+            )
+        p = params
+        # geometry constants for the float readouts
+        self._Lt = p.thigh_length_m
+        self._Ls = p.shank_length_m
+        self._Cx = p.foot_centre_forward_m
+        self._Cy = p.foot_centre_up_m
+        self._R = p.foot_radius_m
+        self.toe_fwd, self.toe_up = p.toe_foot_frame
+        self.heel_fwd, self.heel_up = p.heel_foot_frame
+        #: stance shank angle at which the rolling contact reaches the toe (rad, < 0)
+        self.toe_shank_angle_rad = -p.toe_arc_angle_rad
+        #: stance shank angle at which the contact would reach the heel end (rad, > 0)
+        self.heel_shank_angle_rad = -p.heel_arc_angle_rad
+        self.knee_lock_qpos = -p.crouch_rad
+        self.body_ids_of_leg = {leg: (self.ids[leg].thigh, self.ids[leg].shank, self.ids[leg].foot)
+                                for leg in LEGS}
+
+    # ------------------------------------------------------------------ mapping
+    def coords_to_qpos(self, q: np.ndarray, stance: str) -> np.ndarray:
+        """6 role coordinates -> qpos.
+
+        ``q`` (6,) or (n, 6): hip_x, hip_y (m, hip height above the floor),
+        thigh_st, shank_st, thigh_sw, shank_sw (rad). Returns (8,) or (n, 8) qpos
+        with the ankles at 0 and ``stance`` the MuJoCo leg that is stance.
+        """
+        return self._map_to_mj(q, stance)
+
+    def coords_to_qvel(self, qd: np.ndarray, stance: str) -> np.ndarray:
+        """Time derivatives of the 6 role coordinates (m/s, rad/s) -> qvel (8,) or (n, 8)."""
+        return self._map_to_mj(qd, stance)
+
+    def qpos_to_coords(self, qpos: np.ndarray, stance: str) -> np.ndarray:
+        """qpos (8,) or (n, 8) -> 6 role coordinates (the ankle angle is added to the
+        shank, i.e. the returned shank angle is the foot angle; 0 difference when locked)."""
+        return self._map_from_mj(qpos, stance)
+
+    def qvel_to_coords(self, qvel: np.ndarray, stance: str) -> np.ndarray:
+        """qvel (8,) or (n, 8) -> time derivatives of the 6 role coordinates."""
+        return self._map_from_mj(qvel, stance)
+
+    def _map_to_mj(self, q: np.ndarray, stance: str) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        out = np.zeros(q.shape[:-1] + (self.model.nq,))
+        st, sw = self.ids[stance], self.ids[other_leg(stance)]
+        out[..., self.rootx_q] = q[..., 0]
+        out[..., self.rootz_q] = q[..., 1]
+        out[..., st.hip_q] = q[..., 2]
+        out[..., st.knee_q] = q[..., 3] - q[..., 2]
+        out[..., sw.hip_q] = q[..., 4]
+        out[..., sw.knee_q] = q[..., 5] - q[..., 4]
+        return out
+
+    def _map_from_mj(self, x: np.ndarray, stance: str) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        st, sw = self.ids[stance], self.ids[other_leg(stance)]
+        out = np.empty(x.shape[:-1] + (6,))
+        out[..., 0] = x[..., self.rootx_q]
+        out[..., 1] = x[..., self.rootz_q]
+        out[..., 2] = x[..., st.hip_q]
+        out[..., 3] = x[..., st.hip_q] + x[..., st.knee_q] + x[..., st.ankle_q]
+        out[..., 4] = x[..., sw.hip_q]
+        out[..., 5] = x[..., sw.hip_q] + x[..., sw.knee_q] + x[..., sw.ankle_q]
+        return out
+
+    # ---------------------------------------------------------------- readouts
+    def foot_angle(self, qpos: np.ndarray, leg: str) -> float:
+        """Foot (= shank, ankle locked) angle from the vertical, rad."""
+        i = self.ids[leg]
+        return float(qpos[i.hip_q] + qpos[i.knee_q] + qpos[i.ankle_q])
+
+    def ankle_xz(self, qpos: np.ndarray, leg: str) -> tuple[float, float]:
+        """World (x, z) of the ankle, m, from qpos (no mj_kinematics)."""
+        i = self.ids[leg]
+        th = float(qpos[i.hip_q])
+        sh = th + float(qpos[i.knee_q])
+        x = float(qpos[self.rootx_q]) + self._Lt * math.sin(th) + self._Ls * math.sin(sh)
+        z = float(qpos[self.rootz_q]) - self._Lt * math.cos(th) - self._Ls * math.cos(sh)
+        return x, z
+
+    def foot_point_xz(self, qpos: np.ndarray, leg: str, fwd: float, up: float) -> tuple[float, float]:
+        """World (x, z) of the foot-frame point (fwd, up) (m, relative to the ankle)."""
+        ax, az = self.ankle_xz(qpos, leg)
+        phi = self.foot_angle(qpos, leg)
+        c, s = math.cos(phi), math.sin(phi)
+        return ax + fwd * c - up * s, az + fwd * s + up * c
+
+    def arc_centre_xz(self, qpos: np.ndarray, leg: str) -> tuple[float, float]:
+        """World (x, z) of the foot arc's centre, m."""
+        return self.foot_point_xz(qpos, leg, self._Cx, self._Cy)
+
+    def arc_lowest_xz(self, qpos: np.ndarray, leg: str) -> tuple[float, float]:
+        """World (x, z) of the lowest point of the full arc circle, m (the rolling contact)."""
+        cx, cz = self.arc_centre_xz(qpos, leg)
+        return cx, cz - self._R
+
+    def toe_xz(self, qpos: np.ndarray, leg: str) -> tuple[float, float]:
+        """World (x, z) of the toe point (end of the arc), m."""
+        return self.foot_point_xz(qpos, leg, self.toe_fwd, self.toe_up)
+
+    def heel_xz(self, qpos: np.ndarray, leg: str) -> tuple[float, float]:
+        """World (x, z) of the heel end of the arc, m."""
+        return self.foot_point_xz(qpos, leg, self.heel_fwd, self.heel_up)
+
+    def sole_lowest_z(self, qpos: np.ndarray, leg: str) -> float:
+        """Lowest height of the sole (the arc from heel to toe), m."""
+        phi = self.foot_angle(qpos, leg)
+        a = -phi  # arc angle (from straight down, + forward) of the circle's lowest point
+        p = self.params
+        if p.heel_arc_angle_rad <= a <= p.toe_arc_angle_rad:
+            return self.arc_lowest_xz(qpos, leg)[1]
+        return min(self.toe_xz(qpos, leg)[1], self.heel_xz(qpos, leg)[1])
+
+    def contact_point_xz(self, qpos: np.ndarray, leg: str) -> tuple[float, float]:
+        """Where the leg's sole touches (or would touch) the floor, m: the arc's
+        lowest point while it lies on the arc, else the toe (or heel) end."""
+        phi = self.foot_angle(qpos, leg)
+        a = -phi
+        p = self.params
+        if a > p.toe_arc_angle_rad:
+            return self.toe_xz(qpos, leg)
+        if a < p.heel_arc_angle_rad:
+            return self.heel_xz(qpos, leg)
+        return self.arc_lowest_xz(qpos, leg)
+
+    def kinetic_energy(self, data: mujoco.MjData, qvel: np.ndarray | None = None) -> float:
+        """0.5 qvel' M qvel, J, with M at ``data.qpos`` (needs mj_forward/mj_crb done)."""
+        v = data.qvel if qvel is None else qvel
+        Mv = np.zeros(self.model.nv)
+        mujoco.mj_mulM(self.model, data, Mv, np.asarray(v, dtype=float))
+        return 0.5 * float(np.dot(v, Mv))
+
+    def potential_energy(self, qpos: np.ndarray) -> float:
+        """Gravity (floor = 0) plus hip-spring potential energy, J, from qpos."""
+        data = mujoco.MjData(self.model)
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, data)
+        return self._potential(data)
+
+    def _potential(self, data: mujoco.MjData) -> float:
+        m = self.model
+        g = -float(m.opt.gravity[2])
+        pe = g * float(np.dot(m.body_mass, data.xipos[:, 2]))
+        d = float(data.qpos[self.ids["right"].hip_q] - data.qpos[self.ids["left"].hip_q])
+        pe += 0.5 * float(np.ravel(m.tendon_stiffness[self.hip_spring])[0]) * d * d
+        return pe
+
+    def total_energy(self, data: mujoco.MjData) -> float:
+        """Kinetic + potential energy, J, of ``data`` (kinematics and mass matrix must be fresh)."""
+        return self.kinetic_energy(data) + self._potential(data)
+
+    def leg_kinetic_energy(self, data: mujoco.MjData, leg: str, qvel: np.ndarray | None = None) -> float:
+        """Kinetic energy of one leg's bodies (thigh, shank, foot), J, at ``data``'s
+        configuration (kinematics must be fresh) and velocity ``qvel`` (8,)."""
+        m = self.model
+        v = np.asarray(data.qvel if qvel is None else qvel, dtype=float)
+        jp = np.zeros((3, m.nv))
+        jr = np.zeros((3, m.nv))
+        ke = 0.0
+        for b in self.body_ids_of_leg[leg]:
+            mujoco.mj_jacBodyCom(m, data, jp, jr, b)
+            vc = jp @ v
+            w = jr @ v
+            # body_inertia is about the body's principal axes at the CoM; planar motion
+            # turns about y only
+            ke += 0.5 * float(m.body_mass[b]) * float(vc @ vc) + 0.5 * float(m.body_inertia[b, 1]) * float(w[1] ** 2)
+        return ke
+
+
+@functools.lru_cache(maxsize=32)
+def walker_model(params: WalkerParams) -> WalkerModel:
+    """A cached :class:`WalkerModel` per parameter set (compile once, reuse)."""
+    return WalkerModel(params)

@@ -1,0 +1,157 @@
+<!--
+  Planar passive-knee walker with arc feet (mjgait).
+
+  Structure only: every mass, inertia, centre of mass, segment length, foot arc,
+  toe point, knee lock angle and hip stiffness below is a placeholder that
+  mjgait.mujoco_model.build_model() overwrites from WalkerParams through MjSpec
+  (one source of truth). The numbers that do belong here are the solver
+  settings, the contact model and the purely visual sizes; each is commented.
+
+  Frames: x forward, z up, the walker moves in the x-z plane. Every hinge turns
+  about 0 -1 0, so a positive angle moves the distal end forward (+x), as in
+  shared/spec/MODEL.md. hip = thigh angle from the vertical; knee = shank - thigh
+  (= -knee flexion); ankle = foot - shank (locked at 0).
+  qpos0 = 0: hip at the origin (rootz is the hip height), legs straight down.
+-->
+<mujoco model="walker">
+  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
+
+  <!--
+    timestep 1e-4 s: the locks and contacts below use time constants of 2*dt,
+    which is as stiff as MuJoCo allows (smaller solref values are clamped to
+    2*dt); at dt = 1e-4 that gives lock bends < 0.1 mrad and contact
+    penetration < 0.02 mm (shared/spec/MUJOCO_NOTES.md), and the event
+    localisation by sub-stepping is then exact to second order.
+    integrator Euler (semi-implicit): no damping or velocity-dependent forces in
+    the model, so the implicit integrators buy nothing, and RK4 would smear the
+    one-step push-off impulse over its stages.
+    cone elliptic: pyramidal cones doubled the rolling foot's slip.
+    Newton solver with a tight tolerance, so reruns and finite-difference
+    Jacobians of the step map are not limited by solver noise.
+  -->
+  <option timestep="1e-4" integrator="Euler" cone="elliptic" solver="Newton"
+          iterations="100" tolerance="1e-12" ls_iterations="50" gravity="0 0 -9.81"/>
+
+  <default>
+    <default class="walker">
+      <!-- frictionless hinges, no armature: the walker is passive -->
+      <joint type="hinge" axis="0 -1 0" damping="0" armature="0" frictionloss="0"/>
+      <!-- body geoms are visual only: no collisions, no mass (inertials are explicit) -->
+      <geom contype="0" conaffinity="0" group="1" mass="0" rgba="0.7 0.7 0.75 1"/>
+      <site group="4" size="0.01" rgba="1 0.2 0.2 1"/>
+      <!--
+        Locks (knees, ankles): time constant 2*dt = 2e-4 s (the stiffest allowed),
+        critically damped; dmax = 0.9999 (the highest allowed): during the
+        one-step push-off force the lock leaks about (1 - dmax) of the impulse,
+        0.2 % at 0.9999 against 17 % at 0.999 (MUJOCO_NOTES.md).
+      -->
+      <equality solref="0.0002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
+      <default class="foot">
+        <!--
+          Foot contacts. contype is switched between 1 (on) and 0 (off) by the
+          controller; the floor has conaffinity 1, the feet conaffinity 0, so
+          the two feet never touch each other.
+          condim 3 with friction 2: the rolling foot must not slip (friction
+          0.5-2 made no difference while rolling; a high value keeps the
+          push-off direction inside the cone).
+          solref 2*dt, critically damped: stiff enough that heel strike is a
+          plastic impact (no rebound) and penetration stays < 0.02 mm.
+          priority 1: the foot's solref/solimp/friction are used as they are (the
+          floor's defaults would otherwise be mixed in and soften the contact).
+          solimp 0.99..0.999: a stiff impedance, so the foot is arrested in a
+          few steps and little of the normal impulse leaks.
+        -->
+        <geom contype="1" conaffinity="0" condim="3" priority="1" friction="2 0.005 0.0001"
+              solref="0.0002 1" solimp="0.99 0.999 0.0001 0.5 2" rgba="0.3 0.3 0.35 1"/>
+      </default>
+    </default>
+  </default>
+
+  <worldbody>
+    <!-- the upper body: a point mass at the hip; it translates only -->
+    <body name="pelvis" pos="0 0 0" childclass="walker">
+      <joint name="rootx" type="slide" axis="1 0 0"/>
+      <joint name="rootz" type="slide" axis="0 0 1"/>
+      <!-- mass from WalkerParams; the rotational inertia is irrelevant (no rotation
+           dof) and is set to a tiny positive value only because MuJoCo needs one -->
+      <inertial pos="0 0 0" mass="1" diaginertia="1e-6 1e-6 1e-6"/>
+      <geom name="pelvis_geom" type="sphere" size="0.06" rgba="0.8 0.5 0.3 1"/>
+      <site name="hip" pos="0 0 0"/>
+
+      <body name="right_thigh" pos="0 0 0">
+        <joint name="right_hip"/>
+        <inertial pos="0 0 -0.2" mass="1" diaginertia="0.1 0.1 0.1"/>
+        <geom name="right_thigh_geom" type="capsule" size="0.04" fromto="0 0 0 0 0 -0.4"/>
+        <body name="right_shank" pos="0 0 -0.4">
+          <joint name="right_knee"/>
+          <inertial pos="0 0 -0.2" mass="1" diaginertia="0.1 0.1 0.1"/>
+          <geom name="right_shank_geom" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.4"/>
+          <site name="right_knee_site" pos="0 0 0"/>
+          <body name="right_foot" pos="0 0 -0.4">
+            <joint name="right_ankle"/>
+            <inertial pos="0.05 0 -0.015" mass="1" diaginertia="0.01 0.01 0.01"/>
+            <site name="right_ankle_site" pos="0 0 0"/>
+            <!-- the arc: a capsule across the plane (axis along y), radius R, centred
+                 at the arc centre; half-width 0.04 m is visual (contacts are planar) -->
+            <geom name="right_arc" class="foot" type="capsule" size="0.3 0.04"
+                  pos="0.05 0 0.25" zaxis="0 1 0"/>
+            <!-- the toe: a 1 mm sphere inside the arc, tangent to it at the toe
+                 point; once the capsule contact is switched off at the toe event,
+                 the foot pivots on it (the pivot drifts by 1 mm x the pivot angle) -->
+            <geom name="right_toe" class="foot" type="sphere" size="0.001" pos="0.16 0 -0.03"/>
+            <site name="right_arc_centre" pos="0.05 0 0.25"/>
+            <site name="right_toe_site" pos="0.16 0 -0.03"/>
+            <site name="right_heel_site" pos="-0.1 0 -0.03"/>
+          </body>
+        </body>
+      </body>
+
+      <body name="left_thigh" pos="0 0 0">
+        <joint name="left_hip"/>
+        <inertial pos="0 0 -0.2" mass="1" diaginertia="0.1 0.1 0.1"/>
+        <geom name="left_thigh_geom" type="capsule" size="0.04" fromto="0 0 0 0 0 -0.4"
+              rgba="0.55 0.55 0.65 1"/>
+        <body name="left_shank" pos="0 0 -0.4">
+          <joint name="left_knee"/>
+          <inertial pos="0 0 -0.2" mass="1" diaginertia="0.1 0.1 0.1"/>
+          <geom name="left_shank_geom" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.4"
+                rgba="0.55 0.55 0.65 1"/>
+          <site name="left_knee_site" pos="0 0 0"/>
+          <body name="left_foot" pos="0 0 -0.4">
+            <joint name="left_ankle"/>
+            <inertial pos="0.05 0 -0.015" mass="1" diaginertia="0.01 0.01 0.01"/>
+            <site name="left_ankle_site" pos="0 0 0"/>
+            <geom name="left_arc" class="foot" type="capsule" size="0.3 0.04"
+                  pos="0.05 0 0.25" zaxis="0 1 0" rgba="0.25 0.25 0.4 1"/>
+            <geom name="left_toe" class="foot" type="sphere" size="0.001" pos="0.16 0 -0.03"/>
+            <site name="left_arc_centre" pos="0.05 0 0.25"/>
+            <site name="left_toe_site" pos="0.16 0 -0.03"/>
+            <site name="left_heel_site" pos="-0.1 0 -0.03"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+
+  <tendon>
+    <!-- hip spring: length = right_hip - left_hip (the inter-leg angle), rest
+         length 0, stiffness = WalkerParams.hip_k_Nm_per_rad; this gives the
+         torques (-k*d, +k*d) on (right_hip, left_hip) -->
+    <fixed class="walker" name="hip_spring" stiffness="0" springlength="0 0">
+      <joint joint="right_hip" coef="1"/>
+      <joint joint="left_hip" coef="-1"/>
+    </fixed>
+  </tendon>
+
+  <equality>
+    <!-- class="walker" gives the stiff lock solref/solimp (a childclass does not
+         reach elements outside the worldbody).
+         joint locks: joint = qpos0 + polycoef[0] (qpos0 = 0). Ankles always at 0;
+         knees at -crouch (knee qpos = -flexion), switched by the controller via
+         data.eq_active. The knees start unlocked. -->
+    <joint class="walker" name="right_knee_lock" joint1="right_knee" polycoef="0 0 0 0 0" active="false"/>
+    <joint class="walker" name="left_knee_lock" joint1="left_knee" polycoef="0 0 0 0 0" active="false"/>
+    <joint class="walker" name="right_ankle_lock" joint1="right_ankle" polycoef="0 0 0 0 0" active="true"/>
+    <joint class="walker" name="left_ankle_lock" joint1="left_ankle" polycoef="0 0 0 0 0" active="true"/>
+  </equality>
+</mujoco>
