@@ -1,0 +1,276 @@
+"""Video frames of a gait: playback sampling, caption, stick and MuJoCo renderers, MP4 writing.
+
+The tests run on a synthetic, kinematically consistent gait (stance foot rolling
+on its arc, a smooth swing knee bump): they check the rendering, not the physics,
+and stay fast (no gait search).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from mjgait.analytic.geometry import segment_points
+from mjgait.params import WalkerParams
+from mjgait.results import Status, StepResult
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def synthetic_gait(crouch_deg: float = 0.0, *, engine: str = "analytic", n: int = 200,
+                   step_time_s: float = 0.97, dkfs_deg: float = 38.0) -> SimpleNamespace:
+    """A PeriodicGait-like object with a smooth plausible step (not a solution of the dynamics).
+
+    Stance shank goes from +0.36 to -0.36 rad while its foot rolls on the arc
+    (arc centre directly above the contact, contact at x = 0 at the start); the
+    swing thigh goes from -0.36 - ... to +0.36 + c with a knee flexion bump of
+    ``dkfs_deg`` peaking at one third of swing.
+    """
+    p = WalkerParams(crouch_deg=crouch_deg)
+    c = p.crouch_rad
+    t = np.linspace(0.0, step_time_s, n)
+    u = t / step_time_s
+    s0 = 0.36
+    shank_st = s0 - 2 * s0 * u
+    thigh_st = shank_st + c
+    thigh_sw = -(s0 + c) + 2 * (s0 + c) * (0.5 - 0.5 * np.cos(np.pi * u))
+    bump = np.sin(np.pi * np.clip(u / 0.75, 0, 1)) ** 2 * np.exp(-((u - 0.33) / 0.3) ** 2)
+    bump /= bump.max()
+    knee_sw = c + np.radians(dkfs_deg) * bump
+    shank_sw = thigh_sw - knee_sw
+    q = np.stack([np.zeros(n), np.zeros(n), thigh_st, shank_st, thigh_sw, shank_sw], axis=1)
+    pts = segment_points(q, p)
+    # rolling without slip: centre x = R * (s0 - shank), centre y = R
+    q[:, 0] = p.foot_radius_m * (s0 - shank_st) - pts["centre_st"][:, 0]
+    q[:, 1] = p.foot_radius_m - pts["centre_st"][:, 1]
+    qd = np.gradient(q, t, axis=0)
+    step_length = float(q[-1, 0] - q[0, 0])
+    step = StepResult(engine=engine, params=p, status=Status.OK, reason="", v_start=np.zeros(3),
+                      v_end=np.zeros(3), t=t, q=q, qd=qd, step_time_s=step_time_s,
+                      step_length_m=step_length, t_knee_strike_s=0.75 * step_time_s)
+    knee = np.degrees(knee_sw)
+    i = int(np.argmax(knee))
+    measures = {
+        "speed_m_s": step_length / step_time_s,
+        "step_frequency_steps_s": 1.0 / step_time_s,
+        "step_length_m": step_length,
+        "peak_knee_flexion_deg": float(knee[i]),
+        "delta_kfs_deg": float(knee[i] - crouch_deg),
+        "peak_knee_flexion_pct": 50.0 + 50.0 * float(u[i]),
+        "knee_strike_pct": 87.5,
+        "foot_clearance_mm": 2.0,
+        "energy_J": {"pushoff": 10.0},
+    }
+    return SimpleNamespace(step=step, measures=measures, params=p, engine=engine)
+
+
+def read_mp4(path) -> tuple[np.ndarray, float, float]:
+    """(frames (N, H, W, 3) uint8, fps, container duration s) through imageio-ffmpeg.
+
+    Not mediapy.read_video: it passes ``-vsync``, which the ffmpeg 9 binary of
+    imageio-ffmpeg 0.8 no longer accepts.
+    """
+    import imageio_ffmpeg
+
+    gen = imageio_ffmpeg.read_frames(str(path))
+    meta = next(gen)
+    w, h = meta["size"]
+    fr = np.stack([np.frombuffer(b, np.uint8).reshape(h, w, 3) for b in gen])
+    return fr, float(meta["fps"]), float(meta["duration"])
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return synthetic_gait(0.0)
+
+
+@pytest.fixture(scope="module")
+def crouch_gait():
+    return synthetic_gait(22.5, dkfs_deg=12.0)
+
+
+# --- playback sampling ------------------------------------------------------------
+
+
+def test_playback_frame_count_and_periodic_shift(gait):
+    from mjgait.render import playback
+
+    pb = playback(gait, steps=3, fps=30, speed=1.0)
+    T, L = gait.step.step_time_s, gait.step.step_length_m
+    assert len(pb.t) == round(3 * T * 30)
+    # step k is the step shifted by k step lengths, legs swapped on odd steps
+    i = int(np.searchsorted(pb.t, 1.5 * T))
+    k = pb.step_index[i]
+    assert k == 1 and pb.stance_leg[i] == 1
+    tau = pb.t[i] - T
+    x_ref = np.interp(tau, gait.step.t, gait.step.q[:, 0]) + L
+    assert abs(pb.q[i, 0] - x_ref) < 1e-12
+    # hip moves forward monotonically across step boundaries (within 1 mm)
+    assert np.all(np.diff(pb.q[:, 0]) > -1e-3)
+
+
+def test_playback_speed_scales_duration(gait):
+    from mjgait.render import playback
+
+    n1 = len(playback(gait, steps=2, fps=20, speed=1.0).t)
+    n2 = len(playback(gait, steps=2, fps=20, speed=0.5).t)
+    assert abs(n2 - 2 * n1) <= 1
+
+
+# --- caption ----------------------------------------------------------------------
+
+
+def test_caption_numbers_equal_measures(crouch_gait):
+    from mjgait.render import caption
+
+    text = caption(crouch_gait)
+    m = crouch_gait.measures
+    nums = {k: float(v) for k, v in re.findall(r"(crouch|push-off|ΔKFS|speed) (-?[\d.]+)", text)}
+    # the caption rounds to its printed precision: 0.1 deg, 0.1 N s, 0.01 m/s
+    assert nums["crouch"] == pytest.approx(crouch_gait.params.crouch_deg, abs=0.05)
+    assert nums["push-off"] == pytest.approx(crouch_gait.params.pushoff_Ns, abs=0.05)
+    assert nums["ΔKFS"] == pytest.approx(m["delta_kfs_deg"], abs=0.05)
+    assert nums["speed"] == pytest.approx(m["speed_m_s"], abs=0.005)
+
+
+# --- stick renderer (no GL) ----------------------------------------------------------
+
+
+def _walker_pixels(img: np.ndarray) -> np.ndarray:
+    """Mask of saturated (leg-coloured) pixels: the background, floor and text are grey."""
+    f = img.astype(int)
+    return (f.max(axis=2) - f.min(axis=2)) > 60
+
+
+def test_stick_frames_shape_differ_and_walker_visible(gait):
+    from mjgait.render import frames
+
+    fr = frames(gait, steps=1, fps=10, size=(160, 120), renderer="stick", progress=False)
+    assert fr.dtype == np.uint8 and fr.shape[1:] == (120, 160, 3)
+    assert len(fr) == round(gait.step.step_time_s * 10)
+    diffs = [np.abs(fr[i + 1].astype(int) - fr[i]).mean() for i in range(len(fr) - 1)]
+    assert min(diffs) > 0.05, diffs
+    # the camera tracks the hip: leg pixels stay in the middle third of the width
+    mask = _walker_pixels(fr[0])
+    assert mask.sum() > 50
+    cols = np.nonzero(mask.any(axis=0))[0]
+    assert 160 * 0.2 < cols.mean() < 160 * 0.8
+
+
+def test_stick_ghost_adds_pixels(gait, crouch_gait):
+    from mjgait.render import frames
+
+    a = frames(gait, steps=1, fps=5, size=(160, 120), renderer="stick", progress=False)
+    b = frames(gait, steps=1, fps=5, size=(160, 120), renderer="stick", ghost=crouch_gait, progress=False)
+    assert a.shape == b.shape
+    assert np.abs(a.astype(int) - b).mean() > 0.1
+
+
+def test_stick_renderer_works_without_gl(tmp_path):
+    """In a fresh interpreter with MUJOCO_GL set to nonsense, the stick renderer still writes an MP4."""
+    out = tmp_path / "stick.mp4"
+    code = (
+        "import sys; sys.path.insert(0, %r)\n"
+        "from test_render import synthetic_gait\n"
+        "from mjgait.render import frames, write_video\n"
+        "fr = frames(synthetic_gait(), steps=1, fps=8, size=(96, 64), renderer='stick', progress=False)\n"
+        "write_video(%r, fr, fps=8)\n"
+    ) % (str(Path(__file__).parent), str(out))
+    env = dict(os.environ, MUJOCO_GL="no-such-backend")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert out.stat().st_size > 0
+
+
+def test_bad_gl_backend_error_names_the_fix():
+    code = (
+        "import sys; sys.path.insert(0, %r)\n"
+        "from test_render import synthetic_gait\n"
+        "from mjgait.render import frames, GLUnavailableError\n"
+        "try:\n"
+        "    frames(synthetic_gait(), steps=1, fps=5, size=(64, 48), progress=False)\n"
+        "except GLUnavailableError as e:\n"
+        "    print('MSG', e); sys.exit(3)\n"
+    ) % str(Path(__file__).parent)
+    env = dict(os.environ, MUJOCO_GL="no-such-backend")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "MUJOCO_GL" in r.stdout and "--renderer stick" in r.stdout
+
+
+# --- MP4 ----------------------------------------------------------------------------
+
+
+def test_mp4_readable_with_expected_frames_and_duration(tmp_path, gait):
+    from mjgait.render import frames, write_video
+
+    fps = 10
+    fr = frames(gait, steps=1, fps=fps, size=(96, 64), renderer="stick", progress=False)
+    path = tmp_path / "g.mp4"
+    write_video(path, fr, fps=fps)
+    back, fps_back, duration = read_mp4(path)
+    assert len(back) == len(fr)
+    assert back.shape[1:3] == (64, 96)
+    assert fps_back == pytest.approx(fps)
+    # container duration = frames / fps, to one frame
+    assert duration == pytest.approx(len(fr) / fps, abs=1.0 / fps)
+    # H.264 is lossy: mean absolute error below 8 grey levels
+    assert np.abs(back.astype(int) - fr).mean() < 8
+
+
+# --- MuJoCo renderer (needs an OpenGL context) ------------------------------------
+
+
+def _gl_available() -> str | None:
+    """None when an off-screen GL context can be made, else the reason (tested in a subprocess)."""
+    code = "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
+    return None if r.returncode == 0 else (r.stderr.strip().splitlines() or ["unknown"])[-1]
+
+
+@pytest.fixture(scope="module")
+def gl():
+    why = _gl_available()
+    if why:
+        pytest.skip(f"no off-screen OpenGL context (install libegl1 libgl1-mesa-dri or set MUJOCO_GL): {why}")
+
+
+def test_mujoco_frames_walker_visible_and_moving(gl, gait):
+    from mjgait.render import frames
+
+    fr = frames(gait, steps=1, fps=6, size=(160, 120), progress=False)
+    assert fr.shape[1:] == (120, 160, 3) and len(fr) == round(gait.step.step_time_s * 6)
+    diffs = [np.abs(fr[i + 1].astype(int) - fr[i]).mean() for i in range(len(fr) - 1)]
+    assert min(diffs) > 0.05, diffs
+    mask = _walker_pixels(fr[0])
+    assert mask.sum() > 50
+    cols = np.nonzero(mask.any(axis=0))[0]
+    assert 160 * 0.2 < cols.mean() < 160 * 0.8
+
+
+def test_mujoco_ghost_changes_frames(gl, gait, crouch_gait):
+    from mjgait.render import frames
+
+    a = frames(gait, steps=1, fps=3, size=(96, 72), progress=False)
+    b = frames(gait, steps=1, fps=3, size=(96, 72), ghost=crouch_gait, progress=False)
+    assert np.abs(a.astype(int) - b).mean() > 0.1
+
+
+def test_frame_count_and_duration_in_mujoco_mp4(gl, tmp_path, gait):
+    from mjgait.render import frames, write_video
+
+    fr = frames(gait, steps=1, fps=5, size=(64, 48), progress=False)
+    path = tmp_path / "m.mp4"
+    write_video(path, fr, fps=5)
+    back, fps_back, duration = read_mp4(path)
+    assert len(back) == len(fr) == round(gait.step.step_time_s * 5)
+    assert fps_back == pytest.approx(5)
+    assert duration == pytest.approx(len(fr) / 5, abs=1.0 / 5)
