@@ -80,11 +80,11 @@ class WalkerParams:
     #: near the paper's 28 deg; see README "Where each number comes from".
     toe_forward_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m"))
     #: Heel end of the arc, as the horizontal distance behind the ankle. The paper
-    #: gives none. 0.10 m puts the heel end 30 deg behind the arc's lowest point, well
-    #: past the contact point of every heel strike in the studied gaits (leading shank
-    #: at about 20-25 deg), so the heel corner is never the first contact; it only
-    #: bounds the sole for the foot-clearance measure.
-    heel_back_m: float = field(default=0.10, metadata=_rng(-1.0, 1.0, unit="m"))
+    #: gives none. 0.16 m puts the heel end 44 deg behind the arc's lowest point, past
+    #: the contact point of every heel strike in the studied gaits (the leading shank
+    #: reaches about 35 deg at the strongest push-off), so the heel corner is never the
+    #: first contact; it only bounds the sole for the foot-clearance measure.
+    heel_back_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m"))
     gravity_m_s2: float = field(default=9.81, metadata=_rng(0.0, 100.0, unit="m/s^2"))
 
     def __post_init__(self) -> None:

@@ -1,0 +1,307 @@
+"""The exact hybrid model: one step of the walker as an event-driven ODE with impulse maps.
+
+A step runs from just after a heel strike (the Poincare section) to just after the
+next one. Single support alternates between phases (stance foot rolling on its arc,
+then pivoting on its toe; swing knee free, then locked); events end the phases:
+
+* toe: the rolling contact reaches the toe end of the arc; the toe becomes a hinge
+  (no impact: the contact point is at rest at that instant);
+* knee strike: swing knee flexion falls back to the crouch angle; a perfectly
+  inelastic impulse locks the knee (eq. 31 with the knee row added);
+* heel strike: the swing foot's sole reaches the floor (guarded, see
+  :meth:`AnalyticEngine._heel_guard`); then push-off (eq. 28) and the heel
+  collision (eq. 31, e = 0) at one instant, and the legs swap roles;
+* failures: stance foot lift (normal force < 0), fall (hip below half the leg
+  length), hip moving backwards (checked during the phases and after each
+  impulse), no heel strike within the time limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..params import WalkerParams
+from ..results import Status, StepResult
+from .dynamics import (
+    CONTACT_ARC, CONTACT_NONE, CONTACT_TOE, body_kinetic_energies, constraints, impulse_solve,
+    mass_force, potential_energy,
+)
+from .geometry import (
+    IX, IY, S1, S2, T1, T2, SectionError, model_arrays, point_jac, point_pos, section_to_full,
+    sole_lowest,
+)
+from .integrate import EV_NAMES, integrate_phase, make_mp, phase_rhs
+
+__all__ = ["AnalyticEngine", "StepOptions"]
+
+EV = {name: i for i, name in enumerate(EV_NAMES)}
+
+
+@dataclass(frozen=True)
+class StepOptions:
+    """Numerical and model options of the analytic step.
+
+    rtol, atol: integration tolerances (the issue asks rtol <= 1e-10).
+    t_max_s: a step that has not reached heel strike by then fails (no_heel_strike).
+    heel_margin_m: the heel-strike guard's margin, see AnalyticEngine._heel_guard.
+    record_dt_s: largest integration step when the trajectory is recorded (its spacing).
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    t_max_s: float = 4.0
+    heel_margin_m: float = 0.10
+    record_dt_s: float = 2e-3
+    #: fall height as a fraction of the straight leg length
+    fall_fraction: float = 0.5
+
+
+class _Fail(Exception):
+    def __init__(self, status: str, reason: str) -> None:
+        super().__init__(reason)
+        self.status = status
+        self.reason = reason
+
+
+class AnalyticEngine:
+    """The paper's TMT model (appendix A.2-A.7) with exact event localisation.
+
+    ``g_scale`` (7,) may scale gravity per body (upper body, stance thigh, shank,
+    foot, swing thigh, shank, foot); ``pushoff_angle_rad`` fixes the push-off
+    direction (from the vertical, + forward) instead of pointing it at the hip.
+    Both exist for the paper's discussion experiments.
+    """
+
+    name = "analytic"
+
+    def __init__(self, options: StepOptions | None = None) -> None:
+        self.options = options or StepOptions()
+
+    # -- public API ---------------------------------------------------------------
+    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
+             pushoff_angle_rad: float | None = None) -> StepResult:
+        """One step from the reduced section state ``v`` (3,); see mjgait.results."""
+        v = np.asarray(v, dtype=float).copy()
+        res = StepResult(engine=self.name, params=params, status=Status.OK, reason="", v_start=v)
+        try:
+            self._run(v, params, res, record=record, pushoff_angle_rad=pushoff_angle_rad)
+        except _Fail as f:
+            res.status, res.reason, res.v_end = f.status, f.reason, None
+        except SectionError as e:
+            res.status, res.reason, res.v_end = Status.INVALID_STATE, str(e), None
+        return res
+
+    def initial_guess(self, params: WalkerParams) -> np.ndarray:
+        """A rough section state for a cold start (see mjgait.cycle.cold_start)."""
+        from ..cycle import heuristic_guess
+
+        return heuristic_guess(params)
+
+    # -- internals ----------------------------------------------------------------
+    def _run(self, v, p: WalkerParams, res: StepResult, *, record: bool, pushoff_angle_rad) -> None:
+        o = self.options
+        m = model_arrays(p)
+        mp = make_mp(m)
+        Q, Qd, _ = section_to_full(v, p)
+        y = np.concatenate([Q, Qd])
+        R = p.foot_radius_m
+        crouch = p.crouch_rad
+        contact = CONTACT_ARC
+        K0 = float(point_pos(Q, m.pa[m.row("centre", 0)], m.pb[m.row("centre", 0)])[0] + R * Q[S1])
+        sw_locked = False
+        armed = True
+        peak_done = False
+        y_fall = o.fall_fraction * p.leg_length_m
+        cap = int(o.t_max_s / o.record_dt_s) + 400 if record else 1
+        rec_t = np.empty(cap)
+        rec_y = np.empty((cap, 12))
+        n_rec = 0
+        h = 1e-3
+        t = 0.0
+        e_ks = 0.0
+        max_res = 0.0
+        events: list[tuple[str, float]] = []
+        res.events = events
+        # The unlocked swing knee starts at its extension limit with zero velocity: if
+        # gravity and the hip motion would extend it further, it stays locked.
+        qdd, _ = phase_rhs(y, mp, contact, False, K0)
+        if qdd[T2] - qdd[S2] < 0.0:
+            sw_locked = True
+            events.append(("knee_strike", 0.0))
+            res.t_knee_strike_s = 0.0
+        active = np.zeros(len(EV_NAMES), dtype=np.int64)
+        h_max = o.record_dt_s if record else 1.0
+        while True:
+            active[:] = 0
+            active[EV["toe"]] = contact == CONTACT_ARC
+            active[EV["knee_strike"]] = not sw_locked
+            active[EV["heel_crossing"]] = armed
+            active[EV["heel_rearm"]] = not armed
+            active[EV["stance_lift"]] = 1
+            active[EV["fall"]] = 1
+            active[EV["hip_backwards"]] = 1
+            active[EV["knee_peak"]] = (not sw_locked) and (not peak_done)
+            t, y, ev, h, n_rec, ok = integrate_phase(
+                y, t, o.t_max_s, mp, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
+                max(h, 1e-6), h_max, rec_t, rec_y, n_rec)
+            if not ok:
+                raise _Fail(Status.SIM_ERROR, f"integration step size collapsed at t = {t:.4f} s")
+            if ev < 0:
+                raise _Fail(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
+            name = EV_NAMES[ev]
+            if name == "toe":
+                contact = CONTACT_TOE
+                K0 = float(point_pos(y[:6], m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)])[0])
+                events.append(("toe", t))
+                res.t_toe_pivot_s = t
+            elif name == "knee_strike":
+                M, _ = mass_force(y[:6], y[6:], *mp[:5], m.scal, mp[8])
+                D, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, True, True, K0)
+                max_res = max(max_res, float(np.max(np.abs(r[:-1]))))
+                ke0 = float(body_kinetic_energies(y[:6], y[6:], *mp[:5]).sum())
+                qd_new, _ = impulse_solve(M, D, y[6:], np.zeros(6))
+                y[6:] = qd_new
+                e_ks += ke0 - float(body_kinetic_energies(y[:6], y[6:], *mp[:5]).sum())
+                sw_locked = True
+                events.append(("knee_strike", t))
+                res.t_knee_strike_s = t
+                if y[6 + IX] <= 0.0:
+                    raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards after knee strike (t = {t:.3f} s)")
+            elif name == "heel_crossing":
+                if self._heel_guard(y[:6], m, sw_locked):
+                    events.append(("heel_strike", t))
+                    break
+                # A crossing outside the guard is scuffing, which the model allows (the
+                # foot passes through the floor in mid-swing); stop watching for heel
+                # strike until the foot has come up through the floor again.
+                armed = False
+                events.append(("scuff", t))
+            elif name == "heel_rearm":
+                armed = True
+            elif name == "knee_peak":
+                peak_done = True
+                events.append(("knee_peak", t))
+            elif name == "stance_lift":
+                raise _Fail(Status.STANCE_FOOT_LIFT, f"stance foot would lift (normal force < 0) at t = {t:.3f} s")
+            elif name == "fall":
+                raise _Fail(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {t:.3f} s")
+            elif name == "hip_backwards":
+                raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards at t = {t:.3f} s")
+            y = self._project(y, m, contact, sw_locked, K0)
+        # ---- heel strike: push-off then collision, at one instant -------------------
+        _, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, sw_locked, True, K0)
+        max_res = max(max_res, float(np.max(np.abs(r))))
+        res.knee_locked_by_impact = not sw_locked
+        Q = y[:6].copy()
+        Qd = y[6:].copy()
+        M, _ = mass_force(Q, Qd, *mp[:5], m.scal, mp[8])
+        ke_bodies0 = body_kinetic_energies(Q, Qd, *mp[:5])
+        # push-off impulse under the trailing (stance) foot's contact point
+        if contact == CONTACT_ARC:
+            fwd, up = p.arc_point_foot_frame(-Q[S1])
+            a = np.zeros(6)
+            b = np.zeros(6)
+            a[T1] = p.thigh_length_m
+            a[S1] = p.shank_length_m - up
+            b[S1] = fwd
+        else:
+            a, b = m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)]
+        cp = point_pos(Q, a, b)
+        Jp = point_jac(Q, a, b)
+        if pushoff_angle_rad is None:
+            u = Q[IX:IY + 1] - cp
+            u = u / np.linalg.norm(u)
+        else:
+            u = np.array([math.sin(pushoff_angle_rad), math.cos(pushoff_angle_rad)])
+        Dc, _, _ = constraints(Q, Qd, m.pa, m.pb, m.scal, CONTACT_NONE, True, True, 0.0)
+        Qd1, _ = impulse_solve(M, Dc, Qd, Jp.T @ (p.pushoff_Ns * u))
+        ke_bodies1 = body_kinetic_energies(Q, Qd1, *mp[:5])
+        dke = ke_bodies1 - ke_bodies0
+        trailing = m.leg_of_body == 0
+        e_po = float(dke.sum())
+        e_po_swing = float(dke[trailing].sum())
+        if Qd1[IX] <= 0.0:
+            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
+        # heel collision: the leading (swing) foot sticks and rolls; the trailing foot is free
+        xl, yl, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
+        if kind != 0:
+            raise _Fail(Status.CONTACT_OFF_ARC,
+                        f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
+        rc = m.row("centre", 1)
+        Dl = point_jac(Q, m.pa[rc], m.pb[rc]).copy()
+        Dl[0, S2] += R
+        Dh = np.vstack([Dl, Dc])
+        Qd2, rho = impulse_solve(M, Dh, Qd1, np.zeros(6))
+        normal_impulse = -rho[1]
+        if normal_impulse <= 0.0:
+            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+                        f"leading-foot impulse would pull on the floor ({normal_impulse:.3g} N s)")
+        vy_trailing = float((Jp @ Qd2)[1])
+        if vy_trailing <= 0.0:
+            raise _Fail(Status.TRAILING_FOOT_STUCK,
+                        f"trailing foot does not leave the floor (contact velocity {vy_trailing:.3g} m/s)")
+        if Qd2[IX] <= 0.0:
+            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
+        e_hs = float(ke_bodies1.sum() - body_kinetic_energies(Q, Qd2, *mp[:5]).sum())
+        # ---- legs swap roles; shift x so that the new contact is at 0 -------------------
+        perm = np.array([IX, IY, T2, S2, T1, S1])
+        Qn = Q[perm].copy()
+        Qn[IX] -= xl
+        Qdn = Qd2[perm]
+        res.v_end = np.array([Qn[S1], Qdn[S1], Qdn[T2]])
+        res.step_time_s = t
+        res.step_length_m = float(xl)
+        res.energy_J = {
+            "pushoff": e_po,
+            "pushoff_swing_leg": e_po_swing,
+            "pushoff_body": e_po - e_po_swing,
+            "heel_strike_loss": e_hs,
+            "knee_strike_loss": e_ks,
+        }
+        res.extra = {
+            "max_constraint_residual": max_res,
+            "heel_normal_impulse_Ns": float(normal_impulse),
+            "trailing_contact_vy_m_s": vy_trailing,
+            "pushoff_direction": u,
+            "pushoff_point": cp,
+            "state_before_pushoff": np.concatenate([Q, Qd]),
+            "qd_after_pushoff": Qd1,
+            "qd_after_heel_strike": Qd2,
+            "state_after_swap": np.concatenate([Qn, Qdn]),
+            "energy_total_end_J": float(ke_bodies0.sum() + potential_energy(Q, *mp[:3], m.scal)),
+        }
+        if record:
+            res.t = rec_t[:n_rec].copy()
+            res.q = rec_y[:n_rec, :6].copy()
+            res.qd = rec_y[:n_rec, 6:].copy()
+
+    def _heel_guard(self, Q: np.ndarray, m, sw_locked: bool) -> bool:
+        """Whether a downward crossing of the floor by the swing foot is a heel strike.
+
+        In crouched gaits the swing foot dips through the floor around 70 % of the
+        cycle, with the foot almost under the hip; taking that first crossing as the
+        heel strike would end the step far too early. A heel strike therefore needs
+        the swing foot's lowest point ahead of the hip by ``heel_margin_m`` and ahead
+        of the stance foot's contact. (A crossing with the swing knee still free that
+        passes this guard is a real heel strike with a bent knee: the impact then
+        locks the knee, flagged as ``knee_locked_by_impact``.)
+        """
+        xs, _, _ = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
+        xst, _, _ = sole_lowest(Q, m.pa, m.pb, m.scal, 0)
+        return bool(xs > Q[IX] + self.options.heel_margin_m and xs > xst)
+
+    @staticmethod
+    def _project(y: np.ndarray, m, contact: int, sw_locked: bool, K0: float) -> np.ndarray:
+        """Remove integration drift from the constraints at a phase start (min-norm Gauss-Newton)."""
+        Q = y[:6].copy()
+        for _ in range(3):
+            D, _, r = constraints(Q, y[6:], m.pa, m.pb, m.scal, contact, sw_locked, True, K0)
+            if np.max(np.abs(r)) < 1e-14:
+                break
+            Q -= np.linalg.lstsq(D, r, rcond=None)[0]
+        D, _, _ = constraints(Q, y[6:], m.pa, m.pb, m.scal, contact, sw_locked, True, K0)
+        Qd = y[6:] - np.linalg.lstsq(D, D @ y[6:], rcond=None)[0]
+        return np.concatenate([Q, Qd])

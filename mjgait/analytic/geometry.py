@@ -1,0 +1,311 @@
+"""Kinematics of the walker in the 6 generalized coordinates of the TMT method.
+
+``Q = (hip_x, hip_y, thigh_st, shank_st, thigh_sw, shank_sw)`` (m, rad). Every
+point of the walker is a *chain point*: the hip plus, for each segment angle
+``p_k``, ``a_k * u(p_k) + b_k * w(p_k)`` with ``u(p) = (sin p, -cos p)`` the
+segment's distal direction and ``w(p) = (cos p, sin p)`` its forward direction.
+A point is thus the pair of coefficient vectors ``(a, b)``, each of shape (6,)
+(entries 0 and 1, the hip coordinates, are unused: the hip enters with weight 1).
+Position, Jacobian and convective acceleration of any point follow from one set
+of functions (:func:`point_pos`, :func:`point_jac`, :func:`point_conv`), compiled
+with numba because the right-hand side of the equations of motion calls them.
+
+The foot is rigid with the shank (ankle locked at 0, as in the paper), so a foot
+point given in the foot frame as (forward, up) relative to the ankle is the chain
+point ``a[shank] = l_shank - up``, ``b[shank] = forward``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..params import WalkerParams
+
+__all__ = [
+    "IX", "IY", "T1", "S1", "T2", "S2", "ModelArrays", "model_arrays",
+    "point_pos", "point_jac", "point_conv", "sole_lowest",
+    "section_to_full", "full_to_section", "segment_points", "SectionError",
+]
+
+IX, IY, T1, S1, T2, S2 = 0, 1, 2, 3, 4, 5
+LEG_IDX = ((T1, S1), (T2, S2))  # (thigh, shank) coordinate indices of stance (0) and swing (1) leg
+
+# rows of the named-point table, per leg: POINT_ROW[name] + 6 * leg
+POINT_NAMES = ("knee", "ankle", "centre", "toe", "heel", "thigh_com", "shank_com", "foot_com")
+POINT_ROW = {name: i for i, name in enumerate(POINT_NAMES)}
+N_POINT_PER_LEG = len(POINT_NAMES)
+
+
+class SectionError(ValueError):
+    """A reduced section state has no valid walker configuration."""
+
+
+class ModelArrays:
+    """The numbers of one WalkerParams laid out as arrays for the compiled functions.
+
+    Attributes
+    ----------
+    pa, pb : (2*N_POINT_PER_LEG, 6) chain coefficients of the named points, stance leg rows first.
+    body_a, body_b : (7, 6) chain coefficients of the 7 body CoMs
+        (upper body, stance thigh, shank, foot, swing thigh, shank, foot).
+    body_m : (7,) kg;  body_I : (7,) kg m^2;  body_ang : (7,) int, angle coordinate of each body (-1: none).
+    leg_of_body : (7,) int, -1 upper body, 0 stance leg, 1 swing leg.
+    scal : (8,) float: R, crouch_rad, hip_k, g, toe_arc_angle, heel_arc_angle, toe_fwd, toe_up.
+    """
+
+    def __init__(self, p: WalkerParams) -> None:
+        self.params = p
+        lt, ls = p.thigh_length_m, p.shank_length_m
+        pa = np.zeros((2 * N_POINT_PER_LEG, 6))
+        pb = np.zeros((2 * N_POINT_PER_LEG, 6))
+        toe = p.toe_foot_frame
+        heel = p.heel_foot_frame
+        foot_pts = {
+            "ankle": (0.0, 0.0),
+            "centre": (p.foot_centre_forward_m, p.foot_centre_up_m),
+            "toe": toe,
+            "heel": heel,
+            "foot_com": (p.foot_com_forward_m, -p.foot_com_down_m),
+        }
+        for leg, (ti, si) in enumerate(LEG_IDX):
+            base = N_POINT_PER_LEG * leg
+            pa[base + POINT_ROW["knee"], ti] = lt
+            pa[base + POINT_ROW["thigh_com"], ti] = p.thigh_com_m
+            pa[base + POINT_ROW["shank_com"], ti] = lt
+            pa[base + POINT_ROW["shank_com"], si] = p.shank_com_m
+            for name, (fwd, up) in foot_pts.items():
+                r = base + POINT_ROW[name]
+                pa[r, ti] = lt
+                pa[r, si] = ls - up
+                pb[r, si] = fwd
+        self.pa, self.pb = pa, pb
+        body_rows = [None, "thigh_com", "shank_com", "foot_com"]
+        self.body_a = np.zeros((7, 6))
+        self.body_b = np.zeros((7, 6))
+        self.body_m = np.zeros(7)
+        self.body_I = np.zeros(7)
+        self.body_ang = -np.ones(7, dtype=np.int64)
+        self.leg_of_body = -np.ones(7, dtype=np.int64)
+        self.body_m[0] = p.upper_body_mass_kg
+        seg_m = (p.thigh_mass_kg, p.shank_mass_kg, p.foot_mass_kg)
+        seg_I = (p.thigh_inertia_kgm2, p.shank_inertia_kgm2, p.foot_inertia_kgm2)
+        for leg, (ti, si) in enumerate(LEG_IDX):
+            for j in range(3):
+                bi = 1 + 3 * leg + j
+                r = N_POINT_PER_LEG * leg + POINT_ROW[body_rows[j + 1]]
+                self.body_a[bi] = pa[r]
+                self.body_b[bi] = pb[r]
+                self.body_m[bi] = seg_m[j]
+                self.body_I[bi] = seg_I[j]
+                self.body_ang[bi] = ti if j == 0 else si
+                self.leg_of_body[bi] = leg
+        self.scal = np.array([
+            p.foot_radius_m, p.crouch_rad, p.hip_k_Nm_per_rad, p.gravity_m_s2,
+            p.toe_arc_angle_rad, p.heel_arc_angle_rad, toe[0], toe[1],
+        ])
+
+    def row(self, name: str, leg: int) -> int:
+        return N_POINT_PER_LEG * leg + POINT_ROW[name]
+
+
+_CACHE: dict[WalkerParams, ModelArrays] = {}
+
+
+def model_arrays(p: WalkerParams) -> ModelArrays:
+    """Cached :class:`ModelArrays` of ``p``."""
+    m = _CACHE.get(p)
+    if m is None:
+        if len(_CACHE) > 256:
+            _CACHE.clear()
+        m = _CACHE[p] = ModelArrays(p)
+    return m
+
+
+# --- chain points ------------------------------------------------------------------
+
+@njit(cache=True)
+def point_pos(Q, a, b):
+    """Position (2,) of the chain point (a, b) at coordinates Q (6,)."""
+    x = Q[0]
+    y = Q[1]
+    for k in range(2, 6):
+        ak = a[k]
+        bk = b[k]
+        if ak != 0.0 or bk != 0.0:
+            s = math.sin(Q[k])
+            c = math.cos(Q[k])
+            x += ak * s + bk * c
+            y += -ak * c + bk * s
+    out = np.empty(2)
+    out[0] = x
+    out[1] = y
+    return out
+
+
+@njit(cache=True)
+def point_jac(Q, a, b):
+    """Jacobian (2, 6) of the chain point (a, b) with respect to Q."""
+    J = np.zeros((2, 6))
+    J[0, 0] = 1.0
+    J[1, 1] = 1.0
+    for k in range(2, 6):
+        ak = a[k]
+        bk = b[k]
+        if ak != 0.0 or bk != 0.0:
+            s = math.sin(Q[k])
+            c = math.cos(Q[k])
+            J[0, k] = ak * c - bk * s
+            J[1, k] = ak * s + bk * c
+    return J
+
+
+@njit(cache=True)
+def point_conv(Q, Qd, a, b):
+    """Convective acceleration (2,) of the chain point: (dJ/dt) Qd."""
+    x = 0.0
+    y = 0.0
+    for k in range(2, 6):
+        ak = a[k]
+        bk = b[k]
+        if ak != 0.0 or bk != 0.0:
+            s = math.sin(Q[k])
+            c = math.cos(Q[k])
+            w2 = Qd[k] * Qd[k]
+            x += w2 * (-ak * s - bk * c)
+            y += w2 * (ak * c - bk * s)
+    out = np.empty(2)
+    out[0] = x
+    out[1] = y
+    return out
+
+
+@njit(cache=True)
+def sole_lowest(Q, pa, pb, scal, leg):
+    """Lowest point of a foot's sole (heel end to toe end) at Q.
+
+    Returns (x, y, kind): kind 0 = on the arc (directly below the arc centre),
+    1 = the toe end, 2 = the heel end.
+    """
+    R = scal[0]
+    si = 3 + 2 * leg
+    alpha = -Q[si]  # arc angle of the point directly below the centre
+    base = 8 * leg
+    if alpha > scal[4]:
+        p = point_pos(Q, pa[base + 3], pb[base + 3])
+        return p[0], p[1], 1
+    if alpha < scal[5]:
+        p = point_pos(Q, pa[base + 4], pb[base + 4])
+        return p[0], p[1], 2
+    c = point_pos(Q, pa[base + 2], pb[base + 2])
+    return c[0], c[1] - R, 0
+
+
+# --- the Poincare section ------------------------------------------------------------
+
+def _rolling_jac(m: ModelArrays, Q: np.ndarray, leg: int) -> np.ndarray:
+    """Rows (2, 6) of the rolling-arc constraint of ``leg``: centre_x + R*shank, centre_y."""
+    r = m.row("centre", leg)
+    D = point_jac(Q, m.pa[r], m.pb[r]).copy()
+    D[0, LEG_IDX[leg][1]] += m.scal[0]
+    return D
+
+
+def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Full state just after heel strike from the reduced section state.
+
+    Parameters
+    ----------
+    v : (3,) ``(shank_st [rad], d shank_st/dt [rad/s], d thigh_sw/dt [rad/s])``.
+
+    Returns
+    -------
+    q : (6,) coordinates, with the stance foot's contact point at x = 0 and the floor at y = 0.
+    qd : (6,) velocities consistent with rolling, both knees locked at the crouch angle.
+    info : dict with ``trailing_on_toe`` (bool) and ``trailing_contact`` ((2,) m).
+    """
+    v = np.asarray(v, dtype=float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise SectionError(f"section state must be 3 finite numbers, got {v!r}")
+    m = model_arrays(p)
+    c = p.crouch_rad
+    th = float(v[0])
+    if not (p.heel_arc_angle_rad <= -th <= p.toe_arc_angle_rad):
+        raise SectionError(f"stance shank angle {th:.4f} rad puts the contact off the arc")
+    Q = np.zeros(6)
+    Q[T1] = th + c
+    Q[S1] = th
+    # place the hip so that the stance arc centre is at (0, R)
+    rc = m.row("centre", 0)
+    cen = point_pos(Q, m.pa[rc], m.pb[rc])
+    Q[IX] = -cen[0]
+    Q[IY] = p.foot_radius_m - cen[1]
+
+    def trailing_height(phi: float) -> float:
+        Q[T2] = phi
+        Q[S2] = phi - c
+        return sole_lowest(Q, m.pa, m.pb, m.scal, 1)[1]
+
+    lo, hi = -math.pi / 2 + c, min(Q[T1], 0.0) + 1e-9
+    h_lo, h_hi = trailing_height(lo), trailing_height(hi)
+    if not (h_lo > 0.0 > h_hi):
+        raise SectionError(f"no trailing-leg angle puts its foot on the floor (stance shank {th:.4f} rad)")
+    from scipy.optimize import brentq
+
+    phi = brentq(trailing_height, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=200)
+    trailing_height(phi)
+    x, y, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
+    Qd = np.zeros(6)
+    Qd[T1] = Qd[S1] = v[1]
+    Qd[T2] = Qd[S2] = v[2]
+    D = _rolling_jac(m, Q, 0)
+    Qd[0:2] = -D[:, 2:] @ Qd[2:]
+    return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
+
+
+def full_to_section(Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
+    """Reduced section state (3,) of a full state whose legs are already labelled for the new step."""
+    return np.array([Q[S1], Qd[S1], Qd[T2]], dtype=float)
+
+
+def segment_points(q: np.ndarray, p: WalkerParams) -> dict[str, np.ndarray]:
+    """Named 2-D points of the walker for one configuration (6,) or a trajectory (n, 6).
+
+    Keys: ``hip`` and, for leg in ``st``/``sw``: ``knee_<leg>``, ``ankle_<leg>``,
+    ``centre_<leg>`` (arc centre), ``toe_<leg>``, ``heel_<leg>``, ``thigh_com_<leg>``,
+    ``shank_com_<leg>``, ``foot_com_<leg>``; plus ``sole_<leg>``, an array (..., 25, 2)
+    of points along the sole from heel to toe. Values have shape (2,) or (n, 2) (m).
+    """
+    m = model_arrays(p)
+    q = np.asarray(q, dtype=float)
+    single = q.ndim == 1
+    qq = np.atleast_2d(q)
+    out: dict[str, np.ndarray] = {"hip": qq[:, 0:2].copy()}
+
+    def chain(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        s, c = np.sin(qq[:, 2:]), np.cos(qq[:, 2:])
+        x = qq[:, 0] + s @ a[2:] + c @ b[2:]
+        y = qq[:, 1] - c @ a[2:] + s @ b[2:]
+        return np.stack([x, y], axis=-1)
+
+    alphas = np.linspace(p.heel_arc_angle_rad, p.toe_arc_angle_rad, 25)
+    for leg, tag in ((0, "st"), (1, "sw")):
+        for name in POINT_NAMES:
+            r = m.row(name, leg)
+            out[f"{name}_{tag}"] = chain(m.pa[r], m.pb[r])
+        si = LEG_IDX[leg][1]
+        sole = []
+        for al in alphas:
+            fwd, up = p.arc_point_foot_frame(float(al))
+            a = np.zeros(6)
+            b = np.zeros(6)
+            a[LEG_IDX[leg][0]] = p.thigh_length_m
+            a[si] = p.shank_length_m - up
+            b[si] = fwd
+            sole.append(chain(a, b))
+        out[f"sole_{tag}"] = np.stack(sole, axis=1)
+    if single:
+        out = {k: v[0] for k, v in out.items()}
+    return out

@@ -1,0 +1,229 @@
+"""Event-driven explicit Runge-Kutta integration of one continuous phase, compiled with numba.
+
+The scheme is Dormand and Prince's 8(5,3) pair (DOP853) with the usual step-size
+control; its Butcher tableau is read from SciPy (``scipy.integrate._ivp``) as data.
+Whole phases run in compiled code, so there is no Python work per integration step.
+
+Events are scalar functions with a direction, in the shape of ``solve_ivp`` events.
+A sign change over an accepted step is located by the Illinois (regula falsi)
+method on the length of a *fresh* DOP853 step from the start of that step, so an
+event time and state carry the integrator's full order of accuracy rather than an
+interpolant's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from .dynamics import CONTACT_ARC, rhs
+from .geometry import sole_lowest
+
+__all__ = ["EV_NAMES", "N_EV", "integrate_phase", "phase_rhs", "event_values"]
+
+_NS = _dop.N_STAGES  # 12
+_A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
+_B = np.ascontiguousarray(_dop.B)
+_E3 = np.ascontiguousarray(_dop.E3)
+_E5 = np.ascontiguousarray(_dop.E5)
+
+#: event names, by index; directions: +1 rising, -1 falling
+EV_NAMES = ("toe", "knee_strike", "heel_crossing", "heel_rearm", "stance_lift", "fall",
+            "hip_backwards", "knee_peak")
+EV_DIRECTION = np.array([1, -1, -1, 1, -1, -1, -1, -1], dtype=np.int64)
+N_EV = len(EV_NAMES)
+#: height the swing foot must regain after a skipped floor crossing before heel strike is watched again
+REARM_HEIGHT_M = 1e-9
+
+
+@njit(cache=True)
+def phase_rhs(y, mp, contact, sw_locked, K0):
+    """dy/dt (12,) and multipliers for y = (Q, Qd) (12,) in single support."""
+    body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale = mp
+    qdd, lam = rhs(y[:6], y[6:], body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale,
+                   contact, sw_locked, K0)
+    dy = np.empty(12)
+    dy[:6] = y[6:]
+    dy[6:] = qdd
+    return dy, lam
+
+
+@njit(cache=True)
+def event_values(y, mp, contact, sw_locked, K0, y_fall):
+    """All event functions (N_EV,) at state y; see EV_NAMES."""
+    pa = mp[5]
+    pb = mp[6]
+    scal = mp[7]
+    g = np.empty(8)
+    g[0] = -y[3] - scal[4]
+    g[1] = y[4] - y[5] - scal[1]
+    h = sole_lowest(y[:6], pa, pb, scal, 1)[1]
+    g[2] = h
+    # re-arm a little above the floor, so that the restart right after a skipped
+    # crossing (h ~ 0, of either sign after round-off) is always on the negative side
+    g[3] = h - REARM_HEIGHT_M
+    _, lam = phase_rhs(y, mp, contact, sw_locked, K0)
+    g[4] = -lam[1] if contact != 2 else 1.0
+    g[5] = y[1] - y_fall
+    g[6] = y[6]
+    g[7] = y[10] - y[11]
+    return g
+
+
+@njit(cache=True)
+def _rk_step(y, k0, h, mp, contact, sw_locked, K0, K):
+    """One DOP853 step of size h from y (with k0 = f(y)); fills K (13, 12); returns y_new."""
+    n = y.shape[0]
+    K[0] = k0
+    for s in range(1, _NS):
+        yy = y.copy()
+        for j in range(s):
+            a = _A[s, j]
+            if a != 0.0:
+                for i in range(n):
+                    yy[i] += h * a * K[j, i]
+        K[s] = phase_rhs(yy, mp, contact, sw_locked, K0)[0]
+    y_new = y.copy()
+    for j in range(_NS):
+        b = _B[j]
+        if b != 0.0:
+            for i in range(n):
+                y_new[i] += h * b * K[j, i]
+    K[_NS] = phase_rhs(y_new, mp, contact, sw_locked, K0)[0]
+    return y_new
+
+
+@njit(cache=True)
+def _err_norm(y, y_new, K, h, rtol, atol):
+    n = y.shape[0]
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(n):
+        sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+        s5 = 0.0
+        s3 = 0.0
+        for j in range(_NS + 1):
+            s5 += K[j, i] * _E5[j]
+            s3 += K[j, i] * _E3[j]
+        e5 += (s5 / sc) ** 2
+        e3 += (s3 / sc) ** 2
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * n)
+
+
+@njit(cache=True)
+def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
+                    rec_t, rec_y, n_rec):
+    """Integrate single support from (t0, y0) to the first active event or t_end.
+
+    Parameters
+    ----------
+    y0 : (12,) state (Q, Qd).  active : (N_EV,) int, 1 where the event is watched.
+    h0 : first step size to try (s); h_max : largest step (s; record spacing).
+    rec_t, rec_y : preallocated record arrays (cap,), (cap, 12); rows from n_rec on are filled
+        with every accepted step (when the capacity allows).
+
+    Returns
+    -------
+    (t, y, event, h_next, n_rec, ok): event is the index of the event that ended the phase
+    (-1: t_end reached); ok is False when the step size collapsed.
+    """
+    K = np.empty((_NS + 1, 12))
+    Kt = np.empty((_NS + 1, 12))
+    t = t0
+    y = y0.copy()
+    k0 = phase_rhs(y, mp, contact, sw_locked, K0)[0]
+    g_old = event_values(y, mp, contact, sw_locked, K0, y_fall)
+    h = min(h0, h_max)
+    cap = rec_t.shape[0]
+    if n_rec < cap:
+        rec_t[n_rec] = t
+        rec_y[n_rec] = y
+        n_rec += 1
+    while True:
+        if t + h >= t_end:
+            h = t_end - t
+        y_new = _rk_step(y, k0, h, mp, contact, sw_locked, K0, K)
+        err = _err_norm(y, y_new, K, h, rtol, atol)
+        if err > 1.0 or not np.all(np.isfinite(y_new)):
+            fac = 0.2 if not np.isfinite(err) else max(0.2, 0.9 * err ** (-1.0 / 8.0))
+            h *= fac
+            if h < 1e-12:
+                return t, y, -1, h, n_rec, False
+            continue
+        g_new = event_values(y_new, mp, contact, sw_locked, K0, y_fall)
+        # earliest event crossing in this step
+        best = -1
+        best_h = h
+        best_y = y_new
+        for e in range(8):
+            if active[e] == 0:
+                continue
+            d = EV_DIRECTION[e]
+            if not ((d < 0 and g_old[e] > 0.0 and g_new[e] <= 0.0) or
+                    (d > 0 and g_old[e] < 0.0 and g_new[e] >= 0.0)):
+                continue
+            # Illinois method on the step length
+            a_h = 0.0
+            ga = g_old[e]
+            b_h = h
+            gb = g_new[e]
+            yb = y_new
+            side = 0
+            for _it in range(80):
+                hm = (a_h * gb - b_h * ga) / (gb - ga)
+                if not (a_h < hm < b_h):
+                    hm = 0.5 * (a_h + b_h)
+                ym = _rk_step(y, k0, hm, mp, contact, sw_locked, K0, Kt)
+                gm = event_values(ym, mp, contact, sw_locked, K0, y_fall)[e]
+                if (gm > 0.0) == (ga > 0.0) and gm != 0.0:
+                    a_h = hm
+                    ga = gm
+                    if side == -1:
+                        gb *= 0.5
+                    side = -1
+                else:
+                    b_h = hm
+                    gb = gm
+                    yb = ym
+                    if side == 1:
+                        ga *= 0.5
+                    side = 1
+                if b_h - a_h <= 1e-14 * max(1.0, abs(t)) or gm == 0.0:
+                    break
+            if b_h < best_h or best < 0:
+                best = e
+                best_h = b_h
+                best_y = yb
+        if best >= 0:
+            t_ev = t + best_h
+            if n_rec < cap:
+                rec_t[n_rec] = t_ev
+                rec_y[n_rec] = best_y
+                n_rec += 1
+            return t_ev, best_y, best, h, n_rec, True
+        t += h
+        y = y_new
+        k0 = K[_NS].copy()
+        g_old = g_new
+        if n_rec < cap:
+            rec_t[n_rec] = t
+            rec_y[n_rec] = y
+            n_rec += 1
+        if t >= t_end:
+            return t, y, -1, h, n_rec, True
+        fac = 10.0 if err == 0.0 else min(10.0, max(0.2, 0.9 * err ** (-1.0 / 8.0)))
+        h = min(h * fac, h_max)
+
+
+def make_mp(m, g_scale: np.ndarray | None = None) -> tuple:
+    """The tuple of model arrays that the compiled functions take (see geometry.ModelArrays)."""
+    if g_scale is None:
+        g_scale = np.ones(7)
+    return (m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb, m.scal,
+            np.asarray(g_scale, dtype=float))
+
+
+__all__ += ["make_mp", "EV_DIRECTION", "CONTACT_ARC"]

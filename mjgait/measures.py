@@ -1,0 +1,91 @@
+"""Outcome measures of the paper from one step's dense trajectory (any engine).
+
+A periodic gait is one step repeated with the legs swapped, so one step holds a
+whole gait cycle of one leg: its stance (0-50 % of the cycle) is the step's
+stance leg, its swing (50-100 %) the step's swing leg. 0 % is the leg's heel
+strike (IC), 50 % its toe-off (TO).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .analytic.geometry import model_arrays, sole_lowest
+from .results import StepResult
+
+__all__ = ["compute_measures", "cycle_angles", "swing_clearance", "swing_pct"]
+
+#: the part of the gait cycle over which foot clearance is taken (paper: mid-swing)
+CLEARANCE_WINDOW_PCT = (60.0, 90.0)
+
+
+def swing_pct(step: StepResult, t: np.ndarray | float) -> np.ndarray | float:
+    """Gait-cycle % of the swing leg at step time(s) ``t`` (50 at the step's start)."""
+    return 50.0 + 50.0 * np.asarray(t) / step.step_time_s
+
+
+def swing_clearance(step: StepResult) -> tuple[np.ndarray, np.ndarray]:
+    """Height (m) of the swing foot's lowest sole point at each trajectory sample, and the % cycle."""
+    m = model_arrays(step.params)
+    h = np.array([sole_lowest(q, m.pa, m.pb, m.scal, 1)[1] for q in step.q])
+    return swing_pct(step, step.t), h
+
+
+def compute_measures(step: StepResult) -> dict[str, Any]:
+    """MODEL.md's outcome measures (SI units as in the key names) of one periodic step."""
+    if not step.ok or step.t.size == 0:
+        raise ValueError("measures need a successful step with a recorded trajectory")
+    p = step.params
+    T = step.step_time_s
+    knee = step.q[:, 4] - step.q[:, 5]
+    i_pk = int(np.argmax(knee))
+    pkfs = math.degrees(float(knee[i_pk]))
+    pct, h = swing_clearance(step)
+    lo, hi = CLEARANCE_WINDOW_PCT
+    win = (pct >= lo) & (pct <= hi)
+    clearance = float(np.min(h[win])) if np.any(win) else float("nan")
+    out: dict[str, Any] = {
+        "speed_m_s": step.step_length_m / T,
+        "step_frequency_steps_s": 1.0 / T,
+        "step_length_m": step.step_length_m,
+        "peak_knee_flexion_deg": pkfs,
+        "delta_kfs_deg": pkfs - p.crouch_deg,
+        "peak_knee_flexion_pct": float(swing_pct(step, step.t[i_pk])),
+        "knee_strike_pct": (float(swing_pct(step, step.t_knee_strike_s))
+                            if step.t_knee_strike_s is not None else float("nan")),
+        "foot_clearance_mm": 1e3 * clearance,
+        "energy_J": {k: float(v) for k, v in step.energy_J.items()},
+        "knee_locked_by_impact": bool(step.knee_locked_by_impact),
+    }
+    return out
+
+
+def cycle_angles(step: StepResult, n: int = 101) -> dict[str, np.ndarray]:
+    """One leg's thigh, shank and knee angles (deg) over 0-100 % of the gait cycle.
+
+    Returns a dict with ``pct`` (n,), ``thigh_deg``, ``shank_deg``, ``knee_deg``
+    (flexion positive) and ``hip_deg`` (the thigh angle, which is the clinical hip
+    angle for this walker's upright point-mass trunk), each (n,).
+    """
+    T = step.step_time_s
+    pct = np.linspace(0.0, 100.0, n)
+    t = step.t
+    order = np.argsort(t, kind="stable")
+    t = t[order]
+    q = step.q[order]
+    thigh = np.empty(n)
+    shank = np.empty(n)
+    stance = pct <= 50.0
+    ts = pct[stance] / 50.0 * T
+    tw = (pct[~stance] - 50.0) / 50.0 * T
+    thigh[stance] = np.interp(ts, t, q[:, 2])
+    shank[stance] = np.interp(ts, t, q[:, 3])
+    thigh[~stance] = np.interp(tw, t, q[:, 4])
+    shank[~stance] = np.interp(tw, t, q[:, 5])
+    thigh_deg = np.degrees(thigh)
+    shank_deg = np.degrees(shank)
+    return {"pct": pct, "thigh_deg": thigh_deg, "shank_deg": shank_deg, "knee_deg": thigh_deg - shank_deg,
+            "hip_deg": thigh_deg.copy()}
