@@ -20,7 +20,7 @@ How a study is computed
 * ``[targets]``: per point, the adjusted parameters are solved (Newton, then
   Broyden updates) so that the held measures equal the reference gait's.
 * ``[pushoff] direction = "constant"``: the push-off keeps the reference gait's
-  absolute direction (needs an engine parameter, see :data:`PUSHOFF_ANGLE_FIELD`).
+  absolute direction (the solver option :data:`PUSHOFF_OPTION`).
 
 A point is *stable* (status ``ok``) when the solver returns status "ok", a
 periodic gait and a stable one; a periodic but unstable gait gets ``unstable``.
@@ -45,6 +45,7 @@ import argparse
 import concurrent.futures as cf
 import csv
 import importlib
+import inspect
 import io
 import json
 import math
@@ -64,15 +65,15 @@ from .results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES, Status
 from .studies import Axis, Study, StudyError, load_study
 
 __all__ = [
-    "DEFAULT_SOLVER", "PUSHOFF_ANGLE_FIELD", "SweepOutcome", "csv_columns", "main", "read_results",
+    "DEFAULT_SOLVER", "PUSHOFF_OPTION", "SweepOutcome", "csv_columns", "main", "read_results",
     "run_study", "solve_point", "synthetic_find_gait",
 ]
 
 #: the periodic-gait solver, as "module:function"; called as f(params, engine=..., guess=...).
 DEFAULT_SOLVER = "mjgait.cycle:find_gait"
-#: WalkerParams field giving an absolute push-off direction (deg from vertical, + forward),
-#: used by ``[pushoff] direction = "constant"``; the engine must provide it.
-PUSHOFF_ANGLE_FIELD = "pushoff_angle_deg"
+#: solver option giving an absolute push-off direction (rad from the vertical, + forward),
+#: used by ``[pushoff] direction = "constant"``.
+PUSHOFF_OPTION = "pushoff_angle_rad"
 #: the gait parameters always written as CSV columns.
 GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
 STATUS_SKIPPED = "skipped"
@@ -83,19 +84,20 @@ JOURNAL_VERSION = 1
 
 # ----------------------------------------------------------------------------- point solve
 
-_SOLVERS: dict[str, Callable[..., Any]] = {}
+_SOLVERS: dict[str, tuple[Callable[..., Any], set[str]]] = {}
 
 
-def _resolve_solver(spec: str) -> Callable[..., Any]:
-    """Import "module:function" once per process."""
-    fn = _SOLVERS.get(spec)
-    if fn is None:
+def _resolve_solver(spec: str) -> tuple[Callable[..., Any], set[str]]:
+    """Import "module:function" once per process; also return its keyword parameter names."""
+    hit = _SOLVERS.get(spec)
+    if hit is None:
         mod, _, name = spec.partition(":")
         if not mod or not name:
             raise ValueError(f"solver must be 'module:function', got {spec!r}")
         fn = getattr(importlib.import_module(mod), name)
-        _SOLVERS[spec] = fn
-    return fn
+        hit = (fn, set(inspect.signature(fn).parameters))
+        _SOLVERS[spec] = hit
+    return hit
 
 
 def _f(x: Any) -> float:
@@ -134,7 +136,9 @@ def _gait_record(gait: Any) -> dict[str, Any]:
     step = getattr(gait, "step", None)
     rec["knee_locked_by_impact"] = bool(getattr(step, "knee_locked_by_impact", False)) if step else False
     extra = getattr(step, "extra", None) or {}
-    rec["pushoff_direction_deg"] = _f(m.get("pushoff_direction_deg", extra.get("pushoff_direction_deg")))
+    u = extra.get("pushoff_direction")  # unit vector (x, y) of the push-off impulse
+    rec["pushoff_direction_deg"] = math.degrees(math.atan2(_f(u[0]), _f(u[1]))) if u is not None \
+        else _f(m.get("pushoff_direction_deg", float("nan")))
     return rec
 
 
@@ -150,24 +154,35 @@ def _failed_record(status: str, reason: str) -> dict[str, Any]:
     return rec
 
 
-def _call_solver(solver: str, engine: str, params: dict[str, float], guess: list[float] | None
+def _call_solver(solver: str, engine: str, params: dict[str, float], guess: list[float] | None,
+                 guess_params: dict[str, float] | None = None, kwargs: dict[str, Any] | None = None
                  ) -> dict[str, Any]:
-    fn = _resolve_solver(solver)
+    """One periodic-gait solve; ``guess`` (3,) is a fixed point at ``guess_params``."""
+    fn, accepted = _resolve_solver(solver)
     try:
         p = WalkerParams(**params)
     except (ParamError, TypeError) as e:
         return _failed_record(Status.INVALID_STATE, f"invalid parameters: {e}")
     import numpy as np
 
+    kw: dict[str, Any] = {}
+    if guess is not None:
+        kw["guess"] = np.asarray(guess, dtype=float)
+        if guess_params is not None and "guess_params" in accepted:
+            kw["guess_params"] = WalkerParams(**guess_params)
+    for k, v in (kwargs or {}).items():
+        if k not in accepted:
+            return _failed_record(STATUS_ERROR, f"solver {solver} has no option {k!r} (needed by this study)")
+        kw[k] = v
     try:
-        gait = fn(p, engine=engine, guess=None if guess is None else np.asarray(guess, dtype=float))
+        gait = fn(p, engine=engine, **kw)
     except Exception as e:  # a solver crash is one failed point, never the end of the sweep
         return _failed_record(STATUS_ERROR, f"{type(e).__name__}: {e}")
     return _gait_record(gait)
 
 
 def _solve_targets(solver: str, engine: str, params: dict[str, float], carry: dict[str, Any] | None,
-                   targets: dict[str, Any]) -> dict[str, Any]:
+                   targets: dict[str, Any], kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
     """Adjust ``targets['adjust']`` so the held measures equal ``targets['reference']``.
 
     Newton on the relative residuals with a finite-difference Jacobian (or the one
@@ -181,13 +196,18 @@ def _solve_targets(solver: str, engine: str, params: dict[str, float], carry: di
     carry = carry or {}
     x = np.array(carry.get("adjust") or [params[a] for a in adjust], dtype=float)
     guess = carry.get("fixed_point")
+    gparams = carry.get("params")
     J = np.array(carry["jac"], dtype=float) if carry.get("jac") is not None else None
     n_eval = 0
 
     def evaluate(xv: np.ndarray, g: list[float] | None) -> tuple[dict[str, Any], np.ndarray | None]:
         nonlocal n_eval
         n_eval += 1
-        rec = _call_solver(solver, engine, {**params, **dict(zip(adjust, map(float, xv), strict=True))}, g)
+        nonlocal gparams
+        pv = {**params, **dict(zip(adjust, map(float, xv), strict=True))}
+        rec = _call_solver(solver, engine, pv, g, gparams, kwargs)
+        if rec["status"] == Status.OK:
+            rec["_params"] = pv
         if rec["status"] != Status.OK:
             return rec, None
         return rec, np.array([rec[h] for h in hold], dtype=float) / ref - 1.0
@@ -196,7 +216,7 @@ def _solve_targets(solver: str, engine: str, params: dict[str, float], carry: di
     if r is None:
         rec["reason"] = f"at {dict(zip(adjust, x.round(6).tolist(), strict=True))}: {rec['reason']}"
         return rec
-    guess = rec["fixed_point"]
+    guess, gparams = rec["fixed_point"], rec["_params"]
     h = np.maximum(1e-3 * np.abs(x), 1e-3)
     for _ in range(12):
         if np.max(np.abs(r)) <= tol:
@@ -237,7 +257,7 @@ def _solve_targets(solver: str, engine: str, params: dict[str, float], carry: di
                                f" {recn['reason']}")
         s = xn - x
         J = J + np.outer((rn - r) - J @ s, s) / float(s @ s) if float(s @ s) > 0 else J
-        x, r, rec, guess = xn, rn, recn, recn["fixed_point"]
+        x, r, rec, guess, gparams = xn, rn, recn, recn["fixed_point"], recn["_params"]
     else:
         return dict(rec, status=STATUS_TARGET,
                     reason=f"held measures not within {tol:g} after {n_eval} gait solves "
@@ -246,6 +266,7 @@ def _solve_targets(solver: str, engine: str, params: dict[str, float], carry: di
         err = float(np.max(np.abs(r)))
         return dict(rec, status=STATUS_TARGET, reason=f"max relative error {err:.3g} > {tol:g}")
     rec = dict(rec)
+    rec.pop("_params", None)
     rec["adjusted"] = dict(zip(adjust, map(float, x), strict=True))
     rec["carry_jac"] = J.tolist()
     rec["target_evaluations"] = n_eval
@@ -262,10 +283,13 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     """
     t0 = time.perf_counter()
     carry = task.get("carry") or {}
+    kwargs = task.get("kwargs")
     if task.get("targets"):
-        rec = _solve_targets(task["solver"], task["engine"], task["params"], carry, task["targets"])
+        rec = _solve_targets(task["solver"], task["engine"], task["params"], carry, task["targets"], kwargs)
     else:
-        rec = _call_solver(task["solver"], task["engine"], task["params"], carry.get("fixed_point"))
+        rec = _call_solver(task["solver"], task["engine"], task["params"], carry.get("fixed_point"),
+                           carry.get("params"), kwargs)
+    rec.pop("_params", None)
     rec["solve_time_s"] = time.perf_counter() - t0
     return rec
 
@@ -344,6 +368,7 @@ class _Point:
     carry: dict[str, Any] | None
     meta: dict[str, Any]
     targets: dict[str, Any] | None = None
+    kwargs: dict[str, Any] | None = None
 
 
 @dataclass
@@ -372,7 +397,7 @@ def _key(role: str, values: dict[str, float]) -> str:
 def _carry_of(rec: dict[str, Any]) -> dict[str, Any] | None:
     if not _ok(rec):
         return None
-    c: dict[str, Any] = {"fixed_point": rec["fixed_point"]}
+    c: dict[str, Any] = {"fixed_point": rec["fixed_point"], "params": rec.get("params")}
     if "adjusted" in rec:
         c["adjust"] = list(rec["adjusted"].values())
         c["jac"] = rec.get("carry_jac")
@@ -385,10 +410,11 @@ class _Ctx:
 
     study: Study
     targets: dict[str, Any] | None = None
-    fixed: dict[str, float] = field(default_factory=dict)  # extra fixed params (push-off angle)
+    #: extra solver options (the constant push-off direction)
+    kwargs: dict[str, Any] = field(default_factory=dict)
 
     def params(self, values: dict[str, float], carry: dict[str, Any] | None) -> dict[str, float]:
-        p = {**self.study.base, **self.fixed, **values}
+        p = {**self.study.base, **values}
         if self.targets and carry and carry.get("adjust"):
             p.update(zip(self.targets["adjust"], carry["adjust"], strict=True))
         return p
@@ -423,7 +449,7 @@ def _branch(ctx: _Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, fl
                 yield from on_point(v, rec, last_ok_carry)
             continue
         rec = yield _Point(_key("grid", vals), ctx.params(vals, last_ok_carry), last_ok_carry, meta,
-                           ctx.targets)
+                           ctx.targets, ctx.kwargs)
         if _ok(rec):
             last_ok_v, last_ok_carry, fails, first_fail_after_ok = v, _carry_of(rec), 0, None
         else:
@@ -449,7 +475,7 @@ def _branch(ctx: _Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, fl
             m = float(round(0.5 * (a + b), 12))
             vals = {**fixed_vals, axis.param: m}
             rec = yield _Point(_key("edge", vals), ctx.params(vals, ca), ca, {"role": "edge", "branch": name},
-                               ctx.targets)
+                               ctx.targets, ctx.kwargs)
             if _ok(rec):
                 a, ca = m, _carry_of(rec)
             else:
@@ -477,11 +503,8 @@ def _study_root(ctx: _Ctx, reference: dict[str, Any]) -> Generator[Any, Any, dic
             ctx.targets = {"hold": list(st.targets.hold), "adjust": list(st.targets.adjust),
                            "tol": st.targets.tol, "reference": {h: float("nan") for h in st.targets.hold}}
     if st.pushoff_direction == "constant":
-        angle = rec.get("pushoff_direction_deg", float("nan"))
-        if PUSHOFF_ANGLE_FIELD in WalkerParams.field_names() and math.isfinite(_f(angle)):
-            ctx.fixed[PUSHOFF_ANGLE_FIELD] = float(angle)
-        else:
-            ctx.fixed["__missing__"] = 1.0  # every branch point fails with a clear reason (see _drive)
+        # the reference gait's absolute push-off direction (NaN: not reported, every point fails)
+        ctx.kwargs[PUSHOFF_OPTION] = math.radians(_f(rec.get("pushoff_direction_deg", float("nan"))))
     carry = _carry_of(rec)
     fails0 = 0 if _ok(rec) else 1
     if st.rows is None:
@@ -660,8 +683,6 @@ def csv_columns(study: Study) -> list[str]:
     if study.targets:
         extra += [a for a in study.targets.adjust if a not in GAIT_PARAMS and a not in extra]
     cols = ["role", "branch", *GAIT_PARAMS, *extra]
-    if study.pushoff_direction == "constant":
-        cols.append(PUSHOFF_ANGLE_FIELD)
     cols += ["status", "reason", "periodic", "stable", "knee_locked_by_impact", *MEASURE_KEYS]
     cols += [f"energy_J.{k}" for k in ENERGY_KEYS]
     cols += ["floquet_abs", "pushoff_direction_deg"] + [f"fixed_point.{n}" for n in SECTION_NAMES]
@@ -771,14 +792,13 @@ def _drive(root: Generator, backend: Any, journal: _Journal, solver: str, engine
                         value = journal.records[item.key]
                         on_record(value)
                         continue
-                    if "__missing__" in item.params:
+                    if item.kwargs and not all(math.isfinite(_f(v)) for v in item.kwargs.values()):
                         value = finish(item, _failed_record(
-                            STATUS_ERROR,
-                            f"constant push-off direction needs WalkerParams.{PUSHOFF_ANGLE_FIELD} and the "
-                            "reference gait's pushoff_direction_deg; the engine lacks them"))
+                            STATUS_ERROR, "constant push-off direction: the reference gait reports no "
+                                          "push-off direction (StepResult.extra['pushoff_direction'])"))
                         continue
                     task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
-                            "targets": item.targets}
+                            "targets": item.targets, "kwargs": item.kwargs or None}
                     fut = backend.submit(solve_point, task)
                     active[fut] = (gen, item)
                     fut.add_done_callback(done_q.put)
@@ -880,7 +900,7 @@ def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | N
         "edges": edges, "counts_by_status": by_status, "n_points": len(records),
         "n_solved_this_run": n_solved,
         "n_resumed": n_resumed, "wall_s": wall, "solve_time_s_total": float(sum(times)),
-        "targets": ctx.targets, "fixed": {k: v for k, v in ctx.fixed.items() if not k.startswith("__")},
+        "targets": ctx.targets, "solver_options": ctx.kwargs,
         "columns": cols,
     }
     _atomic_write(out / "results.json", json.dumps(meta, indent=2, default=str) + "\n")

@@ -1,0 +1,93 @@
+"""Study files: the shipped ones parse and meet the resolution; bad ones give one line and exit 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mjgait.studies import SWEEPS_DIR, StudyError, load_study
+from mjgait.sweep import main
+
+GOOD = """
+[study]
+name = "t"
+kind = "sweep"
+[base]
+pushoff_Ns = 40.0
+[axis]
+param = "crouch_deg"
+start = 0.0
+min = 0.0
+max = 10.0
+step = 1.0
+"""
+
+# the resolution asked for in the studies issue: finest step per varied parameter
+MAX_STEP = {"crouch_deg": 1.0, "pushoff_Ns": 4.0, "hip_k_Nm_per_rad": 0.25}
+EXPECTED = {"crouch", "pushoff", "pushoff_x_crouch", "hip", "hip_x_crouch", "crouch_constant_speed",
+            "crouch_constant_pushoff_direction", "swing_no_gravity", "swing_fixed_hip"}
+
+
+def test_every_shipped_study_parses_at_paper_resolution() -> None:
+    studies = {p.stem: load_study(p) for p in SWEEPS_DIR.glob("*.toml")}
+    assert EXPECTED <= set(studies)
+    for name, st in studies.items():
+        assert st.name == name
+        for ax in (st.axis, st.rows):
+            if ax is not None:
+                assert ax.step <= MAX_STEP[ax.param], (name, ax.param, ax.step)
+
+
+def _run_bad(tmp_path: Path, text: str, capsys: pytest.CaptureFixture[str]) -> str:
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    rc = main([str(f), "--out", str(tmp_path / "o"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    assert not (tmp_path / "o").exists()  # nothing ran
+    return lines[0]
+
+
+def test_unknown_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    line = _run_bad(tmp_path, GOOD.replace("step = 1.0", "step = 1.0\nstpe = 2.0"), capsys)
+    assert "unknown key 'stpe'" in line and "[axis]" in line
+
+
+def test_empty_range(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    line = _run_bad(tmp_path, GOOD.replace("max = 10.0", "max = -5.0"), capsys)
+    assert "empty range" in line
+
+
+def test_negative_step(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    line = _run_bad(tmp_path, GOOD.replace("step = 1.0", "step = -1.0"), capsys)
+    assert "'step' must be > 0" in line
+
+
+def test_unknown_parameter_and_bad_value(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert "unknown walker parameter 'crouch'" in _run_bad(
+        tmp_path, GOOD.replace('param = "crouch_deg"', 'param = "crouch"'), capsys)
+    assert "pushoff_Ns" in _run_bad(tmp_path, GOOD.replace("pushoff_Ns = 40.0", "pushoff_Ns = -3.0"), capsys)
+
+
+def test_not_toml(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert "not valid TOML" in _run_bad(tmp_path, "[study\nname=", capsys)
+
+
+def test_missing_file_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main([str(tmp_path / "nope.toml"), "--no-progress"])
+    assert rc == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_values_hit_both_ends_without_float_noise() -> None:
+    f = SWEEPS_DIR / "hip.toml"
+    ax = load_study(f).axis
+    vals = ax.values()
+    assert vals[0] == 0.0 and vals[1] == 0.25 and vals[-1] == ax.max
+    with pytest.raises(StudyError):
+        from mjgait.studies import parse_study
+
+        parse_study({"study": {"name": "x", "kind": "grid"}, "axis": {"param": "crouch_deg", "min": 0,
+                                                                     "max": 1, "step": 1}})
