@@ -1,0 +1,228 @@
+"""Command line: find the periodic gait at one parameter set and report its measures.
+
+    python -m mjgait.run [--engine mujoco|analytic] [--crouch DEG] [--pushoff NS]
+                         [--hip-k NM_PER_RAD] [--json PATH|-] [--compare] [render options]
+
+Exit codes: 0 a periodic gait was found; 1 none was found (the JSON then says
+``periodic: false`` and the classified ``status``); 2 bad input (one line on
+stderr, before any simulation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from typing import Any, Sequence
+
+import numpy as np
+
+from .params import ParamError, WalkerParams
+from .results import ENERGY_KEYS, MEASURE_KEYS
+
+__all__ = ["main", "gait_json", "ENGINES", "DEFAULT_ENGINE"]
+
+ENGINES = ("mujoco", "analytic")
+DEFAULT_ENGINE = "mujoco"
+
+
+class _BadInput(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (and exit 2) instead of usage + message."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _BadInput(message)
+
+
+def _finite_float(name: str):
+    def conv(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number, got {text!r}")
+        return x
+
+    return conv
+
+
+def _check_writable(path: str, what: str) -> None:
+    if path == "-":
+        return
+    d = os.path.dirname(os.path.abspath(path)) or "."
+    if not os.path.isdir(d):
+        raise _BadInput(f"{what}: directory {d!r} does not exist")
+    if not os.access(d, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise _BadInput(f"{what}: {path!r} is not writable")
+    if os.path.isdir(path):
+        raise _BadInput(f"{what}: {path!r} is a directory")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m mjgait.run", description=(
+        "Find the periodic gait of the passive-knee walker and print its outcome measures."))
+    p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
+                   help=f"simulation engine (default {DEFAULT_ENGINE}); 'analytic' is the exact hybrid model")
+    p.add_argument("--crouch", type=_finite_float("--crouch"), default=0.0, metavar="DEG",
+                   help="stance knee flexion (crouch) angle in degrees, 0 <= DEG < 60 (default 0)")
+    p.add_argument("--pushoff", type=_finite_float("--pushoff"), default=40.0, metavar="NS",
+                   help="push-off impulse in N s, 0 < NS <= 400 (default 40)")
+    p.add_argument("--hip-k", type=_finite_float("--hip-k"), default=0.0, metavar="NM_PER_RAD",
+                   help="hip spring stiffness in N m/rad, 0 <= k <= 100 (default 0)")
+    p.add_argument("--json", metavar="PATH|-", default=None,
+                   help="write the results as one JSON object to PATH, or to stdout with '-'")
+    p.add_argument("--compare", action="store_true",
+                   help="run both engines and show them side by side (JSON: analytic, mujoco, difference)")
+    try:
+        from .render_cli import add_render_args
+    except ImportError:  # rendering extras not installed
+        pass
+    else:
+        add_render_args(p)
+    return p
+
+
+def _clean(x: Any) -> Any:
+    """JSON-safe copy: numpy to Python, NaN/inf to None."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def gait_json(gait) -> dict[str, Any]:
+    """The results object of one gait: MODEL.md's keys plus engine, params, status..."""
+    m = gait.measures or {}
+    out: dict[str, Any] = {k: m.get(k, float("nan")) for k in MEASURE_KEYS}
+    out["energy_J"] = {k: m.get("energy_J", {}).get(k, float("nan")) for k in ENERGY_KEYS}
+    out["floquet_abs"] = gait.floquet_abs
+    out.update({
+        "engine": gait.engine,
+        "params": {"crouch_deg": gait.params.crouch_deg, "pushoff_Ns": gait.params.pushoff_Ns,
+                   "hip_k_Nm_per_rad": gait.params.hip_k_Nm_per_rad},
+        "periodic": bool(gait.periodic),
+        "stable": bool(gait.stable),
+        "status": gait.status,
+        "reason": gait.reason,
+        "fixed_point": None if gait.fixed_point is None else list(gait.fixed_point),
+        "residual": gait.residual,
+        "knee_locked_by_impact": bool(m.get("knee_locked_by_impact", False)),
+        "solve_time_s": gait.solve_time_s,
+    })
+    return _clean(out)
+
+
+_ROWS = [
+    ("speed_m_s", "speed", "m/s", "{:.4f}"),
+    ("step_frequency_steps_s", "step frequency", "steps/s", "{:.4f}"),
+    ("step_length_m", "step length", "m", "{:.4f}"),
+    ("peak_knee_flexion_deg", "peak knee flexion (PKFS)", "deg", "{:.2f}"),
+    ("delta_kfs_deg", "swing knee flexion (dKFS)", "deg", "{:.2f}"),
+    ("peak_knee_flexion_pct", "PKFS at", "% cycle", "{:.1f}"),
+    ("knee_strike_pct", "knee strike at", "% cycle", "{:.1f}"),
+    ("foot_clearance_mm", "foot clearance (60-90 %)", "mm", "{:.2f}"),
+] + [(f"energy_J.{k}", f"energy: {k.replace('_', ' ')}", "J", "{:.3f}") for k in ENERGY_KEYS]
+
+
+def _get(d: dict, key: str) -> Any:
+    for part in key.split("."):
+        d = d.get(part) if isinstance(d, dict) else None
+    return d
+
+
+def _fmt(fmt: str, x: Any) -> str:
+    return "-" if x is None else fmt.format(x)
+
+
+def format_table(results: dict[str, dict[str, Any]]) -> str:
+    """A readable table of one or more engines' results (columns = engines)."""
+    names = list(results)
+    lines = []
+    first = results[names[0]]
+    pr = first["params"]
+    lines.append(f"crouch {pr['crouch_deg']:g} deg, push-off {pr['pushoff_Ns']:g} N s, "
+                 f"hip spring {pr['hip_k_Nm_per_rad']:g} N m/rad")
+    head = f"{'measure':<30}{'unit':<9}" + "".join(f"{n:>14}" for n in names)
+    if len(names) == 2:
+        head += f"{'difference':>14}"
+    lines += [head, "-" * len(head)]
+    for key, label, unit, fmt in _ROWS:
+        vals = [_get(results[n], key) for n in names]
+        row = f"{label:<30}{unit:<9}" + "".join(f"{_fmt(fmt, x):>14}" for x in vals)
+        if len(names) == 2:
+            d = None if None in vals else vals[1] - vals[0]
+            row += f"{_fmt(fmt, d):>14}"
+        lines.append(row)
+    for label, fn in (("status", lambda r: r["status"]), ("stable", lambda r: "yes" if r["stable"] else "no"),
+                      ("Floquet |multipliers|", lambda r: " ".join(f"{a:.3f}" for a in r["floquet_abs"]) or "-"),
+                      ("solve time (s)", lambda r: f"{r['solve_time_s']:.2f}")):
+        lines.append(f"{label:<39}" + "".join(f"{fn(results[n]):>14}" for n in names))
+    for n in names:
+        if results[n]["reason"]:
+            lines.append(f"{n}: {results[n]['reason']}")
+    return "\n".join(lines)
+
+
+def _difference(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k in MEASURE_KEYS:
+        out[k] = None if a.get(k) is None or b.get(k) is None else b[k] - a[k]
+    out["energy_J"] = {k: (None if a["energy_J"].get(k) is None or b["energy_J"].get(k) is None
+                           else b["energy_J"][k] - a["energy_J"][k]) for k in ENERGY_KEYS}
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        params = WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k)
+        if args.json is not None:
+            _check_writable(args.json, "--json")
+        validate = getattr(sys.modules.get("mjgait.render_cli"), "validate_render_args", None)
+        if validate is not None:
+            msg = validate(args)
+            if msg:
+                raise _BadInput(msg)
+    except (_BadInput, ParamError) as e:
+        print(f"mjgait.run: error: {e}", file=sys.stderr)
+        return 2
+    from .cycle import find_gait
+
+    engines = ("analytic", "mujoco") if args.compare else (args.engine,)
+    gaits = {name: find_gait(params, engine=name) for name in engines}
+    results = {name: gait_json(g) for name, g in gaits.items()}
+    table_out = sys.stderr if args.json == "-" else sys.stdout
+    print(format_table(results), file=table_out)
+    if args.json is not None:
+        payload = dict(results, difference=_clean(_difference(results["analytic"], results["mujoco"]))) \
+            if args.compare else results[engines[0]]
+        text = json.dumps(payload, indent=None if args.json == "-" else 2)
+        if args.json == "-":
+            sys.stdout.write(text + "\n")
+        else:
+            with open(args.json, "w") as f:
+                f.write(text + "\n")
+    handle = getattr(sys.modules.get("mjgait.render_cli"), "handle_render_args", None)
+    main_gait = gaits[engines[-1]] if not args.compare else gaits["mujoco"]
+    if handle is not None and main_gait.periodic:
+        handle(args, main_gait, compare_gait=gaits.get("analytic") if args.compare else None)
+    return 0 if all(g.periodic for g in gaits.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
