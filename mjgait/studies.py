@@ -100,14 +100,15 @@ class SwingSpec:
 
     ``gravity``: gravity acts on the swing leg; ``hip``: "gait" (hip and stance leg
     move with the coupled single-support dynamics) or "fixed" (hip held still);
-    ``initial_velocity``: "cyclic" or "zero"; ``duration_s``: simulated time limit (s).
+    ``initial_velocity``: "cyclic" or "zero"; ``duration_s``: simulated time limit (s;
+    None: the cyclic gait's step time).
     """
 
     crouch_deg: tuple[float, ...]
     gravity: bool
     hip: str
     initial_velocity: str
-    duration_s: float
+    duration_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -289,9 +290,11 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
             raise StudyError(f"{where}: 'hip' must be one of {_SWING_HIP}")
         if t["initial_velocity"] not in _SWING_V0:
             raise StudyError(f"{where}: 'initial_velocity' must be one of {_SWING_V0}")
-        dur = _num(where, "duration_s", t.get("duration_s", 1.5))
-        if dur <= 0:
-            raise StudyError(f"{where}: 'duration_s' must be > 0")
+        dur = None
+        if "duration_s" in t:
+            dur = _num(where, "duration_s", t["duration_s"])
+            if dur <= 0:
+                raise StudyError(f"{where}: 'duration_s' must be > 0")
         swing = SwingSpec(crs, t["gravity"], t["hip"], t["initial_velocity"], dur)
 
     return Study(

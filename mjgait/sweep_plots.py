@@ -184,6 +184,7 @@ def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None =
     edges: list[float] = []
     meta = Path(csv_path).with_name("results.json")
     if meta.exists():
-        edges = [e["edge"] for e in json.loads(meta.read_text()).get("edges", []) if e.get("edge") is not None]
+        found = json.loads(meta.read_text()).get("edges", [])
+        edges = [e["edge"] for e in found if e.get("edge") is not None]
     return [plot_single_sweep(rows, study.axis.param, out / f"{fig}{study.name}.png", title=study.title,
                               edges=edges)]
