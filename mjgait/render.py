@@ -36,7 +36,7 @@ if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
 from .analytic.geometry import segment_points  # noqa: E402
 
 __all__ = [
-    "frames", "write_video", "caption", "playback", "Playback", "GLUnavailableError",
+    "frames", "write_video", "caption", "playback", "Playback", "GLUnavailableError", "probe_gl", "view",
     "STANCE_RGBA", "SWING_RGBA", "GHOST_RGBA", "RENDERERS",
 ]
 
@@ -274,126 +274,179 @@ def _gl_fix_message(err: BaseException) -> str:
     )
 
 
-class _MujocoRenderer:
-    """Off-screen MuJoCo rendering of the walker model, with an optional ghost and markers.
+THIGH_R, SHANK_R, SOLE_R, HIP_R = 0.04, 0.03, 0.012, 0.06  # visual radii, m (as walker.xml)
 
-    The walker is :class:`mjgait.mujoco_model.WalkerModel` (its own compiled copy, so the
-    visual tweaks below never touch the model the physics uses): its posed through
-    ``coords_to_qpos``; its leg geoms are coloured by role each frame. The contact arc is
-    a capsule of radius R (0.3 m) that would draw as a large disc, so it is hidden
-    (geom group 3) and the sole is drawn instead as a chain of thin capsules along the
-    arc from heel to toe. The ghost and the markers are extra geoms added to the scene
-    after ``update_scene`` (thigh and shank capsules, the sole chain, the hip sphere).
+
+def _scn_add(scn, gtype: int, size, pos, rgba, mat=None):
+    """Append one decor geom to an MjvScene (None when the scene is full)."""
+    import mujoco
+
+    if scn.ngeom >= scn.maxgeom:
+        return None
+    g = scn.geoms[scn.ngeom]
+    mujoco.mjv_initGeom(g, gtype, np.asarray(size, float), np.asarray(pos, float),
+                        np.eye(3).ravel() if mat is None else np.asarray(mat, float),
+                        np.asarray(rgba, np.float32))
+    g.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scn.ngeom += 1
+    return g
+
+
+def _scn_capsule(scn, a2: np.ndarray, b2: np.ndarray, radius: float, rgba, y: float = 0.0) -> None:
+    """A capsule between the 2-D (x, height) points a2 and b2, in the plane at depth y."""
+    import mujoco
+
+    g = _scn_add(scn, mujoco.mjtGeom.mjGEOM_CAPSULE, (radius, 0, 0), (0, 0, 0), rgba)
+    if g is not None:
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, radius,
+                             np.array([a2[0], y, a2[1]]), np.array([b2[0], y, b2[1]]))
+
+
+def _scn_sole(scn, pts: dict, role: str, rgba, y: float) -> None:
+    """The foot outline, ankle -> sole (heel to toe) -> ankle, as a chain of thin capsules."""
+    sole = pts[f"sole_{role}"][::3]
+    chain = np.vstack([pts[f"ankle_{role}"][None], sole, pts[f"ankle_{role}"][None]])
+    for a, b in zip(chain[:-1], chain[1:], strict=True):
+        _scn_capsule(scn, a, b, SOLE_R, rgba, y)
+
+
+def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params) -> None:
+    """Add the soles, the stance marker, the floor markers, a backdrop and the ghost to ``scn``."""
+    import mujoco
+
+    G = mujoco.mjtGeom
+    # the sole of each leg in its role colour; the stance leg's slightly nearer the camera
+    # (y < 0), so it stays in front where the feet overlap
+    pts = segment_points(q, params)
+    _scn_sole(scn, pts, "st", STANCE_RGBA, -0.005)
+    _scn_sole(scn, pts, "sw", SWING_RGBA, 0.005)
+    # stance marker: a flat disc of the stance colour on the floor under the contact point
+    sole = pts["sole_st"]
+    c = sole[int(np.argmin(sole[:, 1]))]
+    _scn_add(scn, G.mjGEOM_CYLINDER, (0.08, 0.0015, 0), (c[0], 0.0, 0.0015), STANCE_RGBA[:3] + (0.9,))
+    # backdrop: the scene has no skybox, so a pale wall far behind the walker
+    _scn_add(scn, G.mjGEOM_BOX, (40.0, 0.01, 10.0), (q[0], 8.0, 0.0), (0.80, 0.86, 0.92, 1.0))
+    # distance markers across the walkway: thick every 1 m, thin every 0.25 m
+    for xm in np.arange(math.floor(q[0] - 3), math.ceil(q[0] + 3) + 1e-9, 0.25):
+        major = abs(xm - round(xm)) < 1e-9
+        _scn_add(scn, G.mjGEOM_BOX, (0.01 if major else 0.004, 0.3, 0.0008), (xm, 0.0, 0.0008),
+                 (0.1, 0.1, 0.1, 1.0) if major else (0.35, 0.35, 0.35, 1.0))
+    if ghost_q is not None:
+        gp = segment_points(ghost_q, ghost_params)
+        y = 0.12  # behind the walker (seen from the camera), so it never hides it
+        for role in ("sw", "st"):
+            _scn_capsule(scn, gp["hip"], gp[f"knee_{role}"], THIGH_R, GHOST_RGBA, y)
+            _scn_capsule(scn, gp[f"knee_{role}"], gp[f"ankle_{role}"], SHANK_R, GHOST_RGBA, y)
+            _scn_sole(scn, gp, role, GHOST_RGBA, y)
+        _scn_add(scn, G.mjGEOM_SPHERE, (HIP_R, 0, 0), (gp["hip"][0], y, gp["hip"][1]), GHOST_RGBA)
+
+
+class _WalkerView:
+    """The walker model prepared for display: its own compiled copy of
+    :class:`mjgait.mujoco_model.WalkerModel` (so these visual tweaks never touch the model
+    the physics uses), posed through ``coords_to_qpos``, legs coloured by role.
+
+    The contact arc is a capsule of radius R (0.3 m) that would draw as a large disc, so
+    it (and the 1 mm toe sphere) is hidden in geom group 3 and the sole is drawn instead
+    by :func:`_scn_decorate`.
     """
 
-    THIGH_R, SHANK_R, SOLE_R, HIP_R = 0.04, 0.03, 0.012, 0.06  # visual radii, m (as walker.xml)
+    def __init__(self, params, offscreen_size: tuple[int, int] | None = None) -> None:
+        import mujoco
+
+        from .mujoco_model import LEGS, WalkerModel
+
+        self.params = params
+        self.walker = WalkerModel(params)
+        m = self.model = self.walker.model
+        if offscreen_size is not None:
+            m.vis.global_.offwidth = max(offscreen_size[0], int(m.vis.global_.offwidth))
+            m.vis.global_.offheight = max(offscreen_size[1], int(m.vis.global_.offheight))
+        self.legs = LEGS  # physical leg 0, 1 -> MuJoCo leg name
+        self.geom_leg = np.full(m.ngeom, -1)
+        for k, leg in enumerate(LEGS):
+            ids = self.walker.ids[leg]
+            for g in (ids.arc, ids.toe):
+                m.geom_group[g] = 3
+            self.geom_leg[np.isin(m.geom_bodyid, (ids.thigh, ids.shank, ids.foot))] = k
+        m.geom_rgba[m.geom_bodyid == self.walker.pelvis] = (0.25, 0.25, 0.25, 1.0)
+        self.data = mujoco.MjData(m)
+
+    def pose(self, q: np.ndarray, stance_leg: int, *, recolor_model: bool = False) -> None:
+        import mujoco
+
+        self.data.qpos[:] = self.walker.coords_to_qpos(q, self.legs[stance_leg])
+        mujoco.mj_forward(self.model, self.data)
+        if recolor_model:  # the interactive viewer rebuilds its scene from the model
+            for k in (0, 1):
+                self.model.geom_rgba[self.geom_leg == k] = STANCE_RGBA if k == stance_leg else SWING_RGBA
+
+    def recolor_scene(self, scn, stance_leg: int) -> None:
+        import mujoco
+
+        for i in range(scn.ngeom):
+            g = scn.geoms[i]
+            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and 0 <= g.objid < len(self.geom_leg):
+                leg = self.geom_leg[g.objid]
+                if leg >= 0:
+                    g.rgba[:] = STANCE_RGBA if leg == stance_leg else SWING_RGBA
+
+
+def _side_camera(cam) -> None:
+    """Side view from -y (walking direction +x to the right), hip near the frame centre."""
+    import mujoco
+
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.azimuth = 90.0
+    cam.elevation = -5.0
+    cam.distance = 2.3
+
+
+class _MujocoRenderer:
+    """Off-screen MuJoCo rendering of the walker model, with an optional ghost and markers."""
 
     def __init__(self, params, size: tuple[int, int], ghost_params=None) -> None:
         try:
             import mujoco
         except Exception as err:  # an invalid MUJOCO_GL makes the import itself fail
             raise GLUnavailableError(_gl_fix_message(err)) from err
-        from .mujoco_model import LEGS, WalkerModel
-
-        self.mj = mujoco
         W, H = size
-        self.params, self.ghost_params = params, ghost_params
-        self.walker = WalkerModel(params)
-        m = self.model = self.walker.model
-        m.vis.global_.offwidth = max(W, int(m.vis.global_.offwidth))
-        m.vis.global_.offheight = max(H, int(m.vis.global_.offheight))
-        self.legs = LEGS  # physical leg 0, 1 -> MuJoCo leg name
-        self.geom_leg = np.full(m.ngeom, -1)
-        for k, leg in enumerate(LEGS):
-            ids = self.walker.ids[leg]
-            for g in (ids.arc, ids.toe):
-                m.geom_group[g] = 3  # hidden: drawn as the sole chain instead
-            for g in range(m.ngeom):
-                if m.geom_bodyid[g] in (ids.thigh, ids.shank, ids.foot):
-                    self.geom_leg[g] = k
-        m.geom_rgba[self.walker.pelvis == m.geom_bodyid] = (0.25, 0.25, 0.25, 1.0)
-        self.data = mujoco.MjData(m)
+        self.ghost_params = ghost_params
+        self.view = _WalkerView(params, (W, H))
         try:
-            self.renderer = mujoco.Renderer(m, height=H, width=W)
+            self.renderer = mujoco.Renderer(self.view.model, height=H, width=W)
         except Exception as err:
             raise GLUnavailableError(_gl_fix_message(err)) from err
         self.cam = mujoco.MjvCamera()
-        self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.cam.azimuth = 90.0  # camera on -y looking along +y: walking direction +x to the right
-        self.cam.elevation = -5.0
-        self.cam.distance = 2.3
+        _side_camera(self.cam)
         self.opt = mujoco.MjvOption()
         # shadows cost about 60 % of the frame time on Mesa's software renderer (80 of
         # 140 ms at 640x480); the stance disc and the floor markers ground the walker instead
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
 
-    def _add(self, scn, gtype: int, size, pos, rgba, mat=None):
-        if scn.ngeom >= scn.maxgeom:
-            return None
-        g = scn.geoms[scn.ngeom]
-        self.mj.mjv_initGeom(g, gtype, np.asarray(size, float), np.asarray(pos, float),
-                             np.eye(3).ravel() if mat is None else np.asarray(mat, float),
-                             np.asarray(rgba, np.float32))
-        g.category = self.mj.mjtCatBit.mjCAT_DECOR
-        scn.ngeom += 1
-        return g
-
-    def _capsule(self, scn, a2: np.ndarray, b2: np.ndarray, radius: float, rgba, y: float = 0.0) -> None:
-        g = self._add(scn, self.mj.mjtGeom.mjGEOM_CAPSULE, (radius, 0, 0), (0, 0, 0), rgba)
-        if g is not None:
-            self.mj.mjv_connector(g, self.mj.mjtGeom.mjGEOM_CAPSULE, radius,
-                                  np.array([a2[0], y, a2[1]]), np.array([b2[0], y, b2[1]]))
-
-    def _sole(self, scn, pts: dict, role: str, rgba, y: float) -> None:
-        sole = pts[f"sole_{role}"][::3]
-        chain = np.vstack([pts[f"ankle_{role}"][None], sole, pts[f"ankle_{role}"][None]])
-        for a, b in zip(chain[:-1], chain[1:], strict=True):
-            self._capsule(scn, a, b, self.SOLE_R, rgba, y)
-
     def render(self, q: np.ndarray, stance_leg: int, ghost_q: np.ndarray | None) -> np.ndarray:
-        mj = self.mj
-        self.data.qpos[:] = self.walker.coords_to_qpos(q, self.legs[stance_leg])
-        mj.mj_forward(self.model, self.data)
+        self.view.pose(q, stance_leg)
         self.cam.lookat[:] = (q[0] + 0.1, 0.0, 0.6)
-        self.renderer.update_scene(self.data, camera=self.cam, scene_option=self.opt)
+        self.renderer.update_scene(self.view.data, camera=self.cam, scene_option=self.opt)
         scn = self.renderer.scene
-        for i in range(scn.ngeom):
-            g = scn.geoms[i]
-            if g.objtype == mj.mjtObj.mjOBJ_GEOM and 0 <= g.objid < len(self.geom_leg):
-                leg = self.geom_leg[g.objid]
-                if leg >= 0:
-                    g.rgba[:] = STANCE_RGBA if leg == stance_leg else SWING_RGBA
-        # legs are at y = 0 in the model; the sole chain of each leg in its role colour.
-        # The stance leg's geometry is drawn slightly nearer the camera (y < 0) so that it
-        # stays in front where the legs cross.
-        pts = segment_points(q, self.params)
-        self._sole(scn, pts, "st", STANCE_RGBA, -0.005)
-        self._sole(scn, pts, "sw", SWING_RGBA, 0.005)
-        # stance marker: a flat disc of the stance colour on the floor under the contact point
-        sole = pts["sole_st"]
-        c = sole[int(np.argmin(sole[:, 1]))]
-        self._add(scn, mj.mjtGeom.mjGEOM_CYLINDER, (0.07, 0.0015, 0), (c[0], 0.0, 0.0015),
-                  STANCE_RGBA[:3] + (0.9,))
-        # backdrop: the scene has no skybox, so a pale wall far behind the walker
-        self._add(scn, mj.mjtGeom.mjGEOM_BOX, (40.0, 0.01, 10.0), (q[0], 8.0, 0.0), (0.80, 0.86, 0.92, 1.0))
-        # distance markers across the walkway: thick every 1 m, thin every 0.25 m
-        for xm in np.arange(math.floor(q[0] - 3), math.ceil(q[0] + 3) + 1e-9, 0.25):
-            major = abs(xm - round(xm)) < 1e-9
-            self._add(scn, mj.mjtGeom.mjGEOM_BOX, (0.01 if major else 0.004, 0.3, 0.0008),
-                      (xm, 0.0, 0.0008), (0.1, 0.1, 0.1, 1.0) if major else (0.35, 0.35, 0.35, 1.0))
-        if ghost_q is not None:
-            gp = segment_points(ghost_q, self.ghost_params)
-            y = 0.12  # behind the walker (seen from the camera), so it never hides it
-            for role in ("sw", "st"):
-                self._capsule(scn, gp["hip"], gp[f"knee_{role}"], self.THIGH_R, GHOST_RGBA, y)
-                self._capsule(scn, gp[f"knee_{role}"], gp[f"ankle_{role}"], self.SHANK_R, GHOST_RGBA, y)
-                self._sole(scn, gp, role, GHOST_RGBA, y)
-            self._add(scn, mj.mjtGeom.mjGEOM_SPHERE, (self.HIP_R, 0, 0), (gp["hip"][0], y, gp["hip"][1]),
-                      GHOST_RGBA)
+        self.view.recolor_scene(scn, stance_leg)
+        _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params)
         return self.renderer.render().copy()
 
     def close(self) -> None:
         self.renderer.close()
+
+
+def probe_gl() -> str | None:
+    """None when MuJoCo can make an off-screen GL context here, else the message naming the fix."""
+    try:
+        import mujoco
+
+        m = mujoco.MjModel.from_xml_string("<mujoco/>")
+        mujoco.Renderer(m, height=8, width=8).close()
+    except Exception as err:
+        return _gl_fix_message(err)
+    return None
 
 
 # --- frames and video ----------------------------------------------------------------------
@@ -471,3 +524,52 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> P
     else:
         mediapy.write_video(str(path), fr, fps=fps, codec="h264")
     return path
+
+
+def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
+         max_seconds: float | None = None) -> None:
+    """Play the periodic gait in a loop in MuJoCo's interactive viewer (``mujoco.viewer``).
+
+    Blocks until the window is closed (or ``max_seconds`` of wall time have passed).
+    Needs a display; raises :class:`GLUnavailableError` naming the fix when there is none.
+    """
+    import time
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise GLUnavailableError(
+            "--view needs a display (DISPLAY or WAYLAND_DISPLAY is unset): run it in a desktop "
+            "session, under a virtual X server (xvfb-run -a python -m mjgait.run ... --view), or "
+            "write a video instead with --render OUT.mp4")
+    import mujoco
+    import mujoco.viewer
+
+    step = _step_of(gait)
+    T = step.step_time_s
+    wv = _WalkerView(gait.params)
+    pb0 = playback(gait, steps=1, fps=30, speed=1.0)
+    wv.pose(pb0.q[0], 0, recolor_model=True)
+    try:
+        handle = mujoco.viewer.launch_passive(wv.model, wv.data, show_left_ui=False, show_right_ui=False)
+    except Exception as err:
+        raise GLUnavailableError(f"could not open MuJoCo's viewer window: {err}") from err
+    with handle as v:
+        _side_camera(v.cam)
+        t_start = time.perf_counter()
+        while v.is_running():
+            wall = time.perf_counter() - t_start
+            if max_seconds is not None and wall > max_seconds:
+                break
+            s = wall * speed
+            k = int(s // T)
+            kk, ph = np.array([k]), np.array([s / T - k])
+            q = _sample(step, kk, ph)[0]
+            stance = k % 2
+            with v.lock():
+                wv.pose(q, stance, recolor_model=True)
+                v.cam.lookat[:] = (q[0] + 0.1, 0.0, 0.6)
+                scn = v.user_scn
+                scn.ngeom = 0
+                gq = _sample(_step_of(ghost), kk, ph)[0] if ghost is not None else None
+                _scn_decorate(scn, q, gait.params, gq, ghost.params if ghost is not None else None)
+            v.sync()
+            time.sleep(1.0 / 60.0)
