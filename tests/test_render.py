@@ -274,3 +274,79 @@ def test_frame_count_and_duration_in_mujoco_mp4(gl, tmp_path, gait):
     assert len(back) == len(fr) == round(gait.step.step_time_s * 5)
     assert fps_back == pytest.approx(5)
     assert duration == pytest.approx(len(fr) / 5, abs=1.0 / 5)
+
+
+# --- command-line options ------------------------------------------------------------
+
+
+def _args(*argv: str):
+    import argparse
+
+    from mjgait.render_cli import add_render_args
+
+    p = argparse.ArgumentParser()
+    add_render_args(p)
+    return p.parse_args(list(argv))
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (("--size", "640by480"), "WxH"),
+    (("--size", "8x8"), "out of range"),
+    (("--fps", "0"), "--fps"),
+    (("--fps", "nan"), "--fps"),
+    (("--speed", "-1"), "--speed"),
+    (("--steps", "0"), "--steps"),
+    (("--render", "out.avi"), ".mp4"),
+    (("--plot", "fig.pdf"), ".png"),
+    (("--export", "x.txt"), ".csv or .mot"),
+    (("--stick", "/no/such/dir/s.png"), "does not exist"),
+])
+def test_validate_rejects_bad_values(argv, fragment):
+    from mjgait.render_cli import validate_render_args
+
+    msg = validate_render_args(_args(*argv))
+    assert msg is not None and fragment in msg and "\n" not in msg
+
+
+def test_validate_rejects_unwritable_path(tmp_path):
+    from mjgait.render_cli import validate_render_args
+
+    if os.geteuid() == 0:
+        pytest.skip("root can write anywhere")
+    d = tmp_path / "ro"
+    d.mkdir()
+    d.chmod(0o500)
+    try:
+        assert "not writable" in validate_render_args(_args("--plot", str(d / "a.png")))
+    finally:
+        d.chmod(0o700)
+
+
+def test_validate_accepts_defaults_and_good_paths(tmp_path):
+    from mjgait.render_cli import validate_render_args
+
+    assert validate_render_args(_args()) is None
+    assert validate_render_args(_args("--render", str(tmp_path / "a.mp4"), "--renderer", "stick",
+                                      "--size", "320x240", "--export", str(tmp_path / "a.mot"))) is None
+
+
+def test_view_without_display_fails_clearly(monkeypatch):
+    from mjgait.render_cli import validate_render_args
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    msg = validate_render_args(_args("--view"))
+    assert msg and "display" in msg and "--render" in msg
+
+
+def test_handle_writes_every_output_with_stick_renderer(tmp_path, gait, crouch_gait):
+    from mjgait.render_cli import handle_render_args
+
+    args = _args("--render", str(tmp_path / "v.mp4"), "--renderer", "stick", "--steps", "2", "--fps", "10",
+                 "--size", "120x90", "--ghost", "--stick", str(tmp_path / "s.png"),
+                 "--plot", str(tmp_path / "p.png"), "--export", str(tmp_path / "e.csv"))
+    handle_render_args(args, gait, compare_gait=crouch_gait, ghost_gait=crouch_gait)
+    for name in ("v.mp4", "s.png", "p.png", "e.csv"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    fr, fps, _ = read_mp4(tmp_path / "v.mp4")
+    assert len(fr) == round(2 * gait.step.step_time_s * 10) and fps == pytest.approx(10)
