@@ -507,11 +507,14 @@ def _study_root(ctx: _Ctx, reference: dict[str, Any]) -> Generator[Any, Any, dic
         ctx.kwargs[PUSHOFF_OPTION] = math.radians(_f(rec.get("pushoff_direction_deg", float("nan"))))
     carry = _carry_of(rec)
     fails0 = 0 if _ok(rec) else 1
+    def both_ways(ax: Axis, fixed: dict[str, float], c: dict | None, name: str, nf: int,
+                  on_point: Callable | None = None) -> _Spawn:
+        up, down = ax.values_up()[1:], ax.values_down()
+        return _Spawn([_branch(ctx, ax, vals, fixed, c, name + sign, nf, on_point)
+                       for vals, sign in ((up, "+"), (down, "-")) if vals])
+
     if st.rows is None:
-        yield _Spawn([
-            _branch(ctx, axis, axis.values_up()[1:], {}, carry, f"{axis.param}+", fails0),
-            _branch(ctx, axis, axis.values_down(), {}, carry, f"{axis.param}-", fails0),
-        ])
+        yield both_ways(axis, {}, carry, axis.param, fails0)
         return {"branch": "start", "record_status": rec["status"]}
     rows = st.rows
 
@@ -520,18 +523,11 @@ def _study_root(ctx: _Ctx, reference: dict[str, Any]) -> Generator[Any, Any, dic
         rcarry = _carry_of(rrec) or fallback
         nf = 0 if _ok(rrec) else 1
         fixed = {rows.param: rv}
-        name = f"{axis.param}@{rows.param}={rv:g}"
-        yield _Spawn([
-            _branch(ctx, axis, axis.values_up()[1:], fixed, rcarry, name + "+", nf),
-            _branch(ctx, axis, axis.values_down(), fixed, rcarry, name + "-", nf),
-        ])
+        yield both_ways(axis, fixed, rcarry, f"{axis.param}@{rows.param}={rv:g}", nf)
 
     yield from spawn_row(rows.start, rec, None)
     ax0 = {axis.param: axis.start}
-    yield _Spawn([
-        _branch(ctx, rows, rows.values_up()[1:], ax0, carry, f"{rows.param}+", fails0, spawn_row),
-        _branch(ctx, rows, rows.values_down(), ax0, carry, f"{rows.param}-", fails0, spawn_row),
-    ])
+    yield both_ways(rows, ax0, carry, rows.param, fails0, spawn_row)
     return {"branch": "start", "record_status": rec["status"]}
 
 
