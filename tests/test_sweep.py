@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mjgait.studies import load_study
@@ -167,3 +168,35 @@ def test_real_analytic_sweep_knee_flexion_falls_with_crouch(tmp_path: Path) -> N
     assert dk[0] - dk[1] > 0.5 and dk[1] - dk[2] > 0.5
     assert all(abs(r["energy_J.pushoff"] - r["energy_J.heel_strike_loss"] - r["energy_J.knee_strike_loss"])
                < 1e-6 for r in rows)  # periodic: energy in = energy out (J)
+
+
+def test_figures_are_written(tmp_path: Path) -> None:
+    from mjgait.sweep_plots import plot_study
+
+    _, grid = _study(tmp_path, GRID, "g.toml")
+    _, sweep = _study(tmp_path, SWEEP, "s.toml")
+    for st in (grid, sweep):
+        oc = run_study(st, solver=SYN, out_dir=tmp_path / st.name, workers=1, progress=False)
+        (png,) = plot_study(oc.csv_path, st, out_dir=tmp_path)
+        assert png.stat().st_size > 10_000  # a real image, not an empty canvas
+
+
+def test_swing_experiments_from_the_nominal_gait() -> None:
+    pytest.importorskip("mjgait.cycle")
+    from mjgait.cycle import find_gait
+    from mjgait.experiments import swing_from_gait
+    from mjgait.params import WalkerParams
+
+    g = find_gait(WalkerParams())
+    assert g.status == "ok"
+    # no gravity, hip fixed, at rest: nothing can move the swing leg (deg)
+    still = swing_from_gait(g, gravity=False, hip="fixed", initial_velocity="zero", duration_s=0.3)
+    assert np.max(np.abs(still.knee_deg)) < 1e-9
+    # gravity, hip fixed, at rest: the trailing leg swings forward and the knee flexes, less than cyclic
+    fixed = swing_from_gait(g, gravity=True, hip="fixed", initial_velocity="zero")
+    assert fixed.status == "ok" and fixed.ended_by == "knee_strike"
+    assert 5.0 < fixed.delta_kfs_deg < g.measures["delta_kfs_deg"]
+    # coupled single support with gravity: reproduces the cyclic swing up to knee strike (deg)
+    coupled = swing_from_gait(g, gravity=True, hip="gait", initial_velocity="cyclic")
+    assert coupled.ended_by == "knee_strike"
+    assert abs(coupled.delta_kfs_deg - g.measures["delta_kfs_deg"]) < 0.05  # 1 ms trace sampling
