@@ -573,3 +573,8 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
                 _scn_decorate(scn, q, gait.params, gq, ghost.params if ghost is not None else None)
             v.sync()
             time.sleep(1.0 / 60.0)
+    # close() only asks the viewer thread to exit; leaving Python before it has torn the
+    # window down crashed the interpreter (seen under Xvfb), so wait for it
+    t_close = time.perf_counter()
+    while handle.is_running() and time.perf_counter() - t_close < 5.0:
+        time.sleep(0.05)

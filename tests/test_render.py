@@ -350,3 +350,22 @@ def test_handle_writes_every_output_with_stick_renderer(tmp_path, gait, crouch_g
         assert (tmp_path / name).stat().st_size > 0, name
     fr, fps, _ = read_mp4(tmp_path / "v.mp4")
     assert len(fr) == round(2 * gait.step.step_time_s * 10) and fps == pytest.approx(10)
+
+
+def test_view_plays_under_xvfb():
+    """mujoco.viewer opens, plays the gait with a ghost for 2 s and closes cleanly (exit 0)."""
+    import shutil
+
+    if shutil.which("xvfb-run") is None:
+        pytest.skip("xvfb-run not installed (Debian: apt-get install xvfb xauth)")
+    code = (
+        "import sys; sys.path.insert(0, %r)\n"
+        "from test_render import synthetic_gait\n"
+        "from mjgait.render import view\n"
+        "view(synthetic_gait(), ghost=synthetic_gait(22.5), max_seconds=2)\n"
+        "print('VIEW OK')\n"
+    ) % str(Path(__file__).parent)
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-c", code],
+                       env=env, capture_output=True, text=True, timeout=90)
+    assert r.returncode == 0 and "VIEW OK" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]
