@@ -548,6 +548,9 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
     wv = _WalkerView(gait.params)
     pb0 = playback(gait, steps=1, fps=30, speed=1.0)
     wv.pose(pb0.q[0], 0, recolor_model=True)
+    import threading
+
+    before = set(threading.enumerate())
     try:
         handle = mujoco.viewer.launch_passive(wv.model, wv.data, show_left_ui=False, show_right_ui=False)
     except Exception as err:
@@ -573,8 +576,7 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
                 _scn_decorate(scn, q, gait.params, gq, ghost.params if ghost is not None else None)
             v.sync()
             time.sleep(1.0 / 60.0)
-    # close() only asks the viewer thread to exit; leaving Python before it has torn the
-    # window down crashed the interpreter (seen under Xvfb), so wait for it
-    t_close = time.perf_counter()
-    while handle.is_running() and time.perf_counter() - t_close < 5.0:
-        time.sleep(0.05)
+    # close() only asks the viewer thread to exit; leaving Python before that thread has
+    # torn the window down crashed the interpreter (seen under Xvfb), so join it
+    for th in set(threading.enumerate()) - before:
+        th.join(timeout=10.0)

@@ -369,3 +369,20 @@ def test_view_plays_under_xvfb():
     r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-c", code],
                        env=env, capture_output=True, text=True, timeout=90)
     assert r.returncode == 0 and "VIEW OK" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]
+
+
+def test_caption_numbers_equal_json_measures_of_a_real_gait():
+    """On a solved analytic gait, the caption prints the numbers of ``run``'s results JSON."""
+    from mjgait.cycle import find_gait
+    from mjgait.render import caption
+    from mjgait.run import gait_json
+
+    g = find_gait(WalkerParams(crouch_deg=10.0), engine="analytic")
+    assert g.periodic, g.reason
+    js = gait_json(g)
+    nums = {k: float(v) for k, v in re.findall(r"(crouch|push-off|ΔKFS|speed) (-?[\d.]+)", caption(g))}
+    # printed precision: 0.1 deg, 0.1 N s, 0.01 m/s
+    assert nums["crouch"] == pytest.approx(js["params"]["crouch_deg"], abs=0.05)
+    assert nums["push-off"] == pytest.approx(js["params"]["pushoff_Ns"], abs=0.05)
+    assert nums["ΔKFS"] == pytest.approx(js["delta_kfs_deg"], abs=0.05)
+    assert nums["speed"] == pytest.approx(js["speed_m_s"], abs=0.005)
