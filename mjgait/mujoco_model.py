@@ -30,8 +30,9 @@ import numpy as np
 from .params import WalkerParams
 
 __all__ = [
-    "MODELS_DIR", "SCENE_XML", "WALKER_XML", "LEGS", "TOE_SPHERE_RADIUS_M",
+    "MODELS_DIR", "SCENE_XML", "WALKER_XML", "LEGS", "TOE_SPHERE_RADIUS_M", "LOCK_INVWEIGHT_DIVISOR",
     "build_spec", "build_model", "WalkerModel", "walker_model", "other_leg",
+    "constrained_velocity_change",
 ]
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -123,9 +124,24 @@ def build_spec(params: WalkerParams, *, scene: bool = True) -> mujoco.MjSpec:
     return spec
 
 
+#: The knee and ankle locks' regulariser scale (``dof_invweight0``) is divided by this
+#: after compiling. MuJoCo's soft constraint lets ``(1 - d)/d * invweight0`` times the
+#: constraint force through as violation acceleration; with d at its highest allowed
+#: value (0.9999) a one-step push-off still bent the locked trailing ankle by 2.3 % of
+#: the impulse response. Dividing by 1000 leaves 2e-7. invweight0 has no other use for
+#: these dofs (no joint limits, no friction loss), so the physics is unchanged.
+LOCK_INVWEIGHT_DIVISOR = 1000.0
+
+
 def build_model(params: WalkerParams, *, scene: bool = True) -> mujoco.MjModel:
-    """Compile :func:`build_spec` (a fresh, uncached model)."""
-    return build_spec(params, scene=scene).compile()
+    """Compile :func:`build_spec` (a fresh, uncached model) and stiffen the locks'
+    regulariser (see :data:`LOCK_INVWEIGHT_DIVISOR`)."""
+    model = build_spec(params, scene=scene).compile()
+    for leg in LEGS:
+        for joint in ("knee", "ankle"):
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{leg}_{joint}")
+            model.dof_invweight0[model.jnt_dofadr[j]] /= LOCK_INVWEIGHT_DIVISOR
+    return model
 
 
 @dataclass(frozen=True)
@@ -355,11 +371,58 @@ class WalkerModel:
             w = jr @ v
             # body_inertia is about the body's principal axes at the CoM; planar motion
             # turns about y only
-            ke += 0.5 * float(m.body_mass[b]) * float(vc @ vc) + 0.5 * float(m.body_inertia[b, 1]) * float(w[1] ** 2)
+            ke += 0.5 * float(m.body_mass[b]) * float(vc @ vc)
+            ke += 0.5 * float(m.body_inertia[b, 1]) * float(w[1] ** 2)
         return ke
+
+    def mass_matrix(self, data: mujoco.MjData) -> np.ndarray:
+        """Dense mass matrix (nv, nv) at ``data`` (mj_forward or mj_crb must be fresh)."""
+        M = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, data, M)
+        return M
+
+    def point_jacobian(self, data: mujoco.MjData, body: int, point: np.ndarray) -> np.ndarray:
+        """Translational Jacobian (2, nv) in (x, z) of a world point fixed to ``body``."""
+        jp = np.zeros((3, self.model.nv))
+        mujoco.mj_jac(self.model, data, jp, None, np.asarray(point, dtype=float), body)
+        return jp[[0, 2]]
+
+    def lock_jacobian(self, knees: tuple[str, ...] = LEGS, ankles: tuple[str, ...] = LEGS) -> np.ndarray:
+        """Rows (n, nv) of the joint locks (one unit row per locked knee/ankle dof)."""
+        rows = []
+        for leg in knees:
+            r = np.zeros(self.model.nv)
+            r[self.ids[leg].knee_v] = 1.0
+            rows.append(r)
+        for leg in ankles:
+            r = np.zeros(self.model.nv)
+            r[self.ids[leg].ankle_v] = 1.0
+            rows.append(r)
+        return np.array(rows).reshape(-1, self.model.nv)
 
 
 @functools.lru_cache(maxsize=32)
 def walker_model(params: WalkerParams) -> WalkerModel:
     """A cached :class:`WalkerModel` per parameter set (compile once, reuse)."""
     return WalkerModel(params)
+
+
+
+def constrained_velocity_change(M: np.ndarray, D: np.ndarray,
+                                rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve ``[[M, D'], [D, 0]] [x; lam] = [rhs; 0]``.
+
+    ``M`` (nv, nv) mass matrix, ``D`` (nc, nv) constraint Jacobian, ``rhs`` (nv,)
+    (a generalised impulse ``J' rho`` for a push-off, or ``M qvel-`` for a plastic
+    impact). Returns ``x`` (nv,) (the velocity change, or the post-impact velocity)
+    and the multipliers ``lam`` (nc,) (constraint impulses, N s or N m s, with the sign
+    of ``-D' lam`` acting on the system).
+    """
+    nv, nc = M.shape[0], D.shape[0]
+    A = np.zeros((nv + nc, nv + nc))
+    A[:nv, :nv] = M
+    A[:nv, nv:] = D.T
+    A[nv:, :nv] = D
+    b = np.concatenate([rhs, np.zeros(nc)])
+    sol = np.linalg.solve(A, b)
+    return sol[:nv], sol[nv:]

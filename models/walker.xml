@@ -42,8 +42,12 @@
       <!--
         Locks (knees, ankles): time constant 2*dt = 2e-4 s (the stiffest allowed),
         critically damped; dmax = 0.9999 (the highest allowed): during the
-        one-step push-off force the lock leaks about (1 - dmax) of the impulse,
-        0.2 % at 0.9999 against 17 % at 0.999 (MUJOCO_NOTES.md).
+        one-step push-off force the lock leaks about (1 - dmax) of the impulse
+        (MUJOCO_NOTES.md). What leaks is (1 - d)/d times the lock's regulariser
+        scale dof_invweight0; mjgait.mujoco_model.build_model divides that by
+        LOCK_INVWEIGHT_DIVISOR (1000) for the knee and ankle dofs, which takes the
+        push-off's leak from 2.3 % to 2e-7 (the locks' only other use of
+        dof_invweight0 is none: these joints have no limits or friction loss).
       -->
       <equality solref="0.0002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
       <default class="foot">
@@ -56,13 +60,21 @@
           push-off direction inside the cone).
           solref 2*dt, critically damped: stiff enough that heel strike is a
           plastic impact (no rebound) and penetration stays < 0.02 mm.
+          margin 1e-8 m: a contact is in the solver once the sole is within 10 nm of
+          the floor. The controller brings the leading sole to 5 nm at heel strike
+          (half the margin) before its contact is switched on, so the contact engages
+          in the very step that starts at the touch-down and acts on the velocity
+          only: with no margin the foot penetrates by dt * v first and the contact's
+          position correction throws it back up (measured: 0.11 m/s rebound).
           priority 1: the foot's solref/solimp/friction are used as they are (the
           floor's defaults would otherwise be mixed in and soften the contact).
-          solimp 0.99..0.999: a stiff impedance, so the foot is arrested in a
-          few steps and little of the normal impulse leaks.
+          solimp dmin = dmax = 0.9999 (the highest allowed): the heel-strike impulse
+          is delivered within one step; with 0.99 about 1 % of the foot's impact
+          velocity leaks and the contact bounces (measured: velocities off the exact
+          plastic impact by 1e-2 instead of 7e-4 one step after touch-down).
         -->
-        <geom contype="1" conaffinity="0" condim="3" priority="1" friction="2 0.005 0.0001"
-              solref="0.0002 1" solimp="0.99 0.999 0.0001 0.5 2" rgba="0.3 0.3 0.35 1"/>
+        <geom contype="1" conaffinity="0" condim="3" priority="1" margin="1e-8" friction="2 0.005 0.0001"
+              solref="-1000 -10000" solimp="0.9999 0.9999 0.0001 0.5 2" rgba="0.3 0.3 0.35 1"/>
       </default>
     </default>
   </default>

@@ -1,0 +1,621 @@
+"""The gait state machine on MuJoCo: one step of the walker, from heel strike to heel strike.
+
+The controller decides; :class:`~mjgait.mujoco_model.WalkerModel` reports. In one
+step (stance leg ``st``, swing leg ``sw``):
+
+* single support: stance knee and both ankles locked (``data.eq_active``), the
+  stance foot's arc contact on, the swing foot's contacts off (the swing foot may
+  pass through the floor in mid-swing, as the paper allows), swing knee free;
+* toe: when the rolling contact reaches the toe end of the arc, the stance arc
+  contact is switched off and the foot pivots on its toe sphere;
+* knee strike: when the swing knee flexion falls back to the crouch angle, its
+  lock is switched on (the stiff lock makes it a plastic impact);
+* heel strike: when the swing sole reaches the floor inside the heel-strike
+  window, the swing knee is locked (if it is not yet), the trailing foot's contacts
+  are switched off and the push-off force ``P/dt`` is applied through
+  ``mj_applyFT`` at the trailing contact point toward the hip during exactly one
+  ``mj_step``; then the leading foot's contact is switched on and MuJoCo's stiff
+  contact arrests it over ``settle_steps`` steps.
+
+Events are tested after every ``mj_step`` on fresh coordinates: the guards are
+functions of ``qpos`` alone, evaluated in floats (no ``mj_kinematics``). Each event
+time is then localised by sub-stepping: the state one step before the crossing is
+kept as a snapshot (taken only when a guard's linear prediction says a crossing is
+at most two steps away), restored, and integrated by one step of length
+``f * dt`` with ``f`` the linear-interpolation fraction of the guard's crossing.
+The time grid thus moves with each event, which keeps the step map a smooth
+function of the initial state (finite-difference Jacobians need that).
+
+Snapshots (:class:`Snapshot`) hold ``mj_getState`` with
+``FULLPHYSICS | EQ_ACTIVE | QFRC_APPLIED | WARMSTART`` and the model fields the
+controller changes (``geom_contype``, ``geom_conaffinity``, ``eq_data``,
+``opt.timestep``); restoring one and rerunning is bit-exact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .mujoco_model import LEGS, WalkerModel, other_leg
+from .results import Status
+
+__all__ = ["SNAPSHOT_SIG", "Snapshot", "ControllerOptions", "StepOutcome", "GaitController"]
+
+#: state signature of a bit-exact snapshot (MUJOCO_NOTES.md: FULLPHYSICS alone
+#: leaves out the equality switches and the solver warm start)
+SNAPSHOT_SIG = int(mujoco.mjtState.mjSTATE_FULLPHYSICS | mujoco.mjtState.mjSTATE_EQ_ACTIVE
+                   | mujoco.mjtState.mjSTATE_QFRC_APPLIED | mujoco.mjtState.mjSTATE_WARMSTART)
+
+
+@dataclass
+class Snapshot:
+    """A restorable copy of the simulation: data state plus the model fields the controller edits."""
+
+    state: np.ndarray
+    geom_contype: np.ndarray
+    geom_conaffinity: np.ndarray
+    eq_data: np.ndarray
+    timestep: float
+
+
+@dataclass(frozen=True)
+class ControllerOptions:
+    """Options of the MuJoCo step.
+
+    heel_margin_m: the heel-strike window: the swing sole's lowest point must be this
+        far ahead of the hip (and ahead of the stance contact); same guard as the
+        analytic engine's (see ``AnalyticEngine._heel_guard``).
+    t_max_s: no heel strike by then -> ``no_heel_strike``.
+    fall_fraction: the hip below this fraction of the straight leg length -> ``fall``.
+    settle_steps: steps after the (instantaneous) push-off during which the leading
+        foot's contact arrests it; the step ends after them ("just after heel
+        strike"). The stiff contact arrests the foot within one step (velocities
+        within 7e-4 of the exact plastic impact, the rest is one step of gravity);
+        the section state read after 1, 2 or 3 steps and referred back to the
+        touch-down agrees to 1e-5, so 3 leaves a margin.
+    knee_settle_steps: steps after the knee lock is switched on until the knee-strike
+        energy loss is read.
+    lift_tol_m: the stance contact point higher than this above the floor -> lifted.
+        The stiff contact's penetration is < 1e-6 m, so 0.1 mm is a real lift.
+    check_every: the cheap failure checks (lift, hip backwards, time limit) run every
+        this many steps.
+    record_every: a trajectory row is kept every this many steps (and at each event).
+    """
+
+    heel_margin_m: float = 0.10
+    t_max_s: float = 4.0
+    fall_fraction: float = 0.5
+    settle_steps: int = 3
+    knee_settle_steps: int = 10
+    lift_tol_m: float = 1e-4
+    check_every: int = 16
+    record_every: int = 10
+
+
+@dataclass
+class StepOutcome:
+    """What :meth:`GaitController.run_step` found. Times in s from the step's start.
+
+    ``qpos_end``/``qvel_end`` (8,): the MuJoCo state at the end (``settle_steps``
+    after the push-off step); ``t_end``: its time; ``t_heel_strike``: the localised
+    time of the sole's floor crossing (push-off and collision start there).
+    ``rec_t`` (n,), ``rec_qpos``/``rec_qvel`` (n, 8): the recorded trajectory.
+    """
+
+    status: str = Status.OK
+    reason: str = ""
+    events: list[tuple[str, float]] = field(default_factory=list)
+    t_knee_strike: float | None = None
+    t_toe: float | None = None
+    t_heel_strike: float = float("nan")
+    t_end: float = float("nan")
+    knee_locked_by_impact: bool = False
+    heel_contact_x: float = float("nan")
+    qpos_end: np.ndarray | None = None
+    qvel_end: np.ndarray | None = None
+    qacc_end: np.ndarray | None = None
+    energy_J: dict[str, float] = field(default_factory=dict)
+    rec_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rec_qpos: np.ndarray = field(default_factory=lambda: np.zeros((0, 8)))
+    rec_qvel: np.ndarray = field(default_factory=lambda: np.zeros((0, 8)))
+    n_steps: int = 0
+    n_unlocalised: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+class _Fail(Exception):
+    def __init__(self, status: str, reason: str) -> None:
+        super().__init__(reason)
+        self.status = status
+        self.reason = reason
+
+
+class GaitController:
+    """Runs steps of the walker on one ``MjData``.
+
+    ``wm``: the compiled walker (:class:`WalkerModel`); the controller edits
+    ``wm.model``'s contact switches, ``eq_data`` and (transiently) ``opt.timestep``,
+    and :meth:`reset_to` sets all of them back, so each step is independent of the
+    history of the model.
+    """
+
+    def __init__(self, wm: WalkerModel, options: ControllerOptions | None = None) -> None:
+        self.wm = wm
+        self.model = wm.model
+        self.data = mujoco.MjData(self.model)
+        self.options = options or ControllerOptions()
+        self.dt = float(self.model.opt.timestep)
+        self._nstate = mujoco.mj_stateSize(self.model, SNAPSHOT_SIG)
+        self._snapbuf = np.zeros(self._nstate)
+        self._contype0 = self.model.geom_contype.copy()
+        self._conaff0 = self.model.geom_conaffinity.copy()
+        self._eq_data0 = self.model.eq_data.copy()
+        #: contact margin of the feet (m): the contact engages below this height
+        self.margin = float(self.model.geom_margin[wm.ids["right"].arc])
+
+    # ------------------------------------------------------------ snapshots
+    def snapshot(self) -> Snapshot:
+        """A bit-exact copy of the simulation state and of the edited model fields."""
+        s = np.empty(self._nstate)
+        mujoco.mj_getState(self.model, self.data, s, SNAPSHOT_SIG)
+        m = self.model
+        return Snapshot(s, m.geom_contype.copy(), m.geom_conaffinity.copy(), m.eq_data.copy(),
+                        float(m.opt.timestep))
+
+    def restore(self, snap: Snapshot) -> None:
+        """Put the simulation back to ``snap`` (data state and model fields)."""
+        m = self.model
+        m.geom_contype[:] = snap.geom_contype
+        m.geom_conaffinity[:] = snap.geom_conaffinity
+        m.eq_data[:] = snap.eq_data
+        m.opt.timestep = snap.timestep
+        mujoco.mj_setState(m, self.data, snap.state, SNAPSHOT_SIG)
+
+    # ------------------------------------------------------------ switches
+    def set_foot_contact(self, leg: str, *, arc: bool, toe: bool) -> None:
+        """Switch a foot's arc (capsule) and toe (sphere) contacts with the floor."""
+        i = self.wm.ids[leg]
+        self.model.geom_contype[i.arc] = 1 if arc else 0
+        self.model.geom_contype[i.toe] = 1 if toe else 0
+
+    def lock_knee(self, leg: str, knee_qpos: float | None = None) -> None:
+        """Lock a knee at ``knee_qpos`` (rad, = -flexion; default: the crouch lock)."""
+        i = self.wm.ids[leg]
+        self.model.eq_data[i.knee_lock, 0] = self.wm.knee_lock_qpos if knee_qpos is None else knee_qpos
+        self.data.eq_active[i.knee_lock] = 1
+
+    def unlock_knee(self, leg: str) -> None:
+        self.data.eq_active[self.wm.ids[leg].knee_lock] = 0
+
+    def reset_to(self, qpos: np.ndarray, qvel: np.ndarray, stance: str) -> None:
+        """Start single support on ``stance`` at (qpos, qvel) (8,): stance knee and both
+        ankles locked, swing knee free, stance foot contacts on, swing foot contacts off,
+        every edited model field back to its compiled value, time 0, no warm start."""
+        m, d = self.model, self.data
+        m.geom_contype[:] = self._contype0
+        m.geom_conaffinity[:] = self._conaff0
+        m.eq_data[:] = self._eq_data0
+        m.opt.timestep = self.dt
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        # The section puts the stance sole exactly on the floor; MuJoCo's contact
+        # surface is the foot margin (10 nm) above it. Lift the walker by half the
+        # margin: the contact exists from the first evaluation (the initial knee test
+        # needs the supported dynamics) with a 5 nm overlap, far below every tolerance.
+        d.qpos[self.wm.rootz_q] += 0.5 * self.margin
+        sw = other_leg(stance)
+        for leg in LEGS:
+            d.eq_active[self.wm.ids[leg].ankle_lock] = 1
+        self.lock_knee(stance)
+        self.unlock_knee(sw)
+        # the toe sphere is tangent to the arc at the toe: it takes over at the toe
+        # event, not before (engaging it when it comes within the contact margin a few
+        # steps earlier would tie a small impulse to the time grid)
+        self.set_foot_contact(stance, arc=True, toe=False)
+        self.set_foot_contact(sw, arc=False, toe=False)
+        mujoco.mj_forward(m, d)
+
+    # ------------------------------------------------------------ readouts
+    def total_energy(self) -> float:
+        """Kinetic + potential energy (J) of the current state (runs mj_forward)."""
+        mujoco.mj_forward(self.model, self.data)
+        return self.wm.total_energy(self.data)
+
+    def point_velocity(self, body: int, point: np.ndarray, qvel: np.ndarray | None = None) -> np.ndarray:
+        """World velocity (3,) of a world point fixed to ``body`` (kinematics must be fresh)."""
+        jp = np.zeros((3, self.model.nv))
+        mujoco.mj_jac(self.model, self.data, jp, None, np.asarray(point, dtype=float), body)
+        return jp @ (self.data.qvel if qvel is None else qvel)
+
+    def pushoff_point(self, leg: str) -> np.ndarray:
+        """World point (3,) where ``leg``'s sole touches the floor (arc lowest point or toe)."""
+        x, z = self.wm.contact_point_xz(self.data.qpos, leg)
+        return np.array([x, 0.0, z])
+
+    # ------------------------------------------------------------ impulses
+    def apply_pushoff(self, leg: str, impulse_Ns: float, *, direction: np.ndarray | None = None,
+                      instantaneous: bool = True) -> dict:
+        """The push-off: force ``impulse/dt`` on ``leg``'s foot at its contact point,
+        toward the hip (or along ``direction`` (3,)), during exactly one ``mj_step``.
+
+        The velocity change of the force alone is the forced step's velocity minus
+        that of the same step without the force (run first from a snapshot): the
+        impulse's response through the locks, without the gravity of that step.
+        ``instantaneous`` (the model's impulse): the state is then put back to the
+        positions and time before the step with ``qvel + dqvel`` (the impulse moves
+        nothing); otherwise the forced step's state is kept.
+
+        Returns a dict: ``point`` (3,), ``direction`` (3,), ``qpos_before``,
+        ``qvel_before``, ``dqvel``, ``qvel_after`` (8,). The caller sets the contacts
+        and locks before.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        point = self.pushoff_point(leg)
+        if direction is None:
+            hip = np.array([d.qpos[self.wm.rootx_q], 0.0, d.qpos[self.wm.rootz_q]])
+            u = hip - point
+            u /= np.linalg.norm(u)
+        else:
+            u = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+        qpos0 = d.qpos.copy()
+        qvel0 = d.qvel.copy()
+        t0 = float(d.time)
+        snap = self.snapshot()
+        d.qfrc_applied[:] = 0.0
+        mujoco.mj_step(m, d)
+        base = d.qvel.copy()
+        self.restore(snap)
+        d.qfrc_applied[:] = 0.0
+        force = u * (impulse_Ns / float(m.opt.timestep))
+        mujoco.mj_applyFT(m, d, force, np.zeros(3), point, self.wm.ids[leg].foot, d.qfrc_applied)
+        mujoco.mj_step(m, d)
+        d.qfrc_applied[:] = 0.0
+        dq = d.qvel - base
+        if instantaneous:
+            d.qpos[:] = qpos0
+            d.qvel[:] = qvel0 + dq
+            d.time = t0
+        return {"point": point, "direction": u, "qvel_before": qvel0, "qpos_before": qpos0,
+                "dqvel": dq.copy(), "qvel_after": d.qvel.copy()}
+
+    # ------------------------------------------------------------ the step
+    def run_step(self, qpos: np.ndarray, qvel: np.ndarray, stance: str, pushoff_Ns: float, *,
+                 record: bool = True, pushoff_direction: np.ndarray | None = None) -> StepOutcome:
+        """One step from (qpos, qvel) (8,) with ``stance`` the stance leg, to just after
+        the next heel strike; see the module docstring. Never raises on a failed step:
+        the outcome's ``status`` says why (``mjgait.results.Status``)."""
+        out = StepOutcome()
+        self.reset_to(qpos, qvel, stance)
+        try:
+            self._run(out, stance, pushoff_Ns, record, pushoff_direction)
+        except _Fail as f:
+            out.status, out.reason = f.status, f.reason
+        if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
+            out.status, out.reason = Status.SIM_ERROR, "non-finite MuJoCo state"
+        for w in self.data.warning:
+            if w.number > 0 and out.status == Status.OK:
+                out.status, out.reason = Status.SIM_ERROR, f"MuJoCo warning raised {w.number} times"
+        return out
+
+    def _localise(self, guard, f: float, *, tol: float = 1e-13, max_iter: int = 4) -> float:
+        """From the snapshot one step before a crossing of ``guard`` (a function of
+        ``qpos.tolist()``, falling through 0), integrate to the crossing: one step of
+        length ``f * dt``, ``f`` refined by regula falsi (Illinois) on fresh sub-steps
+        until ``|guard| < tol``. Leaves the data at the crossing; returns ``f``."""
+        m, d = self.model, self.data
+        dt = self.dt
+        lo, hi = 0.0, 1.0
+        g_lo = g_hi = None
+        for it in range(max_iter + 1):
+            mujoco.mj_setState(m, d, self._snapbuf, SNAPSHOT_SIG)
+            m.opt.timestep = f * dt
+            mujoco.mj_step(m, d)
+            m.opt.timestep = dt
+            g = guard(d.qpos.tolist())
+            if abs(g) < tol or it == max_iter:
+                break
+            if g_lo is None:  # the first pass: the bracket's end values from the guard
+                mujoco.mj_setState(m, d, self._snapbuf, SNAPSHOT_SIG)
+                g_lo = guard(d.qpos.tolist())
+                g_hi = g_lo + (g - g_lo) / f  # linear extrapolation to f = 1 (only a start)
+            if g > 0.0:
+                lo, g_lo = f, g
+                g_hi *= 0.5 if it > 0 else 1.0
+            else:
+                hi, g_hi = f, g
+                g_lo *= 0.5 if it > 0 else 1.0
+            f_new = lo + (hi - lo) * g_lo / (g_lo - g_hi)
+            if not (lo < f_new < hi):
+                f_new = 0.5 * (lo + hi)
+            f = f_new
+        return f
+
+    def _run(self, out: StepOutcome, stance: str, pushoff_Ns: float, record: bool,
+             pushoff_direction: np.ndarray | None) -> None:
+        wm, m, d, o = self.wm, self.model, self.data, self.options
+        p = wm.params
+        sw = other_leg(stance)
+        S, W = wm.ids[stance], wm.ids[sw]
+        dt = self.dt
+        step = mujoco.mj_step
+        getstate = mujoco.mj_getState
+        sig = SNAPSHOT_SIG
+        snapbuf = self._snapbuf
+
+        # constants of the float guards
+        sh, sk, sa = S.hip_q, S.knee_q, S.ankle_q
+        wh, wk, wa = W.hip_q, W.knee_q, W.ankle_q
+        ix, iz = wm.rootx_q, wm.rootz_q
+        Lt, Ls, Cx, Cy, R = wm._Lt, wm._Ls, wm._Cx, wm._Cy, wm._R
+        a_toe, a_heel = p.toe_arc_angle_rad, p.heel_arc_angle_rad
+        toe_f, toe_u, heel_f, heel_u = wm.toe_fwd, wm.toe_up, wm.heel_fwd, wm.heel_up
+        toe_phi = wm.toe_shank_angle_rad
+        crouch = p.crouch_rad
+        margin = o.heel_margin_m
+        z_touch = 0.5 * self.margin  # the sole height at which heel strike is localised
+        y_fall = o.fall_fraction * p.leg_length_m
+        n_max = int(math.ceil(o.t_max_s / dt))
+        cos, sin = math.cos, math.sin
+
+        def sole_xz(ql: list, h: int, k: int, a: int) -> tuple[float, float]:
+            th = ql[h]
+            shk = th + ql[k]
+            phi = shk + ql[a]
+            ax = ql[ix] + Lt * sin(th) + Ls * sin(shk)
+            az = ql[iz] - Lt * cos(th) - Ls * cos(shk)
+            c, s = cos(phi), sin(phi)
+            al = -phi
+            if al > a_toe:
+                return ax + toe_f * c - toe_u * s, az + toe_f * s + toe_u * c
+            if al < a_heel:
+                return ax + heel_f * c - heel_u * s, az + heel_f * s + heel_u * c
+            return ax + Cx * c - Cy * s, az + Cx * s + Cy * c - R
+
+        rec_t: list[float] = []
+        rec_q: list[np.ndarray] = []
+        rec_v: list[np.ndarray] = []
+
+        def rec() -> None:
+            rec_t.append(d.time)
+            rec_q.append(d.qpos.copy())
+            rec_v.append(d.qvel.copy())
+
+        ql = d.qpos.tolist()
+        K_start = wm.arc_centre_xz(d.qpos, stance)[0] + R * wm.foot_angle(d.qpos, stance)
+        slip = 0.0
+        toe_x0 = 0.0
+        on_toe = False
+        # The free swing knee starts at its extension limit with zero relative velocity:
+        # if the dynamics would extend it further, it stays locked (as the analytic model).
+        sw_locked = False
+        if -d.qacc[W.knee_v] < 0.0:
+            self.lock_knee(sw)
+            sw_locked = True
+            out.events.append(("knee_strike", 0.0))
+            out.t_knee_strike = 0.0
+        knee_armed = False
+        ks_pending = -1
+        e_before_ks = 0.0
+        e_ks = 0.0
+        g_toe_prev = ql[sh] + ql[sk] + ql[sa] - toe_phi
+        g_knee_prev = 0.0
+        z_prev = 1.0       # swing sole height at the previous test (>0: above the floor)
+        heel_watch = False  # the swing thigh is forward: the heel guard is evaluated
+        if record:
+            rec()
+        k = 0
+        snap_k = -10
+        take_snap = False
+        check_every = o.check_every
+        record_every = o.record_every if record else 0
+
+        while True:
+            if take_snap:
+                getstate(m, d, snapbuf, sig)
+                snap_k = k
+            step(m, d)
+            k += 1
+            ql = d.qpos.tolist()
+            take_snap = False
+            f_event = 2.0
+            ev = ""
+            # --- toe: the rolling contact reaches the toe end (stance shank angle falls to toe_phi)
+            if not on_toe:
+                g = ql[sh] + ql[sk] + ql[sa] - toe_phi
+                if g <= 0.0:
+                    f = g_toe_prev / (g_toe_prev - g)
+                    if f < f_event:
+                        f_event, ev = f, "toe"
+                elif 3.0 * g - 2.0 * g_toe_prev <= 0.0:
+                    take_snap = True
+                g_toe_prev = g
+            # --- knee strike: swing flexion (= -knee qpos) falls back to the crouch angle.
+            # Armed once the knee has flexed: it starts exactly at the limit.
+            if not sw_locked:
+                g = -ql[wk] - crouch
+                if knee_armed:
+                    if g <= 0.0:
+                        f = g_knee_prev / (g_knee_prev - g)
+                        if f < f_event:
+                            f_event, ev = f, "knee_strike"
+                    elif 3.0 * g - 2.0 * g_knee_prev <= 0.0:
+                        take_snap = True
+                elif g > 1e-9:
+                    knee_armed = True
+                g_knee_prev = g
+            # --- heel strike: the swing sole crosses the floor downward inside the window.
+            # Only tested while the swing thigh points forward: with the thigh behind the
+            # vertical the sole is at most C_x = 0.05 m ahead of the hip, outside the window.
+            if ql[wh] > 0.0:
+                xs, zs = sole_xz(ql, wh, wk, wa)
+                zs -= z_touch
+                if not heel_watch:
+                    heel_watch = True
+                    z_prev = zs
+                else:
+                    if zs <= 0.0 < z_prev:
+                        xst = sole_xz(ql, sh, sk, sa)[0]
+                        if xs > ql[ix] + margin and xs > xst:
+                            f = z_prev / (z_prev - zs)
+                            if f < f_event:
+                                f_event, ev = f, "heel_strike"
+                        else:
+                            # scuffing in mid-swing is no collision (the paper lets the
+                            # foot pass through the floor); watch for the next downward
+                            # crossing once the foot is above the floor again
+                            out.events.append(("scuff", d.time))
+                    elif zs > 0.0 and 3.0 * zs - 2.0 * z_prev <= 0.0:
+                        take_snap = True
+                    z_prev = zs
+            # --- failures
+            if ql[iz] < y_fall:
+                raise _Fail(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {d.time:.4f} s")
+            if k % check_every == 0:
+                if d.qvel[wm.rootx_v] < 0.0:
+                    raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards at t = {d.time:.4f} s")
+                zst = sole_xz(ql, sh, sk, sa)[1]
+                if zst > o.lift_tol_m:
+                    raise _Fail(Status.STANCE_FOOT_LIFT,
+                                f"stance foot lifted {zst * 1e3:.2f} mm at t = {d.time:.4f} s")
+                if k >= n_max:
+                    raise _Fail(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
+            if k == ks_pending:
+                e_ks += e_before_ks - self.total_energy()
+                ks_pending = -1
+            if record_every and k % record_every == 0:
+                rec()
+            if not ev:
+                continue
+
+            # --- an event crossed during the last step: localise it by sub-stepping
+            if snap_k == k - 1:
+                if ev == "toe":
+                    def guard(q: list) -> float:
+                        return q[sh] + q[sk] + q[sa] - toe_phi
+                elif ev == "knee_strike":
+                    def guard(q: list) -> float:
+                        return -q[wk] - crouch
+                else:
+                    def guard(q: list) -> float:
+                        return sole_xz(q, wh, wk, wa)[1] - z_touch
+                self._localise(guard, f_event)
+                if record:
+                    if record_every and k % record_every == 0:
+                        rec_t.pop(), rec_q.pop(), rec_v.pop()
+                    rec()
+            else:
+                out.n_unlocalised += 1
+            ql = d.qpos.tolist()
+            t = d.time
+            if ev == "toe":
+                on_toe = True
+                self.set_foot_contact(stance, arc=False, toe=True)
+                out.events.append(("toe", t))
+                out.t_toe = t
+                slip += abs(wm.arc_centre_xz(d.qpos, stance)[0] + R * wm.foot_angle(d.qpos, stance)
+                            - K_start)
+                toe_x0 = wm.toe_xz(d.qpos, stance)[0]
+            elif ev == "knee_strike":
+                e_before_ks = self.total_energy()
+                self.lock_knee(sw)
+                sw_locked = True
+                ks_pending = k + o.knee_settle_steps
+                out.events.append(("knee_strike", t))
+                out.t_knee_strike = t
+            else:
+                out.events.append(("heel_strike", t))
+                break
+            # the guards restart from the event state
+            g_toe_prev = ql[sh] + ql[sk] + ql[sa] - toe_phi
+            g_knee_prev = -ql[wk] - crouch
+            if heel_watch:
+                z_prev = sole_xz(ql, wh, wk, wa)[1] - z_touch
+            take_snap = False
+
+        # ------------------------------------------------ heel strike
+        out.n_steps = k
+        t_hs = d.time
+        out.t_heel_strike = t_hs
+        if ks_pending >= 0:  # the knee strike had not settled yet: read its loss now
+            e_ks += e_before_ks - self.total_energy()
+        if on_toe:
+            slip += abs(wm.toe_xz(d.qpos, stance)[0] - toe_x0)
+        else:
+            slip += abs(wm.arc_centre_xz(d.qpos, stance)[0] + R * wm.foot_angle(d.qpos, stance) - K_start)
+        out.extra["stance_slip_m"] = slip
+        lock_dev = max(abs(float(d.qpos[sk]) - wm.knee_lock_qpos), abs(float(d.qpos[sa])),
+                       abs(float(d.qpos[wa])))
+        out.extra["lock_deflection_rad"] = lock_dev
+        # where the leading sole touches: it must be the arc, not its toe or heel end
+        phi_l = wm.foot_angle(d.qpos, sw)
+        if not (a_heel <= -phi_l <= a_toe):
+            raise _Fail(Status.CONTACT_OFF_ARC, "heel strike contact is the "
+                        f"{'toe' if -phi_l > a_toe else 'heel'} end, not the arc")
+        out.heel_contact_x = wm.arc_lowest_xz(d.qpos, sw)[0]
+        out.extra["new_stance_shank_at_hs_rad"] = wm.foot_angle(d.qpos, sw)
+        if not sw_locked:
+            # heel strike with a bent swing knee: the impact locks it where it is
+            self.lock_knee(sw, float(d.qpos[wk]))
+            out.knee_locked_by_impact = True
+        out.energy_J["knee_strike_loss"] = e_ks
+        mujoco.mj_forward(m, d)
+        # push-off: neither foot constrained, knees and ankles locked
+        self.set_foot_contact(stance, arc=False, toe=False)
+        self.set_foot_contact(sw, arc=False, toe=False)
+        po = self.apply_pushoff(stance, pushoff_Ns, direction=pushoff_direction)
+        # energy split at the (unchanged) configuration of the impulse
+        mujoco.mj_forward(m, d)
+        v0 = po["qvel_before"]
+        v1 = v0 + po["dqvel"]
+        ke0, ke1 = wm.kinetic_energy(d, v0), wm.kinetic_energy(d, v1)
+        leg0, leg1 = wm.leg_kinetic_energy(d, stance, v0), wm.leg_kinetic_energy(d, stance, v1)
+        out.energy_J["pushoff"] = ke1 - ke0
+        out.energy_J["pushoff_swing_leg"] = leg1 - leg0
+        out.energy_J["pushoff_body"] = (ke1 - ke0) - (leg1 - leg0)
+        out.extra["pushoff_point"] = po["point"]
+        out.extra["pushoff_direction"] = po["direction"]
+        out.extra["pushoff_dqvel"] = po["dqvel"]
+        if d.qvel[wm.rootx_v] <= 0.0:
+            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
+        # heel collision through MuJoCo's contact: the leading foot's contacts on
+        e_after_po = self.total_energy()
+        cp = wm.arc_lowest_xz(d.qpos, sw)
+        vz_lead = float(self.point_velocity(W.foot, np.array([cp[0], 0.0, cp[1]]))[2])
+        out.extra["leading_vz_after_pushoff_m_s"] = vz_lead
+        if vz_lead >= 0.0:
+            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+                        f"the leading foot moves up after push-off ({vz_lead:.3g} m/s): no heel strike")
+        self.set_foot_contact(sw, arc=True, toe=False)
+        for _ in range(o.settle_steps):
+            step(m, d)
+        mujoco.mj_forward(m, d)
+        e_end = wm.total_energy(d)
+        out.energy_J["heel_strike_loss"] = e_after_po - e_end
+        # the leading foot must now be on the floor, the trailing foot off it
+        zl = sole_xz(d.qpos.tolist(), wh, wk, wa)[1]
+        if zl > o.lift_tol_m:
+            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+                        f"the leading foot left the floor after heel strike ({zl * 1e3:.2f} mm)")
+        vt = self.point_velocity(S.foot, po["point"])
+        out.extra["trailing_vz_m_s"] = float(vt[2])
+        if vt[2] <= 0.0:
+            raise _Fail(Status.TRAILING_FOOT_STUCK,
+                        f"trailing foot does not leave the floor (contact velocity {vt[2]:.3g} m/s)")
+        if d.qvel[wm.rootx_v] <= 0.0:
+            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
+        vl = self.point_velocity(W.foot, np.array([out.heel_contact_x, 0.0, 0.0]))
+        out.extra["leading_contact_speed_m_s"] = float(np.hypot(vl[0], vl[2]))
+        out.t_end = d.time
+        out.qpos_end = d.qpos.copy()
+        out.qvel_end = d.qvel.copy()
+        out.qacc_end = d.qacc.copy()
+        if record:
+            out.rec_t = np.array(rec_t)
+            out.rec_qpos = np.array(rec_q)
+            out.rec_qvel = np.array(rec_v)

@@ -1,0 +1,141 @@
+"""The MuJoCo engine: the walker's step map on MuJoCo, with the analytic engine's API.
+
+``MujocoEngine().step(v, params)`` starts from the reduced section state ``v``
+(3,) (see :mod:`mjgait.results`), builds the full state just after heel strike with
+:func:`mjgait.analytic.geometry.section_to_full`, runs one step with
+:class:`~mjgait.controller.GaitController` (the right MuJoCo leg is always the
+stance leg of the step), and projects the state just after the next heel strike
+back onto the section with the legs swapped.
+
+"Just after heel strike" in MuJoCo: the push-off takes one ``mj_step`` and the
+leading foot's stiff contact arrests it over ``settle_steps`` more; the step ends
+there. The section state is read at the end and referred back to the heel-strike
+instant ``t_hs`` (when the sole crossed the floor), so that both engines share
+one section: the angle is the one at ``t_hs`` (the impulses change no positions),
+the velocities are the end velocities minus ``(t_end - t_hs) * qacc`` (a
+first-order correction of the gravity-driven change during the few settle steps).
+``step_time_s`` is ``t_hs``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .controller import ControllerOptions, GaitController, StepOutcome
+from .mujoco_model import WalkerModel, walker_model
+from .params import WalkerParams
+from .results import Status, StepResult
+
+__all__ = ["MujocoEngine"]
+
+STANCE = "right"
+SWING = "left"
+
+
+class MujocoEngine:
+    """Step map of the walker on MuJoCo (``name = "mujoco"``).
+
+    A compiled model and controller are cached per :class:`WalkerParams`, so
+    repeated calls (Newton iterations, finite differences) only run the
+    simulation. Every call starts from a reset of the data and of the model
+    fields the controller edits, so a call is a pure function of (v, params):
+    reruns are bit-exact.
+    """
+
+    name = "mujoco"
+
+    def __init__(self, options: ControllerOptions | None = None, *, cache_size: int = 8) -> None:
+        self.options = options or ControllerOptions()
+        self._cache: dict[WalkerParams, GaitController] = {}
+        self._cache_size = cache_size
+
+    # ------------------------------------------------------------------ API
+    def controller(self, params: WalkerParams) -> GaitController:
+        """The cached controller (and compiled model) of ``params``."""
+        c = self._cache.get(params)
+        if c is None:
+            if len(self._cache) >= self._cache_size:
+                self._cache.pop(next(iter(self._cache)))
+            c = self._cache[params] = GaitController(walker_model(params), self.options)
+        return c
+
+    def initial_guess(self, params: WalkerParams) -> np.ndarray:
+        """A starting section state: the analytic engine's (its fixed point is the usual start)."""
+        from .analytic.engine import AnalyticEngine
+
+        return AnalyticEngine().initial_guess(params)
+
+    def full_state(self, v: np.ndarray, params: WalkerParams) -> tuple[np.ndarray, np.ndarray, dict]:
+        """MuJoCo (qpos, qvel) (8,) of the section state ``v`` (right leg stance) and the
+        geometry's info dict."""
+        from .analytic.geometry import section_to_full
+
+        q, qd, info = section_to_full(np.asarray(v, dtype=float), params)
+        wm = self.controller(params).wm
+        return wm.coords_to_qpos(q, STANCE), wm.coords_to_qvel(qd, STANCE), info
+
+    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
+             pushoff_angle_rad: float | None = None) -> StepResult:
+        """One step from the reduced section state ``v`` (3,) (rad, rad/s, rad/s).
+
+        Returns a :class:`StepResult` with ``v_end`` (3,) the section state after the
+        next heel strike (legs swapped), the trajectory ``t`` (n,), ``q``/``qd`` (n, 6)
+        in the coordinates of :data:`mjgait.results.COORD_NAMES` (stance = the stance leg
+        of this step; recorded every ``options.record_every`` steps and at each event),
+        events, energies (J) and MuJoCo extras (``extra``: slip, lock deflection,
+        n_steps, the outcome object).
+        """
+        from .analytic.geometry import SectionError
+
+        v = np.asarray(v, dtype=float).copy()
+        res = StepResult(engine=self.name, params=params, status=Status.OK, reason="", v_start=v)
+        ctrl = self.controller(params)
+        wm = ctrl.wm
+        try:
+            qpos, qvel, _info = self.full_state(v, params)
+        except SectionError as e:
+            res.status, res.reason = Status.INVALID_STATE, str(e)
+            return res
+        direction = None
+        if pushoff_angle_rad is not None:
+            direction = np.array([np.sin(pushoff_angle_rad), 0.0, np.cos(pushoff_angle_rad)])
+        out = ctrl.run_step(qpos, qvel, STANCE, params.pushoff_Ns, record=record,
+                            pushoff_direction=direction)
+        self._fill(res, out, wm, qpos, record)
+        return res
+
+    # ------------------------------------------------------------------ internals
+    @staticmethod
+    def _fill(res: StepResult, out: StepOutcome, wm: WalkerModel, qpos0: np.ndarray, record: bool) -> None:
+        res.status, res.reason = out.status, out.reason
+        res.events = list(out.events)
+        res.t_knee_strike_s = out.t_knee_strike
+        res.t_toe_pivot_s = out.t_toe
+        res.knee_locked_by_impact = out.knee_locked_by_impact
+        res.energy_J = dict(out.energy_J)
+        res.extra = dict(out.extra)
+        res.extra["n_steps"] = out.n_steps
+        res.extra["n_unlocalised_events"] = out.n_unlocalised
+        if record and out.rec_t.size:
+            res.t = out.rec_t
+            res.q = wm.qpos_to_coords(out.rec_qpos, STANCE)
+            res.qd = wm.qvel_to_coords(out.rec_qvel, STANCE)
+        if out.status != Status.OK:
+            res.v_end = None
+            return
+        x0 = wm.arc_lowest_xz(qpos0, STANCE)[0]
+        res.step_time_s = out.t_heel_strike
+        res.step_length_m = out.heel_contact_x - x0
+        tau = out.t_end - out.t_heel_strike
+        c_end = wm.qpos_to_coords(out.qpos_end, SWING)
+        cd_end = wm.qvel_to_coords(out.qvel_end, SWING)
+        acc_end = wm.qvel_to_coords(out.qacc_end, SWING)
+        # the new stance shank angle at the heel-strike instant (no position change in
+        # the impulses): the end angle minus what it turned during the push-off and settle
+        # steps, taken from the recorded heel-strike state when available
+        phi_hs = out.extra.get("new_stance_shank_at_hs_rad")
+        if phi_hs is None:
+            phi_hs = c_end[3] - tau * cd_end[3]
+        res.v_end = np.array([phi_hs, cd_end[3] - tau * acc_end[3], cd_end[4] - tau * acc_end[4]])
+        res.extra["v_end_raw"] = np.array([c_end[3], cd_end[3], cd_end[4]])
+        res.extra["t_end_s"] = out.t_end
