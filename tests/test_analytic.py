@@ -41,8 +41,22 @@ def spring_gait():
     return g
 
 
+class _Raw:
+    """The integrator's own states of a step (no resampling), in the StepResult's layout."""
+
+    def __init__(self, step):
+        self.t = step.extra["raw_t"]
+        self.q = step.extra["raw_y"][:, :6]
+        self.qd = step.extra["raw_y"][:, 6:]
+        self.events = step.events
+        self.t_toe_pivot_s = step.t_toe_pivot_s
+        self.t_knee_strike_s = step.t_knee_strike_s
+        self.energy_J = step.energy_J
+        self.extra = step.extra
+
+
 def _phases(step):
-    """Index ranges of the recorded trajectory between impulsive events, with their modes."""
+    """Index ranges of the recorded trajectory between impulsive events."""
     t = step.t
     cuts = [0]
     for name, te in step.events:
@@ -62,7 +76,7 @@ def _total_energy(p, q, qd):
 @pytest.mark.parametrize("which", ["nominal", "spring_gait"])
 def test_energy_constant_in_single_support(which, request):
     g = request.getfixturevalue(which)
-    st = g.step
+    st = _Raw(g.step)
     for i0, i1 in _phases(st):
         E = np.array([_total_energy(g.params, st.q[i], st.qd[i]) for i in range(i0, i1)])
         # total ~700 J; rtol 1e-10 integration -> ~1e-8 J drift measured; 1e-6 J allowed
@@ -70,7 +84,7 @@ def test_energy_constant_in_single_support(which, request):
 
 
 def test_knee_strike_loses_energy_and_zeroes_knee_velocity(nominal):
-    st = nominal.step
+    st = _Raw(nominal.step)
     tks = st.t_knee_strike_s
     idx = np.flatnonzero(st.t == tks)
     assert idx.size == 2, "pre- and post-impact states are both recorded at the knee strike"
@@ -85,7 +99,7 @@ def test_knee_strike_loses_energy_and_zeroes_knee_velocity(nominal):
 
 
 def test_event_functions_zero_at_event_times(nominal):
-    st = nominal.step
+    st = _Raw(nominal.step)
     p = nominal.params
     m = model_arrays(p)
     for name, te in st.events:
@@ -101,7 +115,7 @@ def test_event_functions_zero_at_event_times(nominal):
 
 
 def test_constraint_residuals(nominal):
-    st = nominal.step
+    st = _Raw(nominal.step)
     p = nominal.params
     m = model_arrays(p)
     t_toe = st.t_toe_pivot_s

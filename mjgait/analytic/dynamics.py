@@ -38,29 +38,73 @@ CONTACT_NONE = 2
 def mass_force(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale):
     """Reduced mass matrix (6, 6) and force vector (6,) of the free (flying) walker.
 
+    ``Mbar = sum_i m_i J_i^T J_i + I_i e_i e_i^T`` and
+    ``fbar = sum_i J_i^T (m_i g_i - m_i (dJ_i/dt) Qd) + Q_spring`` over the bodies i,
+    with J_i the Jacobian of body i's CoM (the chain-point Jacobian of geometry.py,
+    evaluated inline because this is the innermost loop of the integrator).
     ``g_scale`` (7,) multiplies gravity per body (1 everywhere for the walker; the
     discussion experiments switch gravity off on the swing leg).
     """
-    M = np.zeros((6, 6))
-    f = np.zeros(6)
+    work = np.empty(WORK_SIZE)
+    _mass_force_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale, work)
+    return work[0:36].reshape((6, 6)).copy(), work[36:42].copy()
+
+
+#: size of the scratch array of the compiled right-hand side (see _mass_force_into, rhs_into)
+WORK_SIZE = 160
+
+
+@njit(cache=True)
+def _mass_force_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale, work):
+    """mass_force writing M into work[0:36] (row-major 6x6) and f into work[36:42].
+
+    Scratch use: work[42:66]. No allocation: this runs ~13 times per integration step.
+    """
     g = scal[3]
+    for r in range(42):
+        work[r] = 0.0
+    sn = work[42:48]
+    cs = work[48:54]
+    jx = work[54:60]
+    jy = work[60:66]
+    for k in range(2, 6):
+        sn[k] = np.sin(Q[k])
+        cs[k] = np.cos(Q[k])
+    jx[0] = 1.0
+    jx[1] = 0.0
+    jy[0] = 0.0
+    jy[1] = 1.0
     for i in range(body_m.shape[0]):
         m = body_m[i]
-        J = point_jac(Q, body_a[i], body_b[i])
-        cv = point_conv(Q, Qd, body_a[i], body_b[i])
+        cvx = 0.0
+        cvy = 0.0
+        for k in range(2, 6):
+            ak = body_a[i, k]
+            bk = body_b[i, k]
+            jx[k] = ak * cs[k] - bk * sn[k]
+            jy[k] = ak * sn[k] + bk * cs[k]
+            w2 = Qd[k] * Qd[k]
+            cvx -= w2 * jy[k]
+            cvy += w2 * jx[k]
+        fx = -m * cvx
+        fy = -m * (g * g_scale[i] + cvy)
         for r in range(6):
-            for c in range(6):
-                M[r, c] += m * (J[0, r] * J[0, c] + J[1, r] * J[1, c])
-            f[r] += -m * g * g_scale[i] * J[1, r] - m * (J[0, r] * cv[0] + J[1, r] * cv[1])
+            mxr = m * jx[r]
+            myr = m * jy[r]
+            for c in range(r, 6):
+                work[6 * r + c] += mxr * jx[c] + myr * jy[c]
+            work[36 + r] += jx[r] * fx + jy[r] * fy
         ai = body_ang[i]
         if ai >= 0:
-            M[ai, ai] += body_I[i]
+            work[7 * ai] += body_I[i]
+    for r in range(6):
+        for c in range(r + 1, 6):
+            work[6 * c + r] = work[6 * r + c]
     k = scal[2]
     if k != 0.0:
         tq = -k * (Q[2] - Q[4])
-        f[2] += tq
-        f[4] -= tq
-    return M, f
+        work[38] += tq
+        work[40] -= tq
 
 
 @njit(cache=True)
@@ -128,20 +172,148 @@ def _augmented(M, D):
 
 
 @njit(cache=True)
-def rhs(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, contact, sw_locked, K0):
-    """Accelerations (6,) and constraint multipliers (nc,) in single support (eq. 22).
+def gauss_solve(A, b):
+    """Solve A x = b for a small dense system in place (partial pivoting); returns x (= b).
 
-    The stance knee is always locked; the stance normal force is ``-lam[1]``.
+    For the (6 + nc)-square augmented systems this is several times faster than a
+    LAPACK call through numba, whose fixed overhead dominates at this size.
     """
-    M, f = mass_force(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale)
-    D, cv, _ = constraints(Q, Qd, pa, pb, scal, contact, sw_locked, True, K0)
-    A = _augmented(M, D)
-    nc = D.shape[0]
-    b = np.zeros(6 + nc)
-    b[:6] = f
-    b[6:] = -cv
-    x = np.linalg.solve(A, b)
-    return x[:6], x[6:]
+    n = b.shape[0]
+    for col in range(n):
+        piv = col
+        best = abs(A[col, col])
+        for r in range(col + 1, n):
+            v = abs(A[r, col])
+            if v > best:
+                best = v
+                piv = r
+        if best == 0.0:
+            raise np.linalg.LinAlgError("singular augmented system")
+        if piv != col:
+            for c in range(col, n):
+                tmp = A[col, c]
+                A[col, c] = A[piv, c]
+                A[piv, c] = tmp
+            tmp = b[col]
+            b[col] = b[piv]
+            b[piv] = tmp
+        inv = 1.0 / A[col, col]
+        for r in range(col + 1, n):
+            fac = A[r, col] * inv
+            if fac != 0.0:
+                for c in range(col + 1, n):
+                    A[r, c] -= fac * A[col, c]
+                b[r] -= fac * b[col]
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        for c in range(r + 1, n):
+            acc -= A[r, c] * b[c]
+        b[r] = acc / A[r, r]
+    return b
+
+
+@njit(cache=True)
+def rhs(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, contact, sw_locked, K0):
+    """Accelerations (6,) and contact multipliers (2,) in single support (eq. 22); see rhs_into."""
+    work = np.empty(WORK_SIZE)
+    rhs_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, contact, sw_locked,
+             K0, work)
+    return work[132:138].copy(), work[138:140].copy()
+
+
+@njit(cache=True)
+def rhs_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, contact, sw_locked, K0,
+             work):
+    """Single-support accelerations into work[132:138], contact multipliers into work[138:140].
+
+    Eq. (22) is solved by the null-space method, which gives the same solution as
+    the augmented system with fewer operations: the admissible velocities are
+    ``Qd = G u`` with ``u`` the free coordinates (stance shank, swing thigh, and the
+    swing shank while the knee is free); the stance contact rows of D have the
+    identity in the hip columns, so ``G = [-D_angles L; L]`` with L the knee-lock
+    map, and a particular solution of ``D Qdd = -(dD/dt) Qd`` is ``w = (-cv, 0)``.
+    Then ``(G^T M G) udd = G^T (f - M w)``, ``Qdd = G udd + w``, and the contact
+    multipliers follow from the hip rows, ``lam = f[0:2] - (M Qdd)[0:2]``; the
+    stance normal force is ``-lam[1]``. The stance knee is always locked. With
+    CONTACT_NONE the hip is free and ``lam`` is zero. No allocation (``work`` has
+    WORK_SIZE entries).
+    """
+    _mass_force_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale, work)
+    nsw = 1 if sw_locked else 2
+    free_hip = contact == CONTACT_NONE
+    nu = (2 if free_hip else 0) + 1 + nsw
+    # G is 6 x nu row-major at work[66:90]; w at work[90:96]
+    for r in range(66, 96):
+        work[r] = 0.0
+    o = 2 if free_hip else 0
+    if free_hip:
+        work[66 + 0 * nu + 0] = 1.0
+        work[66 + 1 * nu + 1] = 1.0
+    work[66 + 2 * nu + o] = 1.0
+    work[66 + 3 * nu + o] = 1.0
+    work[66 + 4 * nu + o + 1] = 1.0
+    if sw_locked:
+        work[66 + 5 * nu + o + 1] = 1.0
+    else:
+        work[66 + 5 * nu + o + 2] = 1.0
+    if not free_hip:
+        row = 2 if contact == CONTACT_ARC else 3
+        a = pa[row]
+        b = pb[row]
+        cvx = 0.0
+        cvy = 0.0
+        for k in range(2, 6):
+            ak = a[k]
+            bk = b[k]
+            sk = work[42 + k]
+            ck = work[48 + k]
+            jxk = ak * ck - bk * sk
+            jyk = ak * sk + bk * ck
+            if contact == CONTACT_ARC and k == 3:
+                jxk += scal[0]
+            w2 = Qd[k] * Qd[k]
+            cvx -= w2 * (ak * sk + bk * ck)
+            cvy += w2 * (ak * ck - bk * sk)
+            for c in range(nu):
+                gk = work[66 + k * nu + c]
+                work[66 + c] -= jxk * gk
+                work[66 + nu + c] -= jyk * gk
+        work[90] = -cvx
+        work[91] = -cvy
+    # MG (6 x nu) at work[96:120]; A (nu x nu) at work[120:129]; b at work[129:132]
+    for r in range(6):
+        for c in range(nu):
+            acc = 0.0
+            for k in range(6):
+                acc += work[6 * r + k] * work[66 + k * nu + c]
+            work[96 + r * nu + c] = acc
+    for c in range(nu):
+        for r in range(nu):
+            acc = 0.0
+            for k in range(6):
+                acc += work[66 + k * nu + r] * work[96 + k * nu + c]
+            work[120 + r * nu + c] = acc
+        acc = 0.0
+        for k in range(6):
+            fk = work[36 + k] - work[6 * k] * work[90] - work[6 * k + 1] * work[91]
+            acc += work[66 + k * nu + c] * fk
+        work[129 + c] = acc
+    A = work[120:120 + nu * nu].reshape((nu, nu))
+    udd = gauss_solve(A, work[129:129 + nu])
+    for r in range(6):
+        acc = work[90 + r]
+        for c in range(nu):
+            acc += work[66 + r * nu + c] * udd[c]
+        work[132 + r] = acc
+    if free_hip:
+        work[138] = 0.0
+        work[139] = 0.0
+    else:
+        for r in range(2):
+            acc = 0.0
+            for c in range(6):
+                acc += work[6 * r + c] * work[132 + c]
+            work[138 + r] = work[36 + r] - acc
 
 
 @njit(cache=True)

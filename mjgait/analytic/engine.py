@@ -47,7 +47,8 @@ class StepOptions:
     rtol, atol: integration tolerances (the issue asks rtol <= 1e-10).
     t_max_s: a step that has not reached heel strike by then fails (no_heel_strike).
     heel_margin_m: the heel-strike guard's margin, see AnalyticEngine._heel_guard.
-    record_dt_s: largest integration step when the trajectory is recorded (its spacing).
+    record_dt_s: spacing of the recorded trajectory (cubic Hermite resampling of the
+        integrator's own steps, whose states and event states are kept exactly).
     """
 
     rtol: float = 1e-10
@@ -55,6 +56,9 @@ class StepOptions:
     t_max_s: float = 4.0
     heel_margin_m: float = 0.10
     record_dt_s: float = 2e-3
+    #: largest integration step while recording (keeps the cubic Hermite resampling
+    #: of the recorded steps within ~1e-10 of the integrated solution)
+    record_hmax_s: float = 0.005
     #: fall height as a fraction of the straight leg length
     fall_fraction: float = 0.5
 
@@ -115,9 +119,9 @@ class AnalyticEngine:
         armed = True
         peak_done = False
         y_fall = o.fall_fraction * p.leg_length_m
-        cap = int(o.t_max_s / o.record_dt_s) + 400 if record else 1
+        cap = 4000 if record else 1
         rec_t = np.empty(cap)
-        rec_y = np.empty((cap, 12))
+        rec_y = np.empty((cap, 24))
         n_rec = 0
         h = 1e-3
         t = 0.0
@@ -133,7 +137,7 @@ class AnalyticEngine:
             events.append(("knee_strike", 0.0))
             res.t_knee_strike_s = 0.0
         active = np.zeros(len(EV_NAMES), dtype=np.int64)
-        h_max = o.record_dt_s if record else 1.0
+        h_max = o.record_hmax_s if record else 1.0
         while True:
             active[:] = 0
             active[EV["toe"]] = contact == CONTACT_ARC
@@ -274,9 +278,15 @@ class AnalyticEngine:
             "energy_total_end_J": float(ke_bodies0.sum() + potential_energy(Q, *mp[:3], m.scal)),
         }
         if record:
-            res.t = rec_t[:n_rec].copy()
-            res.q = rec_y[:n_rec, :6].copy()
-            res.qd = rec_y[:n_rec, 6:].copy()
+            if n_rec >= cap:
+                raise _Fail(Status.SIM_ERROR, "trajectory record overflowed")
+            t_d, y_d = hermite_resample(rec_t[:n_rec], rec_y[:n_rec], o.record_dt_s)
+            res.t = t_d
+            res.q = y_d[:, :6]
+            res.qd = y_d[:, 6:12]
+            # the integrator's own states (before resampling), for checks of the invariants
+            res.extra["raw_t"] = rec_t[:n_rec].copy()
+            res.extra["raw_y"] = rec_y[:n_rec, :12].copy()
 
     def _heel_guard(self, Q: np.ndarray, m, sw_locked: bool) -> bool:
         """Whether a downward crossing of the floor by the swing foot is a heel strike.
@@ -305,3 +315,28 @@ class AnalyticEngine:
         D, _, _ = constraints(Q, y[6:], m.pa, m.pb, m.scal, contact, sw_locked, True, K0)
         Qd = y[6:] - np.linalg.lstsq(D, D @ y[6:], rcond=None)[0]
         return np.concatenate([Q, Qd])
+
+
+def hermite_resample(t: np.ndarray, yd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Resample integrator records to spacing ``dt`` by cubic Hermite interpolation.
+
+    ``t`` (n,) nondecreasing (an event gives two rows at one time: before and after
+    it); ``yd`` (n, 24) holds the state y (12) and dy/dt (12). Original rows are kept;
+    samples are added inside each step longer than ``dt``. Returns (t', y') with y' (m, 12).
+    """
+    y, d = yd[:, :12], yd[:, 12:24]
+    ts, ys = [t[:1]], [y[:1]]
+    for i in range(len(t) - 1):
+        h = t[i + 1] - t[i]
+        if h > dt:
+            k = int(np.ceil(h / dt))
+            s = (np.arange(1, k) / k)[:, None]
+            h00 = 2 * s**3 - 3 * s**2 + 1
+            h10 = s**3 - 2 * s**2 + s
+            h01 = -2 * s**3 + 3 * s**2
+            h11 = s**3 - s**2
+            ts.append(t[i] + h * s[:, 0])
+            ys.append(h00 * y[i] + h10 * h * d[i] + h01 * y[i + 1] + h11 * h * d[i + 1])
+        ts.append(t[i + 1:i + 2])
+        ys.append(y[i + 1:i + 2])
+    return np.concatenate(ts), np.concatenate(ys)

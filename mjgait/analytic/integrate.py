@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from .dynamics import CONTACT_ARC, rhs
+from .dynamics import CONTACT_ARC, WORK_SIZE, rhs_into
 from .geometry import sole_lowest
 
 __all__ = ["EV_NAMES", "N_EV", "integrate_phase", "phase_rhs", "event_values"]
@@ -39,19 +39,30 @@ REARM_HEIGHT_M = 1e-9
 
 @njit(cache=True)
 def phase_rhs(y, mp, contact, sw_locked, K0):
-    """dy/dt (12,) and multipliers for y = (Q, Qd) (12,) in single support."""
-    body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale = mp
-    qdd, lam = rhs(y[:6], y[6:], body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale,
-                   contact, sw_locked, K0)
+    """dy/dt (12,) and contact multipliers (2,) for y = (Q, Qd) (12,) in single support."""
+    body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, work = mp
+    rhs_into(y[:6], y[6:], body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale,
+             contact, sw_locked, K0, work)
     dy = np.empty(12)
-    dy[:6] = y[6:]
-    dy[6:] = qdd
+    for i in range(6):
+        dy[i] = y[6 + i]
+        dy[6 + i] = work[132 + i]
+    lam = np.empty(2)
+    lam[0] = work[138]
+    lam[1] = work[139]
     return dy, lam
 
 
 @njit(cache=True)
 def event_values(y, mp, contact, sw_locked, K0, y_fall):
     """All event functions (N_EV,) at state y; see EV_NAMES."""
+    _, lam = phase_rhs(y, mp, contact, sw_locked, K0)
+    return _event_values(y, lam, mp, contact, y_fall)
+
+
+@njit(cache=True)
+def _event_values(y, lam, mp, contact, y_fall):
+    """Event functions at y, given the constraint multipliers lam at y."""
     pa = mp[5]
     pb = mp[6]
     scal = mp[7]
@@ -63,7 +74,6 @@ def event_values(y, mp, contact, sw_locked, K0, y_fall):
     # re-arm a little above the floor, so that the restart right after a skipped
     # crossing (h ~ 0, of either sign after round-off) is always on the negative side
     g[3] = h - REARM_HEIGHT_M
-    _, lam = phase_rhs(y, mp, contact, sw_locked, K0)
     g[4] = -lam[1] if contact != 2 else 1.0
     g[5] = y[1] - y_fall
     g[6] = y[6]
@@ -72,26 +82,30 @@ def event_values(y, mp, contact, sw_locked, K0, y_fall):
 
 
 @njit(cache=True)
-def _rk_step(y, k0, h, mp, contact, sw_locked, K0, K):
-    """One DOP853 step of size h from y (with k0 = f(y)); fills K (13, 12); returns y_new."""
+def _rk_step(y, k0, h, mp, contact, sw_locked, K0, K, yy):
+    """One DOP853 step of size h from y (with k0 = f(y)); fills K (13, 12), uses the buffer yy (12,).
+
+    Returns (y_new, lam_new): the new state and the constraint multipliers there
+    (from the last, first-same-as-last stage, which the event functions reuse).
+    """
     n = y.shape[0]
     K[0] = k0
     for s in range(1, _NS):
-        yy = y.copy()
-        for j in range(s):
-            a = _A[s, j]
-            if a != 0.0:
-                for i in range(n):
-                    yy[i] += h * a * K[j, i]
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += _A[s, j] * K[j, i]
+            yy[i] = y[i] + h * acc
         K[s] = phase_rhs(yy, mp, contact, sw_locked, K0)[0]
-    y_new = y.copy()
-    for j in range(_NS):
-        b = _B[j]
-        if b != 0.0:
-            for i in range(n):
-                y_new[i] += h * b * K[j, i]
-    K[_NS] = phase_rhs(y_new, mp, contact, sw_locked, K0)[0]
-    return y_new
+    y_new = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(_NS):
+            acc += _B[j] * K[j, i]
+        y_new[i] = y[i] + h * acc
+    dy, lam = phase_rhs(y_new, mp, contact, sw_locked, K0)
+    K[_NS] = dy
+    return y_new, lam
 
 
 @njit(cache=True)
@@ -122,8 +136,9 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
     ----------
     y0 : (12,) state (Q, Qd).  active : (N_EV,) int, 1 where the event is watched.
     h0 : first step size to try (s); h_max : largest step (s; record spacing).
-    rec_t, rec_y : preallocated record arrays (cap,), (cap, 12); rows from n_rec on are filled
-        with every accepted step (when the capacity allows).
+    rec_t, rec_y : preallocated record arrays (cap,), (cap, 12) or (cap, 24); rows from n_rec on
+        are filled with every accepted step (when the capacity allows); with 24 columns the
+        derivative dy/dt is stored beside y (for Hermite interpolation of the trajectory).
 
     Returns
     -------
@@ -132,20 +147,24 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
     """
     K = np.empty((_NS + 1, 12))
     Kt = np.empty((_NS + 1, 12))
+    yy = np.empty(12)
     t = t0
     y = y0.copy()
-    k0 = phase_rhs(y, mp, contact, sw_locked, K0)[0]
-    g_old = event_values(y, mp, contact, sw_locked, K0, y_fall)
+    k0, lam0 = phase_rhs(y, mp, contact, sw_locked, K0)
+    g_old = _event_values(y, lam0, mp, contact, y_fall)
+    with_dy = rec_y.shape[1] >= 24
     h = min(h0, h_max)
     cap = rec_t.shape[0]
     if n_rec < cap:
         rec_t[n_rec] = t
-        rec_y[n_rec] = y
+        rec_y[n_rec, :12] = y
+        if with_dy:
+            rec_y[n_rec, 12:24] = k0
         n_rec += 1
     while True:
         if t + h >= t_end:
             h = t_end - t
-        y_new = _rk_step(y, k0, h, mp, contact, sw_locked, K0, K)
+        y_new, lam_new = _rk_step(y, k0, h, mp, contact, sw_locked, K0, K, yy)
         err = _err_norm(y, y_new, K, h, rtol, atol)
         if err > 1.0 or not np.all(np.isfinite(y_new)):
             fac = 0.2 if not np.isfinite(err) else max(0.2, 0.9 * err ** (-1.0 / 8.0))
@@ -153,11 +172,12 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
             if h < 1e-12:
                 return t, y, -1, h, n_rec, False
             continue
-        g_new = event_values(y_new, mp, contact, sw_locked, K0, y_fall)
+        g_new = _event_values(y_new, lam_new, mp, contact, y_fall)
         # earliest event crossing in this step
         best = -1
         best_h = h
         best_y = y_new
+        best_dy = k0
         for e in range(8):
             if active[e] == 0:
                 continue
@@ -176,8 +196,8 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
                 hm = (a_h * gb - b_h * ga) / (gb - ga)
                 if not (a_h < hm < b_h):
                     hm = 0.5 * (a_h + b_h)
-                ym = _rk_step(y, k0, hm, mp, contact, sw_locked, K0, Kt)
-                gm = event_values(ym, mp, contact, sw_locked, K0, y_fall)[e]
+                ym, lam_m = _rk_step(y, k0, hm, mp, contact, sw_locked, K0, Kt, yy)
+                gm = _event_values(ym, lam_m, mp, contact, y_fall)[e]
                 if (gm > 0.0) == (ga > 0.0) and gm != 0.0:
                     a_h = hm
                     ga = gm
@@ -197,11 +217,14 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
                 best = e
                 best_h = b_h
                 best_y = yb
+                best_dy = phase_rhs(yb, mp, contact, sw_locked, K0)[0] if with_dy else k0
         if best >= 0:
             t_ev = t + best_h
             if n_rec < cap:
                 rec_t[n_rec] = t_ev
-                rec_y[n_rec] = best_y
+                rec_y[n_rec, :12] = best_y
+                if with_dy:
+                    rec_y[n_rec, 12:24] = best_dy
                 n_rec += 1
             return t_ev, best_y, best, h, n_rec, True
         t += h
@@ -210,7 +233,9 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
         g_old = g_new
         if n_rec < cap:
             rec_t[n_rec] = t
-            rec_y[n_rec] = y
+            rec_y[n_rec, :12] = y
+            if with_dy:
+                rec_y[n_rec, 12:24] = k0
             n_rec += 1
         if t >= t_end:
             return t, y, -1, h, n_rec, True
@@ -222,8 +247,10 @@ def make_mp(m, g_scale: np.ndarray | None = None) -> tuple:
     """The tuple of model arrays that the compiled functions take (see geometry.ModelArrays)."""
     if g_scale is None:
         g_scale = np.ones(7)
+    # the last entry is the compiled right-hand side's scratch array (one per tuple:
+    # the functions are not re-entrant, so do not share a tuple between threads)
     return (m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb, m.scal,
-            np.asarray(g_scale, dtype=float))
+            np.asarray(g_scale, dtype=float), np.empty(WORK_SIZE))
 
 
 __all__ += ["make_mp", "EV_DIRECTION", "CONTACT_ARC"]
