@@ -24,6 +24,7 @@ import functools
 import math
 import os
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,8 +37,9 @@ if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
 from .analytic.geometry import segment_points  # noqa: E402
 
 __all__ = [
-    "frames", "write_video", "caption", "playback", "Playback", "GLUnavailableError", "probe_gl", "view",
-    "STANCE_RGBA", "SWING_RGBA", "GHOST_RGBA", "RENDERERS",
+    "frames", "iter_frames", "render_video", "write_video", "caption", "caption_values", "playback",
+    "Playback", "GLUnavailableError", "probe_gl", "view", "STANCE_RGBA", "SWING_RGBA", "GHOST_RGBA",
+    "RENDERERS",
 ]
 
 RENDERERS = ("mujoco", "stick")
@@ -452,6 +454,46 @@ def probe_gl() -> str | None:
 # --- frames and video ----------------------------------------------------------------------
 
 
+def _check(steps, fps, speed, size, renderer) -> tuple[int, int]:
+    if renderer not in RENDERERS:
+        raise ValueError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
+    if int(steps) != steps or steps < 1:
+        raise ValueError(f"steps must be a positive integer, got {steps!r}")
+    if not (fps > 0 and speed > 0):
+        raise ValueError(f"fps and speed must be > 0, got fps={fps!r}, speed={speed!r}")
+    W, H = (int(s) for s in size)
+    if W < 16 or H < 16:
+        raise ValueError(f"size must be at least 16x16 pixels, got {W}x{H}")
+    return W, H
+
+
+def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),
+                speed: float = 1.0, ghost: Any | None = None, renderer: str = "mujoco",
+                progress: bool = True) -> Iterator[np.ndarray]:
+    """The frames of :func:`frames` one at a time ((H, W, 3) uint8 each), as they are rendered."""
+    W, H = _check(steps, fps, speed, size, renderer)
+    pb = playback(gait, steps=int(steps), fps=fps, speed=speed)
+    gq = aligned(ghost, pb) if ghost is not None else None
+    ghost_params = ghost.params if ghost is not None else None
+    if renderer == "stick":
+        x_all = pb.q[:, 0] if gq is None else np.concatenate([pb.q[:, 0], gq[:, 0]])
+        r = _StickRenderer(gait.params, (W, H), (float(x_all.min()), float(x_all.max())), ghost_params)
+        draw = lambda i: r.render(pb.q[i], None if gq is None else gq[i])  # noqa: E731
+    else:
+        r = _MujocoRenderer(gait.params, (W, H), ghost_params)
+        draw = lambda i: r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i])  # noqa: E731
+    text = caption(gait)
+    legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
+    from tqdm.auto import tqdm
+
+    try:
+        for i in tqdm(range(len(pb.t)), desc=f"rendering ({renderer})", unit="frame",
+                      disable=not progress, leave=False):
+            yield _draw_caption(draw(i), text, legend)
+    finally:
+        r.close()
+
+
 def frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),
            speed: float = 1.0, ghost: Any | None = None, renderer: str = "mujoco",
            progress: bool = True) -> np.ndarray:
@@ -474,56 +516,66 @@ def frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] 
     -------
     (N, H, W, 3) uint8 array, N = round(steps * step_time * fps / speed).
     """
-    if renderer not in RENDERERS:
-        raise ValueError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
-    if int(steps) != steps or steps < 1:
-        raise ValueError(f"steps must be a positive integer, got {steps!r}")
-    if not (fps > 0 and speed > 0):
-        raise ValueError(f"fps and speed must be > 0, got fps={fps!r}, speed={speed!r}")
-    W, H = (int(s) for s in size)
-    if W < 16 or H < 16:
-        raise ValueError(f"size must be at least 16x16 pixels, got {W}x{H}")
-    pb = playback(gait, steps=int(steps), fps=fps, speed=speed)
-    gq = aligned(ghost, pb) if ghost is not None else None
-    ghost_params = ghost.params if ghost is not None else None
-    if renderer == "stick":
-        x_all = pb.q[:, 0] if gq is None else np.concatenate([pb.q[:, 0], gq[:, 0]])
-        r = _StickRenderer(gait.params, (W, H), (float(x_all.min()), float(x_all.max())), ghost_params)
-        draw = lambda i: r.render(pb.q[i], None if gq is None else gq[i])  # noqa: E731
-    else:
-        r = _MujocoRenderer(gait.params, (W, H), ghost_params)
-        draw = lambda i: r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i])  # noqa: E731
-    text = caption(gait)
-    legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
-    out = np.empty((len(pb.t), H, W, 3), dtype=np.uint8)
-    from tqdm.auto import tqdm
-
-    try:
-        for i in tqdm(range(len(pb.t)), desc=f"rendering ({renderer})", unit="frame",
-                      disable=not progress, leave=False):
-            out[i] = _draw_caption(draw(i), text, legend)
-    finally:
-        r.close()
+    W, H = _check(steps, fps, speed, size, renderer)
+    n = n_frames(gait, steps=int(steps), fps=fps, speed=speed)
+    out = np.empty((n, H, W, 3), dtype=np.uint8)
+    for i, fr in enumerate(iter_frames(gait, steps=steps, fps=fps, size=size, speed=speed, ghost=ghost,
+                                       renderer=renderer, progress=progress)):
+        out[i] = fr
     return out
+
+
+def _prepare_writer(path: str | os.PathLike) -> Path:
+    import imageio_ffmpeg
+    import mediapy
+
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _even(fr: np.ndarray) -> np.ndarray:
+    """yuv420p needs even width and height: pad (..., H, W, 3) frames by one edge row/column."""
+    h, w = fr.shape[-3], fr.shape[-2]
+    if h % 2 == 0 and w % 2 == 0:
+        return fr
+    pad = [(0, 0)] * (fr.ndim - 3) + [(0, h % 2), (0, w % 2), (0, 0)]
+    return np.pad(fr, pad, mode="edge")
 
 
 def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> Path:
     """Write (N, H, W, 3) uint8 frames as an H.264 MP4 (or a GIF, by the suffix) with mediapy."""
-    import imageio_ffmpeg
     import mediapy
 
-    path = Path(path)
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    path = _prepare_writer(path)
     fr = np.asarray(frames)
-    if path.suffix.lower() == ".mp4" and (fr.shape[1] % 2 or fr.shape[2] % 2):
-        # yuv420p needs even width and height: pad by one edge row/column
-        fr = np.pad(fr, ((0, 0), (0, fr.shape[1] % 2), (0, fr.shape[2] % 2), (0, 0)), mode="edge")
-    path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gif":
         mediapy.write_video(str(path), fr, fps=fps, codec="gif")
     else:
-        mediapy.write_video(str(path), fr, fps=fps, codec="h264")
+        mediapy.write_video(str(path), _even(fr), fps=fps, codec="h264")
     return path
+
+
+def render_video(path: str | os.PathLike, gait: Any, *, fps: float = 30, **kw: Any) -> int:
+    """Render and write a video in one pass: frames stream into ffmpeg as they are drawn, so
+    the encoding runs on another core while the next frames render. ``kw`` as :func:`frames`.
+    Returns the number of frames written."""
+    import mediapy
+
+    path = _prepare_writer(path)
+    if path.suffix.lower() == ".gif":
+        fr = frames(gait, fps=fps, **kw)
+        write_video(path, fr, fps=fps)
+        return len(fr)
+    W, H = _check(kw.get("steps", 4), fps, kw.get("speed", 1.0), kw.get("size", (640, 480)),
+                  kw.get("renderer", "mujoco"))
+    n = 0
+    with mediapy.VideoWriter(str(path), (H + H % 2, W + W % 2), fps=fps, codec="h264") as w:
+        for fr in iter_frames(gait, fps=fps, **kw):
+            w.add_image(_even(fr))
+            n += 1
+    return n
 
 
 def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,

@@ -21,6 +21,11 @@ import sys
 import time
 from typing import Any
 
+# MuJoCo fixes its OpenGL backend when it is first imported: choose EGL (head-less) unless
+# the user set MUJOCO_GL, before the engines import mujoco (see mjgait.render)
+if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
 __all__ = ["add_render_args", "validate_render_args", "handle_render_args", "parse_size"]
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
@@ -162,10 +167,9 @@ def handle_render_args(args: argparse.Namespace, gait: Any, *, compare_gait: Any
         if args.render is not None:
             t0 = time.perf_counter()
             size = parse_size(args.size)
-            fr = render.frames(gait, steps=args.steps, fps=args.fps, size=size, speed=args.speed,
-                               ghost=ghost, renderer=args.renderer)
-            render.write_video(args.render, fr, fps=args.fps)
-            _say(f"wrote {args.render} ({len(fr)} frames, {len(fr) / args.fps:.2f} s, {size[0]}x{size[1]}, "
+            n = render.render_video(args.render, gait, steps=args.steps, fps=args.fps, size=size,
+                                    speed=args.speed, ghost=ghost, renderer=args.renderer)
+            _say(f"wrote {args.render} ({n} frames, {n / args.fps:.2f} s, {size[0]}x{size[1]}, "
                  f"{args.renderer}{', ghost ' + ghost.engine if ghost is not None else ''}) "
                  f"in {time.perf_counter() - t0:.1f} s")
         if args.stick is not None:
