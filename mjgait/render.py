@@ -76,6 +76,9 @@ class Playback:
 
 def _step_of(gait: Any):
     step = getattr(gait, "step", gait)
+    if step is None or getattr(gait, "periodic", True) is False:
+        raise ValueError(f"no periodic gait to play back ({getattr(gait, 'status', '?')}: "
+                         f"{getattr(gait, 'reason', '')})")
     if step.q.shape[0] < 2 or not np.isfinite(step.step_time_s):
         raise ValueError("the gait's step has no trajectory to play back")
     return step

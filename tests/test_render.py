@@ -386,3 +386,12 @@ def test_caption_numbers_equal_json_measures_of_a_real_gait():
     assert nums["push-off"] == pytest.approx(js["params"]["pushoff_Ns"], abs=0.05)
     assert nums["ΔKFS"] == pytest.approx(js["delta_kfs_deg"], abs=0.05)
     assert nums["speed"] == pytest.approx(js["speed_m_s"], abs=0.005)
+
+
+def test_failed_gait_is_refused_with_its_status():
+    from mjgait.render import frames
+
+    bad = SimpleNamespace(step=None, periodic=False, status="fall", reason="hip below the floor",
+                          params=WalkerParams(), measures={}, engine="analytic")
+    with pytest.raises(ValueError, match="fall"):
+        frames(bad, renderer="stick", progress=False)
