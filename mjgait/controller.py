@@ -28,8 +28,8 @@ function of the initial state (finite-difference Jacobians need that).
 
 Snapshots (:class:`Snapshot`) hold ``mj_getState`` with
 ``FULLPHYSICS | EQ_ACTIVE | QFRC_APPLIED | WARMSTART`` and the model fields the
-controller changes (``geom_contype``, ``geom_conaffinity``, ``eq_data``,
-``opt.timestep``); restoring one and rerunning is bit-exact.
+controller changes (``geom_contype``, ``geom_conaffinity``, ``geom_solimp``,
+``eq_data``, ``opt.timestep``); restoring one and rerunning is bit-exact.
 """
 
 from __future__ import annotations
@@ -45,6 +45,11 @@ from .results import Status
 
 __all__ = ["SNAPSHOT_SIG", "Snapshot", "ControllerOptions", "StepOutcome", "GaitController"]
 
+#: foot contact impedance (dmin, dmax, width) during the heel-strike collision: the
+#: stiffest allowed, so the impact is over within one step (the XML's rolling
+#: impedance has dmin 0.5 and would spread it over several)
+IMPACT_SOLIMP = (0.9999, 0.9999, 1e-4)
+
 #: state signature of a bit-exact snapshot (MUJOCO_NOTES.md: FULLPHYSICS alone
 #: leaves out the equality switches and the solver warm start)
 SNAPSHOT_SIG = int(mujoco.mjtState.mjSTATE_FULLPHYSICS | mujoco.mjtState.mjSTATE_EQ_ACTIVE
@@ -58,6 +63,7 @@ class Snapshot:
     state: np.ndarray
     geom_contype: np.ndarray
     geom_conaffinity: np.ndarray
+    geom_solimp: np.ndarray
     eq_data: np.ndarray
     timestep: float
 
@@ -138,7 +144,8 @@ class GaitController:
     """Runs steps of the walker on one ``MjData``.
 
     ``wm``: the compiled walker (:class:`WalkerModel`); the controller edits
-    ``wm.model``'s contact switches, ``eq_data`` and (transiently) ``opt.timestep``,
+    ``wm.model``'s contact switches and impedances, ``eq_data`` and (transiently)
+    ``opt.timestep``,
     and :meth:`reset_to` sets all of them back, so each step is independent of the
     history of the model.
     """
@@ -153,6 +160,7 @@ class GaitController:
         self._snapbuf = np.zeros(self._nstate)
         self._contype0 = self.model.geom_contype.copy()
         self._conaff0 = self.model.geom_conaffinity.copy()
+        self._solimp0 = self.model.geom_solimp.copy()
         self._eq_data0 = self.model.eq_data.copy()
         #: contact margin of the feet (m): the contact engages below this height
         self.margin = float(self.model.geom_margin[wm.ids["right"].arc])
@@ -163,14 +171,15 @@ class GaitController:
         s = np.empty(self._nstate)
         mujoco.mj_getState(self.model, self.data, s, SNAPSHOT_SIG)
         m = self.model
-        return Snapshot(s, m.geom_contype.copy(), m.geom_conaffinity.copy(), m.eq_data.copy(),
-                        float(m.opt.timestep))
+        return Snapshot(s, m.geom_contype.copy(), m.geom_conaffinity.copy(), m.geom_solimp.copy(),
+                        m.eq_data.copy(), float(m.opt.timestep))
 
     def restore(self, snap: Snapshot) -> None:
         """Put the simulation back to ``snap`` (data state and model fields)."""
         m = self.model
         m.geom_contype[:] = snap.geom_contype
         m.geom_conaffinity[:] = snap.geom_conaffinity
+        m.geom_solimp[:] = snap.geom_solimp
         m.eq_data[:] = snap.eq_data
         m.opt.timestep = snap.timestep
         mujoco.mj_setState(m, self.data, snap.state, SNAPSHOT_SIG)
@@ -193,11 +202,12 @@ class GaitController:
 
     def reset_to(self, qpos: np.ndarray, qvel: np.ndarray, stance: str) -> None:
         """Start single support on ``stance`` at (qpos, qvel) (8,): stance knee and both
-        ankles locked, swing knee free, stance foot contacts on, swing foot contacts off,
+        ankles locked, swing knee free, stance arc contact on, all other contacts off,
         every edited model field back to its compiled value, time 0, no warm start."""
         m, d = self.model, self.data
         m.geom_contype[:] = self._contype0
         m.geom_conaffinity[:] = self._conaff0
+        m.geom_solimp[:] = self._solimp0
         m.eq_data[:] = self._eq_data0
         m.opt.timestep = self.dt
         mujoco.mj_resetData(m, d)
@@ -592,6 +602,9 @@ class GaitController:
             raise _Fail(Status.HEEL_IMPULSE_TENSILE,
                         f"the leading foot moves up after push-off ({vz_lead:.3g} m/s): no heel strike")
         self.set_foot_contact(sw, arc=True, toe=False)
+        # the impact impedance for the collision (the rolling one is softer at tiny
+        # penetrations, see models/walker.xml); reset_to puts the rolling one back
+        m.geom_solimp[W.arc, :3] = IMPACT_SOLIMP
         for _ in range(o.settle_steps):
             step(m, d)
         mujoco.mj_forward(m, d)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .controller import ControllerOptions, GaitController, StepOutcome
-from .mujoco_model import WalkerModel, walker_model
+from .mujoco_model import WalkerModel
 from .params import WalkerParams
 from .results import Status, StepResult
 
@@ -44,8 +44,11 @@ class MujocoEngine:
 
     name = "mujoco"
 
-    def __init__(self, options: ControllerOptions | None = None, *, cache_size: int = 8) -> None:
+    def __init__(self, options: ControllerOptions | None = None, *, timestep_s: float | None = None,
+                 cache_size: int = 8) -> None:
         self.options = options or ControllerOptions()
+        #: MuJoCo timestep (s); None: the XML's (1e-4 s)
+        self.timestep_s = timestep_s
         self._cache: dict[WalkerParams, GaitController] = {}
         self._cache_size = cache_size
 
@@ -56,7 +59,8 @@ class MujocoEngine:
         if c is None:
             if len(self._cache) >= self._cache_size:
                 self._cache.pop(next(iter(self._cache)))
-            c = self._cache[params] = GaitController(walker_model(params), self.options)
+            wm = WalkerModel(params, timestep_s=self.timestep_s)  # own model: the controller edits it
+            c = self._cache[params] = GaitController(wm, self.options)
         return c
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:

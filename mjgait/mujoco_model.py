@@ -31,6 +31,7 @@ from .params import WalkerParams
 
 __all__ = [
     "MODELS_DIR", "SCENE_XML", "WALKER_XML", "LEGS", "TOE_SPHERE_RADIUS_M", "LOCK_INVWEIGHT_DIVISOR",
+    "CONTACT_DAMPING_DT", "CONTACT_STIFFNESS_DT2", "LOCK_TIMECONST_DT",
     "build_spec", "build_model", "WalkerModel", "walker_model", "other_leg",
     "constrained_velocity_change",
 ]
@@ -51,15 +52,37 @@ def other_leg(leg: str) -> str:
     return "left" if leg == "right" else "right"
 
 
-def build_spec(params: WalkerParams, *, scene: bool = True) -> mujoco.MjSpec:
+#: foot contact reference in MuJoCo's direct form, relative to the timestep:
+#: damping = CONTACT_DAMPING_DT / dt, stiffness = CONTACT_STIFFNESS_DT2 / dt^2
+#: (models/walker.xml explains both numbers)
+CONTACT_DAMPING_DT = 1.0
+CONTACT_STIFFNESS_DT2 = 0.01
+#: lock (joint equality) time constant in timesteps (2 is the stiffest MuJoCo allows)
+LOCK_TIMECONST_DT = 2.0
+
+
+def build_spec(params: WalkerParams, *, scene: bool = True, timestep_s: float | None = None) -> mujoco.MjSpec:
     """The walker's MjSpec with every physical number taken from ``params``.
 
     ``scene=True`` loads ``models/scene.xml`` (floor, light, camera) which includes
     ``models/walker.xml``; ``scene=False`` the walker alone (no floor).
+    ``timestep_s``: override the XML's timestep; the lock and foot-contact solref
+    follow it (:data:`LOCK_TIMECONST_DT`, :data:`CONTACT_DAMPING_DT`,
+    :data:`CONTACT_STIFFNESS_DT2`).
     """
     spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else WALKER_XML))
     p = params
     spec.option.gravity = np.array([0.0, 0.0, -p.gravity_m_s2])
+    if timestep_s is not None:
+        if not (0.0 < timestep_s <= 1e-3):
+            raise ValueError(f"timestep_s = {timestep_s:g} is out of range: allowed (0, 1e-3] s")
+        spec.option.timestep = float(timestep_s)
+    dt = float(spec.option.timestep)
+    for eq in spec.equalities:
+        eq.solref = np.array([LOCK_TIMECONST_DT * dt, 1.0])
+    for leg in LEGS:
+        for g in (f"{leg}_arc", f"{leg}_toe"):
+            spec.geom(g).solref = np.array([-CONTACT_STIFFNESS_DT2 / dt**2, -CONTACT_DAMPING_DT / dt])
 
     pelvis = spec.body("pelvis")
     pelvis.mass = p.upper_body_mass_kg
@@ -133,10 +156,10 @@ def build_spec(params: WalkerParams, *, scene: bool = True) -> mujoco.MjSpec:
 LOCK_INVWEIGHT_DIVISOR = 1000.0
 
 
-def build_model(params: WalkerParams, *, scene: bool = True) -> mujoco.MjModel:
+def build_model(params: WalkerParams, *, scene: bool = True, timestep_s: float | None = None) -> mujoco.MjModel:
     """Compile :func:`build_spec` (a fresh, uncached model) and stiffen the locks'
     regulariser (see :data:`LOCK_INVWEIGHT_DIVISOR`)."""
-    model = build_spec(params, scene=scene).compile()
+    model = build_spec(params, scene=scene, timestep_s=timestep_s).compile()
     for leg in LEGS:
         for joint in ("knee", "ankle"):
             j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{leg}_{joint}")
@@ -175,9 +198,10 @@ class WalkerModel:
     ``mj_kinematics``), so they are cheap enough to run every time step.
     """
 
-    def __init__(self, params: WalkerParams, model: mujoco.MjModel | None = None) -> None:
+    def __init__(self, params: WalkerParams, model: mujoco.MjModel | None = None, *,
+                 timestep_s: float | None = None) -> None:
         self.params = params
-        self.model = model if model is not None else build_model(params)
+        self.model = model if model is not None else build_model(params, timestep_s=timestep_s)
         m = self.model
 
         def req(obj: mujoco.mjtObj, name: str) -> int:
@@ -402,9 +426,12 @@ class WalkerModel:
 
 
 @functools.lru_cache(maxsize=32)
-def walker_model(params: WalkerParams) -> WalkerModel:
-    """A cached :class:`WalkerModel` per parameter set (compile once, reuse)."""
-    return WalkerModel(params)
+def walker_model(params: WalkerParams, timestep_s: float | None = None) -> WalkerModel:
+    """A cached :class:`WalkerModel` per parameter set and timestep (compile once, reuse).
+
+    The controller edits a few fields of its model while it runs and sets them back
+    at every step start; use one controller per model at a time."""
+    return WalkerModel(params, timestep_s=timestep_s)
 
 
 

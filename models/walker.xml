@@ -17,11 +17,11 @@
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
 
   <!--
-    timestep 1e-4 s: the locks and contacts below use time constants of 2*dt,
-    which is as stiff as MuJoCo allows (smaller solref values are clamped to
-    2*dt); at dt = 1e-4 that gives lock bends < 0.1 mrad and contact
-    penetration < 0.02 mm (shared/spec/MUJOCO_NOTES.md), and the event
-    localisation by sub-stepping is then exact to second order.
+    timestep 1e-4 s (mjgait.mujoco_model.build_model may override it; the lock and
+    contact solref below are then rescaled with it, see there): the event
+    localisation sub-steps to each crossing, and the remaining difference to the
+    analytic model is the integrator's first-order error, about 1e-4 in the
+    section state at this dt.
     integrator Euler (semi-implicit): no damping or velocity-dependent forces in
     the model, so the implicit integrators buy nothing, and RK4 would smear the
     one-step push-off impulse over its stages.
@@ -40,14 +40,14 @@
       <geom contype="0" conaffinity="0" group="1" mass="0" rgba="0.7 0.7 0.75 1"/>
       <site group="4" size="0.01" rgba="1 0.2 0.2 1"/>
       <!--
-        Locks (knees, ankles): time constant 2*dt = 2e-4 s (the stiffest allowed),
-        critically damped; dmax = 0.9999 (the highest allowed): during the
-        one-step push-off force the lock leaks about (1 - dmax) of the impulse
-        (MUJOCO_NOTES.md). What leaks is (1 - d)/d times the lock's regulariser
-        scale dof_invweight0; mjgait.mujoco_model.build_model divides that by
-        LOCK_INVWEIGHT_DIVISOR (1000) for the knee and ankle dofs, which takes the
-        push-off's leak from 2.3 % to 2e-7 (the locks' only other use of
-        dof_invweight0 is none: these joints have no limits or friction loss).
+        Locks (knees, ankles): time constant 2*dt = 2e-4 s (the stiffest allowed;
+        the default 0.02 s lets the locked knee bend by 0.1 rad under body weight),
+        critically damped; impedance dmin = dmax = 0.9999 (the highest allowed).
+        What a soft lock lets through during the one-step push-off force is
+        (1 - d)/d times its regulariser scale dof_invweight0; build_model divides
+        that by LOCK_INVWEIGHT_DIVISOR (1000) for the knee and ankle dofs, which
+        takes the push-off's leak from 2.3 % to 2e-7 of the impulse response (these
+        joints have no limits or friction loss, so nothing else uses invweight0).
       -->
       <equality solref="0.0002 1" solimp="0.9999 0.9999 0.001 0.5 2"/>
       <default class="foot">
@@ -56,25 +56,38 @@
           controller; the floor has conaffinity 1, the feet conaffinity 0, so
           the two feet never touch each other.
           condim 3 with friction 2: the rolling foot must not slip (friction
-          0.5-2 made no difference while rolling; a high value keeps the
-          push-off direction inside the cone).
-          solref 2*dt, critically damped: stiff enough that heel strike is a
-          plastic impact (no rebound) and penetration stays < 0.02 mm.
-          margin 1e-8 m: a contact is in the solver once the sole is within 10 nm of
-          the floor. The controller brings the leading sole to 5 nm at heel strike
-          (half the margin) before its contact is switched on, so the contact engages
-          in the very step that starts at the touch-down and acts on the velocity
-          only: with no margin the foot penetrates by dt * v first and the contact's
-          position correction throws it back up (measured: 0.11 m/s rebound).
+          0.5-2 made no difference while rolling; a high value keeps the heel
+          strike's tangential impulse, about 0.26 of the normal one, well inside
+          the cone).
+          solref in the direct form (-stiffness, -damping) = (-0.01/dt^2, -1/dt),
+          set from the timestep by build_model: damping 1/dt arrests the normal and
+          tangential contact velocity within one step (heel strike is a plastic
+          impact, velocities within 7e-4 of the exact one after one step, the rest
+          is that step's gravity); the small stiffness keeps the position
+          correction of the impact's penetration from throwing the heel back up.
+          solimp (0.5, 0.9999, width 2 um), for rolling: the velocity-level contact
+          drifts the rolling sole up by ~7 nm per step (the centripetal term of
+          the linearised step); with d = 0.9999 at zero penetration nothing holds
+          it down and the contact dropped out for one step in every 6 to 14 (the
+          step map then had jumps of 1e-4). dmin = 0.5 lets half a step of gravity
+          through at zero penetration (50 nm per step), so the sole settles about
+          1 um deep, where d is near dmax, and never drops out (0 drops in 8000
+          steps). During the heel-strike collision the controller switches the
+          leading foot to (0.9999, 0.9999) (controller.IMPACT_SOLIMP), because
+          dmin 0.5 spreads the impact over several steps (section state off the
+          analytic one by 4e-3 instead of 4e-4).
+          margin 1e-6 m: a contact is in the solver once the sole is within 1 um of
+          the floor; the controller places the stance sole and the touching-down
+          heel at half the margin, so the contact engages in the very step that
+          starts at touch-down and acts on the velocity only (without a margin the
+          foot penetrates by dt * v first, and the position correction threw it
+          back up at 0.11 m/s). The feet thus rest ~0.3 um above the floor.
           priority 1: the foot's solref/solimp/friction are used as they are (the
           floor's defaults would otherwise be mixed in and soften the contact).
-          solimp dmin = dmax = 0.9999 (the highest allowed): the heel-strike impulse
-          is delivered within one step; with 0.99 about 1 % of the foot's impact
-          velocity leaks and the contact bounces (measured: velocities off the exact
-          plastic impact by 1e-2 instead of 7e-4 one step after touch-down).
         -->
-        <geom contype="1" conaffinity="0" condim="3" priority="1" margin="1e-8" friction="2 0.005 0.0001"
-              solref="-1000 -10000" solimp="0.9999 0.9999 0.0001 0.5 2" rgba="0.3 0.3 0.35 1"/>
+        <geom contype="1" conaffinity="0" condim="3" priority="1" margin="1e-6"
+              friction="2 0.005 0.0001" solref="-1e6 -1e4" solimp="0.5 0.9999 2e-6 0.5 2"
+              rgba="0.3 0.3 0.35 1"/>
       </default>
     </default>
   </default>
