@@ -81,6 +81,8 @@ class NewtonResult:
     trace: list[dict[str, float]] = field(default_factory=list)
     jacobian: np.ndarray | None = None
     n_maps: int = 0
+    #: the step map from the returned v (its v_end is S(v))
+    last_step: StepResult | None = None
 
 
 def _map_jacobian(step: Callable[[np.ndarray], StepResult], v: np.ndarray, eps: float,
@@ -134,7 +136,7 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
     n = v.size
     for it in range(1, max_iter + 1):
         if res <= tol:
-            return NewtonResult(Status.OK, v, res, it - 1, trace=trace, jacobian=J, n_maps=maps)
+            return NewtonResult(Status.OK, v, res, it - 1, trace=trace, jacobian=J, n_maps=maps, last_step=r)
         if J is None:
             J, used, st = _map_jacobian(step, v, eps, False, r)
             maps += used
@@ -162,9 +164,9 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
             return NewtonResult(Status.NOT_CONVERGED if rt.ok else rt.status, v, res, it,
                                 "line search found no decrease", trace, J, maps)
         s = vt - v
-        # Broyden rank-one update of dS/dv when the step was a full Newton step and the
-        # residual is already small; otherwise fresh finite differences next time.
-        if alpha == 1.0 and rest < 1e-4:
+        # Broyden rank-one update of dS/dv after a full Newton step that reduced the
+        # residual well; after a damped step, fresh finite differences next time.
+        if alpha == 1.0 and rest < 0.5 * res:
             dF = (Ft - F)
             J = J + np.outer(dF - (J - np.eye(n)) @ s, s) / float(s @ s)
         else:
@@ -172,15 +174,24 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
         v, r, F, res = vt, rt, Ft, rest
         trace.append({"iteration": it, "residual": res, "alpha": alpha, "maps": maps})
     if res <= tol:
-        return NewtonResult(Status.OK, v, res, max_iter, trace=trace, jacobian=J, n_maps=maps)
+        return NewtonResult(Status.OK, v, res, max_iter, trace=trace, jacobian=J, n_maps=maps, last_step=r)
     return NewtonResult(Status.NOT_CONVERGED, v, res, max_iter, f"residual {res:.2e} after {max_iter} iterations",
                         trace, J, maps)
 
 
-def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6
-            ) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Floquet multipliers (eigenvalues of dS/dv at v, central differences) and the Jacobian."""
-    J, _, _ = _map_jacobian(step, np.asarray(v, dtype=float), eps, True)
+def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6,
+            base: StepResult | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Floquet multipliers (eigenvalues of dS/dv at v) and the Jacobian.
+
+    With ``base`` (the step from ``v`` itself, e.g. the last Newton map at the fixed
+    point) forward differences are used (n maps, truncation error O(eps) ~ 1e-6 on
+    the multipliers); without it central differences (2n maps).
+    """
+    v = np.asarray(v, dtype=float)
+    if base is not None:
+        J, _, _ = _map_jacobian(step, v, eps, False, base)
+    else:
+        J, _, _ = _map_jacobian(step, v, eps, True)
     if J is None:
         return None, None
     return np.linalg.eigvals(J), J
@@ -231,7 +242,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine 
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
         if with_floquet:
-            mult, _ = floquet(step, nr.v)
+            mult, _ = floquet(step, nr.v, base=nr.last_step)
             gait.floquet = mult
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
@@ -261,9 +272,13 @@ def heuristic_guess(params: WalkerParams) -> np.ndarray:
 
 
 def cold_start(params: WalkerParams, *, engine: str | Engine = "analytic") -> PeriodicGait:
-    """Solve a gait from the heuristic guess, refining it on a coarse grid of section states."""
+    """Solve a gait from the heuristic guess: Newton from it directly, and if that gives no
+    stable gait, from the best point of a coarse grid of section states around it."""
     eng = get_engine(engine) if isinstance(engine, str) else engine
     g0 = heuristic_guess(params)
+    direct = solve_gait(params, g0, engine=eng)
+    if direct.periodic and direct.stable:
+        return direct
     best = None
     for dth in (-0.08, -0.04, 0.0, 0.04):
         for f1 in (0.6, 0.8, 1.0, 1.2, 1.4):

@@ -33,7 +33,7 @@ from .geometry import (
     IX, IY, S1, S2, T1, T2, SectionError, model_arrays, point_jac, point_pos, section_to_full,
     sole_lowest,
 )
-from .integrate import EV_NAMES, integrate_phase, make_mp, phase_rhs
+from .integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, make_mp, phase_rhs
 
 __all__ = ["AnalyticEngine", "StepOptions"]
 
@@ -61,6 +61,9 @@ class StepOptions:
     record_hmax_s: float = 0.005
     #: fall height as a fraction of the straight leg length
     fall_fraction: float = 0.5
+    #: "compiled" (DOP853 in numba, the default) or "scipy" (solve_ivp's DOP853 on the same
+    #: compiled right-hand side: the reference driver for checks and the benchmark baseline)
+    integrator: str = "compiled"
 
 
 class _Fail(Exception):
@@ -137,6 +140,7 @@ class AnalyticEngine:
             events.append(("knee_strike", 0.0))
             res.t_knee_strike_s = 0.0
         active = np.zeros(len(EV_NAMES), dtype=np.int64)
+        integrate = integrate_phase if o.integrator == "compiled" else integrate_phase_scipy
         h_max = o.record_hmax_s if record else 1.0
         while True:
             active[:] = 0
@@ -148,7 +152,7 @@ class AnalyticEngine:
             active[EV["fall"]] = 1
             active[EV["hip_backwards"]] = 1
             active[EV["knee_peak"]] = (not sw_locked) and (not peak_done)
-            t, y, ev, h, n_rec, ok = integrate_phase(
+            t, y, ev, h, n_rec, ok = integrate(
                 y, t, o.t_max_s, mp, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
                 max(h, 1e-6), h_max, rec_t, rec_y, n_rec)
             if not ok:
@@ -305,17 +309,24 @@ class AnalyticEngine:
 
     @staticmethod
     def _project(y: np.ndarray, m, contact: int, sw_locked: bool, K0: float) -> np.ndarray:
-        """Remove integration drift from the constraints at a phase start (min-norm Gauss-Newton)."""
-        Q = y[:6].copy()
-        for _ in range(3):
-            D, _, r = constraints(Q, y[6:], m.pa, m.pb, m.scal, contact, sw_locked, True, K0)
-            if np.max(np.abs(r)) < 1e-14:
-                break
-            Q -= np.linalg.lstsq(D, r, rcond=None)[0]
-        D, _, _ = constraints(Q, y[6:], m.pa, m.pb, m.scal, contact, sw_locked, True, K0)
-        Qd = y[6:] - np.linalg.lstsq(D, D @ y[6:], rcond=None)[0]
-        return np.concatenate([Q, Qd])
+        """Remove integration drift from the constraints at a phase start.
 
+        Knee locks fix the shank angles from the thighs; the contact rows carry the
+        identity in the hip columns, so the hip position and velocity absorb the
+        contact residuals (drift is O(1e-12), so one pass suffices).
+        """
+        y = y.copy()
+        crouch = m.scal[1]
+        y[S1] = y[T1] - crouch
+        y[6 + S1] = y[6 + T1]
+        if sw_locked:
+            y[S2] = y[T2] - crouch
+            y[6 + S2] = y[6 + T2]
+        D, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, False, False, K0)
+        y[0:2] -= r
+        D, _, _ = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, False, False, K0)
+        y[6:8] -= D @ y[6:]
+        return y
 
 def hermite_resample(t: np.ndarray, yd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Resample integrator records to spacing ``dt`` by cubic Hermite interpolation.
@@ -325,18 +336,23 @@ def hermite_resample(t: np.ndarray, yd: np.ndarray, dt: float) -> tuple[np.ndarr
     samples are added inside each step longer than ``dt``. Returns (t', y') with y' (m, 12).
     """
     y, d = yd[:, :12], yd[:, 12:24]
-    ts, ys = [t[:1]], [y[:1]]
-    for i in range(len(t) - 1):
-        h = t[i + 1] - t[i]
-        if h > dt:
-            k = int(np.ceil(h / dt))
-            s = (np.arange(1, k) / k)[:, None]
-            h00 = 2 * s**3 - 3 * s**2 + 1
-            h10 = s**3 - 2 * s**2 + s
-            h01 = -2 * s**3 + 3 * s**2
-            h11 = s**3 - s**2
-            ts.append(t[i] + h * s[:, 0])
-            ys.append(h00 * y[i] + h10 * h * d[i] + h01 * y[i + 1] + h11 * h * d[i + 1])
-        ts.append(t[i + 1:i + 2])
-        ys.append(y[i + 1:i + 2])
-    return np.concatenate(ts), np.concatenate(ys)
+    h = np.diff(t)
+    k = np.where(h > dt, np.ceil(h / dt).astype(int), 1)  # sub-intervals per step
+    # for every output row: the step it lies in and its fraction s in [0, 1)
+    step = np.repeat(np.arange(len(h)), k)
+    first = np.repeat(np.cumsum(k) - k, k)
+    s = (np.arange(step.size) - first) / k[step]
+    s = np.append(s, 1.0)[:, None]
+    step = np.append(step, len(h) - 1)
+    hh = h[step][:, None]
+    i0, i1 = step, step + 1
+    h00 = 2 * s**3 - 3 * s**2 + 1
+    h10 = s**3 - 2 * s**2 + s
+    h01 = -2 * s**3 + 3 * s**2
+    h11 = s**3 - s**2
+    out = h00 * y[i0] + h10 * hh * d[i0] + h01 * y[i1] + h11 * hh * d[i1]
+    # exact rows where the fraction is 0 or 1 (keeps event states bit-exact)
+    at0 = s[:, 0] == 0.0
+    out[at0] = y[i0[at0]]
+    out[-1] = y[-1]
+    return t[step] + hh[:, 0] * s[:, 0], out

@@ -254,3 +254,50 @@ def make_mp(m, g_scale: np.ndarray | None = None) -> tuple:
 
 
 __all__ += ["make_mp", "EV_DIRECTION", "CONTACT_ARC"]
+
+
+def integrate_phase_scipy(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
+                          rec_t, rec_y, n_rec):
+    """:func:`integrate_phase` on SciPy's ``solve_ivp`` (DOP853, Python stepping loop).
+
+    Same arguments and return value. It runs the same compiled right-hand side and
+    event functions, so it serves as an independent check of the compiled
+    integrator and as the benchmark's baseline of a straightforward SciPy driver.
+    """
+    from scipy.integrate import solve_ivp
+
+    def fun(t, y):
+        return phase_rhs(y, mp, contact, sw_locked, K0)[0]
+
+    evs, idx = [], []
+    for e in range(N_EV):
+        if active[e]:
+            def ev(t, y, e=e):
+                return event_values(y, mp, contact, sw_locked, K0, y_fall)[e]
+            ev.terminal = True
+            ev.direction = float(EV_DIRECTION[e])
+            evs.append(ev)
+            idx.append(e)
+    sol = solve_ivp(fun, (t0, t_end), y0, method="DOP853", rtol=rtol, atol=atol, events=evs,
+                    first_step=min(h0, t_end - t0), max_step=h_max)
+    if sol.status < 0:
+        return t0, y0, -1, h0, n_rec, False
+    cap = rec_t.shape[0]
+    for tt, yy in zip(sol.t, sol.y.T):
+        if n_rec < cap:
+            rec_t[n_rec] = tt
+            rec_y[n_rec, :12] = yy
+            if rec_y.shape[1] >= 24:
+                rec_y[n_rec, 12:24] = fun(tt, yy)
+            n_rec += 1
+    if sol.status == 1:
+        times = [(te[0], e, ye[0]) for te, e, ye in zip(sol.t_events, idx, sol.y_events) if len(te)]
+        t_ev, e, y_ev = min(times, key=lambda x: x[0])
+        if n_rec < cap:
+            rec_t[n_rec] = t_ev
+            rec_y[n_rec, :12] = y_ev
+            if rec_y.shape[1] >= 24:
+                rec_y[n_rec, 12:24] = fun(t_ev, y_ev)
+            n_rec += 1
+        return t_ev, y_ev, e, h0, n_rec, True
+    return sol.t[-1], sol.y[:, -1], -1, h0, n_rec, True

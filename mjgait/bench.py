@@ -1,0 +1,172 @@
+"""Benchmarks: ``python -m mjgait.bench [--json PATH|-] [--paper] [--quick]``.
+
+Writes one JSON object of medians (wall-clock seconds or milliseconds, as the key
+says), with the machine's core count and the library versions:
+
+* ``analytic_step_map_ms``: one analytic step map (rtol 1e-10) at the nominal fixed point;
+* ``analytic_step_map_scipy_ms``: the same map driven by SciPy's ``solve_ivp`` on the
+  same compiled right-hand side (the baseline of a straightforward SciPy driver),
+  and ``analytic_speedup_vs_scipy``;
+* ``analytic_cycle_warm_s``: a periodic gait from a neighbouring one (one
+  continuation step, Floquet multipliers and measures included);
+* ``analytic_cycle_cold_s``: a periodic gait from the built-in initial guess;
+* ``mujoco_step_map_ms``, ``mujoco_bare_step_ms``, ``mujoco_overhead_ratio``: the MuJoCo
+  step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
+  ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point;
+* with ``--paper``: ``paper_total_s`` (``python -m mjgait.paper``, analytic, every
+  study) and ``grid_peak_rss_mib`` (peak resident memory of a full 2-D grid sweep).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+__all__ = ["main", "run_benchmarks"]
+
+
+def _median_time(fn: Callable[[], Any], n: int) -> float:
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for mod in ("numpy", "scipy", "numba", "mujoco", "matplotlib", "dask", "distributed"):
+        try:
+            out[mod] = __import__(mod).__version__
+        except Exception:  # noqa: BLE001 - a missing optional library is just not reported
+            pass
+    return out
+
+
+def bench_analytic(quick: bool) -> dict[str, float]:
+    from . import cycle
+    from .analytic.engine import AnalyticEngine, StepOptions
+    from .params import WalkerParams
+
+    p = WalkerParams()
+    nominal = cycle.find_gait(p, engine="analytic")  # also compiles / loads the numba cache
+    v = nominal.fixed_point
+    eng = cycle.get_engine("analytic")
+    out: dict[str, float] = {}
+    out["analytic_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 15 if quick else 50)
+    scipy_eng = AnalyticEngine(StepOptions(integrator="scipy"))
+    out["analytic_step_map_scipy_ms"] = 1e3 * _median_time(lambda: scipy_eng.step(v, p, record=False),
+                                                           1 if quick else 3)
+    out["analytic_speedup_vs_scipy"] = out["analytic_step_map_scipy_ms"] / out["analytic_step_map_ms"]
+    neighbours = [p.replace(crouch_deg=1.0), p.replace(pushoff_Ns=44.0), p.replace(pushoff_Ns=36.0),
+                  p.replace(hip_k_Nm_per_rad=0.25), p.replace(crouch_deg=1.0, pushoff_Ns=44.0)]
+    warm = []
+    for q in neighbours * (1 if quick else 2):
+        t0 = time.perf_counter()
+        g = cycle.find_gait(q, engine="analytic", guess=v, guess_params=p)
+        warm.append(time.perf_counter() - t0)
+        assert g.periodic, g.reason
+    out["analytic_cycle_warm_s"] = statistics.median(warm)
+
+    def cold() -> None:
+        g = cycle.cold_start(p, engine="analytic")
+        assert g.periodic, g.reason
+
+    out["analytic_cycle_cold_s"] = _median_time(cold, 1 if quick else 3)
+    return out
+
+
+def bench_mujoco(quick: bool) -> dict[str, float]:
+    try:
+        from .mujoco_engine import MujocoEngine  # noqa: F401
+    except ImportError:
+        return {}
+    from . import cycle
+    from .params import WalkerParams
+
+    p = WalkerParams()
+    v = cycle.find_gait(p, engine="analytic").fixed_point
+    eng = cycle.get_engine("mujoco")
+    r = eng.step(v, p, record=False)
+    out: dict[str, float] = {}
+    out["mujoco_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 3 if quick else 9)
+    bare = getattr(eng, "bare_step_loop", None)
+    if bare is not None and r.ok:
+        out["mujoco_bare_step_ms"] = 1e3 * _median_time(lambda: bare(p, r.step_time_s), 3 if quick else 9)
+        out["mujoco_overhead_ratio"] = out["mujoco_step_map_ms"] / out["mujoco_bare_step_ms"]
+    t0 = time.perf_counter()
+    g = cycle.solve_gait(p, v, engine=eng)
+    out["mujoco_cycle_s"] = time.perf_counter() - t0
+    out["mujoco_cycle_periodic"] = bool(g.periodic)
+    return out
+
+
+def _run_child(cmd: list[str]) -> tuple[float, float, int]:
+    """Wall time (s), peak RSS (MiB) and exit code of a child process and its descendants."""
+    t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    rc = subprocess.call(cmd, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return wall, max(peak, before) / 1024.0, rc
+
+
+def bench_paper() -> dict[str, float]:
+    out: dict[str, float] = {}
+    root = Path(__file__).resolve().parent.parent
+    with tempfile.TemporaryDirectory() as d:
+        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.paper", "--out", d])
+        out["paper_total_s"] = wall
+        out["paper_exit_code"] = rc
+    grid = root / "sweeps" / "pushoff_x_crouch.toml"
+    if grid.exists():
+        with tempfile.TemporaryDirectory() as d:
+            # a fresh interpreter per measurement: ru_maxrss of RUSAGE_CHILDREN is a running maximum
+            code = ("import resource,subprocess,sys; subprocess.call([sys.executable,'-m','mjgait.sweep',"
+                    f"{str(grid)!r},'--out',{d!r}],stdout=subprocess.DEVNULL); "
+                    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+            res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+            try:
+                out["grid_peak_rss_mib"] = int(res.stdout.strip().splitlines()[-1]) / 1024.0
+            except (ValueError, IndexError):
+                pass
+    return out
+
+
+def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any]:
+    res: dict[str, Any] = {"cores": os.cpu_count(), "versions": _versions(), "machine": platform.machine()}
+    res.update(bench_analytic(quick))
+    res.update(bench_mujoco(quick))
+    if paper:
+        res.update(bench_paper())
+    return res
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m mjgait.bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--json", metavar="PATH|-", default="-", help="where to write the JSON (default stdout)")
+    ap.add_argument("--paper", action="store_true", help="also time the whole paper and a grid's peak memory")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions (for smoke tests)")
+    args = ap.parse_args(argv)
+    res = run_benchmarks(paper=args.paper, quick=args.quick)
+    text = json.dumps(res, indent=2)
+    if args.json == "-":
+        print(text)
+    else:
+        Path(args.json).write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
