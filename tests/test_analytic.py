@@ -251,3 +251,14 @@ def test_stance_normal_force_positive(nominal):
          for q, qd in zip(st.q[:i1], st.qd[:i1])]
     # the stance leg carries roughly body weight (~780 N) in single support
     assert min(N) > 0.3 * p.total_mass_kg * p.gravity_m_s2
+
+
+def test_compiled_and_scipy_drivers_agree(nominal):
+    """The whole step map with SciPy's solve_ivp driving the same equations (an independent
+    integrator and event locator) agrees with the compiled driver to the tolerance of both."""
+    ref = AnalyticEngine(StepOptions(integrator="scipy"))
+    r = ref.step(nominal.fixed_point, nominal.params, record=False)
+    assert r.ok
+    assert [e[0] for e in r.events] == [e[0] for e in nominal.step.events]
+    # both at rtol 1e-10 over ~1 s: measured difference ~5e-11
+    assert np.max(np.abs(r.v_end - nominal.fixed_point)) < 1e-8
