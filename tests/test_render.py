@@ -250,10 +250,15 @@ def test_mujoco_frames_walker_visible_and_moving(gl, gait):
     assert fr.shape[1:] == (120, 160, 3) and len(fr) == round(gait.step.step_time_s * 6)
     diffs = [np.abs(fr[i + 1].astype(int) - fr[i]).mean() for i in range(len(fr) - 1)]
     assert min(diffs) > 0.05, diffs
-    mask = _walker_pixels(fr[0])
-    assert mask.sum() > 50
-    cols = np.nonzero(mask.any(axis=0))[0]
-    assert 160 * 0.2 < cols.mean() < 160 * 0.8
+    for f in fr:
+        mask = _walker_pixels(f)
+        mask[: 120 // 8] = False  # the caption's colour legend
+        assert mask.sum() > 50
+        # the camera tracks the hip: the coloured legs stay in the middle of the frame and
+        # span the walker's height (about 1 m of the 2.1 m the camera shows: > 30 % of the rows)
+        rows, cols = np.nonzero(mask)
+        assert 160 * 0.3 < cols.mean() < 160 * 0.7
+        assert rows.max() - rows.min() > 0.3 * 120
 
 
 def test_mujoco_ghost_changes_frames(gl, gait, crouch_gait):
