@@ -205,6 +205,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     engines = ("analytic", "mujoco") if args.compare else (args.engine,)
     gaits = {name: find_gait(params, engine=name) for name in engines}
+    ghost = None
+    if getattr(args, "ghost", False):  # the analytic gait drawn beside the MuJoCo one
+        ghost = gaits.get("analytic") or find_gait(params, engine="analytic")
     results = {name: gait_json(g) for name, g in gaits.items()}
     table_out = sys.stderr if args.json == "-" else sys.stdout
     print(format_table(results), file=table_out)
@@ -220,7 +223,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     handle = getattr(sys.modules.get("mjgait.render_cli"), "handle_render_args", None)
     main_gait = gaits[engines[-1]] if not args.compare else gaits["mujoco"]
     if handle is not None and main_gait.periodic:
-        handle(args, main_gait, compare_gait=gaits.get("analytic") if args.compare else None)
+        handle(args, main_gait, compare_gait=gaits.get("analytic") if args.compare else None,
+               ghost_gait=ghost if ghost is not None and ghost.periodic else None)
     return 0 if all(g.periodic for g in gaits.values()) else 1
 
 
