@@ -161,7 +161,14 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
             if st.kind == "swing":
                 from .experiments import run_swing_study
 
-                results[n] = {"swing": run_swing_study(st, engine=engine, out_dir=out / n)}
+                # reuse the crouch study's fixed points as warm starts for the cyclic gaits
+                crows = results.get("crouch", {}).get("rows") if st.base.get("pushoff_Ns", 40.0) == 40.0 \
+                    and st.base.get("hip_k_Nm_per_rad", 0.0) == 0.0 else None
+                gaits = None
+                if crows:
+                    gaits = {c: _gait_at(WalkerParams(**{**st.base, "crouch_deg": c}), crows, "crouch_deg",
+                                         "analytic") for c in st.swing.crouch_deg}
+                results[n] = {"swing": run_swing_study(st, engine=engine, out_dir=out / n, gaits=gaits)}
                 figures[n] = [Path(results[n]["swing"]["figure"])]
             else:
                 oc = run_study(st, engine=engine, out_dir=out / n, backend=backend, resume=resume,

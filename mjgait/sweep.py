@@ -74,6 +74,11 @@ DEFAULT_SOLVER = "mjgait.cycle:find_gait"
 #: solver option giving an absolute push-off direction (rad from the vertical, + forward),
 #: used by ``[pushoff] direction = "constant"``.
 PUSHOFF_OPTION = "pushoff_angle_rad"
+#: options given to the solver when it accepts them (none by default). E.g.
+#: ``{"max_halvings": 3}`` makes failed points far cheaper (a failed point cost ~5 s
+#: with find_gait's default of 8 halvings, 10x a stable one) but moved the crouch
+#: edge from 27.5 to 27.19 deg in one test, so the solver's defaults are kept.
+SOLVER_DEFAULTS: dict[str, Any] = {}
 #: the gait parameters always written as CSV columns.
 GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
 STATUS_SKIPPED = "skipped"
@@ -170,6 +175,9 @@ def _call_solver(solver: str, engine: str, params: dict[str, float], guess: list
         kw["guess"] = np.asarray(guess, dtype=float)
         if guess_params is not None and "guess_params" in accepted:
             kw["guess_params"] = WalkerParams(**guess_params)
+    for k, v in SOLVER_DEFAULTS.items():
+        if k in accepted:
+            kw[k] = v
     for k, v in (kwargs or {}).items():
         if k not in accepted:
             return _failed_record(STATUS_ERROR, f"solver {solver} has no option {k!r} (needed by this study)")
