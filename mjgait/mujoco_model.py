@@ -156,7 +156,8 @@ def build_spec(params: WalkerParams, *, scene: bool = True, timestep_s: float | 
 LOCK_INVWEIGHT_DIVISOR = 1000.0
 
 
-def build_model(params: WalkerParams, *, scene: bool = True, timestep_s: float | None = None) -> mujoco.MjModel:
+def build_model(params: WalkerParams, *, scene: bool = True,
+                timestep_s: float | None = None) -> mujoco.MjModel:
     """Compile :func:`build_spec` (a fresh, uncached model) and stiffen the locks'
     regulariser (see :data:`LOCK_INVWEIGHT_DIVISOR`)."""
     model = build_spec(params, scene=scene, timestep_s=timestep_s).compile()
