@@ -35,7 +35,7 @@ from .geometry import (
 )
 from .integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, make_mp, phase_rhs
 
-__all__ = ["AnalyticEngine", "StepOptions"]
+__all__ = ["AnalyticEngine", "StepOptions", "Transition", "double_support"]
 
 EV = {name: i for i, name in enumerate(EV_NAMES)}
 
@@ -71,6 +71,90 @@ class _Fail(Exception):
         super().__init__(reason)
         self.status = status
         self.reason = reason
+
+
+@dataclass
+class Transition:
+    """The double-support transition at heel strike: push-off (eq. 28), then the heel collision
+    (eq. 31, e = 0), with the work each does. Velocities (6,) in the step's labelling."""
+
+    qd_before: np.ndarray
+    qd_after_pushoff: np.ndarray
+    qd_after_heel_strike: np.ndarray
+    pushoff_J: float
+    pushoff_swing_leg_J: float
+    heel_strike_loss_J: float
+    heel_normal_impulse_Ns: float
+    trailing_contact_vy_m_s: float
+    pushoff_direction: np.ndarray
+    pushoff_point: np.ndarray
+    lead_contact_x: float
+    ke_bodies_before: np.ndarray
+
+
+def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
+                   pushoff_angle_rad: float | None = None) -> Transition:
+    """Push-off under the trailing (stance) foot, then the leading (swing) foot's collision.
+
+    Both at configuration ``Q`` with all joints locked. The push-off impulse of
+    magnitude ``p.pushoff_Ns`` acts at the trailing foot's contact point (the arc
+    point under its centre, or the toe when ``contact`` is CONTACT_TOE), directed at
+    the hip (or at ``pushoff_angle_rad`` from the vertical); neither foot is
+    constrained. The collision then fixes the leading foot (rolling) with the
+    trailing foot free. Raises ``_Fail`` when the leading impulse would pull, the
+    trailing foot would not leave the floor, the hip would move backwards, or the
+    leading contact is off the arc.
+    """
+    m = model_arrays(p)
+    mp = make_mp(m)
+    M, _ = mass_force(Q, Qd, *mp[:5], m.scal, mp[8])
+    ke_bodies0 = body_kinetic_energies(Q, Qd, *mp[:5])
+    if contact == CONTACT_ARC:
+        fwd, up = p.arc_point_foot_frame(-Q[S1])
+        a = np.zeros(6)
+        b = np.zeros(6)
+        a[T1] = p.thigh_length_m
+        a[S1] = p.shank_length_m - up
+        b[S1] = fwd
+    else:
+        a, b = m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)]
+    cp = point_pos(Q, a, b)
+    Jp = point_jac(Q, a, b)
+    if pushoff_angle_rad is None:
+        u = Q[IX:IY + 1] - cp
+        u = u / np.linalg.norm(u)
+    else:
+        u = np.array([math.sin(pushoff_angle_rad), math.cos(pushoff_angle_rad)])
+    Dc, _, _ = constraints(Q, Qd, m.pa, m.pb, m.scal, CONTACT_NONE, True, True, 0.0)
+    Qd1, _ = impulse_solve(M, Dc, Qd, Jp.T @ (p.pushoff_Ns * u))
+    ke_bodies1 = body_kinetic_energies(Q, Qd1, *mp[:5])
+    dke = ke_bodies1 - ke_bodies0
+    if Qd1[IX] <= 0.0:
+        raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
+    xl, _, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
+    if kind != 0:
+        raise _Fail(Status.CONTACT_OFF_ARC,
+                    f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
+    rc = m.row("centre", 1)
+    Dl = point_jac(Q, m.pa[rc], m.pb[rc]).copy()
+    Dl[0, S2] += p.foot_radius_m
+    Qd2, rho = impulse_solve(M, np.vstack([Dl, Dc]), Qd1, np.zeros(6))
+    normal_impulse = float(-rho[1])
+    if normal_impulse <= 0.0:
+        raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+                    f"leading-foot impulse would pull on the floor ({normal_impulse:.3g} N s)")
+    vy_trailing = float((Jp @ Qd2)[1])
+    if vy_trailing <= 0.0:
+        raise _Fail(Status.TRAILING_FOOT_STUCK,
+                    f"trailing foot does not leave the floor (contact velocity {vy_trailing:.3g} m/s)")
+    if Qd2[IX] <= 0.0:
+        raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
+    return Transition(
+        qd_before=Qd, qd_after_pushoff=Qd1, qd_after_heel_strike=Qd2, pushoff_J=float(dke.sum()),
+        pushoff_swing_leg_J=float(dke[m.leg_of_body == 0].sum()),
+        heel_strike_loss_J=float(ke_bodies1.sum() - body_kinetic_energies(Q, Qd2, *mp[:5]).sum()),
+        heel_normal_impulse_Ns=normal_impulse, trailing_contact_vy_m_s=vy_trailing, pushoff_direction=u,
+        pushoff_point=cp, lead_contact_x=float(xl), ke_bodies_before=ke_bodies0)
 
 
 class AnalyticEngine:
@@ -204,56 +288,13 @@ class AnalyticEngine:
         max_res = max(max_res, float(np.max(np.abs(r))))
         res.knee_locked_by_impact = not sw_locked
         Q = y[:6].copy()
-        Qd = y[6:].copy()
-        M, _ = mass_force(Q, Qd, *mp[:5], m.scal, mp[8])
-        ke_bodies0 = body_kinetic_energies(Q, Qd, *mp[:5])
-        # push-off impulse under the trailing (stance) foot's contact point
-        if contact == CONTACT_ARC:
-            fwd, up = p.arc_point_foot_frame(-Q[S1])
-            a = np.zeros(6)
-            b = np.zeros(6)
-            a[T1] = p.thigh_length_m
-            a[S1] = p.shank_length_m - up
-            b[S1] = fwd
-        else:
-            a, b = m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)]
-        cp = point_pos(Q, a, b)
-        Jp = point_jac(Q, a, b)
-        if pushoff_angle_rad is None:
-            u = Q[IX:IY + 1] - cp
-            u = u / np.linalg.norm(u)
-        else:
-            u = np.array([math.sin(pushoff_angle_rad), math.cos(pushoff_angle_rad)])
-        Dc, _, _ = constraints(Q, Qd, m.pa, m.pb, m.scal, CONTACT_NONE, True, True, 0.0)
-        Qd1, _ = impulse_solve(M, Dc, Qd, Jp.T @ (p.pushoff_Ns * u))
-        ke_bodies1 = body_kinetic_energies(Q, Qd1, *mp[:5])
-        dke = ke_bodies1 - ke_bodies0
-        trailing = m.leg_of_body == 0
-        e_po = float(dke.sum())
-        e_po_swing = float(dke[trailing].sum())
-        if Qd1[IX] <= 0.0:
-            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
-        # heel collision: the leading (swing) foot sticks and rolls; the trailing foot is free
-        xl, yl, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
-        if kind != 0:
-            raise _Fail(Status.CONTACT_OFF_ARC,
-                        f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
-        rc = m.row("centre", 1)
-        Dl = point_jac(Q, m.pa[rc], m.pb[rc]).copy()
-        Dl[0, S2] += R
-        Dh = np.vstack([Dl, Dc])
-        Qd2, rho = impulse_solve(M, Dh, Qd1, np.zeros(6))
-        normal_impulse = -rho[1]
-        if normal_impulse <= 0.0:
-            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
-                        f"leading-foot impulse would pull on the floor ({normal_impulse:.3g} N s)")
-        vy_trailing = float((Jp @ Qd2)[1])
-        if vy_trailing <= 0.0:
-            raise _Fail(Status.TRAILING_FOOT_STUCK,
-                        f"trailing foot does not leave the floor (contact velocity {vy_trailing:.3g} m/s)")
-        if Qd2[IX] <= 0.0:
-            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
-        e_hs = float(ke_bodies1.sum() - body_kinetic_energies(Q, Qd2, *mp[:5]).sum())
+        tr = double_support(Q, y[6:].copy(), p, contact, pushoff_angle_rad)
+        Qd2, xl = tr.qd_after_heel_strike, tr.lead_contact_x
+        e_po, e_po_swing, e_hs = tr.pushoff_J, tr.pushoff_swing_leg_J, tr.heel_strike_loss_J
+        normal_impulse, vy_trailing, u, cp, Qd, Qd1 = (tr.heel_normal_impulse_Ns, tr.trailing_contact_vy_m_s,
+                                                      tr.pushoff_direction, tr.pushoff_point, tr.qd_before,
+                                                      tr.qd_after_pushoff)
+        ke_bodies0 = tr.ke_bodies_before
         # ---- legs swap roles; shift x so that the new contact is at 0 -------------------
         perm = np.array([IX, IY, T2, S2, T1, S1])
         Qn = Q[perm].copy()
