@@ -367,6 +367,9 @@ class _WalkerView:
         if offscreen_size is not None:
             m.vis.global_.offwidth = max(offscreen_size[0], int(m.vis.global_.offwidth))
             m.vis.global_.offheight = max(offscreen_size[1], int(m.vis.global_.offheight))
+            # no multisampling: 4x MSAA more than doubled the CPU time of a frame on Mesa's
+            # software renderer (93 against 41 ms at 640x480); H.264 hides most of the aliasing
+            m.vis.quality.offsamples = 0
         self.legs = LEGS  # physical leg 0, 1 -> MuJoCo leg name
         self.geom_leg = np.full(m.ngeom, -1)
         for k, leg in enumerate(LEGS):
