@@ -164,6 +164,8 @@ class GaitController:
         self._eq_data0 = self.model.eq_data.copy()
         #: contact margin of the feet (m): the contact engages below this height
         self.margin = float(self.model.geom_margin[wm.ids["right"].arc])
+        #: penetration below the margin at which the rolling contact is fully stiff (m)
+        self.rest_depth = float(self.model.geom_solimp[wm.ids["right"].arc, 2])
 
     # ------------------------------------------------------------ snapshots
     def snapshot(self) -> Snapshot:
@@ -214,10 +216,12 @@ class GaitController:
         d.qpos[:] = qpos
         d.qvel[:] = qvel
         # The section puts the stance sole exactly on the floor; MuJoCo's contact
-        # surface is the foot margin (10 nm) above it. Lift the walker by half the
-        # margin: the contact exists from the first evaluation (the initial knee test
-        # needs the supported dynamics) with a 5 nm overlap, far below every tolerance.
-        d.qpos[self.wm.rootz_q] += 0.5 * self.margin
+        # reference is the foot margin (1 um) above it, and the rolling impedance
+        # reaches its stiff value only at the width (2 um) of penetration below that.
+        # Start the sole there (1 um below the floor): the contact is fully stiff from
+        # the first evaluation (the initial knee test needs the supported dynamics),
+        # and it then rises by < 0.5 um to its rolling equilibrium.
+        d.qpos[self.wm.rootz_q] += self.margin - self.rest_depth
         sw = other_leg(stance)
         for leg in LEGS:
             d.eq_active[self.wm.ids[leg].ankle_lock] = 1

@@ -182,3 +182,31 @@ def test_nominal_mujoco_gait_is_periodic_and_agrees(engine: MujocoEngine) -> Non
     assert mj["foot_clearance_mm"] == pytest.approx(an["foot_clearance_mm"], abs=1.0)
     for k in ENERGY_KEYS:
         assert mj["energy_J"][k] == pytest.approx(an["energy_J"][k], rel=5e-2), k
+
+
+def test_crouched_step_flexes_the_swing_knee_and_agrees(engine: MujocoEngine) -> None:
+    # At 22.5 deg crouch the swing knee starts with a small flexing acceleration; if the
+    # stance contact were not fully supporting at the start, the knee would stay locked
+    # (dKFS 0 instead of 4 deg). From the analytic fixed point (rounded), one step must
+    # knee-strike at the analytic time (1 ms) and land within 2e-3 of its section state.
+    p = P0.replace(crouch_deg=22.5)
+    v = np.array([0.0933565, -1.44664191, -0.87210504])
+    r = engine.step(v, p, record=True)
+    a = AnalyticEngine().step(v, p, record=False)
+    assert r.ok, r.reason
+    assert r.t_knee_strike_s == pytest.approx(a.t_knee_strike_s, abs=1e-3)
+    flex = r.q[:, 4] - r.q[:, 5]
+    assert np.degrees(flex.max()) - 22.5 > 3.0
+    np.testing.assert_allclose(r.v_end, a.v_end, atol=2e-3)
+
+
+def test_rolling_contact_never_drops_out(engine: MujocoEngine) -> None:
+    # The stance foot's contact must be present at every step of single support (it
+    # once dropped out every 6-14 steps and made the step map jump by 1e-4).
+    ctrl = _single_support(engine, P0, V0)
+    m, d = ctrl.model, ctrl.data
+    dropped = 0
+    for _ in range(4000):
+        mujoco.mj_step(m, d)
+        dropped += d.ncon == 0
+    assert dropped == 0
