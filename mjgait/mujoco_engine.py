@@ -19,6 +19,7 @@ first-order correction of the gravity-driven change during the few settle steps)
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from .controller import ControllerOptions, GaitController, StepOutcome
@@ -43,6 +44,9 @@ class MujocoEngine:
     """
 
     name = "mujoco"
+    #: the residual a Newton solve on this map can reach: the map is smooth to ~1e-10
+    #: (solver tolerance, sub-step localisation), so ask for 1e-9, not the analytic 1e-11
+    newton_tol = 1e-9
 
     def __init__(self, options: ControllerOptions | None = None, *, timestep_s: float | None = None,
                  cache_size: int = 8) -> None:
@@ -107,6 +111,21 @@ class MujocoEngine:
                             pushoff_direction=direction)
         self._fill(res, out, wm, qpos, record)
         return res
+
+    def bare_step_loop(self, params: WalkerParams, sim_time_s: float, v: np.ndarray | None = None) -> int:
+        """The benchmark's reference: a bare Python loop of ``mj_step`` over ``sim_time_s``
+        of single support on the same model (no events, no readouts), from the section
+        state ``v`` (default: the analytic initial guess). Returns the number of steps."""
+        ctrl = self.controller(params)
+        v = self.initial_guess(params) if v is None else v
+        qpos, qvel, _ = self.full_state(v, params)
+        ctrl.reset_to(qpos, qvel, STANCE)
+        m, d = ctrl.model, ctrl.data
+        n = int(round(sim_time_s / ctrl.dt))
+        step = mujoco.mj_step
+        for _ in range(n):
+            step(m, d)
+        return n
 
     # ------------------------------------------------------------------ internals
     @staticmethod
