@@ -173,6 +173,10 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
             J = None
         v, r, F, res = vt, rt, Ft, rest
         trace.append({"iteration": it, "residual": res, "alpha": alpha, "maps": maps})
+        # stagnation: no halving of the residual over the last 4 iterations
+        if it >= 4 and res > 0.5 * trace[-5]["residual"]:
+            return NewtonResult(Status.NOT_CONVERGED, v, res, it, f"Newton stagnated at residual {res:.2e}",
+                                trace, J, maps)
     if res <= tol:
         return NewtonResult(Status.OK, v, res, max_iter, trace=trace, jacobian=J, n_maps=maps, last_step=r)
     return NewtonResult(Status.NOT_CONVERGED, v, res, max_iter, f"residual {res:.2e} after {max_iter} iterations",
@@ -226,15 +230,22 @@ class PeriodicGait:
 
 
 def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine = "analytic",
-               tol: float = 1e-11, with_floquet: bool = True, record: bool = True) -> PeriodicGait:
-    """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures."""
+               tol: float = 1e-11, with_floquet: bool = True, record: bool = True,
+               step_options: dict[str, Any] | None = None) -> PeriodicGait:
+    """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures.
+
+    ``step_options`` are passed to the engine's ``step`` (e.g. the analytic engine's
+    ``pushoff_angle_rad``, a push-off direction fixed in space).
+    """
     from .measures import compute_measures
 
     eng = get_engine(engine) if isinstance(engine, str) else engine
     t0 = time.perf_counter()
 
+    opts = step_options or {}
+
     def step(v: np.ndarray) -> StepResult:
-        return eng.step(v, params, record=False)
+        return eng.step(v, params, record=False, **opts)
 
     nr = newton_fixed_point(step, guess, tol=tol)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
@@ -250,7 +261,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine 
                 gait.reason = "a Floquet multiplier lies outside the unit circle" if mult is not None \
                     else "step failed while forming the Floquet Jacobian"
         if record:
-            gait.step = eng.step(nr.v, params, record=True)
+            gait.step = eng.step(nr.v, params, record=True, **opts)
             gait.measures = compute_measures(gait.step)
             gait.measures["floquet_abs"] = gait.floquet_abs
     gait.solve_time_s = time.perf_counter() - t0
@@ -306,7 +317,8 @@ def _gait_key(p: WalkerParams) -> np.ndarray:
 
 
 def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarray | None = None,
-              guess_params: WalkerParams | None = None, max_halvings: int = 8) -> PeriodicGait:
+              guess_params: WalkerParams | None = None, max_halvings: int = 8,
+              pushoff_angle_rad: float | None = None) -> PeriodicGait:
     """The periodic gait at ``params`` on the branch connected to the nominal gait.
 
     With ``guess`` (a fixed point at ``guess_params``, a neighbour in a sweep) the
@@ -314,10 +326,14 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
     body parameters (solved cold once and cached). The path from the start to
     ``params`` in (crouch, push-off, stiffness) is walked in steps that halve on
     failure. The result is the final Newton solve at ``params`` with Floquet
-    multipliers and measures.
+    multipliers and measures. ``pushoff_angle_rad`` fixes the push-off direction in
+    space (from the vertical, + forward) instead of pointing it at the hip (the
+    analytic engine only); the continuation then starts from ``guess``, or from the
+    nominal gait with the usual direction.
     """
     t0 = time.perf_counter()
     eng = get_engine(engine)
+    opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}
     if guess is None:
         base = params.replace(**NOMINAL)
         key = (eng.name, base)
@@ -351,7 +367,7 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
         x = a + s_try * (b - a)
         p_try = params.replace(crouch_deg=float(x[0]), pushoff_Ns=float(x[1]), hip_k_Nm_per_rad=float(x[2]))
         pred = v if v_prev is None else v + (v - v_prev) * (s_try - s) / (s - s_prev)
-        g = solve_gait(p_try, pred, engine=eng, with_floquet=False, record=False)
+        g = solve_gait(p_try, pred, engine=eng, with_floquet=False, record=False, step_options=opts)
         if g.fixed_point is not None:
             s_prev, v_prev = s, v
             v, s = g.fixed_point, s_try
@@ -367,11 +383,11 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
         a_reached = a + s * (b - a)
         reason = (f"continuation stalled at crouch {a_reached[0]:.3f} deg, push-off {a_reached[1]:.3f} N s, "
                   f"stiffness {a_reached[2]:.4f} N m/rad")
-        gait = solve_gait(params, v, engine=eng)
+        gait = solve_gait(params, v, engine=eng, step_options=opts)
         if not gait.periodic:
             gait.reason = reason + "; " + gait.reason
         gait.solve_time_s = time.perf_counter() - t0
         return gait
-    gait = solve_gait(params, v, engine=eng)
+    gait = solve_gait(params, v, engine=eng, step_options=opts)
     gait.solve_time_s = time.perf_counter() - t0
     return gait
