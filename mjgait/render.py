@@ -315,20 +315,24 @@ def _scn_sole(scn, pts: dict, role: str, rgba, y: float) -> None:
         _scn_capsule(scn, a, b, SOLE_R, rgba, y)
 
 
-def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params) -> None:
-    """Add the soles, the stance marker, the floor markers, a backdrop and the ghost to ``scn``."""
+def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params, *,
+                  y_st: float = 0.0, y_sw: float = 0.0) -> None:
+    """Add the soles, the stance marker, the floor markers, a backdrop and the ghost to ``scn``.
+
+    ``y_st``, ``y_sw``: depth (m, + away from the camera) at which the stance and swing
+    legs are drawn.
+    """
     import mujoco
 
     G = mujoco.mjtGeom
-    # the sole of each leg in its role colour; the stance leg's slightly nearer the camera
-    # (y < 0), so it stays in front where the feet overlap
+    # the sole of each leg in its role colour, at its leg's depth
     pts = segment_points(q, params)
-    _scn_sole(scn, pts, "st", STANCE_RGBA, -0.005)
-    _scn_sole(scn, pts, "sw", SWING_RGBA, 0.005)
+    _scn_sole(scn, pts, "st", STANCE_RGBA, y_st)
+    _scn_sole(scn, pts, "sw", SWING_RGBA, y_sw)
     # stance marker: a flat disc of the stance colour on the floor under the contact point
     sole = pts["sole_st"]
     c = sole[int(np.argmin(sole[:, 1]))]
-    _scn_add(scn, G.mjGEOM_CYLINDER, (0.08, 0.0015, 0), (c[0], 0.0, 0.0015), STANCE_RGBA[:3] + (0.9,))
+    _scn_add(scn, G.mjGEOM_CYLINDER, (0.08, 0.0015, 0), (c[0], y_st, 0.0015), STANCE_RGBA[:3] + (0.9,))
     # backdrop: the scene has no skybox, so a pale wall far behind the walker
     _scn_add(scn, G.mjGEOM_BOX, (40.0, 0.01, 10.0), (q[0], 8.0, 0.0), (0.80, 0.86, 0.92, 1.0))
     # distance markers across the walkway: thick every 1 m, thin every 0.25 m
@@ -338,7 +342,7 @@ def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_
                  (0.1, 0.1, 0.1, 1.0) if major else (0.35, 0.35, 0.35, 1.0))
     if ghost_q is not None:
         gp = segment_points(ghost_q, ghost_params)
-        y = 0.12  # behind the walker (seen from the camera), so it never hides it
+        y = 0.25  # behind the walker (seen from the camera), so it never hides it
         for role in ("sw", "st"):
             _scn_capsule(scn, gp["hip"], gp[f"knee_{role}"], THIGH_R, GHOST_RGBA, y)
             _scn_capsule(scn, gp[f"knee_{role}"], gp[f"ankle_{role}"], SHANK_R, GHOST_RGBA, y)
@@ -389,7 +393,12 @@ class _WalkerView:
             for k in (0, 1):
                 self.model.geom_rgba[self.geom_leg == k] = STANCE_RGBA if k == stance_leg else SWING_RGBA
 
-    def recolor_scene(self, scn, stance_leg: int) -> None:
+    #: depth (m, + away from the camera) of each physical leg's geoms in rendered frames: the
+    #: model has both legs in the plane y = 0, where the swing leg hides behind the stance leg
+    #: at mid-stance; apart, the walker reads as two legs side by side (near leg 0, far leg 1)
+    LEG_Y = (-0.07, 0.07)
+
+    def recolor_scene(self, scn, stance_leg: int, *, separate_legs: bool = False) -> None:
         import mujoco
 
         for i in range(scn.ngeom):
@@ -398,6 +407,8 @@ class _WalkerView:
                 leg = self.geom_leg[g.objid]
                 if leg >= 0:
                     g.rgba[:] = STANCE_RGBA if leg == stance_leg else SWING_RGBA
+                    if separate_legs:
+                        g.pos[1] += self.LEG_Y[leg]
 
 
 def _side_camera(cam) -> None:
@@ -437,8 +448,10 @@ class _MujocoRenderer:
         self.cam.lookat[:] = (q[0] + 0.1, 0.0, 0.6)
         self.renderer.update_scene(self.view.data, camera=self.cam, scene_option=self.opt)
         scn = self.renderer.scene
-        self.view.recolor_scene(scn, stance_leg)
-        _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params)
+        self.view.recolor_scene(scn, stance_leg, separate_legs=True)
+        ly = self.view.LEG_Y
+        _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params,
+                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg])
         return self.renderer.render().copy()
 
     def close(self) -> None:
