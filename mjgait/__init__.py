@@ -2,10 +2,23 @@
 
 Two engines, one walker: an exact hybrid model (``engine="analytic"``) and a MuJoCo
 model (``engine="mujoco"``), with a shooting solver for periodic gaits, the paper's
-outcome measures, its studies, and rendering.
+outcome measures, its studies, and rendering::
+
+    from mjgait import WalkerParams, find_gait
+    gait = find_gait(WalkerParams(crouch_deg=22.5), engine="analytic")
+    gait.measures["delta_kfs_deg"], gait.stable
 """
 
-from .params import ParamError, WalkerParams
+import os as _os
+import sys as _sys
 
-__all__ = ["WalkerParams", "ParamError"]
+# MuJoCo fixes its OpenGL backend when first imported: render head-less through EGL
+# unless the user chose a backend (MUJOCO_GL) before importing mjgait.
+if _sys.platform.startswith("linux") and "mujoco" not in _sys.modules:
+    _os.environ.setdefault("MUJOCO_GL", "egl")
+
+from .cycle import PeriodicGait, find_gait  # noqa: E402
+from .params import ParamError, WalkerParams  # noqa: E402
+
+__all__ = ["WalkerParams", "ParamError", "find_gait", "PeriodicGait"]
 __version__ = "0.1.0"

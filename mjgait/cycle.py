@@ -117,12 +117,14 @@ def _map_jacobian(step: Callable[[np.ndarray], StepResult], v: np.ndarray, eps: 
 
 
 def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray, *, tol: float = 1e-11,
-                       max_iter: int = 25, eps: float = 1e-6) -> NewtonResult:
+                       max_iter: int = 25, eps: float = 1e-6, jacobian: np.ndarray | None = None
+                       ) -> NewtonResult:
     """Solve ``S(v) = v`` by Newton's method with a backtracking line search.
 
     ``step(v)`` returns a StepResult whose ``v_end`` is ``S(v)``. The Jacobian is
-    by forward differences (step ``eps``); once the residual is small, Broyden
-    updates replace fresh finite differences.
+    ``jacobian`` (an estimate of dS/dv, e.g. from another engine at the same gait)
+    or forward differences (step ``eps``); after full steps that reduce the
+    residual, Broyden updates replace fresh finite differences.
     """
     v = np.asarray(v0, dtype=float).copy()
     r = step(v)
@@ -132,7 +134,7 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
     F = r.v_end - v
     res = float(np.max(np.abs(F)))
     trace = [{"iteration": 0, "residual": res, "alpha": 0.0, "maps": maps}]
-    J = None
+    J = None if jacobian is None else np.array(jacobian, dtype=float)
     n = v.size
     for it in range(1, max_iter + 1):
         if res <= tol:
@@ -217,6 +219,8 @@ class PeriodicGait:
     iterations: int
     reason: str = ""
     floquet: np.ndarray | None = None
+    #: dS/dv (3, 3) at the fixed point, whose eigenvalues are the Floquet multipliers
+    jacobian: np.ndarray | None = None
     step: StepResult | None = None
     measures: dict[str, Any] = field(default_factory=dict)
     solve_time_s: float = float("nan")
@@ -231,7 +235,8 @@ class PeriodicGait:
 
 def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine = "analytic",
                tol: float = 1e-11, with_floquet: bool = True, record: bool = True,
-               step_options: dict[str, Any] | None = None) -> PeriodicGait:
+               step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None
+               ) -> PeriodicGait:
     """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures.
 
     ``step_options`` are passed to the engine's ``step`` (e.g. the analytic engine's
@@ -247,14 +252,14 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine 
     def step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=False, **opts)
 
-    nr = newton_fixed_point(step, guess, tol=tol)
+    nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
                         stable=False, fixed_point=nr.v if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
         if with_floquet:
-            mult, _ = floquet(step, nr.v, base=nr.last_step)
-            gait.floquet = mult
+            mult, J = floquet(step, nr.v, base=nr.last_step)
+            gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
                 gait.status = Status.UNSTABLE
@@ -334,6 +339,15 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
     t0 = time.perf_counter()
     eng = get_engine(engine)
     opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}
+    if guess is None and eng.name != "analytic":
+        # start from the analytic gait at the same parameters, with its Jacobian as
+        # Newton's first estimate; only if that fails, continue in this engine
+        ga = find_gait(params, engine="analytic", max_halvings=max_halvings, pushoff_angle_rad=pushoff_angle_rad)
+        if ga.fixed_point is not None:
+            gait = solve_gait(params, ga.fixed_point, engine=eng, step_options=opts, jacobian=ga.jacobian)
+            if gait.periodic:
+                gait.solve_time_s = time.perf_counter() - t0
+                return gait
     if guess is None:
         base = params.replace(**NOMINAL)
         key = (eng.name, base)

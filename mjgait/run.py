@@ -170,7 +170,8 @@ def format_table(results: dict[str, dict[str, Any]]) -> str:
     for label, fn in (("status", lambda r: r["status"]), ("stable", lambda r: "yes" if r["stable"] else "no"),
                       ("Floquet |multipliers|", lambda r: " ".join(f"{a:.3f}" for a in r["floquet_abs"]) or "-"),
                       ("solve time (s)", lambda r: f"{r['solve_time_s']:.2f}")):
-        lines.append(f"{label:<39}" + "".join(f"{fn(results[n]):>14}" for n in names))
+        lines.append(f"{label:<39}" + "".join(f"{fn(results[n]):>{max(14, len(fn(results[n])) + 2)}}"
+                                              for n in names))
     for n in names:
         if results[n]["reason"]:
             lines.append(f"{n}: {results[n]['reason']}")
