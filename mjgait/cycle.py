@@ -313,6 +313,8 @@ def cold_start(params: WalkerParams, *, engine: str | Engine = "analytic") -> Pe
 
 #: largest first continuation step in (crouch deg, push-off N s, stiffness N m/rad)
 CONTINUATION_STEP = np.array([1.0, 4.0, 0.25])
+#: halvings of the step when Newton from a neighbour fails and the walk is retried in smaller steps
+DIRECT_RETRY_HALVINGS = 3
 
 _NOMINAL_CACHE: dict[tuple[str, WalkerParams], np.ndarray] = {}
 
@@ -373,10 +375,19 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
     # parameter; steps grow by 1.5 on success and halve on failure; each new
     # guess is extrapolated linearly from the last two solved points (secant predictor).
     span = float(np.max(np.abs(b - a) / CONTINUATION_STEP))
-    ds = 1.0 if span <= 1.0 else 1.0 / span
+    if span <= 1.0:
+        # a neighbour: Newton straight from it; only if that finds no fixed point,
+        # walk there in smaller steps (at most DIRECT_RETRY_HALVINGS of them)
+        gait = solve_gait(params, v, engine=eng, step_options=opts)
+        if gait.fixed_point is not None or span == 0.0:
+            gait.solve_time_s = time.perf_counter() - t0
+            return gait
+        ds, max_halvings = 0.5, min(max_halvings, DIRECT_RETRY_HALVINGS)
+    else:
+        ds = 1.0 / span
     s, s_prev, v_prev = 0.0, None, None
     halvings = 0
-    while s < 1.0 and span > 1.0:
+    while s < 1.0:
         s_try = min(1.0, s + ds)
         x = a + s_try * (b - a)
         p_try = params.replace(crouch_deg=float(x[0]), pushoff_Ns=float(x[1]), hip_k_Nm_per_rad=float(x[2]))
@@ -385,7 +396,7 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
         if g.fixed_point is not None:
             s_prev, v_prev = s, v
             v, s = g.fixed_point, s_try
-            ds = min(1.0, ds * 1.5, 4.0 / span)
+            ds = min(1.0, ds * 1.5, 4.0 / max(span, 1.0))
         else:
             halvings += 1
             ds *= 0.5
@@ -393,7 +404,7 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
                 break
     if v_prev is not None and s < 1.0:
         v = v + (v - v_prev) * (1.0 - s) / (s - s_prev)
-    if s < 1.0 and span > 1.0:
+    if s < 1.0:
         a_reached = a + s * (b - a)
         reason = (f"continuation stalled at crouch {a_reached[0]:.3f} deg, push-off {a_reached[1]:.3f} N s, "
                   f"stiffness {a_reached[2]:.4f} N m/rad")
