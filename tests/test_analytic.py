@@ -16,7 +16,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from mjgait.analytic.dynamics import (
-    CONTACT_ARC, CONTACT_NONE, CONTACT_TOE, constraints, kinetic_energy, mass_force, potential_energy,
+    CONTACT_ARC,
+    CONTACT_NONE,
+    CONTACT_TOE,
+    constraints,
+    kinetic_energy,
+    mass_force,
+    potential_energy,
 )
 from mjgait.analytic.engine import AnalyticEngine, StepOptions
 from mjgait.analytic.geometry import S1, S2, T1, T2, model_arrays, point_jac, point_pos, sole_lowest
@@ -123,7 +129,7 @@ def test_constraint_residuals(nominal):
     i_toe = int(np.flatnonzero(st.t == t_toe)[0])
     toe_x = point_pos(st.q[i_toe], m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)])[0]
     worst = 0.0
-    for tt, q, qd in zip(st.t, st.q, st.qd):
+    for tt, q, qd in zip(st.t, st.q, st.qd, strict=True):
         contact = CONTACT_TOE if tt > t_toe else CONTACT_ARC
         K0 = toe_x if tt > t_toe else p.foot_radius_m * st.q[0, S1]
         _, _, r = constraints(q, qd, m.pa, m.pb, m.scal, contact, tt > t_ks, True, K0)
@@ -137,7 +143,6 @@ def test_heel_strike_impulse_map(nominal):
     st = nominal.step
     p = nominal.params
     m = model_arrays(p)
-    mp = make_mp(m)
     y = st.extra["state_before_pushoff"]
     Q = y[:6]
     qd1 = st.extra["qd_after_pushoff"]
@@ -248,7 +253,7 @@ def test_stance_normal_force_positive(nominal):
     st = nominal.step
     i1 = int(np.flatnonzero(st.t == st.t_knee_strike_s)[0])
     N = [event_values(np.concatenate([q, qd]), mp, CONTACT_ARC, False, p.foot_radius_m * st.q[0, S1], 0.3)[4]
-         for q, qd in zip(st.q[:i1], st.qd[:i1])]
+         for q, qd in zip(st.q[:i1], st.qd[:i1], strict=True)]
     # the stance leg carries roughly body weight (~780 N) in single support
     assert min(N) > 0.3 * p.total_mass_kg * p.gravity_m_s2
 

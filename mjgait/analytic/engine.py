@@ -26,11 +26,27 @@ import numpy as np
 from ..params import WalkerParams
 from ..results import Status, StepResult
 from .dynamics import (
-    CONTACT_ARC, CONTACT_NONE, CONTACT_TOE, body_kinetic_energies, constraints, impulse_solve,
-    mass_force, potential_energy,
+    CONTACT_ARC,
+    CONTACT_NONE,
+    CONTACT_TOE,
+    body_kinetic_energies,
+    constraints,
+    impulse_solve,
+    mass_force,
+    potential_energy,
 )
 from .geometry import (
-    IX, IY, S1, S2, T1, T2, SectionError, model_arrays, point_jac, point_pos, section_to_full,
+    IX,
+    IY,
+    S1,
+    S2,
+    T1,
+    T2,
+    SectionError,
+    model_arrays,
+    point_jac,
+    point_pos,
+    section_to_full,
     sole_lowest,
 )
 from .integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, make_mp, phase_rhs
@@ -199,7 +215,6 @@ class AnalyticEngine:
         Q, Qd, _ = section_to_full(v, p)
         y = np.concatenate([Q, Qd])
         R = p.foot_radius_m
-        crouch = p.crouch_rad
         contact = CONTACT_ARC
         K0 = float(point_pos(Q, m.pa[m.row("centre", 0)], m.pb[m.row("centre", 0)])[0] + R * Q[S1])
         sw_locked = False

@@ -128,6 +128,18 @@ def _err_norm(y, y_new, K, h, rtol, atol):
 
 
 @njit(cache=True)
+def _record(rec_t, rec_y, n_rec, t, y, dy):
+    """Append (t, y[, dy]) to the record arrays if there is room; returns the new count."""
+    if n_rec < rec_t.shape[0]:
+        rec_t[n_rec] = t
+        rec_y[n_rec, :12] = y
+        if rec_y.shape[1] >= 24:
+            rec_y[n_rec, 12:24] = dy
+        n_rec += 1
+    return n_rec
+
+
+@njit(cache=True)
 def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
                     rec_t, rec_y, n_rec):
     """Integrate single support from (t0, y0) to the first active event or t_end.
@@ -154,13 +166,7 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
     g_old = _event_values(y, lam0, mp, contact, y_fall)
     with_dy = rec_y.shape[1] >= 24
     h = min(h0, h_max)
-    cap = rec_t.shape[0]
-    if n_rec < cap:
-        rec_t[n_rec] = t
-        rec_y[n_rec, :12] = y
-        if with_dy:
-            rec_y[n_rec, 12:24] = k0
-        n_rec += 1
+    n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
     while True:
         if t + h >= t_end:
             h = t_end - t
@@ -220,23 +226,13 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
                 best_dy = phase_rhs(yb, mp, contact, sw_locked, K0)[0] if with_dy else k0
         if best >= 0:
             t_ev = t + best_h
-            if n_rec < cap:
-                rec_t[n_rec] = t_ev
-                rec_y[n_rec, :12] = best_y
-                if with_dy:
-                    rec_y[n_rec, 12:24] = best_dy
-                n_rec += 1
+            n_rec = _record(rec_t, rec_y, n_rec, t_ev, best_y, best_dy)
             return t_ev, best_y, best, h, n_rec, True
         t += h
         y = y_new
         k0 = K[_NS].copy()
         g_old = g_new
-        if n_rec < cap:
-            rec_t[n_rec] = t
-            rec_y[n_rec, :12] = y
-            if with_dy:
-                rec_y[n_rec, 12:24] = k0
-            n_rec += 1
+        n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
         if t >= t_end:
             return t, y, -1, h, n_rec, True
         fac = 10.0 if err == 0.0 else min(10.0, max(0.2, 0.9 * err ** (-1.0 / 8.0)))
@@ -282,22 +278,11 @@ def integrate_phase_scipy(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, act
                     first_step=min(h0, t_end - t0), max_step=h_max)
     if sol.status < 0:
         return t0, y0, -1, h0, n_rec, False
-    cap = rec_t.shape[0]
-    for tt, yy in zip(sol.t, sol.y.T):
-        if n_rec < cap:
-            rec_t[n_rec] = tt
-            rec_y[n_rec, :12] = yy
-            if rec_y.shape[1] >= 24:
-                rec_y[n_rec, 12:24] = fun(tt, yy)
-            n_rec += 1
+    for tt, yy in zip(sol.t, sol.y.T, strict=True):
+        n_rec = _record(rec_t, rec_y, n_rec, tt, yy, fun(tt, yy))
     if sol.status == 1:
-        times = [(te[0], e, ye[0]) for te, e, ye in zip(sol.t_events, idx, sol.y_events) if len(te)]
+        times = [(te[0], e, ye[0]) for te, e, ye in zip(sol.t_events, idx, sol.y_events, strict=True) if len(te)]
         t_ev, e, y_ev = min(times, key=lambda x: x[0])
-        if n_rec < cap:
-            rec_t[n_rec] = t_ev
-            rec_y[n_rec, :12] = y_ev
-            if rec_y.shape[1] >= 24:
-                rec_y[n_rec, 12:24] = fun(t_ev, y_ev)
-            n_rec += 1
+        n_rec = _record(rec_t, rec_y, n_rec, t_ev, y_ev, fun(t_ev, y_ev))
         return t_ev, y_ev, e, h0, n_rec, True
     return sol.t[-1], sol.y[:, -1], -1, h0, n_rec, True
