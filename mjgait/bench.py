@@ -126,7 +126,7 @@ def bench_paper() -> dict[str, float]:
     out: dict[str, float] = {}
     root = Path(__file__).resolve().parent.parent
     with tempfile.TemporaryDirectory() as d:
-        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.paper", "--out", d])
+        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.paper", "--out", d, "--no-progress"])
         out["paper_total_s"] = wall
         out["paper_exit_code"] = rc
     grid = root / "sweeps" / "pushoff_x_crouch.toml"
@@ -134,7 +134,7 @@ def bench_paper() -> dict[str, float]:
         with tempfile.TemporaryDirectory() as d:
             # a fresh interpreter per measurement: ru_maxrss of RUSAGE_CHILDREN is a running maximum
             code = ("import resource,subprocess,sys; subprocess.call([sys.executable,'-m','mjgait.sweep',"
-                    f"{str(grid)!r},'--out',{d!r}],stdout=subprocess.DEVNULL); "
+                    f"{str(grid)!r},'--out',{d!r},'--no-progress'],stdout=subprocess.DEVNULL); "
                     "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
             res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
             try:
