@@ -404,15 +404,10 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
                 break
     if v_prev is not None and s < 1.0:
         v = v + (v - v_prev) * (1.0 - s) / (s - s_prev)
-    if s < 1.0:
-        a_reached = a + s * (b - a)
-        reason = (f"continuation stalled at crouch {a_reached[0]:.3f} deg, push-off {a_reached[1]:.3f} N s, "
-                  f"stiffness {a_reached[2]:.4f} N m/rad")
-        gait = solve_gait(params, v, engine=eng, step_options=opts)
-        if not gait.periodic:
-            gait.reason = reason + "; " + gait.reason
-        gait.solve_time_s = time.perf_counter() - t0
-        return gait
     gait = solve_gait(params, v, engine=eng, step_options=opts)
+    if s < 1.0 and not gait.periodic:
+        a_reached = a + s * (b - a)
+        gait.reason = (f"continuation stalled at crouch {a_reached[0]:.3f} deg, push-off {a_reached[1]:.3f} N s, "
+                       f"stiffness {a_reached[2]:.4f} N m/rad; {gait.reason}")
     gait.solve_time_s = time.perf_counter() - t0
     return gait
