@@ -1,0 +1,41 @@
+"""MuJoCo against the analytic reference at periodic gaits, with the foundation issue's limits.
+
+Limits (why they are what they are): 1 % on speed, step length and frequency, 1 deg
+on dKFS and peak knee flexion, 1 mm on clearance, 5 % on each energy, 1 deg RMS on
+the thigh, shank and knee angles over the cycle, and both gaits stable. MuJoCo's
+remaining error is first order in its time step (semi-implicit Euler at 1e-4 s);
+measured at these points it is ~0.03 % on speed, ~0.004 deg on dKFS, ~0.004 mm on
+clearance, <= 0.4 % on the energies and ~0.01 deg RMS on the angles, so the limits
+leave room while still catching a wrong lock, contact or impulse (each of which
+moves these by degrees or tens of percent).
+"""
+
+import numpy as np
+import pytest
+
+from mjgait.cycle import find_gait
+from mjgait.measures import cycle_angles
+from mjgait.params import WalkerParams
+from mjgait.results import ENERGY_KEYS
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kw", [{"crouch_deg": 10.0}, {"crouch_deg": 22.5}, {"hip_k_Nm_per_rad": 3.0}],
+                         ids=["crouch10", "crouch22.5", "hip_k3"])
+def test_mujoco_gait_agrees_with_analytic(kw):
+    p = WalkerParams(**kw)
+    an = find_gait(p, engine="analytic")
+    mj = find_gait(p, engine="mujoco")
+    assert an.periodic and an.stable, an.reason
+    assert mj.periodic and mj.stable, mj.reason
+    a, m = an.measures, mj.measures
+    for k in ("speed_m_s", "step_length_m", "step_frequency_steps_s"):
+        assert m[k] == pytest.approx(a[k], rel=1e-2), k
+    for k in ("delta_kfs_deg", "peak_knee_flexion_deg"):
+        assert m[k] == pytest.approx(a[k], abs=1.0), k
+    assert m["foot_clearance_mm"] == pytest.approx(a["foot_clearance_mm"], abs=1.0)
+    for k in ENERGY_KEYS:
+        assert m["energy_J"][k] == pytest.approx(a["energy_J"][k], rel=5e-2), k
+    ca, cm = cycle_angles(an.step), cycle_angles(mj.step)
+    for k in ("thigh_deg", "shank_deg", "knee_deg"):
+        assert float(np.sqrt(np.mean((ca[k] - cm[k]) ** 2))) <= 1.0, k
