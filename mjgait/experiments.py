@@ -101,8 +101,8 @@ def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity
     rec_t, rec_y = np.empty(cap), np.empty((cap, 12))
     rec_t[0], rec_y[0] = 0.0, y
     n_rec, t, h = 1, 0.0, 1e-3
-    qdd, _ = phase_rhs(y, mp, contact, False, K0)
-    if qdd[4] - qdd[5] < 0.0:  # the knee would extend past its limit: it stays locked, no flexion
+    dy, _ = phase_rhs(y, mp, contact, False, K0)
+    if dy[10] - dy[11] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd)) < 0: it stays locked
         return _result(p, rec_t[:1], rec_y[:1], "ok", "knee stays at its extension limit", "knee_locked", cyc)
     status, reason, ended = "ok", "", "time_limit"
     active = np.zeros(len(EV_NAMES), dtype=np.int64)

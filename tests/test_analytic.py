@@ -267,3 +267,18 @@ def test_compiled_and_scipy_drivers_agree(nominal):
     assert [e[0] for e in r.events] == [e[0] for e in nominal.step.events]
     # both at rtol 1e-10 over ~1 s: measured difference ~5e-11
     assert np.max(np.abs(r.v_end - nominal.fixed_point)) < 1e-8
+
+
+@pytest.mark.parametrize("crouch", [0.0, 22.5, 28.0])
+def test_swing_knee_never_extends_past_its_limit(crouch):
+    """The swing knee's extension limit is the crouch angle. Near the largest crouch
+    the knee's first acceleration is extending, so it must stay locked from the start
+    (a knee strike at t = 0) rather than swing through its limit."""
+    g = find_gait(WalkerParams(crouch_deg=crouch), engine="analytic")
+    assert g.periodic, g.reason
+    raw = _Raw(g.step)
+    flex = raw.q[:, T2] - raw.q[:, S2]
+    assert flex.min() >= g.params.crouch_rad - 1e-9
+    if crouch == 28.0:
+        assert g.step.events[0] == ("knee_strike", 0.0)
+        assert g.measures["delta_kfs_deg"] == pytest.approx(0.0, abs=1e-9)

@@ -233,8 +233,8 @@ class AnalyticEngine:
         res.events = events
         # The unlocked swing knee starts at its extension limit with zero velocity: if
         # gravity and the hip motion would extend it further, it stays locked.
-        qdd, _ = phase_rhs(y, mp, contact, False, K0)
-        if qdd[T2] - qdd[S2] < 0.0:
+        dy, _ = phase_rhs(y, mp, contact, False, K0)
+        if dy[6 + T2] - dy[6 + S2] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd))
             sw_locked = True
             events.append(("knee_strike", 0.0))
             res.t_knee_strike_s = 0.0
