@@ -75,9 +75,15 @@ class WalkerParams:
     # --- not in the paper: chosen and calibrated here --------------------------------
     #: Toe end of the arc, as the horizontal distance ahead of the ankle in the foot
     #: frame. The paper gives no toe. The nominal gait barely depends on it, but the
-    #: largest attainable crouch does (about 2 deg per cm). 0.16 m (arc angle 21.5 deg
-    #: ahead of the arc's lowest point) reproduces the nominal gait and a crouch limit
-    #: near the paper's 28 deg; see README "Where each number comes from".
+    #: largest attainable crouch does. Calibrated here on the nominal gait and on the
+    #: crouch range of the paper's Table 1 (0-28 deg), measured with this package
+    #: (analytic engine, edge by bisection to 0.05 deg):
+    #:   toe 0.14 m: speed 0.845 m/s, dKFS 37.95 deg, clearance 2.20 mm, crouch edge 24.3 deg
+    #:   toe 0.15 m: speed 0.851 m/s, dKFS 38.17 deg, clearance 2.30 mm, crouch edge 26.3 deg
+    #:   toe 0.16 m: speed 0.857 m/s, dKFS 38.38 deg, clearance 2.40 mm, crouch edge 28.2 deg
+    #:   toe 0.17 m: speed 0.864 m/s, dKFS 38.60 deg, clearance 2.50 mm, crouch edge 30.0 deg
+    #: i.e. about 1.9 deg of crouch range per cm of toe; 0.16 m (arc angle 21.5 deg
+    #: ahead of the arc's lowest point) matches both.
     toe_forward_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m"))
     #: Heel end of the arc, as the horizontal distance behind the ankle. The paper
     #: gives none. 0.16 m puts the heel end 44 deg behind the arc's lowest point, past
