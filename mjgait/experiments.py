@@ -78,18 +78,27 @@ def _result(p: WalkerParams, t: np.ndarray, Y: np.ndarray, status: str, reason: 
                     float(t[i]) if t.size else math.nan, float(t[-1]) if t.size else 0.0, ended_by, cyc)
 
 
-def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity: bool, duration_s: float,
-                    rtol: float, record_dt_s: float, cyc: float) -> SwingRun:
-    """Experiment (i): coupled single support, swing-leg gravity scaled by 0 or 1."""
-    from .analytic.dynamics import CONTACT_ARC, CONTACT_TOE
-    from .analytic.geometry import S1, model_arrays, point_pos
-    from .analytic.integrate import EV_NAMES, integrate_phase, make_mp, phase_rhs
+def _model(p: WalkerParams, gravity: bool) -> tuple[Any, tuple]:
+    """The analytic model arrays of ``p`` and their compiled tuple, with or without gravity on
+    the swing leg."""
+    from .analytic.geometry import model_arrays
+    from .analytic.integrate import make_mp
 
     m = model_arrays(p)
     g_scale = np.ones(7)
     if not gravity:
         g_scale[list(_SWING_BODIES)] = 0.0
-    mp = make_mp(m, g_scale)
+    return m, make_mp(m, g_scale)
+
+
+def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity: bool, duration_s: float,
+                    rtol: float, record_dt_s: float, cyc: float) -> SwingRun:
+    """Experiment (i): coupled single support, swing-leg gravity scaled by 0 or 1."""
+    from .analytic.dynamics import CONTACT_ARC, CONTACT_TOE
+    from .analytic.geometry import S1, point_pos
+    from .analytic.integrate import EV_NAMES, integrate_phase, phase_rhs
+
+    m, mp = _model(p, gravity)
     ev = {n: i for i, n in enumerate(EV_NAMES)}
     y = np.concatenate([Q0, Qd0]).astype(float)
     contact = CONTACT_ARC
@@ -140,14 +149,8 @@ def _swing_fixed_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravit
     from scipy.integrate import solve_ivp
 
     from .analytic.dynamics import mass_force
-    from .analytic.geometry import model_arrays
-    from .analytic.integrate import make_mp
 
-    m = model_arrays(p)
-    g_scale = np.ones(7)
-    if not gravity:
-        g_scale[list(_SWING_BODIES)] = 0.0
-    mp = make_mp(m, g_scale)
+    m, mp = _model(p, gravity)
     Qfix = np.asarray(Q0, dtype=float).copy()
     c = p.crouch_rad
 

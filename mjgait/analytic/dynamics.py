@@ -122,30 +122,24 @@ def constraints(Q, Qd, pa, pb, scal, contact, sw_locked, st_locked, K0):
     cv = np.zeros(nc)
     res = np.zeros(nc)
     r = 0
-    if contact == CONTACT_ARC:
-        J = point_jac(Q, pa[2], pb[2])
-        c2 = point_conv(Q, Qd, pa[2], pb[2])
-        p = point_pos(Q, pa[2], pb[2])
-        for j in range(6):
-            D[0, j] = J[0, j]
-            D[1, j] = J[1, j]
-        D[0, 3] += R
-        cv[0] = c2[0]
-        cv[1] = c2[1]
-        res[0] = p[0] + R * Q[3] - K0
-        res[1] = p[1] - R
-        r = 2
-    elif contact == CONTACT_TOE:
-        J = point_jac(Q, pa[3], pb[3])
-        c2 = point_conv(Q, Qd, pa[3], pb[3])
-        p = point_pos(Q, pa[3], pb[3])
+    if contact != CONTACT_NONE:
+        row = 2 if contact == CONTACT_ARC else 3  # the stance arc centre or toe (geometry.POINT_NAMES)
+        J = point_jac(Q, pa[row], pb[row])
+        c2 = point_conv(Q, Qd, pa[row], pb[row])
+        p = point_pos(Q, pa[row], pb[row])
         for j in range(6):
             D[0, j] = J[0, j]
             D[1, j] = J[1, j]
         cv[0] = c2[0]
         cv[1] = c2[1]
-        res[0] = p[0] - K0
-        res[1] = p[1]
+        if contact == CONTACT_ARC:
+            # rolling: the centre moves by -R per radian of foot rotation, at height R
+            D[0, 3] += R
+            res[0] = p[0] + R * Q[3] - K0
+            res[1] = p[1] - R
+        else:
+            res[0] = p[0] - K0
+            res[1] = p[1]
         r = 2
     if st_locked:
         D[r, 2] = 1.0
