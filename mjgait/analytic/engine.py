@@ -46,6 +46,7 @@ from .geometry import (
     model_arrays,
     point_jac,
     point_pos,
+    rolling_jac,
     section_to_full,
     sole_lowest,
 )
@@ -151,10 +152,7 @@ def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
     if kind != 0:
         raise _Fail(Status.CONTACT_OFF_ARC,
                     f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
-    rc = m.row("centre", 1)
-    Dl = point_jac(Q, m.pa[rc], m.pb[rc]).copy()
-    Dl[0, S2] += p.foot_radius_m
-    Qd2, rho = impulse_solve(M, np.vstack([Dl, Dc]), Qd1, np.zeros(6))
+    Qd2, rho = impulse_solve(M, np.vstack([rolling_jac(m, Q, 1), Dc]), Qd1, np.zeros(6))
     normal_impulse = float(-rho[1])
     if normal_impulse <= 0.0:
         raise _Fail(Status.HEEL_IMPULSE_TENSILE,
@@ -304,38 +302,32 @@ class AnalyticEngine:
         res.knee_locked_by_impact = not sw_locked
         Q = y[:6].copy()
         tr = double_support(Q, y[6:].copy(), p, contact, pushoff_angle_rad)
-        Qd2, xl = tr.qd_after_heel_strike, tr.lead_contact_x
-        e_po, e_po_swing, e_hs = tr.pushoff_J, tr.pushoff_swing_leg_J, tr.heel_strike_loss_J
-        normal_impulse, vy_trailing, u, cp, Qd, Qd1 = (tr.heel_normal_impulse_Ns, tr.trailing_contact_vy_m_s,
-                                                      tr.pushoff_direction, tr.pushoff_point, tr.qd_before,
-                                                      tr.qd_after_pushoff)
-        ke_bodies0 = tr.ke_bodies_before
         # ---- legs swap roles; shift x so that the new contact is at 0 -------------------
         perm = np.array([IX, IY, T2, S2, T1, S1])
         Qn = Q[perm].copy()
-        Qn[IX] -= xl
-        Qdn = Qd2[perm]
+        Qn[IX] -= tr.lead_contact_x
+        Qdn = tr.qd_after_heel_strike[perm]
         res.v_end = np.array([Qn[S1], Qdn[S1], Qdn[T2]])
         res.step_time_s = t
-        res.step_length_m = float(xl)
+        res.step_length_m = tr.lead_contact_x
         res.energy_J = {
-            "pushoff": e_po,
-            "pushoff_swing_leg": e_po_swing,
-            "pushoff_body": e_po - e_po_swing,
-            "heel_strike_loss": e_hs,
+            "pushoff": tr.pushoff_J,
+            "pushoff_swing_leg": tr.pushoff_swing_leg_J,
+            "pushoff_body": tr.pushoff_J - tr.pushoff_swing_leg_J,
+            "heel_strike_loss": tr.heel_strike_loss_J,
             "knee_strike_loss": e_ks,
         }
         res.extra = {
             "max_constraint_residual": max_res,
-            "heel_normal_impulse_Ns": float(normal_impulse),
-            "trailing_contact_vy_m_s": vy_trailing,
-            "pushoff_direction": u,
-            "pushoff_point": cp,
-            "state_before_pushoff": np.concatenate([Q, Qd]),
-            "qd_after_pushoff": Qd1,
-            "qd_after_heel_strike": Qd2,
+            "heel_normal_impulse_Ns": tr.heel_normal_impulse_Ns,
+            "trailing_contact_vy_m_s": tr.trailing_contact_vy_m_s,
+            "pushoff_direction": tr.pushoff_direction,
+            "pushoff_point": tr.pushoff_point,
+            "state_before_pushoff": np.concatenate([Q, tr.qd_before]),
+            "qd_after_pushoff": tr.qd_after_pushoff,
+            "qd_after_heel_strike": tr.qd_after_heel_strike,
             "state_after_swap": np.concatenate([Qn, Qdn]),
-            "energy_total_end_J": float(ke_bodies0.sum() + potential_energy(Q, *mp[:3], m.scal)),
+            "energy_total_end_J": float(tr.ke_bodies_before.sum() + potential_energy(Q, *mp[:3], m.scal)),
         }
         if record:
             if n_rec >= cap:

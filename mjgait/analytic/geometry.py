@@ -27,7 +27,7 @@ from ..params import WalkerParams
 __all__ = [
     "IX", "IY", "T1", "S1", "T2", "S2", "ModelArrays", "model_arrays",
     "point_pos", "point_jac", "point_conv", "sole_lowest",
-    "section_to_full", "full_to_section", "segment_points", "SectionError",
+    "section_to_full", "full_to_section", "segment_points", "SectionError", "rolling_jac",
 ]
 
 IX, IY, T1, S1, T2, S2 = 0, 1, 2, 3, 4, 5
@@ -205,7 +205,7 @@ def sole_lowest(Q, pa, pb, scal, leg):
 
 # --- the Poincare section ------------------------------------------------------------
 
-def _rolling_jac(m: ModelArrays, Q: np.ndarray, leg: int) -> np.ndarray:
+def rolling_jac(m: ModelArrays, Q: np.ndarray, leg: int) -> np.ndarray:
     """Rows (2, 6) of the rolling-arc constraint of ``leg``: centre_x + R*shank, centre_y."""
     r = m.row("centre", leg)
     D = point_jac(Q, m.pa[r], m.pb[r]).copy()
@@ -260,7 +260,7 @@ def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndar
     Qd = np.zeros(6)
     Qd[T1] = Qd[S1] = v[1]
     Qd[T2] = Qd[S2] = v[2]
-    D = _rolling_jac(m, Q, 0)
+    D = rolling_jac(m, Q, 0)
     Qd[0:2] = -D[:, 2:] @ Qd[2:]
     return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
 
