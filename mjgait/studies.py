@@ -157,6 +157,16 @@ def _num(where: str, key: str, value: Any) -> float:
     return float(value)
 
 
+def _optional_positive(where: str, t: dict, key: str) -> float | None:
+    """``t[key]`` as a number > 0, or None when the key is absent."""
+    if key not in t:
+        return None
+    x = _num(where, key, t[key])
+    if x <= 0:
+        raise StudyError(f"{where}: '{key}' must be > 0, got {x:g}")
+    return x
+
+
 def _check_keys(where: str, table: Any, allowed: set[str], required: set[str] = frozenset()) -> dict:
     if not isinstance(table, dict):
         raise StudyError(f"{where}: must be a table")
@@ -187,11 +197,7 @@ def _axis(src: str, name: str, table: Any) -> Axis:
         raise StudyError(f"{where}: empty range: max {hi:g} < min {lo:g}")
     if not lo <= start <= hi:
         raise StudyError(f"{where}: 'start' {start:g} lies outside [min, max] = [{lo:g}, {hi:g}]")
-    edge_tol = None
-    if "edge_tol" in t:
-        edge_tol = _num(where, "edge_tol", t["edge_tol"])
-        if edge_tol <= 0:
-            raise StudyError(f"{where}: 'edge_tol' must be > 0, got {edge_tol:g}")
+    edge_tol = _optional_positive(where, t, "edge_tol")
     mf = t.get("max_failures", 2)
     if isinstance(mf, bool) or not isinstance(mf, int) or mf < 1:
         raise StudyError(f"{where}: 'max_failures' must be an integer >= 1, got {mf!r}")
@@ -290,11 +296,7 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
             raise StudyError(f"{where}: 'hip' must be one of {_SWING_HIP}")
         if t["initial_velocity"] not in _SWING_V0:
             raise StudyError(f"{where}: 'initial_velocity' must be one of {_SWING_V0}")
-        dur = None
-        if "duration_s" in t:
-            dur = _num(where, "duration_s", t["duration_s"])
-            if dur <= 0:
-                raise StudyError(f"{where}: 'duration_s' must be > 0")
+        dur = _optional_positive(where, t, "duration_s")
         swing = SwingSpec(crs, t["gravity"], t["hip"], t["initial_velocity"], dur)
 
     return Study(
