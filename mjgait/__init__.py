@@ -17,8 +17,9 @@ import sys as _sys
 if _sys.platform.startswith("linux") and "mujoco" not in _sys.modules:
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
-from .cycle import PeriodicGait, find_gait  # noqa: E402
-from .params import ParamError, WalkerParams  # noqa: E402
+from mjgait.gait.shooting import find_gait  # noqa: E402
+from mjgait.params import ParamError, WalkerParams  # noqa: E402
+from mjgait.walker.results import PeriodicGait  # noqa: E402
 
 __all__ = ["WalkerParams", "ParamError", "find_gait", "PeriodicGait"]
 __version__ = "0.1.0"

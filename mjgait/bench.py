@@ -55,14 +55,15 @@ def _versions() -> dict[str, str]:
 
 
 def bench_analytic(quick: bool) -> dict[str, float]:
-    from . import cycle
-    from .analytic.engine import AnalyticEngine, StepOptions
-    from .params import WalkerParams
+    from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
+    from mjgait.engines.registry import get_engine
+    from mjgait.gait import shooting as cycle
+    from mjgait.params import WalkerParams
 
     p = WalkerParams()
     nominal = cycle.find_gait(p, engine="analytic")  # also compiles / loads the numba cache
     v = nominal.fixed_point
-    eng = cycle.get_engine("analytic")
+    eng = get_engine("analytic")
     out: dict[str, float] = {}
     out["analytic_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 15 if quick else 50)
     scipy_eng = AnalyticEngine(StepOptions(integrator="scipy"))
@@ -89,15 +90,16 @@ def bench_analytic(quick: bool) -> dict[str, float]:
 
 def bench_mujoco(quick: bool) -> dict[str, float]:
     try:
-        from .mujoco_engine import MujocoEngine  # noqa: F401
+        from mjgait.engines.mujoco.engine import MujocoEngine  # noqa: F401
     except ImportError:
         return {}
-    from . import cycle
-    from .params import WalkerParams
+    from mjgait.engines.registry import get_engine
+    from mjgait.gait import shooting as cycle
+    from mjgait.params import WalkerParams
 
     p = WalkerParams()
     v = cycle.find_gait(p, engine="analytic").fixed_point
-    eng = cycle.get_engine("mujoco")
+    eng = get_engine("mujoco")
     r = eng.step(v, p, record=False)
     out: dict[str, float] = {}
     out["mujoco_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 3 if quick else 9)

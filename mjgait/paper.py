@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from .params import WalkerParams
-from .studies import SWEEPS_DIR, Study, StudyError, load_study
+from mjgait.params import WalkerParams
+from mjgait.studies.files import SWEEPS_DIR, Study, StudyError, load_study
 
 __all__ = ["PAPER_NOMINAL", "main", "run_paper"]
 
@@ -69,8 +69,8 @@ def _nearest_ok(rows: list[dict[str, Any]], param: str, value: float) -> dict[st
 
 def _gait_at(params: WalkerParams, rows: list[dict[str, Any]] | None, param: str, engine: str) -> Any:
     """Solve the gait at ``params``, warm-started from the nearest stable row of a sweep."""
-    from .cycle import find_gait
-    from .results import SECTION_NAMES
+    from mjgait.gait.shooting import find_gait
+    from mjgait.walker.results import SECTION_NAMES
 
     near = _nearest_ok(rows or [], param, getattr(params, param))
     if near is None:
@@ -84,7 +84,7 @@ def _stick_figure(gait: Any, out_path: Path, title: str) -> Path:
     """Stick figures of one step at a few instants (Fig 2d/2e style)."""
     from matplotlib.figure import Figure
 
-    from .analytic.geometry import segment_points
+    from mjgait.walker.geometry import segment_points
 
     st = gait.step
     p = gait.params
@@ -139,9 +139,9 @@ def _fmt(x: Any, nd: int = 3) -> str:
 def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2,
               only: list[str] | None = None, resume: bool = False, progress: bool = True) -> Path:
     """Run the studies and write ``report.md``; returns its path."""
-    from .measures import cycle_angles
-    from .sweep import make_backend, read_results, run_study
-    from .sweep_plots import plot_knee_families, plot_study
+    from mjgait.gait.measures import cycle_angles
+    from mjgait.studies.figures import plot_knee_families, plot_study
+    from mjgait.sweep import make_backend, read_results, run_study
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -159,7 +159,7 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
         for n, st in studies.items():
             t0 = time.perf_counter()
             if st.kind == "swing":
-                from .experiments import run_swing_study
+                from mjgait.studies.swing import run_swing_study
 
                 # reuse the crouch study's fixed points as warm starts for the cyclic gaits
                 crows = results.get("crouch", {}).get("rows") if st.base.get("pushoff_Ns", 40.0) == 40.0 \

@@ -16,7 +16,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["WalkerParams", "ParamError"]
+__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS"]
+
+#: the gait parameters the studies vary (the others describe the body)
+GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
 
 
 class ParamError(ValueError):

@@ -19,8 +19,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .params import ParamError, WalkerParams
-from .results import ENERGY_KEYS, MEASURE_KEYS
+from mjgait.params import ParamError, WalkerParams
+from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
 
 __all__ = ["main", "gait_json", "ENGINES", "DEFAULT_ENGINE"]
 
@@ -80,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compare", action="store_true",
                    help="run both engines and show them side by side (JSON: analytic, mujoco, difference)")
     try:
-        from .render_cli import add_render_args
+        from mjgait.viz.cli_options import add_render_args
     except ImportError:  # rendering extras not installed
         pass
     else:
@@ -194,7 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         params = WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k)
         if args.json is not None:
             _check_writable(args.json, "--json")
-        validate = getattr(sys.modules.get("mjgait.render_cli"), "validate_render_args", None)
+        validate = getattr(sys.modules.get("mjgait.viz.cli_options"), "validate_render_args", None)
         if validate is not None:
             msg = validate(args)
             if msg:
@@ -202,7 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (_BadInput, ParamError) as e:
         print(f"mjgait.run: error: {e}", file=sys.stderr)
         return 2
-    from .cycle import find_gait
+    from mjgait.gait.shooting import find_gait
 
     engines = ("analytic", "mujoco") if args.compare else (args.engine,)
     gaits = {name: find_gait(params, engine=name) for name in engines}
@@ -221,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             with open(args.json, "w") as f:
                 f.write(text + "\n")
-    handle = getattr(sys.modules.get("mjgait.render_cli"), "handle_render_args", None)
+    handle = getattr(sys.modules.get("mjgait.viz.cli_options"), "handle_render_args", None)
     main_gait = gaits[engines[-1]] if not args.compare else gaits["mujoco"]
     if handle is not None and main_gait.periodic:
         handle(args, main_gait, compare_gait=gaits.get("analytic") if args.compare else None,

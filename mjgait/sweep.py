@@ -60,9 +60,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .params import ParamError, WalkerParams
-from .results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES, Status
-from .studies import Axis, Study, StudyError, load_study
+from mjgait.params import ParamError, WalkerParams
+from mjgait.studies.files import Axis, Study, StudyError, load_study
+from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES, Status
 
 __all__ = [
     "DEFAULT_SOLVER", "PUSHOFF_OPTION", "SweepOutcome", "csv_columns", "main", "read_results",
@@ -70,7 +70,7 @@ __all__ = [
 ]
 
 #: the periodic-gait solver, as "module:function"; called as f(params, engine=..., guess=...).
-DEFAULT_SOLVER = "mjgait.cycle:find_gait"
+DEFAULT_SOLVER = "mjgait.gait.shooting:find_gait"
 #: solver option giving an absolute push-off direction (rad from the vertical, + forward),
 #: used by ``[pushoff] direction = "constant"``.
 PUSHOFF_OPTION = "pushoff_angle_rad"
@@ -140,10 +140,7 @@ def _gait_record(gait: Any) -> dict[str, Any]:
     rec["fixed_point"] = [_f(x) for x in fp] if fp is not None and periodic else None
     step = getattr(gait, "step", None)
     rec["knee_locked_by_impact"] = bool(getattr(step, "knee_locked_by_impact", False)) if step else False
-    extra = getattr(step, "extra", None) or {}
-    u = extra.get("pushoff_direction")  # unit vector (x, y) of the push-off impulse
-    rec["pushoff_direction_deg"] = math.degrees(math.atan2(_f(u[0]), _f(u[1]))) if u is not None \
-        else _f(m.get("pushoff_direction_deg", float("nan")))
+    rec["pushoff_direction_deg"] = _f(getattr(step, "pushoff_direction_deg", m.get("pushoff_direction_deg")))
     return rec
 
 
@@ -799,7 +796,7 @@ def _drive(root: Generator, backend: Any, journal: _Journal, solver: str, engine
                     if item.kwargs and not all(math.isfinite(_f(v)) for v in item.kwargs.values()):
                         value = finish(item, _failed_record(
                             STATUS_ERROR, "constant push-off direction: the reference gait reports no "
-                                          "push-off direction (StepResult.extra['pushoff_direction'])"))
+                                          "push-off direction (StepResult.pushoff_direction_deg)"))
                         continue
                     task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
                             "targets": item.targets, "kwargs": item.kwargs or None}
@@ -961,7 +958,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         study = load_study(args.study)
         if study.kind == "swing":
-            from .experiments import run_swing_study
+            from mjgait.studies.swing import run_swing_study
 
             res = run_swing_study(study, engine=args.engine, out_dir=args.out)
             print(f"{study.name}: wrote {res['out_dir']}")
@@ -987,7 +984,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  edge {e['branch']}: {e['param']} = {e['edge']:g} (first failed {e['first_failed']:g}: "
                   f"{e['reason']})")
     if args.plot:
-        from .sweep_plots import plot_study
+        from mjgait.studies.figures import plot_study
 
         for p in plot_study(outcome.csv_path, study, out_dir=outcome.out_dir):
             print(f"  figure {p}")

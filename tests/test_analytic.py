@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mjgait.analytic.dynamics import (
+from mjgait.engines.analytic.dynamics import (
     CONTACT_ARC,
     CONTACT_NONE,
     CONTACT_TOE,
@@ -24,11 +24,11 @@ from mjgait.analytic.dynamics import (
     mass_force,
     potential_energy,
 )
-from mjgait.analytic.engine import AnalyticEngine, StepOptions
-from mjgait.analytic.geometry import S1, S2, T1, T2, model_arrays, point_jac, point_pos, sole_lowest
-from mjgait.analytic.integrate import make_mp, phase_rhs
-from mjgait.cycle import find_gait, solve_gait
+from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
+from mjgait.engines.analytic.integrate import make_mp, phase_rhs
+from mjgait.gait.shooting import find_gait, solve_gait
 from mjgait.params import WalkerParams
+from mjgait.walker.geometry import S1, S2, T1, T2, model_arrays, point_jac, point_pos, sole_lowest
 
 ENGINE = AnalyticEngine()
 
@@ -246,7 +246,7 @@ def test_same_run_twice_is_identical(nominal):
 
 
 def test_stance_normal_force_positive(nominal):
-    from mjgait.analytic.integrate import event_values
+    from mjgait.engines.analytic.integrate import event_values
 
     p = nominal.params
     mp = make_mp(model_arrays(p))

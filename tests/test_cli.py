@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from mjgait import run
-from mjgait.results import ENERGY_KEYS, MEASURE_KEYS
+from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
 
 
 @pytest.mark.parametrize("argv", [
@@ -17,9 +17,9 @@ from mjgait.results import ENERGY_KEYS, MEASURE_KEYS
 ])
 def test_bad_input_one_line_exit_2(argv, capsys, monkeypatch):
     # any simulation would be a bug: make the solver explode if it is reached
-    import mjgait.cycle
+    import mjgait.gait.shooting
 
-    monkeypatch.setattr(mjgait.cycle, "find_gait", lambda *a, **k: pytest.fail("simulated on bad input"))
+    monkeypatch.setattr(mjgait.gait.shooting, "find_gait", lambda *a, **k: pytest.fail("simulated on bad input"))
     rc = run.main(["--engine", "analytic", *argv])
     err = capsys.readouterr().err
     assert rc == 2

@@ -13,10 +13,10 @@ moves these by degrees or tens of percent).
 import numpy as np
 import pytest
 
-from mjgait.cycle import find_gait
-from mjgait.measures import cycle_angles
+from mjgait.gait.measures import cycle_angles
+from mjgait.gait.shooting import find_gait
 from mjgait.params import WalkerParams
-from mjgait.results import ENERGY_KEYS
+from mjgait.walker.results import ENERGY_KEYS
 
 
 @pytest.mark.slow

@@ -20,8 +20,8 @@ import math
 import numpy as np
 import pytest
 
-from mjgait.analytic.dynamics import CONTACT_ARC
-from mjgait.analytic.engine import double_support
+from mjgait.engines.analytic.dynamics import CONTACT_ARC
+from mjgait.engines.analytic.engine import double_support
 from mjgait.params import WalkerParams
 
 TINY_KG = 1e-7  # leg segment masses

@@ -15,8 +15,8 @@ def gait():
 
 
 def test_csv_has_101_rows_and_the_angles(tmp_path, gait):
-    from mjgait.export import export_cycle
-    from mjgait.measures import cycle_angles
+    from mjgait.gait.measures import cycle_angles
+    from mjgait.viz.export import export_cycle
 
     out = export_cycle(gait, tmp_path / "g.csv")
     with open(out) as f:
@@ -38,7 +38,7 @@ def test_csv_has_101_rows_and_the_angles(tmp_path, gait):
 
 
 def test_mot_header_valid(tmp_path, gait):
-    from mjgait.export import export_cycle, read_mot
+    from mjgait.viz.export import export_cycle, read_mot
 
     out = export_cycle(gait, tmp_path / "walk.mot")
     lines = out.read_text().splitlines()
@@ -57,7 +57,7 @@ def test_mot_header_valid(tmp_path, gait):
 
 
 def test_wrong_suffix_rejected(tmp_path, gait):
-    from mjgait.export import export_cycle
+    from mjgait.viz.export import export_cycle
 
     with pytest.raises(ValueError, match=r"\.csv or \.mot"):
         export_cycle(gait, tmp_path / "g.txt")

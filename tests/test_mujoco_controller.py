@@ -6,13 +6,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait.analytic.engine import AnalyticEngine
-from mjgait.cycle import newton_fixed_point
-from mjgait.measures import compute_measures
-from mjgait.mujoco_engine import MujocoEngine
-from mjgait.mujoco_model import constrained_velocity_change
+from mjgait.engines.analytic.engine import AnalyticEngine
+from mjgait.engines.mujoco.engine import MujocoEngine
+from mjgait.gait.measures import compute_measures
+from mjgait.gait.shooting import newton_fixed_point
 from mjgait.params import WalkerParams
-from mjgait.results import ENERGY_KEYS, Status
+from mjgait.walker.results import ENERGY_KEYS, Status
 
 P0 = WalkerParams()
 #: a nominal section state near the periodic gait (the analytic fixed point to 1e-8,
@@ -54,7 +53,7 @@ def test_locks_hold_under_load(engine: MujocoEngine) -> None:
     assert worst <= 1e-3, f"lock deflection {worst * 1e3:.4f} mrad"
 
 
-def test_pushoff_equals_exact_constrained_impulse(engine: MujocoEngine) -> None:
+def test_pushoff_equals_exact_constrained_impulse(engine: MujocoEngine, mj_exact) -> None:
     # The one-step push-off's velocity change against the exact impulse response with
     # the four locks, [[M, Dc'], [Dc, 0]] [dq; rho] = [J' P u; 0]: within 0.5 % (the
     # issue's limit) in the M-norm-free 2-norm over all 8 velocities.
@@ -67,10 +66,10 @@ def test_pushoff_equals_exact_constrained_impulse(engine: MujocoEngine) -> None:
     po = ctrl.apply_pushoff("right", P0.pushoff_Ns)
     mujoco.mj_forward(m, d)  # positions are unchanged by the instantaneous push-off
     np.testing.assert_array_equal(d.qpos, po["qpos_before"])
-    M = wm.mass_matrix(d)
-    J = wm.point_jacobian(d, wm.ids["right"].foot, po["point"])
+    M = mj_exact.mass_matrix(wm, d)
+    J = mj_exact.point_jacobian(wm, d, wm.ids["right"].foot, po["point"])
     rho = P0.pushoff_Ns * po["direction"][[0, 2]]
-    exact, _ = constrained_velocity_change(M, wm.lock_jacobian(), J.T @ rho)
+    exact, _ = mj_exact.velocity_change(M, mj_exact.lock_jacobian(wm), J.T @ rho)
     err = np.linalg.norm(po["dqvel"] - exact) / np.linalg.norm(exact)
     assert err <= 5e-3, f"push-off velocity change off by {err * 100:.3f} %"
     # the direction points from the contact point at the hip
@@ -79,7 +78,7 @@ def test_pushoff_equals_exact_constrained_impulse(engine: MujocoEngine) -> None:
     np.testing.assert_allclose(po["direction"], u, atol=1e-12)
 
 
-def test_heel_strike_is_the_exact_plastic_impact(engine: MujocoEngine) -> None:
+def test_heel_strike_is_the_exact_plastic_impact(engine: MujocoEngine, mj_exact) -> None:
     # One step after touch-down the MuJoCo velocities equal the exact plastic impact
     # (leading contact point fixed, locks) to 2e-3 rad/s or m/s: what is left is one
     # step of gravity (g dt = 1e-3 m/s) and the rolling that follows.
@@ -89,10 +88,10 @@ def test_heel_strike_is_the_exact_plastic_impact(engine: MujocoEngine) -> None:
     ctrl = eng.controller(P0)
     m, d, wm = ctrl.model, ctrl.data, ctrl.wm
     mujoco.mj_forward(m, d)
-    M = wm.mass_matrix(d)
+    M = mj_exact.mass_matrix(wm, d)
     x, z = wm.arc_lowest_xz(d.qpos, "left")
-    D = np.vstack([wm.point_jacobian(d, wm.ids["left"].foot, np.array([x, 0.0, z])), wm.lock_jacobian()])
-    v_exact, lam = constrained_velocity_change(M, D, M @ d.qvel)
+    D = np.vstack([mj_exact.point_jacobian(wm, d, wm.ids["left"].foot, np.array([x, 0.0, z])), mj_exact.lock_jacobian(wm)])
+    v_exact, lam = mj_exact.velocity_change(M, D, M @ d.qvel)
     assert -lam[1] > 0.0  # a pushing (compressive) normal impulse
     mujoco.mj_step(m, d)
     assert np.max(np.abs(d.qvel - v_exact)) <= 2e-3
@@ -174,7 +173,7 @@ def test_nominal_mujoco_gait_is_periodic_and_agrees(engine: MujocoEngine) -> Non
     # 1 % speed / step length / frequency, 1 deg dKFS, 1 mm clearance, 5 % energies.
     nr = newton_fixed_point(lambda v: engine.step(v, P0, record=False), V0, tol=1e-9)
     assert nr.status == Status.OK, nr.reason
-    mj = compute_measures(engine.step(nr.v, P0, record=True))
+    mj = compute_measures(engine.step(nr.x, P0, record=True))
     an = compute_measures(AnalyticEngine().step(V0, P0, record=True))
     for k in ("speed_m_s", "step_length_m", "step_frequency_steps_s"):
         assert mj[k] == pytest.approx(an[k], rel=1e-2), k

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait.mujoco_model import LEGS, WalkerModel, build_model, walker_model
+from mjgait.engines.mujoco.model import LEGS, WalkerModel, build_model, walker_model
 from mjgait.params import WalkerParams
 
 #: a parameter set away from the defaults, so that a number copied into the XML by

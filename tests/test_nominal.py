@@ -11,7 +11,7 @@ import math
 
 import pytest
 
-from mjgait.cycle import find_gait
+from mjgait.gait.shooting import find_gait
 from mjgait.params import WalkerParams
 
 

@@ -19,7 +19,7 @@ def _read_png(path):
 
 
 def test_stick_figure_written_and_drawn(tmp_path, gaits):
-    from mjgait.plots import stick_figure
+    from mjgait.viz.plots import stick_figure
 
     out = stick_figure(list(gaits), tmp_path / "sub" / "stick.png")
     img = _read_png(out)
@@ -31,7 +31,7 @@ def test_stick_figure_written_and_drawn(tmp_path, gaits):
 
 
 def test_stick_snapshots_cover_the_step(gaits):
-    from mjgait.plots import stick_snapshots
+    from mjgait.viz.plots import stick_snapshots
 
     g = gaits[0]
     snaps = stick_snapshots(g)
@@ -42,7 +42,7 @@ def test_stick_snapshots_cover_the_step(gaits):
 
 
 def test_angle_plot_written_with_compare(tmp_path, gaits):
-    from mjgait.plots import angle_plot
+    from mjgait.viz.plots import angle_plot
 
     out = angle_plot(gaits[0], tmp_path / "angles.png", compare=gaits[1])
     img = _read_png(out)
@@ -56,7 +56,7 @@ def test_angle_plot_marks_pkfs_from_measures(tmp_path, gaits, monkeypatch):
     """The PKFS/ΔKFS label prints the gait's measures (to 0.1 deg)."""
     import matplotlib.axes
 
-    from mjgait.plots import angle_plot
+    from mjgait.viz.plots import angle_plot
 
     texts = []
     orig = matplotlib.axes.Axes.text

@@ -17,9 +17,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from mjgait.analytic.geometry import segment_points
 from mjgait.params import WalkerParams
-from mjgait.results import Status, StepResult
+from mjgait.walker.geometry import segment_points
+from mjgait.walker.results import Status, StepResult
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -100,7 +100,7 @@ def crouch_gait():
 
 
 def test_playback_frame_count_and_periodic_shift(gait):
-    from mjgait.render import playback
+    from mjgait.viz.render import playback
 
     pb = playback(gait, steps=3, fps=30, speed=1.0)
     T, L = gait.step.step_time_s, gait.step.step_length_m
@@ -117,7 +117,7 @@ def test_playback_frame_count_and_periodic_shift(gait):
 
 
 def test_playback_speed_scales_duration(gait):
-    from mjgait.render import playback
+    from mjgait.viz.render import playback
 
     n1 = len(playback(gait, steps=2, fps=20, speed=1.0).t)
     n2 = len(playback(gait, steps=2, fps=20, speed=0.5).t)
@@ -128,7 +128,7 @@ def test_playback_speed_scales_duration(gait):
 
 
 def test_caption_numbers_equal_measures(crouch_gait):
-    from mjgait.render import caption
+    from mjgait.viz.render import caption
 
     text = caption(crouch_gait)
     m = crouch_gait.measures
@@ -150,7 +150,7 @@ def _walker_pixels(img: np.ndarray) -> np.ndarray:
 
 
 def test_stick_frames_shape_differ_and_walker_visible(gait):
-    from mjgait.render import frames
+    from mjgait.viz.render import frames
 
     fr = frames(gait, steps=1, fps=10, size=(160, 120), renderer="stick", progress=False)
     assert fr.dtype == np.uint8 and fr.shape[1:] == (120, 160, 3)
@@ -165,7 +165,7 @@ def test_stick_frames_shape_differ_and_walker_visible(gait):
 
 
 def test_stick_ghost_adds_pixels(gait, crouch_gait):
-    from mjgait.render import frames
+    from mjgait.viz.render import frames
 
     a = frames(gait, steps=1, fps=5, size=(160, 120), renderer="stick", progress=False)
     b = frames(gait, steps=1, fps=5, size=(160, 120), renderer="stick", ghost=crouch_gait, progress=False)
@@ -179,7 +179,7 @@ def test_stick_renderer_works_without_gl(tmp_path):
     code = (
         "import sys; sys.path.insert(0, %r)\n"
         "from test_render import synthetic_gait\n"
-        "from mjgait.render import frames, write_video\n"
+        "from mjgait.viz.render import frames, write_video\n"
         "fr = frames(synthetic_gait(), steps=1, fps=8, size=(96, 64), renderer='stick', progress=False)\n"
         "write_video(%r, fr, fps=8)\n"
     ) % (str(Path(__file__).parent), str(out))
@@ -193,7 +193,7 @@ def test_bad_gl_backend_error_names_the_fix():
     code = (
         "import sys; sys.path.insert(0, %r)\n"
         "from test_render import synthetic_gait\n"
-        "from mjgait.render import frames, GLUnavailableError\n"
+        "from mjgait.viz.render import frames, GLUnavailableError\n"
         "try:\n"
         "    frames(synthetic_gait(), steps=1, fps=5, size=(64, 48), progress=False)\n"
         "except GLUnavailableError as e:\n"
@@ -209,7 +209,7 @@ def test_bad_gl_backend_error_names_the_fix():
 
 
 def test_mp4_readable_with_expected_frames_and_duration(tmp_path, gait):
-    from mjgait.render import frames, write_video
+    from mjgait.viz.render import frames, write_video
 
     fps = 10
     fr = frames(gait, steps=1, fps=fps, size=(96, 64), renderer="stick", progress=False)
@@ -244,7 +244,7 @@ def gl():
 
 
 def test_mujoco_frames_walker_visible_and_moving(gl, gait):
-    from mjgait.render import frames
+    from mjgait.viz.render import frames
 
     fr = frames(gait, steps=1, fps=6, size=(160, 120), progress=False)
     assert fr.shape[1:] == (120, 160, 3) and len(fr) == round(gait.step.step_time_s * 6)
@@ -262,7 +262,7 @@ def test_mujoco_frames_walker_visible_and_moving(gl, gait):
 
 
 def test_mujoco_ghost_changes_frames(gl, gait, crouch_gait):
-    from mjgait.render import frames
+    from mjgait.viz.render import frames
 
     a = frames(gait, steps=1, fps=3, size=(96, 72), progress=False)
     b = frames(gait, steps=1, fps=3, size=(96, 72), ghost=crouch_gait, progress=False)
@@ -270,7 +270,7 @@ def test_mujoco_ghost_changes_frames(gl, gait, crouch_gait):
 
 
 def test_frame_count_and_duration_in_mujoco_mp4(gl, tmp_path, gait):
-    from mjgait.render import frames, write_video
+    from mjgait.viz.render import frames, write_video
 
     fr = frames(gait, steps=1, fps=5, size=(64, 48), progress=False)
     path = tmp_path / "m.mp4"
@@ -287,7 +287,7 @@ def test_frame_count_and_duration_in_mujoco_mp4(gl, tmp_path, gait):
 def _args(*argv: str):
     import argparse
 
-    from mjgait.render_cli import add_render_args
+    from mjgait.viz.cli_options import add_render_args
 
     p = argparse.ArgumentParser()
     add_render_args(p)
@@ -307,14 +307,14 @@ def _args(*argv: str):
     (("--stick", "/no/such/dir/s.png"), "does not exist"),
 ])
 def test_validate_rejects_bad_values(argv, fragment):
-    from mjgait.render_cli import validate_render_args
+    from mjgait.viz.cli_options import validate_render_args
 
     msg = validate_render_args(_args(*argv))
     assert msg is not None and fragment in msg and "\n" not in msg
 
 
 def test_validate_rejects_unwritable_path(tmp_path):
-    from mjgait.render_cli import validate_render_args
+    from mjgait.viz.cli_options import validate_render_args
 
     if os.geteuid() == 0:
         pytest.skip("root can write anywhere")
@@ -328,7 +328,7 @@ def test_validate_rejects_unwritable_path(tmp_path):
 
 
 def test_validate_accepts_defaults_and_good_paths(tmp_path):
-    from mjgait.render_cli import validate_render_args
+    from mjgait.viz.cli_options import validate_render_args
 
     assert validate_render_args(_args()) is None
     assert validate_render_args(_args("--render", str(tmp_path / "a.mp4"), "--renderer", "stick",
@@ -336,7 +336,7 @@ def test_validate_accepts_defaults_and_good_paths(tmp_path):
 
 
 def test_view_without_display_fails_clearly(monkeypatch):
-    from mjgait.render_cli import validate_render_args
+    from mjgait.viz.cli_options import validate_render_args
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -345,7 +345,7 @@ def test_view_without_display_fails_clearly(monkeypatch):
 
 
 def test_handle_writes_every_output_with_stick_renderer(tmp_path, gait, crouch_gait):
-    from mjgait.render_cli import handle_render_args
+    from mjgait.viz.cli_options import handle_render_args
 
     args = _args("--render", str(tmp_path / "v.mp4"), "--renderer", "stick", "--steps", "2", "--fps", "10",
                  "--size", "120x90", "--ghost", "--stick", str(tmp_path / "s.png"),
@@ -366,7 +366,7 @@ def test_view_plays_under_xvfb():
     code = (
         "import sys; sys.path.insert(0, %r)\n"
         "from test_render import synthetic_gait\n"
-        "from mjgait.render import view\n"
+        "from mjgait.viz.render import view\n"
         "view(synthetic_gait(), ghost=synthetic_gait(22.5), max_seconds=2)\n"
         "print('VIEW OK')\n"
     ) % str(Path(__file__).parent)
@@ -378,9 +378,9 @@ def test_view_plays_under_xvfb():
 
 def test_caption_numbers_equal_json_measures_of_a_real_gait():
     """On a solved analytic gait, the caption prints the numbers of ``run``'s results JSON."""
-    from mjgait.cycle import find_gait
-    from mjgait.render import caption
+    from mjgait.gait.shooting import find_gait
     from mjgait.run import gait_json
+    from mjgait.viz.render import caption
 
     g = find_gait(WalkerParams(crouch_deg=10.0), engine="analytic")
     assert g.periodic, g.reason
@@ -394,7 +394,7 @@ def test_caption_numbers_equal_json_measures_of_a_real_gait():
 
 
 def test_failed_gait_is_refused_with_its_status():
-    from mjgait.render import frames
+    from mjgait.viz.render import frames
 
     bad = SimpleNamespace(step=None, periodic=False, status="fall", reason="hip below the floor",
                           params=WalkerParams(), measures={}, engine="analytic")

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjgait.studies import load_study
+from mjgait.studies.files import load_study
 from mjgait.sweep import main, read_results, run_study
 
 REPO = Path(__file__).resolve().parent.parent
@@ -155,7 +155,7 @@ def test_dask_local_cluster_equals_local_run(tmp_path: Path) -> None:
 
 
 def test_real_analytic_sweep_knee_flexion_falls_with_crouch(tmp_path: Path) -> None:
-    pytest.importorskip("mjgait.cycle")
+    pytest.importorskip("mjgait.gait.shooting")
     text = SWEEP.replace("start = 6.0", "start = 0.0").replace("max = 40.0", "max = 2.0")
     text = text.replace("step = 0.5", "step = 1.0")
     _, st = _study(tmp_path, text)
@@ -171,7 +171,7 @@ def test_real_analytic_sweep_knee_flexion_falls_with_crouch(tmp_path: Path) -> N
 
 
 def test_figures_are_written(tmp_path: Path) -> None:
-    from mjgait.sweep_plots import plot_study
+    from mjgait.studies.figures import plot_study
 
     _, grid = _study(tmp_path, GRID, "g.toml")
     _, sweep = _study(tmp_path, SWEEP, "s.toml")
@@ -182,10 +182,10 @@ def test_figures_are_written(tmp_path: Path) -> None:
 
 
 def test_swing_experiments_from_the_nominal_gait() -> None:
-    pytest.importorskip("mjgait.cycle")
-    from mjgait.cycle import find_gait
-    from mjgait.experiments import swing_from_gait
+    pytest.importorskip("mjgait.gait.shooting")
+    from mjgait.gait.shooting import find_gait
     from mjgait.params import WalkerParams
+    from mjgait.studies.swing import swing_from_gait
 
     g = find_gait(WalkerParams())
     assert g.status == "ok"

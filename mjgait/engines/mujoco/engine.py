@@ -1,9 +1,9 @@
 """The MuJoCo engine: the walker's step map on MuJoCo, with the analytic engine's API.
 
 ``MujocoEngine().step(v, params)`` starts from the reduced section state ``v``
-(3,) (see :mod:`mjgait.results`), builds the full state just after heel strike with
-:func:`mjgait.analytic.geometry.section_to_full`, runs one step with
-:class:`~mjgait.controller.GaitController` (the right MuJoCo leg is always the
+(3,) (see :mod:`mjgait.walker.section`), builds the full state just after heel strike with
+:func:`mjgait.walker.section.section_to_full`, runs one step with
+:class:`~mjgait.engines.mujoco.controller.GaitController` (the right MuJoCo leg is always the
 stance leg of the step), and projects the state just after the next heel strike
 back onto the section with the legs swapped.
 
@@ -19,13 +19,16 @@ first-order correction of the gravity-driven change during the few settle steps)
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
-from .controller import ControllerOptions, GaitController, StepOutcome
-from .mujoco_model import WalkerModel
-from .params import WalkerParams
-from .results import Status, StepResult
+from mjgait.engines.mujoco.controller import ControllerOptions, GaitController, StepOutcome
+from mjgait.engines.mujoco.model import WalkerModel
+from mjgait.params import WalkerParams
+from mjgait.walker.results import Status, StepResult
+from mjgait.walker.section import SectionError, heuristic_guess, section_to_full
 
 __all__ = ["MujocoEngine"]
 
@@ -68,16 +71,12 @@ class MujocoEngine:
         return c
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:
-        """A starting section state: the analytic engine's (its fixed point is the usual start)."""
-        from .analytic.engine import AnalyticEngine
-
-        return AnalyticEngine().initial_guess(params)
+        """A rough starting section state (the analytic fixed point is the usual start)."""
+        return heuristic_guess(params)
 
     def full_state(self, v: np.ndarray, params: WalkerParams) -> tuple[np.ndarray, np.ndarray, dict]:
         """MuJoCo (qpos, qvel) (8,) of the section state ``v`` (right leg stance) and the
         geometry's info dict."""
-        from .analytic.geometry import section_to_full
-
         q, qd, info = section_to_full(np.asarray(v, dtype=float), params)
         wm = self.controller(params).wm
         return wm.coords_to_qpos(q, STANCE), wm.coords_to_qvel(qd, STANCE), info
@@ -88,13 +87,11 @@ class MujocoEngine:
 
         Returns a :class:`StepResult` with ``v_end`` (3,) the section state after the
         next heel strike (legs swapped), the trajectory ``t`` (n,), ``q``/``qd`` (n, 6)
-        in the coordinates of :data:`mjgait.results.COORD_NAMES` (stance = the stance leg
+        in the coordinates of :data:`mjgait.walker.results.COORD_NAMES` (stance = the stance leg
         of this step; recorded every ``options.record_every`` steps and at each event),
         events, energies (J) and MuJoCo extras (``extra``: slip, lock deflection,
         n_steps, the outcome object).
         """
-        from .analytic.geometry import SectionError
-
         v = np.asarray(v, dtype=float).copy()
         res = StepResult(engine=self.name, params=params, status=Status.OK, reason="", v_start=v)
         ctrl = self.controller(params)
@@ -137,6 +134,9 @@ class MujocoEngine:
         res.knee_locked_by_impact = out.knee_locked_by_impact
         res.energy_J = dict(out.energy_J)
         res.extra = dict(out.extra)
+        u = out.extra.get("pushoff_direction")  # (x, y, z) unit vector in the walker's plane y = 0
+        if u is not None:
+            res.pushoff_direction_deg = math.degrees(math.atan2(float(u[0]), float(u[2])))
         res.extra["n_steps"] = out.n_steps
         res.extra["n_unlocalised_events"] = out.n_unlocalised
         if record and out.rec_t.size:

@@ -122,7 +122,7 @@ def validate_render_args(args: argparse.Namespace) -> str | None:
         return ("--view needs a display (DISPLAY is unset): run it in a desktop session or under "
                 "xvfb-run -a, or write a video with --render OUT.mp4")
     if args.render is not None and args.renderer == "mujoco":
-        from .render import probe_gl
+        from mjgait.viz.render import probe_gl
 
         msg = probe_gl()
         if msg:
@@ -140,7 +140,7 @@ def _ghost_for(gait: Any, compare_gait: Any | None, ghost_gait: Any | None) -> A
         return ghost_gait
     if compare_gait is not None and compare_gait.engine != gait.engine:
         return compare_gait
-    from .cycle import find_gait
+    from mjgait.gait.shooting import find_gait
 
     other = "analytic" if gait.engine != "analytic" else "mujoco"
     _say(f"--ghost: finding the {other} gait")
@@ -159,7 +159,7 @@ def handle_render_args(args: argparse.Namespace, gait: Any, *, compare_gait: Any
     drawn as a second row in ``--stick``, and used as the ghost. ``ghost_gait`` overrides
     the ghost; without either, ``--ghost`` solves the other engine's gait here.
     """
-    from . import render
+    from mjgait.viz import render
 
     wants_ghost = args.ghost and (args.render is not None or args.view)
     ghost = _ghost_for(gait, compare_gait, ghost_gait) if wants_ghost else None
@@ -173,18 +173,18 @@ def handle_render_args(args: argparse.Namespace, gait: Any, *, compare_gait: Any
                  f"{args.renderer}{', ghost ' + ghost.engine if ghost is not None else ''}) "
                  f"in {time.perf_counter() - t0:.1f} s")
         if args.stick is not None:
-            from .plots import stick_figure
+            from mjgait.viz.plots import stick_figure
 
             gaits = [gait] + ([compare_gait] if compare_gait is not None else [])
             stick_figure(gaits, args.stick)
             _say(f"wrote {args.stick}")
         if args.plot is not None:
-            from .plots import angle_plot
+            from mjgait.viz.plots import angle_plot
 
             angle_plot(gait, args.plot, compare=compare_gait)
             _say(f"wrote {args.plot}")
         if args.export is not None:
-            from .export import export_cycle
+            from mjgait.viz.export import export_cycle
 
             export_cycle(gait, args.export)
             _say(f"wrote {args.export} (101 rows, one gait cycle)")

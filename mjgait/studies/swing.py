@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from .params import WalkerParams
-from .studies import Study, StudyError
+from mjgait.params import WalkerParams
+from mjgait.studies.files import Study, StudyError
 
 __all__ = ["SwingRun", "swing_from_gait", "run_swing_study", "plot_swing_runs"]
 
@@ -81,8 +81,8 @@ def _result(p: WalkerParams, t: np.ndarray, Y: np.ndarray, status: str, reason: 
 def _model(p: WalkerParams, gravity: bool) -> tuple[Any, tuple]:
     """The analytic model arrays of ``p`` and their compiled tuple, with or without gravity on
     the swing leg."""
-    from .analytic.geometry import model_arrays
-    from .analytic.integrate import make_mp
+    from mjgait.engines.analytic.integrate import make_mp
+    from mjgait.walker.geometry import model_arrays
 
     m = model_arrays(p)
     g_scale = np.ones(7)
@@ -94,9 +94,9 @@ def _model(p: WalkerParams, gravity: bool) -> tuple[Any, tuple]:
 def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity: bool, duration_s: float,
                     rtol: float, record_dt_s: float, cyc: float) -> SwingRun:
     """Experiment (i): coupled single support, swing-leg gravity scaled by 0 or 1."""
-    from .analytic.dynamics import CONTACT_ARC, CONTACT_TOE
-    from .analytic.geometry import S1, point_pos
-    from .analytic.integrate import EV_NAMES, integrate_phase, phase_rhs
+    from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE
+    from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, phase_rhs
+    from mjgait.walker.geometry import S1, point_pos
 
     m, mp = _model(p, gravity)
     ev = {n: i for i, n in enumerate(EV_NAMES)}
@@ -148,7 +148,7 @@ def _swing_fixed_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravit
     """Experiment (ii): swing-leg double pendulum about a fixed hip (swing block of the walker's EOM)."""
     from scipy.integrate import solve_ivp
 
-    from .analytic.dynamics import mass_force
+    from mjgait.engines.analytic.dynamics import mass_force
 
     m, mp = _model(p, gravity)
     Qfix = np.asarray(Q0, dtype=float).copy()
@@ -194,7 +194,7 @@ def swing_from_gait(gait: Any, *, gravity: bool, hip: str, initial_velocity: str
 
     ``duration_s`` defaults to the gait's step time (s).
     """
-    from .analytic.geometry import section_to_full
+    from mjgait.walker.section import section_to_full
 
     p = gait.params
     Q0, Qd0, _ = section_to_full(np.asarray(gait.fixed_point, dtype=float), p)
@@ -240,7 +240,7 @@ def run_swing_study(study: Study, *, engine: str = "analytic", out_dir: str | Pa
     """
     if study.kind != "swing" or study.swing is None:
         raise StudyError(f"{study.source}: not a swing study")
-    from .cycle import find_gait
+    from mjgait.gait.shooting import find_gait
 
     sp = study.swing
     out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name

@@ -26,10 +26,7 @@ at most two steps away), restored, and integrated by one step of length
 The time grid thus moves with each event, which keeps the step map a smooth
 function of the initial state (finite-difference Jacobians need that).
 
-Snapshots (:class:`Snapshot`) hold ``mj_getState`` with
-``FULLPHYSICS | EQ_ACTIVE | QFRC_APPLIED | WARMSTART`` and the model fields the
-controller changes (``geom_contype``, ``geom_conaffinity``, ``geom_solimp``,
-``eq_data``, ``opt.timestep``); restoring one and rerunning is bit-exact.
+Snapshots, switches and the push-off are :class:`~mjgait.engines.mujoco.sim.WalkerSim`'s.
 """
 
 from __future__ import annotations
@@ -40,43 +37,19 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .mujoco_model import LEGS, WalkerModel, other_leg
-from .results import Status
+from mjgait.engines.base import EngineOptions
+from mjgait.engines.mujoco.model import WalkerModel, other_leg
+from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG, WalkerSim
+from mjgait.walker.results import Status
+from mjgait.walker.sole import heel_strike_allowed, sole_lowest_world
 
-__all__ = ["SNAPSHOT_SIG", "Snapshot", "ControllerOptions", "StepOutcome", "GaitController"]
-
-#: foot contact impedance (dmin, dmax, width) during the heel-strike collision: the
-#: stiffest allowed, so the impact is over within one step (the XML's rolling
-#: impedance has dmin 0.5 and would spread it over several)
-IMPACT_SOLIMP = (0.9999, 0.9999, 1e-4)
-
-#: state signature of a bit-exact snapshot (MUJOCO_NOTES.md: FULLPHYSICS alone
-#: leaves out the equality switches and the solver warm start)
-SNAPSHOT_SIG = int(mujoco.mjtState.mjSTATE_FULLPHYSICS | mujoco.mjtState.mjSTATE_EQ_ACTIVE
-                   | mujoco.mjtState.mjSTATE_QFRC_APPLIED | mujoco.mjtState.mjSTATE_WARMSTART)
-
-
-@dataclass
-class Snapshot:
-    """A restorable copy of the simulation: data state plus the model fields the controller edits."""
-
-    state: np.ndarray
-    geom_contype: np.ndarray
-    geom_conaffinity: np.ndarray
-    geom_solimp: np.ndarray
-    eq_data: np.ndarray
-    timestep: float
+__all__ = ["ControllerOptions", "StepOutcome", "GaitController"]
 
 
 @dataclass(frozen=True)
-class ControllerOptions:
-    """Options of the MuJoCo step.
+class ControllerOptions(EngineOptions):
+    """Options of the MuJoCo step (the shared ones: :class:`~mjgait.engines.base.EngineOptions`).
 
-    heel_margin_m: the heel-strike window: the swing sole's lowest point must be this
-        far ahead of the hip (and ahead of the stance contact); same guard as the
-        analytic engine's (see ``AnalyticEngine._heel_guard``).
-    t_max_s: no heel strike by then -> ``no_heel_strike``.
-    fall_fraction: the hip below this fraction of the straight leg length -> ``fall``.
     settle_steps: steps after the (instantaneous) push-off during which the leading
         foot's contact arrests it; the step ends after them ("just after heel
         strike"). The stiff contact arrests the foot within one step (velocities
@@ -92,9 +65,6 @@ class ControllerOptions:
     record_every: a trajectory row is kept every this many steps (and at each event).
     """
 
-    heel_margin_m: float = 0.10
-    t_max_s: float = 4.0
-    fall_fraction: float = 0.5
     settle_steps: int = 3
     knee_settle_steps: int = 10
     lift_tol_m: float = 1e-4
@@ -140,163 +110,12 @@ class _Fail(Exception):
         self.reason = reason
 
 
-class GaitController:
-    """Runs steps of the walker on one ``MjData``.
-
-    ``wm``: the compiled walker (:class:`WalkerModel`); the controller edits
-    ``wm.model``'s contact switches and impedances, ``eq_data`` and (transiently)
-    ``opt.timestep``,
-    and :meth:`reset_to` sets all of them back, so each step is independent of the
-    history of the model.
-    """
+class GaitController(WalkerSim):
+    """Runs steps of the walker (the gait state machine) on a :class:`WalkerSim`."""
 
     def __init__(self, wm: WalkerModel, options: ControllerOptions | None = None) -> None:
-        self.wm = wm
-        self.model = wm.model
-        self.data = mujoco.MjData(self.model)
+        super().__init__(wm)
         self.options = options or ControllerOptions()
-        self.dt = float(self.model.opt.timestep)
-        self._nstate = mujoco.mj_stateSize(self.model, SNAPSHOT_SIG)
-        self._snapbuf = np.zeros(self._nstate)
-        self._contype0 = self.model.geom_contype.copy()
-        self._conaff0 = self.model.geom_conaffinity.copy()
-        self._solimp0 = self.model.geom_solimp.copy()
-        self._eq_data0 = self.model.eq_data.copy()
-        #: contact margin of the feet (m): the contact engages below this height
-        self.margin = float(self.model.geom_margin[wm.ids["right"].arc])
-        #: penetration below the margin at which the rolling contact is fully stiff (m)
-        self.rest_depth = float(self.model.geom_solimp[wm.ids["right"].arc, 2])
-
-    # ------------------------------------------------------------ snapshots
-    def snapshot(self) -> Snapshot:
-        """A bit-exact copy of the simulation state and of the edited model fields."""
-        s = np.empty(self._nstate)
-        mujoco.mj_getState(self.model, self.data, s, SNAPSHOT_SIG)
-        m = self.model
-        return Snapshot(s, m.geom_contype.copy(), m.geom_conaffinity.copy(), m.geom_solimp.copy(),
-                        m.eq_data.copy(), float(m.opt.timestep))
-
-    def restore(self, snap: Snapshot) -> None:
-        """Put the simulation back to ``snap`` (data state and model fields)."""
-        m = self.model
-        m.geom_contype[:] = snap.geom_contype
-        m.geom_conaffinity[:] = snap.geom_conaffinity
-        m.geom_solimp[:] = snap.geom_solimp
-        m.eq_data[:] = snap.eq_data
-        m.opt.timestep = snap.timestep
-        mujoco.mj_setState(m, self.data, snap.state, SNAPSHOT_SIG)
-
-    # ------------------------------------------------------------ switches
-    def set_foot_contact(self, leg: str, *, arc: bool, toe: bool) -> None:
-        """Switch a foot's arc (capsule) and toe (sphere) contacts with the floor."""
-        i = self.wm.ids[leg]
-        self.model.geom_contype[i.arc] = 1 if arc else 0
-        self.model.geom_contype[i.toe] = 1 if toe else 0
-
-    def lock_knee(self, leg: str, knee_qpos: float | None = None) -> None:
-        """Lock a knee at ``knee_qpos`` (rad, = -flexion; default: the crouch lock)."""
-        i = self.wm.ids[leg]
-        self.model.eq_data[i.knee_lock, 0] = self.wm.knee_lock_qpos if knee_qpos is None else knee_qpos
-        self.data.eq_active[i.knee_lock] = 1
-
-    def unlock_knee(self, leg: str) -> None:
-        self.data.eq_active[self.wm.ids[leg].knee_lock] = 0
-
-    def reset_to(self, qpos: np.ndarray, qvel: np.ndarray, stance: str) -> None:
-        """Start single support on ``stance`` at (qpos, qvel) (8,): stance knee and both
-        ankles locked, swing knee free, stance arc contact on, all other contacts off,
-        every edited model field back to its compiled value, time 0, no warm start."""
-        m, d = self.model, self.data
-        m.geom_contype[:] = self._contype0
-        m.geom_conaffinity[:] = self._conaff0
-        m.geom_solimp[:] = self._solimp0
-        m.eq_data[:] = self._eq_data0
-        m.opt.timestep = self.dt
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = qpos
-        d.qvel[:] = qvel
-        # The section puts the stance sole exactly on the floor; MuJoCo's contact
-        # reference is the foot margin (1 um) above it, and the rolling impedance
-        # reaches its stiff value only at the width (2 um) of penetration below that.
-        # Start the sole there (1 um below the floor): the contact is fully stiff from
-        # the first evaluation (the initial knee test needs the supported dynamics),
-        # and it then rises by < 0.5 um to its rolling equilibrium.
-        d.qpos[self.wm.rootz_q] += self.margin - self.rest_depth
-        sw = other_leg(stance)
-        for leg in LEGS:
-            d.eq_active[self.wm.ids[leg].ankle_lock] = 1
-        self.lock_knee(stance)
-        self.unlock_knee(sw)
-        # the toe sphere is tangent to the arc at the toe: it takes over at the toe
-        # event, not before (engaging it when it comes within the contact margin a few
-        # steps earlier would tie a small impulse to the time grid)
-        self.set_foot_contact(stance, arc=True, toe=False)
-        self.set_foot_contact(sw, arc=False, toe=False)
-        mujoco.mj_forward(m, d)
-
-    # ------------------------------------------------------------ readouts
-    def total_energy(self) -> float:
-        """Kinetic + potential energy (J) of the current state (runs mj_forward)."""
-        mujoco.mj_forward(self.model, self.data)
-        return self.wm.total_energy(self.data)
-
-    def point_velocity(self, body: int, point: np.ndarray, qvel: np.ndarray | None = None) -> np.ndarray:
-        """World velocity (3,) of a world point fixed to ``body`` (kinematics must be fresh)."""
-        jp = np.zeros((3, self.model.nv))
-        mujoco.mj_jac(self.model, self.data, jp, None, np.asarray(point, dtype=float), body)
-        return jp @ (self.data.qvel if qvel is None else qvel)
-
-    def pushoff_point(self, leg: str) -> np.ndarray:
-        """World point (3,) where ``leg``'s sole touches the floor (arc lowest point or toe)."""
-        x, z = self.wm.contact_point_xz(self.data.qpos, leg)
-        return np.array([x, 0.0, z])
-
-    # ------------------------------------------------------------ impulses
-    def apply_pushoff(self, leg: str, impulse_Ns: float, *, direction: np.ndarray | None = None,
-                      instantaneous: bool = True) -> dict:
-        """The push-off: force ``impulse/dt`` on ``leg``'s foot at its contact point,
-        toward the hip (or along ``direction`` (3,)), during exactly one ``mj_step``.
-
-        The velocity change of the force alone is the forced step's velocity minus
-        that of the same step without the force (run first from a snapshot): the
-        impulse's response through the locks, without the gravity of that step.
-        ``instantaneous`` (the model's impulse): the state is then put back to the
-        positions and time before the step with ``qvel + dqvel`` (the impulse moves
-        nothing); otherwise the forced step's state is kept.
-
-        Returns a dict: ``point`` (3,), ``direction`` (3,), ``qpos_before``,
-        ``qvel_before``, ``dqvel``, ``qvel_after`` (8,). The caller sets the contacts
-        and locks before.
-        """
-        m, d = self.model, self.data
-        mujoco.mj_kinematics(m, d)
-        point = self.pushoff_point(leg)
-        if direction is None:
-            hip = np.array([d.qpos[self.wm.rootx_q], 0.0, d.qpos[self.wm.rootz_q]])
-            u = hip - point
-            u /= np.linalg.norm(u)
-        else:
-            u = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-        qpos0 = d.qpos.copy()
-        qvel0 = d.qvel.copy()
-        t0 = float(d.time)
-        snap = self.snapshot()
-        d.qfrc_applied[:] = 0.0
-        mujoco.mj_step(m, d)
-        base = d.qvel.copy()
-        self.restore(snap)
-        d.qfrc_applied[:] = 0.0
-        force = u * (impulse_Ns / float(m.opt.timestep))
-        mujoco.mj_applyFT(m, d, force, np.zeros(3), point, self.wm.ids[leg].foot, d.qfrc_applied)
-        mujoco.mj_step(m, d)
-        d.qfrc_applied[:] = 0.0
-        dq = d.qvel - base
-        if instantaneous:
-            d.qpos[:] = qpos0
-            d.qvel[:] = qvel0 + dq
-            d.time = t0
-        return {"point": point, "direction": u, "qvel_before": qvel0, "qpos_before": qpos0,
-                "dqvel": dq.copy(), "qvel_after": d.qvel.copy()}
 
     # ------------------------------------------------------------ the step
     def run_step(self, qpos: np.ndarray, qvel: np.ndarray, stance: str, pushoff_Ns: float, *,
@@ -317,39 +136,6 @@ class GaitController:
                 out.status, out.reason = Status.SIM_ERROR, f"MuJoCo warning raised {w.number} times"
         return out
 
-    def _localise(self, guard, f: float, *, tol: float = 1e-13, max_iter: int = 4) -> float:
-        """From the snapshot one step before a crossing of ``guard`` (a function of
-        ``qpos.tolist()``, falling through 0), integrate to the crossing: one step of
-        length ``f * dt``, ``f`` refined by regula falsi (Illinois) on fresh sub-steps
-        until ``|guard| < tol``. Leaves the data at the crossing; returns ``f``."""
-        m, d = self.model, self.data
-        dt = self.dt
-        lo, hi = 0.0, 1.0
-        g_lo = g_hi = None
-        for it in range(max_iter + 1):
-            mujoco.mj_setState(m, d, self._snapbuf, SNAPSHOT_SIG)
-            m.opt.timestep = f * dt
-            mujoco.mj_step(m, d)
-            m.opt.timestep = dt
-            g = guard(d.qpos.tolist())
-            if abs(g) < tol or it == max_iter:
-                break
-            if g_lo is None:  # the first pass: the bracket's end values from the guard
-                mujoco.mj_setState(m, d, self._snapbuf, SNAPSHOT_SIG)
-                g_lo = guard(d.qpos.tolist())
-                g_hi = g_lo + (g - g_lo) / f  # linear extrapolation to f = 1 (only a start)
-            if g > 0.0:
-                lo, g_lo = f, g
-                g_hi *= 0.5 if it > 0 else 1.0
-            else:
-                hi, g_hi = f, g
-                g_lo *= 0.5 if it > 0 else 1.0
-            f_new = lo + (hi - lo) * g_lo / (g_lo - g_hi)
-            if not (lo < f_new < hi):
-                f_new = 0.5 * (lo + hi)
-            f = f_new
-        return f
-
     def _run(self, out: StepOutcome, stance: str, pushoff_Ns: float, record: bool,
              pushoff_direction: np.ndarray | None) -> None:
         wm, m, d, o = self.wm, self.model, self.data, self.options
@@ -366,9 +152,8 @@ class GaitController:
         sh, sk, sa = S.hip_q, S.knee_q, S.ankle_q
         wh, wk, wa = W.hip_q, W.knee_q, W.ankle_q
         ix, iz = wm.rootx_q, wm.rootz_q
-        Lt, Ls, Cx, Cy, R = wm._Lt, wm._Ls, wm._Cx, wm._Cy, wm._R
+        Lt, Ls, R = wm._Lt, wm._Ls, wm._R
         a_toe, a_heel = p.toe_arc_angle_rad, p.heel_arc_angle_rad
-        toe_f, toe_u, heel_f, heel_u = wm.toe_fwd, wm.toe_up, wm.heel_fwd, wm.heel_up
         toe_phi = wm.toe_shank_angle_rad
         crouch = p.crouch_rad
         margin = o.heel_margin_m
@@ -377,19 +162,16 @@ class GaitController:
         n_max = int(math.ceil(o.t_max_s / dt))
         cos, sin = math.cos, math.sin
 
+        sole = wm.sole
+
         def sole_xz(ql: list, h: int, k: int, a: int) -> tuple[float, float]:
+            # the leg's ankle from qpos in floats, then the one sole geometry (walker.sole)
             th = ql[h]
             shk = th + ql[k]
-            phi = shk + ql[a]
             ax = ql[ix] + Lt * sin(th) + Ls * sin(shk)
             az = ql[iz] - Lt * cos(th) - Ls * cos(shk)
-            c, s = cos(phi), sin(phi)
-            al = -phi
-            if al > a_toe:
-                return ax + toe_f * c - toe_u * s, az + toe_f * s + toe_u * c
-            if al < a_heel:
-                return ax + heel_f * c - heel_u * s, az + heel_f * s + heel_u * c
-            return ax + Cx * c - Cy * s, az + Cx * s + Cy * c - R
+            x, z, _ = sole_lowest_world(ax, az, shk + ql[a], *sole)
+            return x, z
 
         rec_t: list[float] = []
         rec_q: list[np.ndarray] = []
@@ -475,7 +257,7 @@ class GaitController:
                 else:
                     if zs <= 0.0 < z_prev:
                         xst = sole_xz(ql, sh, sk, sa)[0]
-                        if xs > ql[ix] + margin and xs > xst:
+                        if heel_strike_allowed(xs, ql[ix], xst, margin):
                             f = z_prev / (z_prev - zs)
                             if f < f_event:
                                 f_event, ev = f, "heel_strike"

@@ -34,7 +34,7 @@ import numpy as np
 if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
-from .analytic.geometry import segment_points  # noqa: E402
+from mjgait.walker.geometry import segment_points  # noqa: E402
 
 __all__ = [
     "frames", "iter_frames", "render_video", "write_video", "caption", "caption_values", "playback",
@@ -363,7 +363,7 @@ class _WalkerView:
     def __init__(self, params, offscreen_size: tuple[int, int] | None = None) -> None:
         import mujoco
 
-        from .mujoco_model import LEGS, WalkerModel
+        from mjgait.engines.mujoco.model import LEGS, WalkerModel
 
         self.params = params
         self.walker = WalkerModel(params)

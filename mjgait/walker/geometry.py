@@ -22,12 +22,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ..params import WalkerParams
+from mjgait.params import WalkerParams
+from mjgait.walker.sole import sole_lowest_world, sole_points_foot_frame
 
 __all__ = [
     "IX", "IY", "T1", "S1", "T2", "S2", "ModelArrays", "model_arrays",
-    "point_pos", "point_jac", "point_conv", "sole_lowest",
-    "section_to_full", "full_to_section", "segment_points", "SectionError", "rolling_jac",
+    "point_pos", "point_jac", "point_conv", "sole_lowest", "segment_points", "rolling_jac",
 ]
 
 IX, IY, T1, S1, T2, S2 = 0, 1, 2, 3, 4, 5
@@ -37,10 +37,7 @@ LEG_IDX = ((T1, S1), (T2, S2))  # (thigh, shank) coordinate indices of stance (0
 POINT_NAMES = ("knee", "ankle", "centre", "toe", "heel", "thigh_com", "shank_com", "foot_com")
 POINT_ROW = {name: i for i, name in enumerate(POINT_NAMES)}
 N_POINT_PER_LEG = len(POINT_NAMES)
-
-
-class SectionError(ValueError):
-    """A reduced section state has no valid walker configuration."""
+ANKLE_ROW = POINT_ROW["ankle"]
 
 
 class ModelArrays:
@@ -53,7 +50,8 @@ class ModelArrays:
         (upper body, stance thigh, shank, foot, swing thigh, shank, foot).
     body_m : (7,) kg;  body_I : (7,) kg m^2;  body_ang : (7,) int, angle coordinate of each body (-1: none).
     leg_of_body : (7,) int, -1 upper body, 0 stance leg, 1 swing leg.
-    scal : (8,) float: R, crouch_rad, hip_k, g, toe_arc_angle, heel_arc_angle, toe_fwd, toe_up.
+    scal : (12,) float: R, crouch_rad, hip_k, g, toe_arc_angle, heel_arc_angle, toe_fwd, toe_up,
+        centre_fwd, centre_up, heel_fwd, heel_up.
     """
 
     def __init__(self, p: WalkerParams) -> None:
@@ -105,6 +103,7 @@ class ModelArrays:
         self.scal = np.array([
             p.foot_radius_m, p.crouch_rad, p.hip_k_Nm_per_rad, p.gravity_m_s2,
             p.toe_arc_angle_rad, p.heel_arc_angle_rad, toe[0], toe[1],
+            p.foot_centre_forward_m, p.foot_centre_up_m, heel[0], heel[1],
         ])
 
     def row(self, name: str, leg: int) -> int:
@@ -184,26 +183,19 @@ def point_conv(Q, Qd, a, b):
 
 @njit(cache=True)
 def sole_lowest(Q, pa, pb, scal, leg):
-    """Lowest point of a foot's sole (heel end to toe end) at Q.
+    """Lowest point of a foot's sole (heel end to toe end) at Q: :func:`mjgait.walker.sole.sole_lowest_world`
+    at the leg's ankle and foot angle.
 
     Returns (x, y, kind): kind 0 = on the arc (directly below the arc centre),
     1 = the toe end, 2 = the heel end.
     """
-    R = scal[0]
-    si = 3 + 2 * leg
-    alpha = -Q[si]  # arc angle of the point directly below the centre
-    base = 8 * leg
-    if alpha > scal[4]:
-        p = point_pos(Q, pa[base + 3], pb[base + 3])
-        return p[0], p[1], 1
-    if alpha < scal[5]:
-        p = point_pos(Q, pa[base + 4], pb[base + 4])
-        return p[0], p[1], 2
-    c = point_pos(Q, pa[base + 2], pb[base + 2])
-    return c[0], c[1] - R, 0
+    base = N_POINT_PER_LEG * leg
+    ankle = point_pos(Q, pa[base + ANKLE_ROW], pb[base + ANKLE_ROW])
+    return sole_lowest_world(ankle[0], ankle[1], Q[3 + 2 * leg], scal[0], scal[8], scal[9], scal[4], scal[5],
+                             scal[6], scal[7], scal[10], scal[11])
 
 
-# --- the Poincare section ------------------------------------------------------------
+# --- constraint rows ----------------------------------------------------------------
 
 def rolling_jac(m: ModelArrays, Q: np.ndarray, leg: int) -> np.ndarray:
     """Rows (2, 6) of the rolling-arc constraint of ``leg``: centre_x + R*shank, centre_y."""
@@ -211,63 +203,6 @@ def rolling_jac(m: ModelArrays, Q: np.ndarray, leg: int) -> np.ndarray:
     D = point_jac(Q, m.pa[r], m.pb[r]).copy()
     D[0, LEG_IDX[leg][1]] += m.scal[0]
     return D
-
-
-def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Full state just after heel strike from the reduced section state.
-
-    Parameters
-    ----------
-    v : (3,) ``(shank_st [rad], d shank_st/dt [rad/s], d thigh_sw/dt [rad/s])``.
-
-    Returns
-    -------
-    q : (6,) coordinates, with the stance foot's contact point at x = 0 and the floor at y = 0.
-    qd : (6,) velocities consistent with rolling, both knees locked at the crouch angle.
-    info : dict with ``trailing_on_toe`` (bool) and ``trailing_contact`` ((2,) m).
-    """
-    v = np.asarray(v, dtype=float)
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise SectionError(f"section state must be 3 finite numbers, got {v!r}")
-    m = model_arrays(p)
-    c = p.crouch_rad
-    th = float(v[0])
-    if not (p.heel_arc_angle_rad <= -th <= p.toe_arc_angle_rad):
-        raise SectionError(f"stance shank angle {th:.4f} rad puts the contact off the arc")
-    Q = np.zeros(6)
-    Q[T1] = th + c
-    Q[S1] = th
-    # place the hip so that the stance arc centre is at (0, R)
-    rc = m.row("centre", 0)
-    cen = point_pos(Q, m.pa[rc], m.pb[rc])
-    Q[IX] = -cen[0]
-    Q[IY] = p.foot_radius_m - cen[1]
-
-    def trailing_height(phi: float) -> float:
-        Q[T2] = phi
-        Q[S2] = phi - c
-        return sole_lowest(Q, m.pa, m.pb, m.scal, 1)[1]
-
-    lo, hi = -math.pi / 2 + c, min(Q[T1], 0.0) + 1e-9
-    h_lo, h_hi = trailing_height(lo), trailing_height(hi)
-    if not (h_lo > 0.0 > h_hi):
-        raise SectionError(f"no trailing-leg angle puts its foot on the floor (stance shank {th:.4f} rad)")
-    from scipy.optimize import brentq
-
-    phi = brentq(trailing_height, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=200)
-    trailing_height(phi)
-    x, y, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
-    Qd = np.zeros(6)
-    Qd[T1] = Qd[S1] = v[1]
-    Qd[T2] = Qd[S2] = v[2]
-    D = rolling_jac(m, Q, 0)
-    Qd[0:2] = -D[:, 2:] @ Qd[2:]
-    return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
-
-
-def full_to_section(Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
-    """Reduced section state (3,) of a full state whose legs are already labelled for the new step."""
-    return np.array([Q[S1], Qd[S1], Qd[T2]], dtype=float)
 
 
 def segment_points(q: np.ndarray, p: WalkerParams) -> dict[str, np.ndarray]:
@@ -290,18 +225,17 @@ def segment_points(q: np.ndarray, p: WalkerParams) -> dict[str, np.ndarray]:
         y = qq[:, 1] - c @ a[2:] + s @ b[2:]
         return np.stack([x, y], axis=-1)
 
-    alphas = np.linspace(p.heel_arc_angle_rad, p.toe_arc_angle_rad, 25)
+    sole_pts = sole_points_foot_frame(p)
     for leg, tag in ((0, "st"), (1, "sw")):
         for name in POINT_NAMES:
             r = m.row(name, leg)
             out[f"{name}_{tag}"] = chain(m.pa[r], m.pb[r])
-        si = LEG_IDX[leg][1]
+        ti, si = LEG_IDX[leg]
         sole = []
-        for al in alphas:
-            fwd, up = p.arc_point_foot_frame(float(al))
+        for fwd, up in sole_pts:
             a = np.zeros(6)
             b = np.zeros(6)
-            a[LEG_IDX[leg][0]] = p.thigh_length_m
+            a[ti] = p.thigh_length_m
             a[si] = p.shank_length_m - up
             b[si] = fwd
             sole.append(chain(a, b))

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .geometry import point_conv, point_jac, point_pos
+from mjgait.walker.geometry import point_conv, point_jac, point_pos
 
 __all__ = [
     "CONTACT_ARC", "CONTACT_TOE", "CONTACT_NONE", "mass_force", "constraints", "rhs",

@@ -18,102 +18,35 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import Any, Callable
 
 import numpy as np
 
-from .params import WalkerParams
-from .results import Status, StepResult
+from mjgait.engines.base import Engine, EngineName
+from mjgait.engines.registry import resolve_engine
+from mjgait.gait.newton import Evaluation, NewtonResult, fd_jacobian, newton
+from mjgait.params import GAIT_PARAMS, WalkerParams
+from mjgait.walker.results import PeriodicGait, Status, StepResult
+from mjgait.walker.section import heuristic_guess
 
-__all__ = [
-    "Engine", "get_engine", "NewtonResult", "newton_fixed_point", "floquet", "PeriodicGait",
-    "find_gait", "solve_gait", "heuristic_guess", "NOMINAL",
-]
+__all__ = ["newton_fixed_point", "floquet", "find_gait", "solve_gait", "cold_start", "NOMINAL"]
 
-#: the nominal gait's gait parameters, the root of every continuation
-NOMINAL = {"crouch_deg": 0.0, "pushoff_Ns": 40.0, "hip_k_Nm_per_rad": 0.0}
-
-
-class Engine(Protocol):
-    name: str
-
-    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True) -> StepResult: ...
-
-
-_ENGINES: dict[str, Engine] = {}
-
-
-def get_engine(name: str) -> Engine:
-    """The engine registered under ``name`` ("analytic" or "mujoco"), created once."""
-    eng = _ENGINES.get(name)
-    if eng is None:
-        if name == "analytic":
-            from .analytic.engine import AnalyticEngine
-
-            eng = AnalyticEngine()
-        elif name == "mujoco":
-            from .mujoco_engine import MujocoEngine
-
-            eng = MujocoEngine()
-        else:
-            raise ValueError(f"unknown engine {name!r}: choose 'analytic' or 'mujoco'")
-        _ENGINES[name] = eng
-    return eng
+#: the nominal gait's gait parameters (WalkerParams' defaults), the root of every continuation
+NOMINAL: dict[str, float] = {k: getattr(WalkerParams(), k) for k in GAIT_PARAMS}
 
 
 # --- Newton shooting ------------------------------------------------------------------
 
-@dataclass
-class NewtonResult:
-    """Outcome of a Newton solve of ``S(v) - v = 0``.
+def _section_residual(step: Callable[[np.ndarray], StepResult]) -> Callable[[np.ndarray], Evaluation]:
+    """``F(v) = S(v) - v`` as an :class:`Evaluation` (payload: the step)."""
 
-    status: "ok", or the failing step's status, or "not_converged".
-    trace: one dict per iteration: residual (max-abs), step length factor, maps used.
-    jacobian: dS/dv (3, 3) at the last iterate (finite differences), when computed.
-    """
+    def fun(v: np.ndarray) -> Evaluation:
+        r = step(v)
+        if not r.ok:
+            return Evaluation(None, r.status, r.reason, r)
+        return Evaluation(r.v_end - v, payload=r)
 
-    status: str
-    v: np.ndarray
-    residual: float
-    iterations: int
-    reason: str = ""
-    trace: list[dict[str, float]] = field(default_factory=list)
-    jacobian: np.ndarray | None = None
-    n_maps: int = 0
-    #: the step map from the returned v (its v_end is S(v))
-    last_step: StepResult | None = None
-
-
-def _map_jacobian(step: Callable[[np.ndarray], StepResult], v: np.ndarray, eps: float,
-                  central: bool, base: StepResult | None = None) -> tuple[np.ndarray | None, int, str]:
-    n = v.size
-    J = np.empty((n, n))
-    used = 0
-    for j in range(n):
-        dv = np.zeros(n)
-        dv[j] = eps
-        rp = step(v + dv)
-        used += 1
-        if not rp.ok and not central:
-            # at a boundary of the step map's domain: difference backwards instead
-            rp = step(v - dv)
-            used += 1
-            if not rp.ok:
-                return None, used, rp.status
-            J[:, j] = (base.v_end - rp.v_end) / eps
-            continue
-        if not rp.ok:
-            return None, used, rp.status
-        if central:
-            rm = step(v - dv)
-            used += 1
-            if not rm.ok:
-                return None, used, rm.status
-            J[:, j] = (rp.v_end - rm.v_end) / (2 * eps)
-        else:
-            J[:, j] = (rp.v_end - base.v_end) / eps
-    return J, used, "ok"
+    return fun
 
 
 def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray, *, tol: float = 1e-11,
@@ -124,127 +57,60 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
     ``step(v)`` returns a StepResult whose ``v_end`` is ``S(v)``. The Jacobian is
     ``jacobian`` (an estimate of dS/dv, e.g. from another engine at the same gait)
     or forward differences (step ``eps``); after full steps that reduce the
-    residual, Broyden updates replace fresh finite differences.
+    residual, Broyden updates replace fresh finite differences. The result's
+    ``jacobian`` is dS/dv; ``last.payload`` is the step from the returned ``x``.
     """
-    v = np.asarray(v0, dtype=float).copy()
-    r = step(v)
-    maps = 1
-    if not r.ok:
-        return NewtonResult(r.status, v, math.inf, 0, r.reason, n_maps=maps)
-    F = r.v_end - v
-    res = float(np.max(np.abs(F)))
-    trace = [{"iteration": 0, "residual": res, "alpha": 0.0, "maps": maps}]
-    J = None if jacobian is None else np.array(jacobian, dtype=float)
-    n = v.size
-    for it in range(1, max_iter + 1):
-        if res <= tol:
-            return NewtonResult(Status.OK, v, res, it - 1, trace=trace, jacobian=J, n_maps=maps, last_step=r)
-        if J is None:
-            J, used, st = _map_jacobian(step, v, eps, False, r)
-            maps += used
-            if J is None:
-                return NewtonResult(st, v, res, it, "step failed while forming the Jacobian", trace, n_maps=maps)
-        A = J - np.eye(n)
-        try:
-            dv = -np.linalg.solve(A, F)
-        except np.linalg.LinAlgError:
-            return NewtonResult(Status.NOT_CONVERGED, v, res, it, "singular Newton matrix", trace, n_maps=maps)
-        alpha = 1.0
-        accepted = False
-        for _ in range(10):
-            vt = v + alpha * dv
-            rt = step(vt)
-            maps += 1
-            if rt.ok:
-                Ft = rt.v_end - vt
-                rest = float(np.max(np.abs(Ft)))
-                if rest < res or rest <= tol:
-                    accepted = True
-                    break
-            alpha *= 0.5
-        if not accepted:
-            return NewtonResult(Status.NOT_CONVERGED if rt.ok else rt.status, v, res, it,
-                                "line search found no decrease", trace, J, maps)
-        s = vt - v
-        # Broyden rank-one update of dS/dv after a full Newton step that reduced the
-        # residual well; after a damped step, fresh finite differences next time.
-        if alpha == 1.0 and rest < 0.5 * res:
-            dF = (Ft - F)
-            J = J + np.outer(dF - (J - np.eye(n)) @ s, s) / float(s @ s)
-        else:
-            J = None
-        v, r, F, res = vt, rt, Ft, rest
-        trace.append({"iteration": it, "residual": res, "alpha": alpha, "maps": maps})
-        # stagnation: no halving of the residual over the last 4 iterations
-        if it >= 4 and res > 0.5 * trace[-5]["residual"]:
-            return NewtonResult(Status.NOT_CONVERGED, v, res, it, f"Newton stagnated at residual {res:.2e}",
-                                trace, J, maps)
-    if res <= tol:
-        return NewtonResult(Status.OK, v, res, max_iter, trace=trace, jacobian=J, n_maps=maps, last_step=r)
-    return NewtonResult(Status.NOT_CONVERGED, v, res, max_iter, f"residual {res:.2e} after {max_iter} iterations",
-                        trace, J, maps)
+    n = np.asarray(v0).size
+    A0 = None if jacobian is None else np.asarray(jacobian, dtype=float) - np.eye(n)
+    nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0)
+    if nr.jacobian is not None:
+        nr.jacobian = nr.jacobian + np.eye(n)
+    return nr
 
 
 def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6,
             base: StepResult | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Floquet multipliers (eigenvalues of dS/dv at v) and the Jacobian.
+    """Floquet multipliers (eigenvalues of dS/dv at v) and the Jacobian dS/dv.
 
     With ``base`` (the step from ``v`` itself, e.g. the last Newton map at the fixed
     point) forward differences are used (n maps, truncation error O(eps) ~ 1e-6 on
     the multipliers); without it central differences (2n maps).
     """
     v = np.asarray(v, dtype=float)
+    n = v.size
     if base is not None:
-        J, _, _ = _map_jacobian(step, v, eps, False, base)
+        fun = _section_residual(step)
+        J, _, bad = fd_jacobian(lambda x: fun(x), v, Evaluation(base.v_end - v, payload=base), np.full(n, eps))
+        if J is None:
+            return None, None
+        J = J + np.eye(n)
     else:
-        J, _, _ = _map_jacobian(step, v, eps, True)
-    if J is None:
-        return None, None
+        J = np.empty((n, n))
+        for j in range(n):
+            dv = np.zeros(n)
+            dv[j] = eps
+            rp, rm = step(v + dv), step(v - dv)
+            if not (rp.ok and rm.ok):
+                return None, None
+            J[:, j] = (rp.v_end - rm.v_end) / (2 * eps)
     return np.linalg.eigvals(J), J
 
 
 # --- periodic gaits ---------------------------------------------------------------------
 
-@dataclass
-class PeriodicGait:
-    """A periodic gait (or the failure to find one) of one engine at one parameter set."""
-
-    params: WalkerParams
-    engine: str
-    status: str
-    periodic: bool
-    stable: bool
-    fixed_point: np.ndarray | None
-    residual: float
-    iterations: int
-    reason: str = ""
-    floquet: np.ndarray | None = None
-    #: dS/dv (3, 3) at the fixed point, whose eigenvalues are the Floquet multipliers
-    jacobian: np.ndarray | None = None
-    step: StepResult | None = None
-    measures: dict[str, Any] = field(default_factory=dict)
-    solve_time_s: float = float("nan")
-    trace: list[dict[str, float]] = field(default_factory=list)
-
-    @property
-    def floquet_abs(self) -> list[float]:
-        if self.floquet is None:
-            return []
-        return sorted((float(abs(z)) for z in self.floquet), reverse=True)
-
-
-def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine = "analytic",
-               tol: float = 1e-11, with_floquet: bool = True, record: bool = True,
+def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | Engine = "analytic",
+               tol: float | None = None, with_floquet: bool = True, record: bool = True,
                step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None
                ) -> PeriodicGait:
     """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures.
 
-    ``step_options`` are passed to the engine's ``step`` (e.g. the analytic engine's
-    ``pushoff_angle_rad``, a push-off direction fixed in space).
+    ``step_options`` are passed to the engine's ``step`` (e.g. ``pushoff_angle_rad``, a
+    push-off direction fixed in space). ``tol``: Newton's residual tolerance, by default
+    the engine's ``newton_tol`` (the residual its step map can reach).
     """
-    from .measures import compute_measures
+    from mjgait.gait.measures import compute_measures
 
-    eng = get_engine(engine) if isinstance(engine, str) else engine
+    eng = resolve_engine(engine)
     t0 = time.perf_counter()
 
     opts = step_options or {}
@@ -252,13 +118,13 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine 
     def step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=False, **opts)
 
-    nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian)
+    nr = newton_fixed_point(step, guess, tol=eng.newton_tol if tol is None else tol, jacobian=jacobian)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
-                        stable=False, fixed_point=nr.v if nr.status == Status.OK else None,
+                        stable=False, fixed_point=nr.x if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
         if with_floquet:
-            mult, J = floquet(step, nr.v, base=nr.last_step)
+            mult, J = floquet(step, nr.x, base=nr.last.payload)
             gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
@@ -266,31 +132,17 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: str | Engine 
                 gait.reason = "a Floquet multiplier lies outside the unit circle" if mult is not None \
                     else "step failed while forming the Floquet Jacobian"
         if record:
-            gait.step = eng.step(nr.v, params, record=True, **opts)
+            gait.step = eng.step(nr.x, params, record=True, **opts)
             gait.measures = compute_measures(gait.step)
             gait.measures["floquet_abs"] = gait.floquet_abs
     gait.solve_time_s = time.perf_counter() - t0
     return gait
 
 
-def heuristic_guess(params: WalkerParams) -> np.ndarray:
-    """A rough section state from the leg length and gravity (no solved gait needed).
-
-    Inverted-pendulum reasoning: a step length of about 0.8 leg lengths puts the
-    leading shank at ``asin(0.4)`` just after heel strike; the stance leg then turns
-    at about ``-sqrt(g/L)`` times a Froude-like factor, and the trailing thigh
-    swings backward at a similar rate right after push-off. Only a starting point:
-    :func:`cold_start` refines it on a small grid before Newton.
-    """
-    L = params.leg_length_m
-    w0 = math.sqrt(params.gravity_m_s2 / L)
-    return np.array([math.asin(0.4) - params.crouch_rad * 0.5, -0.5 * w0, -0.3 * w0])
-
-
-def cold_start(params: WalkerParams, *, engine: str | Engine = "analytic") -> PeriodicGait:
+def cold_start(params: WalkerParams, *, engine: EngineName | Engine = "analytic") -> PeriodicGait:
     """Solve a gait from the heuristic guess: Newton from it directly, and if that gives no
     stable gait, from the best point of a coarse grid of section states around it."""
-    eng = get_engine(engine) if isinstance(engine, str) else engine
+    eng = resolve_engine(engine)
     g0 = heuristic_guess(params)
     direct = solve_gait(params, g0, engine=eng)
     if direct.periodic and direct.stable:
@@ -320,10 +172,10 @@ _NOMINAL_CACHE: dict[tuple[str, WalkerParams], np.ndarray] = {}
 
 
 def _gait_key(p: WalkerParams) -> np.ndarray:
-    return np.array([p.crouch_deg, p.pushoff_Ns, p.hip_k_Nm_per_rad])
+    return np.array([getattr(p, k) for k in GAIT_PARAMS])
 
 
-def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarray | None = None,
+def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
               guess_params: WalkerParams | None = None, max_halvings: int = 8,
               pushoff_angle_rad: float | None = None) -> PeriodicGait:
     """The periodic gait at ``params`` on the branch connected to the nominal gait.
@@ -339,7 +191,7 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
     nominal gait with the usual direction.
     """
     t0 = time.perf_counter()
-    eng = get_engine(engine)
+    eng = resolve_engine(engine)
     opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}
     if guess is None and eng.name != "analytic":
         # start from the analytic gait at the same parameters, with its Jacobian as
@@ -390,7 +242,7 @@ def find_gait(params: WalkerParams, *, engine: str = "analytic", guess: np.ndarr
     while s < 1.0:
         s_try = min(1.0, s + ds)
         x = a + s_try * (b - a)
-        p_try = params.replace(crouch_deg=float(x[0]), pushoff_Ns=float(x[1]), hip_k_Nm_per_rad=float(x[2]))
+        p_try = params.replace(**{k: float(xk) for k, xk in zip(GAIT_PARAMS, x, strict=True)})
         pred = v if v_prev is None else v + (v - v_prev) * (s_try - s) / (s - s_prev)
         g = solve_gait(p_try, pred, engine=eng, with_floquet=False, record=False, step_options=opts)
         if g.fixed_point is not None:

@@ -26,13 +26,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .params import ParamError, WalkerParams
-from .results import MEASURE_KEYS
+from mjgait.params import ParamError, WalkerParams
+from mjgait.resources import sweeps_dir
+from mjgait.walker.results import MEASURE_KEYS
 
 __all__ = ["StudyError", "Axis", "Targets", "SwingSpec", "Study", "load_study", "parse_study", "SWEEPS_DIR"]
 
 #: the study files shipped with the package (the repository's ``sweeps/``).
-SWEEPS_DIR = Path(__file__).resolve().parent.parent / "sweeps"
+SWEEPS_DIR = sweeps_dir()
 
 _KINDS = ("sweep", "grid", "swing")
 _TOP_KEYS = {"study", "base", "axis", "rows", "targets", "pushoff", "swing"}

@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .analytic.geometry import model_arrays, sole_lowest
-from .results import StepResult
+from mjgait.walker.geometry import model_arrays, sole_lowest
+from mjgait.walker.results import StepResult
 
 __all__ = ["compute_measures", "cycle_angles", "swing_clearance", "swing_pct"]
 

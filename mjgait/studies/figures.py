@@ -171,7 +171,7 @@ def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: st
 
 def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None = None) -> list[Path]:
     """The figure(s) of one study from its ``results.csv``; returns the PNG paths."""
-    from .sweep import read_results
+    from mjgait.sweep import read_results
 
     rows = read_results(csv_path)
     out = Path(out_dir) if out_dir is not None else Path(csv_path).parent

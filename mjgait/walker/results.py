@@ -30,14 +30,15 @@ geometry). See :func:`mjgait.analytic.geometry.section_to_full`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
-from .params import WalkerParams
+from mjgait.params import WalkerParams
 
 __all__ = [
-    "COORD_NAMES", "SECTION_NAMES", "ENERGY_KEYS", "MEASURE_KEYS", "StepResult", "Status",
+    "COORD_NAMES", "SECTION_NAMES", "ENERGY_KEYS", "MEASURE_KEYS", "StepResult", "Status", "PeriodicGait",
 ]
 
 COORD_NAMES = ("hip_x", "hip_y", "thigh_st", "shank_st", "thigh_sw", "shank_sw")
@@ -50,22 +51,34 @@ MEASURE_KEYS = (
 )
 
 
-class Status:
-    """Status codes of a step or a gait search (strings, so they go into CSV/JSON as they are)."""
+class Status(StrEnum):
+    """Outcome of a step, a gait search or a study point.
 
-    OK = "ok"
-    STANCE_FOOT_LIFT = "stance_foot_lift"          # normal force under the stance foot < 0
-    TRAILING_FOOT_STUCK = "trailing_foot_stuck"    # trailing foot does not leave the floor
-    HEEL_IMPULSE_TENSILE = "heel_impulse_tensile"  # leading-foot impulse would pull the floor
-    FALL = "fall"                                  # hip below the fall height
-    NO_HEEL_STRIKE = "no_heel_strike"              # no heel strike within the time limit
-    HIP_BACKWARDS = "hip_backwards"                # hip moves backwards (x velocity < 0)
-    CONTACT_OFF_ARC = "contact_off_arc"            # heel strike contact outside the arc
-    INVALID_STATE = "invalid_state"                # the section state has no valid configuration
-    SIM_ERROR = "sim_error"                        # integrator or simulator failure
-    # gait-search outcomes (cycle.py)
-    NOT_CONVERGED = "not_converged"
-    UNSTABLE = "unstable"
+    Members are strings (their value goes into CSV and JSON as it is, and compares
+    equal to the plain string); ``Status.X.message`` says what the status means.
+    """
+
+    def __new__(cls, value: str, message: str) -> "Status":
+        obj = str.__new__(cls, value)
+        obj._value_ = value
+        obj.message = message
+        return obj
+
+    OK = "ok", "the step succeeded, or the periodic gait is stable"
+    STANCE_FOOT_LIFT = "stance_foot_lift", "the normal force under the stance foot would become negative"
+    TRAILING_FOOT_STUCK = "trailing_foot_stuck", "the trailing foot would not leave the floor after heel strike"
+    HEEL_IMPULSE_TENSILE = "heel_impulse_tensile", "the leading foot's impulse would pull on the floor"
+    FALL = "fall", "the hip fell below the fall height"
+    NO_HEEL_STRIKE = "no_heel_strike", "no heel strike within the time limit"
+    HIP_BACKWARDS = "hip_backwards", "the hip moves backwards"
+    CONTACT_OFF_ARC = "contact_off_arc", "the heel-strike contact lies outside the arc (its toe or heel end)"
+    INVALID_STATE = "invalid_state", "the section state has no valid walker configuration"
+    SIM_ERROR = "sim_error", "the integrator or simulator failed"
+    NOT_CONVERGED = "not_converged", "Newton found no fixed point of the step map"
+    UNSTABLE = "unstable", "the periodic gait has a Floquet multiplier outside the unit circle"
+    SKIPPED = "skipped", "a study point not solved: its continuation branch had ended"
+    ERROR = "error", "the solver raised an error at this point"
+    TARGET_NOT_REACHED = "target_not_reached", "the held measures could not be reached at this point"
 
 
 @dataclass
@@ -97,9 +110,39 @@ class StepResult:
     energy_J: dict[str, float] = field(default_factory=dict)
     #: True when the heel strike came before the knee strike (the impact locked the knee)
     knee_locked_by_impact: bool = False
+    #: direction of the push-off impulse at the end of the step, deg from the vertical, + forward
+    pushoff_direction_deg: float = float("nan")
     #: engine-specific extras (not relied on by generic code)
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
         return self.status == Status.OK
+
+
+@dataclass
+class PeriodicGait:
+    """A periodic gait (or the failure to find one) of one engine at one parameter set."""
+
+    params: WalkerParams
+    engine: str
+    status: str
+    periodic: bool
+    stable: bool
+    fixed_point: np.ndarray | None
+    residual: float
+    iterations: int
+    reason: str = ""
+    floquet: np.ndarray | None = None
+    #: dS/dv (3, 3) at the fixed point, whose eigenvalues are the Floquet multipliers
+    jacobian: np.ndarray | None = None
+    step: StepResult | None = None
+    measures: dict[str, Any] = field(default_factory=dict)
+    solve_time_s: float = float("nan")
+    trace: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def floquet_abs(self) -> list[float]:
+        if self.floquet is None:
+            return []
+        return sorted((float(abs(z)) for z in self.floquet), reverse=True)

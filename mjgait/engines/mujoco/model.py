@@ -22,21 +22,21 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from .params import WalkerParams
+from mjgait.params import WalkerParams
+from mjgait.resources import models_dir
+from mjgait.walker.sole import sole_geometry, sole_lowest_world
 
 __all__ = [
     "MODELS_DIR", "SCENE_XML", "WALKER_XML", "LEGS", "TOE_SPHERE_RADIUS_M", "LOCK_INVWEIGHT_DIVISOR",
     "CONTACT_DAMPING_DT", "CONTACT_STIFFNESS_DT2", "LOCK_TIMECONST_DT",
     "build_spec", "build_model", "WalkerModel", "walker_model", "other_leg",
-    "constrained_velocity_change",
 ]
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODELS_DIR = models_dir()
 SCENE_XML = MODELS_DIR / "scene.xml"
 WALKER_XML = MODELS_DIR / "walker.xml"
 LEGS = ("right", "left")
@@ -241,10 +241,10 @@ class WalkerModel:
         self._R = p.foot_radius_m
         self.toe_fwd, self.toe_up = p.toe_foot_frame
         self.heel_fwd, self.heel_up = p.heel_foot_frame
+        #: the sole's numbers, as :func:`mjgait.walker.sole.sole_lowest_world` takes them
+        self.sole = sole_geometry(p)
         #: stance shank angle at which the rolling contact reaches the toe (rad, < 0)
         self.toe_shank_angle_rad = -p.toe_arc_angle_rad
-        #: stance shank angle at which the contact would reach the heel end (rad, > 0)
-        self.heel_shank_angle_rad = -p.heel_arc_angle_rad
         self.knee_lock_qpos = -p.crouch_rad
         self.body_ids_of_leg = {leg: (self.ids[leg].thigh, self.ids[leg].shank, self.ids[leg].foot)
                                 for leg in LEGS}
@@ -335,26 +335,12 @@ class WalkerModel:
         """World (x, z) of the heel end of the arc, m."""
         return self.foot_point_xz(qpos, leg, self.heel_fwd, self.heel_up)
 
-    def sole_lowest_z(self, qpos: np.ndarray, leg: str) -> float:
-        """Lowest height of the sole (the arc from heel to toe), m."""
-        phi = self.foot_angle(qpos, leg)
-        a = -phi  # arc angle (from straight down, + forward) of the circle's lowest point
-        p = self.params
-        if p.heel_arc_angle_rad <= a <= p.toe_arc_angle_rad:
-            return self.arc_lowest_xz(qpos, leg)[1]
-        return min(self.toe_xz(qpos, leg)[1], self.heel_xz(qpos, leg)[1])
-
     def contact_point_xz(self, qpos: np.ndarray, leg: str) -> tuple[float, float]:
-        """Where the leg's sole touches (or would touch) the floor, m: the arc's
-        lowest point while it lies on the arc, else the toe (or heel) end."""
-        phi = self.foot_angle(qpos, leg)
-        a = -phi
-        p = self.params
-        if a > p.toe_arc_angle_rad:
-            return self.toe_xz(qpos, leg)
-        if a < p.heel_arc_angle_rad:
-            return self.heel_xz(qpos, leg)
-        return self.arc_lowest_xz(qpos, leg)
+        """Where the leg's sole touches (or would touch) the floor, m: its lowest point
+        (:func:`mjgait.walker.sole.sole_lowest_world`)."""
+        ax, az = self.ankle_xz(qpos, leg)
+        x, z, _ = sole_lowest_world(ax, az, self.foot_angle(qpos, leg), *self.sole)
+        return x, z
 
     def kinetic_energy(self, data: mujoco.MjData, qvel: np.ndarray | None = None) -> float:
         """0.5 qvel' M qvel, J, with M at ``data.qpos`` (needs mj_forward/mj_crb done)."""
@@ -362,13 +348,6 @@ class WalkerModel:
         Mv = np.zeros(self.model.nv)
         mujoco.mj_mulM(self.model, data, Mv, np.asarray(v, dtype=float))
         return 0.5 * float(np.dot(v, Mv))
-
-    def potential_energy(self, qpos: np.ndarray) -> float:
-        """Gravity (floor = 0) plus hip-spring potential energy, J, from qpos."""
-        data = mujoco.MjData(self.model)
-        data.qpos[:] = qpos
-        mujoco.mj_kinematics(self.model, data)
-        return self._potential(data)
 
     def _potential(self, data: mujoco.MjData) -> float:
         m = self.model
@@ -400,32 +379,6 @@ class WalkerModel:
             ke += 0.5 * float(m.body_inertia[b, 1]) * float(w[1] ** 2)
         return ke
 
-    def mass_matrix(self, data: mujoco.MjData) -> np.ndarray:
-        """Dense mass matrix (nv, nv) at ``data`` (mj_forward or mj_crb must be fresh)."""
-        M = np.zeros((self.model.nv, self.model.nv))
-        mujoco.mj_fullM(self.model, data, M)
-        return M
-
-    def point_jacobian(self, data: mujoco.MjData, body: int, point: np.ndarray) -> np.ndarray:
-        """Translational Jacobian (2, nv) in (x, z) of a world point fixed to ``body``."""
-        jp = np.zeros((3, self.model.nv))
-        mujoco.mj_jac(self.model, data, jp, None, np.asarray(point, dtype=float), body)
-        return jp[[0, 2]]
-
-    def lock_jacobian(self, knees: tuple[str, ...] = LEGS, ankles: tuple[str, ...] = LEGS) -> np.ndarray:
-        """Rows (n, nv) of the joint locks (one unit row per locked knee/ankle dof)."""
-        rows = []
-        for leg in knees:
-            r = np.zeros(self.model.nv)
-            r[self.ids[leg].knee_v] = 1.0
-            rows.append(r)
-        for leg in ankles:
-            r = np.zeros(self.model.nv)
-            r[self.ids[leg].ankle_v] = 1.0
-            rows.append(r)
-        return np.array(rows).reshape(-1, self.model.nv)
-
-
 @functools.lru_cache(maxsize=32)
 def walker_model(params: WalkerParams, timestep_s: float | None = None) -> WalkerModel:
     """A cached :class:`WalkerModel` per parameter set and timestep (compile once, reuse).
@@ -433,24 +386,3 @@ def walker_model(params: WalkerParams, timestep_s: float | None = None) -> Walke
     The controller edits a few fields of its model while it runs and sets them back
     at every step start; use one controller per model at a time."""
     return WalkerModel(params, timestep_s=timestep_s)
-
-
-
-def constrained_velocity_change(M: np.ndarray, D: np.ndarray,
-                                rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Solve ``[[M, D'], [D, 0]] [x; lam] = [rhs; 0]``.
-
-    ``M`` (nv, nv) mass matrix, ``D`` (nc, nv) constraint Jacobian, ``rhs`` (nv,)
-    (a generalised impulse ``J' rho`` for a push-off, or ``M qvel-`` for a plastic
-    impact). Returns ``x`` (nv,) (the velocity change, or the post-impact velocity)
-    and the multipliers ``lam`` (nc,) (constraint impulses, N s or N m s, with the sign
-    of ``-D' lam`` acting on the system).
-    """
-    nv, nc = M.shape[0], D.shape[0]
-    A = np.zeros((nv + nc, nv + nc))
-    A[:nv, :nv] = M
-    A[:nv, nv:] = D.T
-    A[nv:, :nv] = D
-    b = np.concatenate([rhs, np.zeros(nc)])
-    sol = np.linalg.solve(A, b)
-    return sol[:nv], sol[nv:]

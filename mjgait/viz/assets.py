@@ -45,10 +45,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     import mediapy
 
-    from . import render
-    from .cycle import find_gait
-    from .params import WalkerParams
-    from .plots import angle_plot, stick_figure
+    from mjgait.gait.shooting import find_gait
+    from mjgait.params import WalkerParams
+    from mjgait.viz import render
+    from mjgait.viz.plots import angle_plot, stick_figure
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

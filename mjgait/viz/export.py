@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .measures import cycle_angles
+from mjgait.gait.measures import cycle_angles
 
 __all__ = ["cycle_table", "export_cycle", "read_mot", "EXPORT_SUFFIXES", "N_POINTS"]
 

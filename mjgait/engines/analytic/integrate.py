@@ -17,8 +17,8 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from .dynamics import CONTACT_ARC, WORK_SIZE, rhs_into
-from .geometry import sole_lowest
+from mjgait.engines.analytic.dynamics import CONTACT_ARC, WORK_SIZE, rhs_into
+from mjgait.walker.geometry import sole_lowest
 
 __all__ = ["EV_NAMES", "N_EV", "integrate_phase", "phase_rhs", "event_values"]
 

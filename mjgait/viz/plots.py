@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from .analytic.geometry import segment_points
-from .measures import cycle_angles
+from mjgait.gait.measures import cycle_angles
+from mjgait.walker.geometry import segment_points
 
 __all__ = ["stick_figure", "angle_plot", "stick_snapshots"]
 

@@ -23,9 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import WalkerParams
-from ..results import Status, StepResult
-from .dynamics import (
+from mjgait.engines.analytic.dynamics import (
     CONTACT_ARC,
     CONTACT_NONE,
     CONTACT_TOE,
@@ -35,22 +33,25 @@ from .dynamics import (
     mass_force,
     potential_energy,
 )
-from .geometry import (
+from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, make_mp, phase_rhs
+from mjgait.engines.base import EngineOptions
+from mjgait.params import WalkerParams
+from mjgait.walker.geometry import (
     IX,
     IY,
     S1,
     S2,
     T1,
     T2,
-    SectionError,
     model_arrays,
     point_jac,
     point_pos,
     rolling_jac,
-    section_to_full,
     sole_lowest,
 )
-from .integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, make_mp, phase_rhs
+from mjgait.walker.results import Status, StepResult
+from mjgait.walker.section import SectionError, heuristic_guess, section_to_full
+from mjgait.walker.sole import heel_strike_allowed
 
 __all__ = ["AnalyticEngine", "StepOptions", "Transition", "double_support"]
 
@@ -58,26 +59,20 @@ EV = {name: i for i, name in enumerate(EV_NAMES)}
 
 
 @dataclass(frozen=True)
-class StepOptions:
-    """Numerical and model options of the analytic step.
+class StepOptions(EngineOptions):
+    """Numerical and model options of the analytic step (the shared ones: :class:`EngineOptions`).
 
-    rtol, atol: integration tolerances (the issue asks rtol <= 1e-10).
-    t_max_s: a step that has not reached heel strike by then fails (no_heel_strike).
-    heel_margin_m: the heel-strike guard's margin, see AnalyticEngine._heel_guard.
+    rtol, atol: integration tolerances (rtol 1e-10 keeps fixed points within 1e-8 of rtol 1e-12's).
     record_dt_s: spacing of the recorded trajectory (cubic Hermite resampling of the
         integrator's own steps, whose states and event states are kept exactly).
     """
 
     rtol: float = 1e-10
     atol: float = 1e-12
-    t_max_s: float = 4.0
-    heel_margin_m: float = 0.10
     record_dt_s: float = 2e-3
     #: largest integration step while recording (keeps the cubic Hermite resampling
     #: of the recorded steps within ~1e-10 of the integrated solution)
     record_hmax_s: float = 0.005
-    #: fall height as a fraction of the straight leg length
-    fall_fraction: float = 0.5
     #: "compiled" (DOP853 in numba, the default) or "scipy" (solve_ivp's DOP853 on the same
     #: compiled right-hand side: the reference driver for checks and the benchmark baseline)
     integrator: str = "compiled"
@@ -181,6 +176,8 @@ class AnalyticEngine:
     """
 
     name = "analytic"
+    #: the exact step map is smooth to round-off: Newton converges to 1e-11
+    newton_tol = 1e-11
 
     def __init__(self, options: StepOptions | None = None) -> None:
         self.options = options or StepOptions()
@@ -200,9 +197,7 @@ class AnalyticEngine:
         return res
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:
-        """A rough section state for a cold start (see mjgait.cycle.cold_start)."""
-        from ..cycle import heuristic_guess
-
+        """A rough section state for a cold start (see mjgait.gait.shooting.cold_start)."""
         return heuristic_guess(params)
 
     # -- internals ----------------------------------------------------------------
@@ -276,7 +271,7 @@ class AnalyticEngine:
                 if y[6 + IX] <= 0.0:
                     raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards after knee strike (t = {t:.3f} s)")
             elif name == "heel_crossing":
-                if self._heel_guard(y[:6], m, sw_locked):
+                if self._heel_guard(y[:6], m):
                     events.append(("heel_strike", t))
                     break
                 # A crossing outside the guard is scuffing, which the model allows (the
@@ -310,6 +305,7 @@ class AnalyticEngine:
         res.v_end = np.array([Qn[S1], Qdn[S1], Qdn[T2]])
         res.step_time_s = t
         res.step_length_m = tr.lead_contact_x
+        res.pushoff_direction_deg = math.degrees(math.atan2(tr.pushoff_direction[0], tr.pushoff_direction[1]))
         res.energy_J = {
             "pushoff": tr.pushoff_J,
             "pushoff_swing_leg": tr.pushoff_swing_leg_J,
@@ -340,20 +336,12 @@ class AnalyticEngine:
             res.extra["raw_t"] = rec_t[:n_rec].copy()
             res.extra["raw_y"] = rec_y[:n_rec, :12].copy()
 
-    def _heel_guard(self, Q: np.ndarray, m, sw_locked: bool) -> bool:
-        """Whether a downward crossing of the floor by the swing foot is a heel strike.
-
-        In crouched gaits the swing foot dips through the floor around 70 % of the
-        cycle, with the foot almost under the hip; taking that first crossing as the
-        heel strike would end the step far too early. A heel strike therefore needs
-        the swing foot's lowest point ahead of the hip by ``heel_margin_m`` and ahead
-        of the stance foot's contact. (A crossing with the swing knee still free that
-        passes this guard is a real heel strike with a bent knee: the impact then
-        locks the knee, flagged as ``knee_locked_by_impact``.)
-        """
+    def _heel_guard(self, Q: np.ndarray, m) -> bool:
+        """Whether the swing sole's floor crossing at ``Q`` is a heel strike
+        (:func:`mjgait.walker.sole.heel_strike_allowed`)."""
         xs, _, _ = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
         xst, _, _ = sole_lowest(Q, m.pa, m.pb, m.scal, 0)
-        return bool(xs > Q[IX] + self.options.heel_margin_m and xs > xst)
+        return heel_strike_allowed(xs, Q[IX], xst, self.options.heel_margin_m)
 
     @staticmethod
     def _project(y: np.ndarray, m, contact: int, sw_locked: bool, K0: float) -> np.ndarray:

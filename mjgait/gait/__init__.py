@@ -1,0 +1,1 @@
+"""Periodic gaits of any engine: Newton shooting, Floquet multipliers, continuation, measures."""

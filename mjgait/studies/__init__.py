@@ -1,0 +1,1 @@
+"""Studies: study files, continuation sweeps and grids, the discussion's swing experiments, figures."""

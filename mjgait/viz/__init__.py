@@ -1,0 +1,1 @@
+"""Views of gaits: videos, figures, exports."""

@@ -1,0 +1,1 @@
+"""The walker itself, engine-independent: geometry, sole, Poincare section, results."""

@@ -1,0 +1,90 @@
+"""The Poincare section: the walker's state just after heel strike, from its reduced state.
+
+The section is "just after heel strike, legs swapped". Its reduced state (3,) is
+``v = (shank_st [rad], d shank_st/dt [rad/s], d thigh_sw/dt [rad/s])``: the stance
+knee is locked at the crouch angle and its foot rolls on its arc (so the hip
+follows from ``shank_st``); the trailing (new swing) leg's knee is locked at the
+crouch angle with zero relative velocity and its foot touches the floor (so its
+thigh angle follows from the geometry). Both engines start every step here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from mjgait.params import WalkerParams
+from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, rolling_jac, sole_lowest
+
+__all__ = ["SectionError", "section_to_full", "heuristic_guess"]
+
+
+class SectionError(ValueError):
+    """A reduced section state has no valid walker configuration."""
+
+
+def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Full state just after heel strike from the reduced section state.
+
+    Parameters
+    ----------
+    v : (3,) ``(shank_st [rad], d shank_st/dt [rad/s], d thigh_sw/dt [rad/s])``.
+
+    Returns
+    -------
+    q : (6,) coordinates, with the stance foot's contact point at x = 0 and the floor at y = 0.
+    qd : (6,) velocities consistent with rolling, both knees locked at the crouch angle.
+    info : dict with ``trailing_on_toe`` (bool) and ``trailing_contact`` ((2,) m).
+    """
+    v = np.asarray(v, dtype=float)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise SectionError(f"section state must be 3 finite numbers, got {v!r}")
+    m = model_arrays(p)
+    c = p.crouch_rad
+    th = float(v[0])
+    if not (p.heel_arc_angle_rad <= -th <= p.toe_arc_angle_rad):
+        raise SectionError(f"stance shank angle {th:.4f} rad puts the contact off the arc")
+    Q = np.zeros(6)
+    Q[T1] = th + c
+    Q[S1] = th
+    # place the hip so that the stance arc centre is at (0, R)
+    rc = m.row("centre", 0)
+    cen = point_pos(Q, m.pa[rc], m.pb[rc])
+    Q[IX] = -cen[0]
+    Q[IY] = p.foot_radius_m - cen[1]
+
+    def trailing_height(phi: float) -> float:
+        Q[T2] = phi
+        Q[S2] = phi - c
+        return sole_lowest(Q, m.pa, m.pb, m.scal, 1)[1]
+
+    lo, hi = -math.pi / 2 + c, min(Q[T1], 0.0) + 1e-9
+    h_lo, h_hi = trailing_height(lo), trailing_height(hi)
+    if not (h_lo > 0.0 > h_hi):
+        raise SectionError(f"no trailing-leg angle puts its foot on the floor (stance shank {th:.4f} rad)")
+    phi = brentq(trailing_height, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=200)
+    trailing_height(phi)
+    x, y, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
+    Qd = np.zeros(6)
+    Qd[T1] = Qd[S1] = v[1]
+    Qd[T2] = Qd[S2] = v[2]
+    D = rolling_jac(m, Q, 0)
+    Qd[0:2] = -D[:, 2:] @ Qd[2:]
+    return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
+
+
+
+def heuristic_guess(params: WalkerParams) -> np.ndarray:
+    """A rough section state (3,) from the leg length and gravity (no solved gait needed).
+
+    Inverted-pendulum reasoning: a step length of about 0.8 leg lengths puts the
+    leading shank at ``asin(0.4)`` just after heel strike; the stance leg then turns
+    at about ``-sqrt(g/L)`` times a Froude-like factor, and the trailing thigh
+    swings backward at a similar rate right after push-off. Only a starting point
+    for Newton (see :func:`mjgait.gait.shooting.cold_start`).
+    """
+    L = params.leg_length_m
+    w0 = math.sqrt(params.gravity_m_s2 / L)
+    return np.array([math.asin(0.4) - params.crouch_rad * 0.5, -0.5 * w0, -0.3 * w0])
