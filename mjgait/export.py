@@ -2,12 +2,17 @@
 
 Formats, by the file suffix:
 
-* ``.csv``: a header row and 101 rows, comma-separated.
+* ``.csv``: a header row and 101 rows, comma-separated. Each header is the
+  column's name with its unit appended (``time_s``, ``hip_flexion_r_deg``,
+  ``pelvis_tx_m``, ``com_x_m``; ``pct`` as is).
 * ``.mot``: an OpenSim motion file (Storage format: name line, ``version=1``,
   ``nRows``, ``nColumns``, ``inDegrees=yes``, ``endheader``, then a tab-separated
-  table whose first column is ``time``).
+  table whose first column is ``time``). Headers are the bare names, so that
+  OpenSim matches them to the coordinates of the model that
+  :mod:`mjgait.opensim_model` writes (``pelvis_tx``, ``pelvis_ty``,
+  ``hip_flexion_r/l``, ``knee_angle_r/l``); it ignores the other columns.
 
-Columns (both formats, in this order)::
+Columns (both formats, in this order; name, unit)::
 
     time            s     0 at initial contact (IC) of the right leg, 2 step times at 100 %
     pct             %     gait cycle of the right leg (0 = IC, 50 = toe-off, 100 = next IC)
@@ -19,6 +24,8 @@ Columns (both formats, in this order)::
     ..._l                 the same for the left leg: the right leg half a cycle later
     pelvis_tx       m     hip advance from IC (two step lengths over the cycle)
     pelvis_ty       m     hip height above the floor
+    com_x, com_y    m     whole-body centre of mass (all 7 bodies), in the frame of pelvis_tx/pelvis_ty,
+                          from mjgait's own kinematics (analytic.geometry) and WalkerParams' masses
 
 The "right" leg is the stance leg of the gait's step (:func:`mjgait.measures.cycle_angles`).
 """
@@ -31,12 +38,52 @@ from typing import Any
 
 import numpy as np
 
+from .analytic.geometry import model_arrays
 from .measures import cycle_angles
+from .params import WalkerParams
 
-__all__ = ["cycle_table", "export_cycle", "read_mot", "EXPORT_SUFFIXES", "N_POINTS"]
+__all__ = ["cycle_table", "export_cycle", "read_mot", "whole_body_com", "csv_header", "UNITS",
+           "EXPORT_SUFFIXES", "N_POINTS"]
 
 EXPORT_SUFFIXES = (".csv", ".mot")
 N_POINTS = 101
+
+
+def _unit(name: str) -> str:
+    if name == "time":
+        return "s"
+    if name == "pct":
+        return ""
+    if name.startswith(("pelvis_", "com_")):
+        return "m"
+    return "deg"
+
+
+def csv_header(name: str) -> str:
+    """The CSV header of column ``name``: the name with its unit appended (``pct`` has none)."""
+    unit = _unit(name)
+    return f"{name}_{unit}" if unit else name
+
+
+#: unit of each column of :func:`cycle_table` ("" for pct)
+UNITS = {n: _unit(n) for n in ("time", "pct", "hip_flexion_r", "knee_angle_r", "thigh_angle_r", "shank_angle_r",
+                               "hip_flexion_l", "knee_angle_l", "thigh_angle_l", "shank_angle_l",
+                               "pelvis_tx", "pelvis_ty", "com_x", "com_y")}
+
+
+def whole_body_com(q: np.ndarray, p: WalkerParams) -> np.ndarray:
+    """Whole-body centre of mass (n, 2) (m) of configurations ``q`` (n, 6) = (hip x, hip y, 4 angles in rad).
+
+    Sums the 7 bodies of :func:`mjgait.analytic.geometry.model_arrays` (upper body at the hip, both
+    legs' thigh, shank and foot), each at its chain point, weighted by its mass.
+    """
+    m = model_arrays(p)
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    s, c = np.sin(q[:, 2:]), np.cos(q[:, 2:])
+    x = q[:, [0]] + s @ m.body_a[:, 2:].T + c @ m.body_b[:, 2:].T  # (n, 7) body CoM positions
+    y = q[:, [1]] - c @ m.body_a[:, 2:].T + s @ m.body_b[:, 2:].T
+    M = m.body_m.sum()
+    return np.stack([x @ m.body_m / M, y @ m.body_m / M], axis=1)
 
 
 def cycle_table(gait: Any, n: int = N_POINTS) -> dict[str, np.ndarray]:
@@ -63,6 +110,12 @@ def cycle_table(gait: Any, n: int = N_POINTS) -> dict[str, np.ndarray]:
         cols[f"shank_angle_{side}"] = ca["shank_deg"][idx]
     cols["pelvis_tx"] = hip_x
     cols["pelvis_ty"] = hip_y
+    # each row is one configuration: the right leg at pct, the left at pct + 50 (the same instant)
+    q = np.column_stack([hip_x, hip_y] + [np.radians(cols[f"{seg}_angle_{side}"])
+                                           for side in "rl" for seg in ("thigh", "shank")])
+    com = whole_body_com(q, step.params)
+    cols["com_x"] = com[:, 0]
+    cols["com_y"] = com[:, 1]
     return cols
 
 
@@ -78,7 +131,7 @@ def export_cycle(gait: Any, path: str | os.PathLike, n: int = N_POINTS) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="\n") as f:
         if suffix == ".csv":
-            f.write(",".join(names) + "\n")
+            f.write(",".join(csv_header(k) for k in names) + "\n")
             for row in data:
                 f.write(",".join(f"{v:.8g}" for v in row) + "\n")
         else:
