@@ -1,4 +1,4 @@
-"""Rendering options of ``python -m mjgait.run``: videos, figures, export, interactive viewer.
+"""Rendering options of ``python -m mjgait.run``: videos, figures, export, OpenSim model, interactive viewer.
 
 :mod:`mjgait.run` calls, in this order::
 
@@ -31,6 +31,7 @@ __all__ = ["add_render_args", "validate_render_args", "handle_render_args", "par
 VIDEO_SUFFIXES = (".mp4", ".gif")
 FIGURE_SUFFIXES = (".png",)
 EXPORT_SUFFIXES = (".csv", ".mot")
+OSIM_SUFFIXES = (".osim",)
 MAX_SIZE = 3840  # pixels per side
 MAX_STEPS = 200
 MAX_FPS = 240.0
@@ -63,6 +64,9 @@ def add_render_args(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--export", metavar="FILE.csv|FILE.mot", default=None,
                    help="one gait cycle's hip, knee, thigh and shank angles at 101 points (0-100 %%), "
                         "as CSV or an OpenSim .mot motion file")
+    g.add_argument("--osim", metavar="FILE.osim", default=None,
+                   help="the walker (its parameters) as an OpenSim model whose coordinates are the "
+                        ".mot columns of --export")
     g.add_argument("--view", action="store_true",
                    help="play the gait in a loop in MuJoCo's interactive viewer (needs a display)")
 
@@ -113,7 +117,8 @@ def validate_render_args(args: argparse.Namespace) -> str | None:
     for opt, path, suffixes in (("--render", args.render, VIDEO_SUFFIXES),
                                 ("--stick", args.stick, FIGURE_SUFFIXES),
                                 ("--plot", args.plot, FIGURE_SUFFIXES),
-                                ("--export", args.export, EXPORT_SUFFIXES)):
+                                ("--export", args.export, EXPORT_SUFFIXES),
+                                ("--osim", getattr(args, "osim", None), OSIM_SUFFIXES)):
         if path is not None:
             msg = _path_problem(opt, path, suffixes)
             if msg:
@@ -188,6 +193,11 @@ def handle_render_args(args: argparse.Namespace, gait: Any, *, compare_gait: Any
 
             export_cycle(gait, args.export)
             _say(f"wrote {args.export} (101 rows, one gait cycle)")
+        if getattr(args, "osim", None) is not None:
+            from .opensim_model import write_osim
+
+            write_osim(gait.params, args.osim)
+            _say(f"wrote {args.osim} (OpenSim model, 7 bodies, coordinates as the .mot columns)")
         if args.view:
             render.view(gait, ghost=ghost, speed=args.speed)
     except render.GLUnavailableError as e:

@@ -304,6 +304,8 @@ def _args(*argv: str):
     (("--render", "out.avi"), ".mp4"),
     (("--plot", "fig.pdf"), ".png"),
     (("--export", "x.txt"), ".csv or .mot"),
+    (("--osim", "walker.xml"), ".osim"),
+    (("--osim", "/no/such/dir/w.osim"), "does not exist"),
     (("--stick", "/no/such/dir/s.png"), "does not exist"),
 ])
 def test_validate_rejects_bad_values(argv, fragment):
@@ -349,9 +351,10 @@ def test_handle_writes_every_output_with_stick_renderer(tmp_path, gait, crouch_g
 
     args = _args("--render", str(tmp_path / "v.mp4"), "--renderer", "stick", "--steps", "2", "--fps", "10",
                  "--size", "120x90", "--ghost", "--stick", str(tmp_path / "s.png"),
-                 "--plot", str(tmp_path / "p.png"), "--export", str(tmp_path / "e.csv"))
+                 "--plot", str(tmp_path / "p.png"), "--export", str(tmp_path / "e.csv"),
+                 "--osim", str(tmp_path / "w.osim"))
     handle_render_args(args, gait, compare_gait=crouch_gait, ghost_gait=crouch_gait)
-    for name in ("v.mp4", "s.png", "p.png", "e.csv"):
+    for name in ("v.mp4", "s.png", "p.png", "e.csv", "w.osim"):
         assert (tmp_path / name).stat().st_size > 0, name
     fr, fps, _ = read_mp4(tmp_path / "v.mp4")
     assert len(fr) == round(2 * gait.step.step_time_s * 10) and fps == pytest.approx(10)
