@@ -6,10 +6,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test bench paper renders clean
 
+# OpenSim wheels exist for some Python versions and platforms only; without one, tests/test_opensim.py skips
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,opensim]'
+	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -e '.[opensim]' || echo 'make: no opensim wheel for this Python; OpenSim tests will skip'
 	touch $(STAMP)
 
 demo: $(STAMP)
