@@ -37,7 +37,8 @@ The sole's arc (radius R about the arc centre, heel end to toe end) is drawn wit
 ``SOLE_SPHERE_RADIUS_M`` at evenly spaced arc angles, each touching the arc from the
 inside (its centre at R - r from the arc centre), so the lowest point of the sphere
 set is the walker's sole to within the sag between neighbours. A ``ContactHalfSpace``
-is the floor at Y = 0. The model holds no forces: a ``HuntCrossleyForce`` between
+is the floor at Y = 0. Thighs and shanks are drawn as
+3 cm cylinders (display only). The model holds no forces: a ``HuntCrossleyForce`` between
 these geometries would make a contact model, but the walker's rolling feet are
 kinematic constraints, not contact forces, so none is added.
 """
