@@ -3,7 +3,7 @@
 Every number lives here once; both engines (analytic and MuJoCo) derive their
 geometry and inertia from a :class:`WalkerParams`.
 
-Conventions (see ``shared/spec/MODEL.md``): SI units, segment angles from the
+Conventions (README, "The model"): SI units, segment angles from the
 vertical, positive when the distal end is ahead of the proximal end (+x).
 Foot-frame offsets are measured in the frame that rotates with the shank+foot
 body: "forward" is +x and "up" is +y when the shank is vertical.

@@ -3,13 +3,13 @@
 
   Structure only: every mass, inertia, centre of mass, segment length, foot arc,
   toe point, knee lock angle and hip stiffness below is a placeholder that
-  mjgait.mujoco_model.build_model() overwrites from WalkerParams through MjSpec
+  mjgait.engines.mujoco.model.build_model() overwrites from WalkerParams through MjSpec
   (one source of truth). The numbers that do belong here are the solver
   settings, the contact model and the purely visual sizes; each is commented.
 
   Frames: x forward, z up, the walker moves in the x-z plane. Every hinge turns
-  about 0 -1 0, so a positive angle moves the distal end forward (+x), as in
-  shared/spec/MODEL.md. hip = thigh angle from the vertical; knee = shank - thigh
+  about 0 -1 0, so a positive angle moves the distal end forward (+x), the sign
+  convention of the whole package (README, "The model"). hip = thigh angle from the vertical; knee = shank - thigh
   (= -knee flexion); ankle = foot - shank (locked at 0).
   qpos0 = 0: hip at the origin (rootz is the hip height), legs straight down.
 -->
@@ -17,7 +17,7 @@
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
 
   <!--
-    timestep 1e-4 s (mjgait.mujoco_model.build_model may override it; the lock and
+    timestep 1e-4 s (mjgait.engines.mujoco.model.build_model may override it; the lock and
     contact solref below are then rescaled with it, see there): the event
     localisation sub-steps to each crossing, and the remaining difference to the
     analytic model is the integrator's first-order error, about 1e-4 in the

@@ -24,7 +24,7 @@ Everything else at the section follows from it: the stance knee is locked at the
 crouch angle and its foot rolls on its arc (so the hip follows from shank_st);
 the swing (trailing) leg's knee is locked at the crouch angle with zero relative
 velocity, and its foot touches the floor (so its thigh angle follows from the
-geometry). See :func:`mjgait.analytic.geometry.section_to_full`.
+geometry). See :func:`mjgait.walker.section.section_to_full`.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ __all__ = [
 COORD_NAMES = ("hip_x", "hip_y", "thigh_st", "shank_st", "thigh_sw", "shank_sw")
 SECTION_NAMES = ("shank_st_rad", "shank_st_rad_s", "thigh_sw_rad_s")
 ENERGY_KEYS = ("pushoff", "pushoff_swing_leg", "pushoff_body", "heel_strike_loss", "knee_strike_loss")
-#: scalar outcome measures, in the order of MODEL.md's table (energy_J and floquet_abs apart).
+#: scalar outcome measures (README, "Outcome measures"; energy_J and floquet_abs apart).
 MEASURE_KEYS = (
     "speed_m_s", "step_frequency_steps_s", "step_length_m", "peak_knee_flexion_deg",
     "delta_kfs_deg", "peak_knee_flexion_pct", "knee_strike_pct", "foot_clearance_mm",
