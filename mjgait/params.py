@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS"]
+__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "range_text"]
 
 #: the gait parameters the studies vary (the others describe the body)
 GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
@@ -26,8 +26,17 @@ class ParamError(ValueError):
     """A parameter is out of its allowed range; the message names the field."""
 
 
-def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, unit: str = "") -> dict:
-    return {"range": (lo, hi, lo_open, hi_open), "unit": unit}
+def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, unit: str = "",
+         doc: str = "") -> dict:
+    """Field metadata: the allowed range (with open/closed ends), the unit and a description."""
+    return {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc}
+
+
+def range_text(name: str) -> str:
+    """The allowed range of a field as text, e.g. ``[0, 60) deg``."""
+    f = WalkerParams.__dataclass_fields__[name]
+    lo, hi, lo_open, hi_open = f.metadata["range"]
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'} {f.metadata['unit']}".rstrip()
 
 
 @dataclass(frozen=True)
@@ -39,61 +48,89 @@ class WalkerParams:
     """
 
     # --- gait parameters (the studies vary these) --------------------------------
-    #: stance knee flexion (crouch) angle c; also the swing knee's extension limit.
-    crouch_deg: float = field(default=0.0, metadata=_rng(0.0, 60.0, hi_open=True, unit="deg"))
-    #: magnitude of the push-off impulse under the trailing foot, directed at the hip.
-    pushoff_Ns: float = field(default=40.0, metadata=_rng(0.0, 400.0, lo_open=True, unit="N s"))
-    #: inter-leg hip spring stiffness k (torque -k*(thigh_a - thigh_b), neutral 0).
-    hip_k_Nm_per_rad: float = field(default=0.0, metadata=_rng(0.0, 100.0, unit="N m/rad"))
+    crouch_deg: float = field(default=0.0, metadata=_rng(0.0, 60.0, hi_open=True, unit="deg",
+        doc=(
+            "stance knee flexion (crouch) angle c; also the swing knee's extension limit."
+        )))
+    pushoff_Ns: float = field(default=40.0, metadata=_rng(0.0, 400.0, lo_open=True, unit="N s",
+        doc=(
+            "magnitude of the push-off impulse under the trailing foot, directed at the hip."
+        )))
+    hip_k_Nm_per_rad: float = field(default=0.0, metadata=_rng(0.0, 100.0, unit="N m/rad",
+        doc=(
+            "inter-leg hip spring stiffness k (torque -k*(thigh_a - thigh_b), neutral 0)."
+        )))
 
     # --- Table A1 ------------------------------------------------------------------
-    #: head-arms-trunk as a point mass at the hip.
-    upper_body_mass_kg: float = field(default=55.8, metadata=_rng(0.0, 500.0, unit="kg"))
+    upper_body_mass_kg: float = field(default=55.8, metadata=_rng(0.0, 500.0, unit="kg",
+        doc=(
+            "head-arms-trunk as a point mass at the hip."
+        )))
     thigh_mass_kg: float = field(default=8.47, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
     thigh_inertia_kgm2: float = field(default=0.21, metadata=_rng(0.0, 10.0, unit="kg m^2"))
     thigh_length_m: float = field(default=0.485, metadata=_rng(0.0, 2.0, lo_open=True, unit="m"))
-    #: thigh CoM distance along the thigh from the hip.
-    thigh_com_m: float = field(default=0.210, metadata=_rng(0.0, 2.0, unit="m"))
+    thigh_com_m: float = field(default=0.210, metadata=_rng(0.0, 2.0, unit="m",
+        doc=(
+            "thigh CoM distance along the thigh from the hip."
+        )))
     shank_mass_kg: float = field(default=3.53, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
     shank_inertia_kgm2: float = field(default=0.07, metadata=_rng(0.0, 10.0, unit="kg m^2"))
     shank_length_m: float = field(default=0.458, metadata=_rng(0.0, 2.0, lo_open=True, unit="m"))
-    #: shank CoM distance along the shank from the knee.
-    shank_com_m: float = field(default=0.198, metadata=_rng(0.0, 2.0, unit="m"))
+    shank_com_m: float = field(default=0.198, metadata=_rng(0.0, 2.0, unit="m",
+        doc=(
+            "shank CoM distance along the shank from the knee."
+        )))
     foot_mass_kg: float = field(default=1.24, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
     foot_inertia_kgm2: float = field(default=0.01, metadata=_rng(0.0, 10.0, unit="kg m^2"))
-    #: ankle to sole (the lowest point of the arc when the foot is flat).
-    foot_length_m: float = field(default=0.050, metadata=_rng(0.0, 1.0, unit="m"))
-    #: foot CoM below the ankle (Table A1 "vert. dist. CoM", measured from the
-    #: ankle, the foot's proximal joint, like the thigh and shank values).
-    foot_com_down_m: float = field(default=0.015, metadata=_rng(-1.0, 1.0, unit="m"))
-    #: foot CoM ahead of the ankle (Table A1 "hor. offset CoM").
-    foot_com_forward_m: float = field(default=0.050, metadata=_rng(-1.0, 1.0, unit="m"))
-    #: foot arc radius R.
-    foot_radius_m: float = field(default=0.30, metadata=_rng(0.0, 5.0, lo_open=True, unit="m"))
-    #: arc centre ahead of the ankle (C_x).
-    foot_centre_forward_m: float = field(default=0.05, metadata=_rng(-1.0, 1.0, unit="m"))
-    #: arc centre above the ankle (C_y); R - C_y must equal foot_length_m.
-    foot_centre_up_m: float = field(default=0.25, metadata=_rng(-5.0, 5.0, unit="m"))
+    foot_length_m: float = field(default=0.050, metadata=_rng(0.0, 1.0, unit="m",
+        doc=(
+            "ankle to sole (the lowest point of the arc when the foot is flat)."
+        )))
+    foot_com_down_m: float = field(default=0.015, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "foot CoM below the ankle (Table A1 'vert. dist. CoM', measured from the\n"
+            "ankle, the foot's proximal joint, like the thigh and shank values)."
+        )))
+    foot_com_forward_m: float = field(default=0.050, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "foot CoM ahead of the ankle (Table A1 'hor. offset CoM')."
+        )))
+    foot_radius_m: float = field(default=0.30, metadata=_rng(0.0, 5.0, lo_open=True, unit="m",
+        doc=(
+            "foot arc radius R."
+        )))
+    foot_centre_forward_m: float = field(default=0.05, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "arc centre ahead of the ankle (C_x)."
+        )))
+    foot_centre_up_m: float = field(default=0.25, metadata=_rng(-5.0, 5.0, unit="m",
+        doc=(
+            "arc centre above the ankle (C_y); R - C_y must equal foot_length_m."
+        )))
 
     # --- not in the paper: chosen and calibrated here --------------------------------
-    #: Toe end of the arc, as the horizontal distance ahead of the ankle in the foot
-    #: frame. The paper gives no toe. The nominal gait barely depends on it, but the
-    #: largest attainable crouch does. Calibrated here on the nominal gait and on the
-    #: crouch range of the paper's Table 1 (0-28 deg), measured with this package
-    #: (analytic engine, edge by bisection to 0.05 deg):
-    #:   toe 0.14 m: speed 0.845 m/s, dKFS 37.95 deg, clearance 2.20 mm, crouch edge 24.3 deg
-    #:   toe 0.15 m: speed 0.851 m/s, dKFS 38.17 deg, clearance 2.30 mm, crouch edge 26.3 deg
-    #:   toe 0.16 m: speed 0.857 m/s, dKFS 38.38 deg, clearance 2.40 mm, crouch edge 28.2 deg
-    #:   toe 0.17 m: speed 0.864 m/s, dKFS 38.60 deg, clearance 2.50 mm, crouch edge 30.0 deg
-    #: i.e. about 1.9 deg of crouch range per cm of toe; 0.16 m (arc angle 21.5 deg
-    #: ahead of the arc's lowest point) matches both.
-    toe_forward_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m"))
-    #: Heel end of the arc, as the horizontal distance behind the ankle. The paper
-    #: gives none. 0.16 m puts the heel end 44 deg behind the arc's lowest point, past
-    #: the contact point of every heel strike in the studied gaits (the leading shank
-    #: reaches about 35 deg at the strongest push-off), so the heel corner is never the
-    #: first contact; it only bounds the sole for the foot-clearance measure.
-    heel_back_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m"))
+    toe_forward_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "Toe end of the arc, as the horizontal distance ahead of the ankle in the foot\n"
+            "frame. The paper gives no toe. The nominal gait barely depends on it, but the\n"
+            "largest attainable crouch does. Calibrated here on the nominal gait and on the\n"
+            "crouch range of the paper's Table 1 (0-28 deg), measured with this package\n"
+            "(analytic engine, edge by bisection to 0.05 deg):\n"
+            "  toe 0.14 m: speed 0.845 m/s, dKFS 37.95 deg, clearance 2.20 mm, crouch edge 24.3 deg\n"
+            "  toe 0.15 m: speed 0.851 m/s, dKFS 38.17 deg, clearance 2.30 mm, crouch edge 26.3 deg\n"
+            "  toe 0.16 m: speed 0.857 m/s, dKFS 38.38 deg, clearance 2.40 mm, crouch edge 28.2 deg\n"
+            "  toe 0.17 m: speed 0.864 m/s, dKFS 38.60 deg, clearance 2.50 mm, crouch edge 30.0 deg\n"
+            "i.e. about 1.9 deg of crouch range per cm of toe; 0.16 m (arc angle 21.5 deg\n"
+            "ahead of the arc's lowest point) matches both."
+        )))
+    heel_back_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "Heel end of the arc, as the horizontal distance behind the ankle. The paper\n"
+            "gives none. 0.16 m puts the heel end 44 deg behind the arc's lowest point, past\n"
+            "the contact point of every heel strike in the studied gaits (the leading shank\n"
+            "reaches about 35 deg at the strongest push-off), so the heel corner is never the\n"
+            "first contact; it only bounds the sole for the foot-clearance measure."
+        )))
     gravity_m_s2: float = field(default=9.81, metadata=_rng(0.0, 100.0, unit="m/s^2"))
 
     def __post_init__(self) -> None:
@@ -109,11 +146,7 @@ class WalkerParams:
             below = x <= lo if lo_open else x < lo
             above = x >= hi if hi_open else x > hi
             if below or above:
-                unit = f.metadata["unit"]
-                raise ParamError(
-                    f"{f.name} = {x:g} is out of range: allowed "
-                    f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'} {unit}".rstrip()
-                )
+                raise ParamError(f"{f.name} = {x:g} is out of range: allowed {range_text(f.name)}")
             object.__setattr__(self, f.name, x)
         if abs(self.foot_radius_m - self.foot_centre_up_m - self.foot_length_m) > 1e-9:
             raise ParamError(
@@ -178,3 +211,18 @@ class WalkerParams:
     @classmethod
     def field_names(cls) -> list[str]:
         return [f.name for f in dataclasses.fields(cls)]
+
+
+def _document_fields() -> None:
+    """Append every field (unit, range, default, description) to WalkerParams' docstring, so
+    that ``help(WalkerParams)`` shows what the ``#:`` notes in the source say."""
+    rows = ["", "Fields (SI units; range as allowed by validation; default):", ""]
+    for f in dataclasses.fields(WalkerParams):
+        rows.append(f"{f.name} : float, {range_text(f.name)}, default {f.default:g}")
+        for line in (f.metadata.get("doc") or "").splitlines():
+            rows.append(f"    {line}")
+    WalkerParams.__doc__ = (WalkerParams.__doc__ or "").rstrip() + "\n" + "\n".join("    " + r if r else r
+                                                                                     for r in rows)
+
+
+_document_fields()

@@ -302,7 +302,7 @@ def _args(*argv: str):
     (("--speed", "-1"), "--speed"),
     (("--steps", "0"), "--steps"),
     (("--render", "out.avi"), ".mp4"),
-    (("--plot", "fig.pdf"), ".png"),
+    (("--plot", "fig.jpg"), ".png"),  # PNG, SVG and PDF are figures; JPEG is not
     (("--export", "x.txt"), ".csv or .mot"),
     (("--osim", "walker.xml"), ".osim"),
     (("--osim", "/no/such/dir/w.osim"), "does not exist"),

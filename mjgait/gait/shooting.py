@@ -190,6 +190,9 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     analytic engine only); the continuation then starts from ``guess``, or from the
     nominal gait with the usual direction.
     """
+    if not isinstance(params, WalkerParams):
+        raise TypeError(f"find_gait needs a WalkerParams, got {type(params).__name__} "
+                        "(e.g. find_gait(WalkerParams(crouch_deg=22.5)))")
     t0 = time.perf_counter()
     eng = resolve_engine(engine)
     opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}

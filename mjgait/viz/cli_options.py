@@ -29,7 +29,7 @@ if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
 __all__ = ["add_render_args", "validate_render_args", "handle_render_args", "parse_size"]
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
-FIGURE_SUFFIXES = (".png",)
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 EXPORT_SUFFIXES = (".csv", ".mot")
 OSIM_SUFFIXES = (".osim",)
 MAX_SIZE = 3840  # pixels per side
@@ -56,9 +56,9 @@ def add_render_args(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--renderer", choices=("mujoco", "stick"), default="mujoco",
                    help="mujoco: MuJoCo off-screen through OpenGL (EGL, honours MUJOCO_GL); "
                         "stick: matplotlib stick figures, no OpenGL needed (default mujoco)")
-    g.add_argument("--stick", metavar="FILE.png", default=None,
+    g.add_argument("--stick", metavar="FILE.png|.svg|.pdf", default=None,
                    help="stick figures through one step, like the paper's Fig. 2d/e")
-    g.add_argument("--plot", metavar="FILE.png", default=None,
+    g.add_argument("--plot", metavar="FILE.png|.svg|.pdf", default=None,
                    help="thigh, knee and shank angles over the gait cycle, like the paper's Fig. 3 "
                         "(both engines with --compare)")
     g.add_argument("--export", metavar="FILE.csv|FILE.mot", default=None,

@@ -40,9 +40,10 @@ import numpy as np
 
 from mjgait.gait.measures import cycle_angles
 from mjgait.params import WalkerParams
+from mjgait.viz.common import require_step
 from mjgait.walker.geometry import model_arrays
 
-__all__ = ["cycle_table", "export_cycle", "read_mot", "whole_body_com", "csv_header", "UNITS",
+__all__ = ["cycle_table", "cycle_frame", "export_cycle", "read_mot", "whole_body_com", "csv_header", "UNITS",
            "EXPORT_SUFFIXES", "N_POINTS"]
 
 EXPORT_SUFFIXES = (".csv", ".mot")
@@ -90,7 +91,7 @@ def cycle_table(gait: Any, n: int = N_POINTS) -> dict[str, np.ndarray]:
     """The export's columns (see the module docstring), each (n,), as an ordered dict."""
     if (n - 1) % 2:
         raise ValueError("n must be odd, so that 50 % (toe-off) is a sample")
-    step = gait.step
+    step = require_step(gait, "export")
     T = float(step.step_time_s)
     L = float(step.step_length_m) if np.isfinite(step.step_length_m) else float(step.q[-1, 0] - step.q[0, 0])
     ca = cycle_angles(step, n=n)
@@ -117,6 +118,16 @@ def cycle_table(gait: Any, n: int = N_POINTS) -> dict[str, np.ndarray]:
     cols["com_x"] = com[:, 0]
     cols["com_y"] = com[:, 1]
     return cols
+
+
+def cycle_frame(gait: Any, n: int = N_POINTS):
+    """:func:`cycle_table` as a pandas DataFrame, columns named as in the CSV (units included)."""
+    try:
+        import pandas as pd
+    except ImportError:
+        raise ImportError("DataFrames need pandas: pip install 'mjgait[pandas]' (or pip install pandas)") from None
+    cols = cycle_table(gait, n)
+    return pd.DataFrame({csv_header(k): v for k, v in cols.items()})
 
 
 def export_cycle(gait: Any, path: str | os.PathLike, n: int = N_POINTS) -> Path:

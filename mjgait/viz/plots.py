@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from mjgait.gait.measures import cycle_angles
+from mjgait.viz.common import require_step
 from mjgait.walker.geometry import segment_points
 
 __all__ = ["stick_figure", "angle_plot", "stick_snapshots"]
@@ -60,7 +61,7 @@ def stick_snapshots(gait: Any) -> list[tuple[float, str]]:
     pivot of the stance foot (when it happens), peak swing knee flexion, mid-step,
     knee strike, and the end of the step (just before the next heel strike).
     """
-    step = gait.step
+    step = require_step(gait, "draw stick figures")
     T = float(step.step_time_s)
     knee = step.q[:, 4] - step.q[:, 5]
     t0 = float(step.t[0])
@@ -156,7 +157,7 @@ def angle_plot(gait: Any, path: str | os.PathLike, *, compare: Any | None = None
               ("knee_deg", "Knee flexion (deg)"),
               ("shank_deg", "Shank angle (deg)"))
     for k, g in enumerate(gaits):
-        ca = cycle_angles(g.step, n=201)
+        ca = cycle_angles(require_step(g, "plot the gait cycle"), n=201)
         style = {"lw": 2.0} if k == 0 else COMPARE_STYLE
         color = "0.1" if k == 0 else (0.80, 0.15, 0.15)
         for ax, (key, _) in zip(axes, panels, strict=True):

@@ -39,6 +39,7 @@ from mjgait.params import WalkerParams
 
 __all__ = [
     "COORD_NAMES", "SECTION_NAMES", "ENERGY_KEYS", "MEASURE_KEYS", "StepResult", "Status", "PeriodicGait",
+    "nan_measures",
 ]
 
 COORD_NAMES = ("hip_x", "hip_y", "thigh_st", "shank_st", "thigh_sw", "shank_sw")
@@ -122,7 +123,13 @@ class StepResult:
 
 @dataclass
 class PeriodicGait:
-    """A periodic gait (or the failure to find one) of one engine at one parameter set."""
+    """A periodic gait (or the failure to find one) of one engine at one parameter set.
+
+    ``measures`` holds every outcome measure (:data:`MEASURE_KEYS`, ``energy_J`` with
+    :data:`ENERGY_KEYS`, ``floquet_abs``, ``knee_locked_by_impact``); for a gait that
+    was not found (``periodic`` False, ``status``/``reason`` say why) the values are NaN.
+    ``step`` is the recorded step at the fixed point (None when none was found).
+    """
 
     params: WalkerParams
     engine: str
@@ -141,8 +148,31 @@ class PeriodicGait:
     solve_time_s: float = float("nan")
     trace: list[dict[str, float]] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        if not self.measures:
+            self.measures = nan_measures()
+
     @property
     def floquet_abs(self) -> list[float]:
+        """Magnitudes of the Floquet multipliers, largest first (empty when none were computed)."""
         if self.floquet is None:
             return []
         return sorted((float(abs(z)) for z in self.floquet), reverse=True)
+
+    def to_frame(self):
+        """One gait cycle (101 samples, 0-100 %) as a pandas DataFrame: time, % cycle, both legs'
+        hip, knee, thigh and shank angles, hip position and centre of mass, with units in the
+        column names (the export's CSV table). Needs pandas (``pip install 'mjgait[pandas]'``)."""
+        from mjgait.viz.export import cycle_frame
+
+        return cycle_frame(self)
+
+
+def nan_measures() -> dict[str, Any]:
+    """The measures of a gait that was not found: every key present, NaN values."""
+    nan = float("nan")
+    out: dict[str, Any] = {k: nan for k in MEASURE_KEYS}
+    out["energy_J"] = {k: nan for k in ENERGY_KEYS}
+    out["knee_locked_by_impact"] = False
+    out["floquet_abs"] = []
+    return out

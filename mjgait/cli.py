@@ -1,0 +1,76 @@
+"""The ``mjgait`` command (also ``python -m mjgait``): one entry point with subcommands.
+
+    mjgait run ...       a periodic gait, its measures, videos and figures (python -m mjgait.run)
+    mjgait sweep STUDY   a study by name or file (python -m mjgait.sweep)
+    mjgait paper ...     every study of the paper and a report (python -m mjgait.paper)
+    mjgait bench ...     benchmark medians as JSON (python -m mjgait.bench)
+    mjgait studies       the shipped studies, with their titles and figures
+    mjgait --version
+
+Each subcommand takes the options of its module; ``mjgait SUB --help`` lists them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Sequence
+
+from mjgait._version import __version__
+
+__all__ = ["main", "SUBCOMMANDS"]
+
+#: subcommand -> (module with main(argv) -> int, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("mjgait.run", "find the periodic gait at one point; measures, JSON, videos, figures, export"),
+    "sweep": ("mjgait.sweep", "run one study (a shipped study's name or a study file)"),
+    "paper": ("mjgait.paper", "run every study of the paper and write a Markdown report"),
+    "bench": ("mjgait.bench", "benchmark medians as JSON"),
+    "studies": ("mjgait.cli", "list the shipped studies"),
+}
+
+
+def _usage() -> str:
+    lines = [f"usage: mjgait [--version] {{{','.join(SUBCOMMANDS)}}} ...", "",
+             "The planar passive-knee walker of 'How crouch gait can dynamically induce stiff-knee gait'.", "",
+             "subcommands:"]
+    lines += [f"  {name:<9} {text}" for name, (_, text) in SUBCOMMANDS.items()]
+    lines += ["", "'mjgait SUBCOMMAND --help' lists a subcommand's options.",
+              "Exit codes: 0 done, 1 no gait found, 2 bad input, 3 infrastructure or I/O failure, 130 interrupted."]
+    return "\n".join(lines)
+
+
+def list_studies(argv: Sequence[str] | None = None) -> int:
+    """``mjgait studies``: one line per shipped study (name, kind, figure, title)."""
+    from mjgait.studies.catalog import shipped_studies
+
+    if argv:
+        print(f"mjgait studies: error: takes no arguments, got {' '.join(argv)!r}", file=sys.stderr)
+        return 2
+    entries = shipped_studies()
+    print(f"{'name':<36}{'kind':<7}{'figure':<8}title")
+    for e in entries:
+        print(f"{e.name:<36}{e.kind:<7}{e.figure or '-':<8}{e.title}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help"):
+        print(_usage())
+        return 0 if args else 2
+    if args[0] == "--version":
+        print(f"mjgait {__version__}")
+        return 0
+    sub, rest = args[0], args[1:]
+    if sub not in SUBCOMMANDS:
+        print(f"mjgait: error: unknown subcommand {sub!r} (choose from {', '.join(SUBCOMMANDS)})", file=sys.stderr)
+        return 2
+    if sub == "studies":
+        return list_studies(rest)
+    module = importlib.import_module(SUBCOMMANDS[sub][0])
+    return int(module.main(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
