@@ -90,7 +90,8 @@ def test_heel_strike_is_the_exact_plastic_impact(engine: MujocoEngine, mj_exact)
     mujoco.mj_forward(m, d)
     M = mj_exact.mass_matrix(wm, d)
     x, z = wm.arc_lowest_xz(d.qpos, "left")
-    D = np.vstack([mj_exact.point_jacobian(wm, d, wm.ids["left"].foot, np.array([x, 0.0, z])), mj_exact.lock_jacobian(wm)])
+    D = np.vstack([mj_exact.point_jacobian(wm, d, wm.ids["left"].foot, np.array([x, 0.0, z])),
+                   mj_exact.lock_jacobian(wm)])
     v_exact, lam = mj_exact.velocity_change(M, D, M @ d.qvel)
     assert -lam[1] > 0.0  # a pushing (compressive) normal impulse
     mujoco.mj_step(m, d)

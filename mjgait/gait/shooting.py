@@ -24,12 +24,12 @@ import numpy as np
 
 from mjgait.engines.base import Engine, EngineName
 from mjgait.engines.registry import resolve_engine
-from mjgait.gait.newton import Evaluation, NewtonResult, fd_jacobian, newton
+from mjgait.gait.newton import Evaluation, NewtonResult, newton
 from mjgait.params import GAIT_PARAMS, WalkerParams
 from mjgait.walker.results import PeriodicGait, Status, StepResult
 from mjgait.walker.section import heuristic_guess
 
-__all__ = ["newton_fixed_point", "floquet", "find_gait", "solve_gait", "cold_start", "NOMINAL"]
+__all__ = ["newton_fixed_point", "floquet", "FLOQUET_SMOOTH_TOL", "find_gait", "solve_gait", "cold_start", "NOMINAL"]
 
 #: the nominal gait's gait parameters (WalkerParams' defaults), the root of every continuation
 NOMINAL: dict[str, float] = {k: getattr(WalkerParams(), k) for k in GAIT_PARAMS}
@@ -68,32 +68,54 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
     return nr
 
 
-def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6,
-            base: StepResult | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """Floquet multipliers (eigenvalues of dS/dv at v) and the Jacobian dS/dv.
+#: relative difference of the forward and backward Jacobians above which the step map counts
+#: as not smooth at the fixed point (see :func:`floquet`). On smooth maps the two differ by
+#: the O(eps) truncation plus the map's noise over eps: measured <= 8e-5 (analytic) and
+#: <= 1.3e-4 (MuJoCo) at the nominal, 10 and 22.5 deg crouch and 15.4 N s push-off gaits;
+#: across the stick-slip kink of a sliding heel strike they differed by 0.49.
+FLOQUET_SMOOTH_TOL = 2e-3
 
-    With ``base`` (the step from ``v`` itself, e.g. the last Newton map at the fixed
-    point) forward differences are used (n maps, truncation error O(eps) ~ 1e-6 on
-    the multipliers); without it central differences (2n maps).
+
+def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6,
+            base: StepResult | None = None
+            ) -> tuple[np.ndarray | None, np.ndarray | None, float | None]:
+    """Floquet multipliers (eigenvalues of dS/dv at v), the Jacobian dS/dv and a smoothness check.
+
+    Both one-sided differences are formed (2n maps, plus ``step(v)`` unless ``base``
+    is that step): ``J`` is their mean, the central difference. Their relative
+    difference ``max|Jf - Jb| / max(1, max|J|)`` (third value) tells whether the map
+    is smooth at ``v``: when an event or a contact switches within ``eps`` of ``v``
+    (e.g. a stick-slip change of a contact), the two sides are different branches of
+    a piecewise-smooth map and neither, nor their mean, gives trustworthy multipliers
+    (compare with :data:`FLOQUET_SMOOTH_TOL`). Where one side's step fails, the other
+    one-sided difference is used and the third value is None (unchecked).
     """
     v = np.asarray(v, dtype=float)
     n = v.size
-    if base is not None:
-        fun = _section_residual(step)
-        J, _, bad = fd_jacobian(lambda x: fun(x), v, Evaluation(base.v_end - v, payload=base), np.full(n, eps))
-        if J is None:
-            return None, None
-        J = J + np.eye(n)
-    else:
-        J = np.empty((n, n))
-        for j in range(n):
-            dv = np.zeros(n)
-            dv[j] = eps
-            rp, rm = step(v + dv), step(v - dv)
-            if not (rp.ok and rm.ok):
-                return None, None
-            J[:, j] = (rp.v_end - rm.v_end) / (2 * eps)
-    return np.linalg.eigvals(J), J
+    if base is None:
+        base = step(v)
+    if not base.ok:
+        return None, None, None
+    J = np.empty((n, n))
+    mismatch: float | None = 0.0
+    diff = np.zeros((n, n))
+    for j in range(n):
+        dv = np.zeros(n)
+        dv[j] = eps
+        rp, rm = step(v + dv), step(v - dv)
+        if rp.ok and rm.ok:
+            jf = (rp.v_end - base.v_end) / eps
+            jb = (base.v_end - rm.v_end) / eps
+            J[:, j] = 0.5 * (jf + jb)
+            diff[:, j] = jf - jb
+        elif rp.ok or rm.ok:
+            J[:, j] = (rp.v_end - base.v_end) / eps if rp.ok else (base.v_end - rm.v_end) / eps
+            mismatch = None
+        else:
+            return None, None, None
+    if mismatch is not None:
+        mismatch = float(np.max(np.abs(diff)) / max(1.0, float(np.max(np.abs(J)))))
+    return np.linalg.eigvals(J), J, mismatch
 
 
 # --- periodic gaits ---------------------------------------------------------------------
@@ -124,17 +146,25 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
         if with_floquet:
-            mult, J = floquet(step, nr.x, base=nr.last.payload)
+            mult, J, mismatch = floquet(step, nr.x, base=nr.last.payload)
             gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
                 gait.status = Status.UNSTABLE
                 gait.reason = "a Floquet multiplier lies outside the unit circle" if mult is not None \
                     else "step failed while forming the Floquet Jacobian"
+            smooth = None if mismatch is None else mismatch <= FLOQUET_SMOOTH_TOL
+            if smooth is False:
+                note = (f"Floquet multipliers unreliable: the step map is not smooth at the fixed point "
+                        f"(one-sided Jacobians differ by {mismatch:.2g} relative)")
+                gait.reason = f"{gait.reason}; {note}" if gait.reason else note
         if record:
             gait.step = eng.step(nr.x, params, record=True, **opts)
             gait.measures = compute_measures(gait.step)
             gait.measures["floquet_abs"] = gait.floquet_abs
+        if with_floquet:
+            gait.measures["floquet_smooth"] = smooth
+            gait.measures["floquet_one_sided_mismatch"] = mismatch
     gait.solve_time_s = time.perf_counter() - t0
     return gait
 
