@@ -55,10 +55,17 @@
           Foot contacts. contype is switched between 1 (on) and 0 (off) by the
           controller; the floor has conaffinity 1, the feet conaffinity 0, so
           the two feet never touch each other.
-          condim 3 with friction 2: the rolling foot must not slip (friction
-          0.5-2 made no difference while rolling; a high value keeps the heel
-          strike's tangential impulse, about 0.26 of the normal one, well inside
-          the cone).
+          condim 3 with friction 10: the feet must not slip, as in the analytic
+          model (rolling, and a no-slip plastic heel strike). While rolling,
+          friction 0.5-2 made no difference. The heel strike's tangential impulse
+          is 0.26 of the normal one at the nominal gait but 2.09 at push-off
+          15.4 N s (analytic, crouch 0), and the ratio grows without bound toward
+          the push-off at which the normal impulse vanishes: with friction 2 the
+          heel slid there, the step map had a stick-slip kink 5e-7 from the fixed
+          point and the MuJoCo gait came out unstable (|multiplier| 3.08, analytic
+          0.85). Inside the cone the friction coefficient changes nothing (the
+          elliptic cone's tangential regulariser does not depend on it): the
+          nominal and crouched gaits are bit-identical with 2, 4 and 10.
           solref in the direct form (-stiffness, -damping) = (-0.01/dt^2, -1/dt),
           set from the timestep by build_model: damping 1/dt arrests the normal and
           tangential contact velocity within one step (heel strike is a plastic
@@ -86,7 +93,7 @@
           floor's defaults would otherwise be mixed in and soften the contact).
         -->
         <geom contype="1" conaffinity="0" condim="3" priority="1" margin="1e-6"
-              friction="2 0.005 0.0001" solref="-1e6 -1e4" solimp="0.5 0.9999 2e-6 0.5 2"
+              friction="10 0.005 0.0001" solref="-1e6 -1e4" solimp="0.5 0.9999 2e-6 0.5 2"
               rgba="0.3 0.3 0.35 1"/>
       </default>
     </default>
