@@ -1,0 +1,26 @@
+"""Interactive explorer: a local web page that re-solves the gait as sliders move.
+
+``python -m mjgait.explore [--host 127.0.0.1] [--port 8765] [--no-browser]`` serves
+it; :func:`main` is the command's entry point, :func:`bench_explore` times a warm
+slider move through the HTTP API. Nothing here starts at import.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+__all__ = ["main", "bench_explore"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Serve the explorer (see :mod:`mjgait.explore.cli`); returns the exit status."""
+    from .cli import main as _main
+
+    return _main(argv)
+
+
+def bench_explore(*, moves: int = 20) -> dict[str, float]:
+    """Median latency (ms) of a warm slider move through the HTTP API: ``{"explore_latency_ms": ...}``."""
+    from .bench import bench_explore as _bench
+
+    return _bench(moves=moves)
