@@ -13,6 +13,8 @@ says), with the machine's core count and the library versions:
 * ``mujoco_step_map_ms``, ``mujoco_bare_step_ms``, ``mujoco_overhead_ratio``: the MuJoCo
   step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
   ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point;
+* ``explore_latency_ms``: a warm slider move in the explorer (analytic, 0.5° of crouch)
+  through its HTTP API;
 * with ``--paper``: ``paper_total_s`` (``python -m mjgait.paper``, analytic, every
   study) and ``grid_peak_rss_mib`` (peak resident memory of a full 2-D grid sweep).
 """
@@ -148,6 +150,8 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     res: dict[str, Any] = {"cores": os.cpu_count(), "versions": _versions(), "machine": platform.machine()}
     res.update(bench_analytic(quick))
     res.update(bench_mujoco(quick))
+    from .explore import bench_explore  # warm slider move through the explorer's HTTP API
+    res.update(bench_explore(moves=8 if quick else 20))
     if paper:
         res.update(bench_paper())
     return res

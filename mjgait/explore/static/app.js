@@ -181,8 +181,8 @@ function drawKnee() {
   const vline = (x, txt) => ({ type: "line", x0: x, x1: x, yref: "paper", y0: 0, y1: 1, line: { color: "#555", width: 1, dash: "dot" } });
   const layout = {
     title: { text: `knee flexion over the gait cycle${$("solved").dataset.state === "stale" ? " (last good gait)" : ""}`, font: { size: 13 } },
-    margin: { l: 45, r: 10, t: 30, b: 38 }, xaxis: { title: "% gait cycle", range: [0, 100] },
-    yaxis: { title: "knee flexion (°)" }, legend: { x: 0.01, y: 0.99, bgcolor: "rgba(255,255,255,0.7)" },
+    margin: { l: 45, r: 10, t: 30, b: 38 }, xaxis: { title: { text: "% gait cycle" }, range: [0, 100] },
+    yaxis: { title: { text: "knee flexion (°)" } }, legend: { x: 0.02, y: 0.9, bgcolor: "rgba(255,255,255,0.7)" },
     shapes: [vline(0), vline(50), vline(100),
       { type: "line", x0: 0, x1: 100, y0: crouch, y1: crouch, line: { color: "#bbb", width: 1 } }],
     annotations: [
@@ -222,7 +222,7 @@ function drawMap(div, which, label) {
       name: "now" },
   ], {
     title: { text: `ΔKFS: crouch × ${label}`, font: { size: 13 } }, margin: { l: 45, r: 10, t: 30, b: 36 },
-    xaxis: { title: "crouch (°)" }, yaxis: { title: `${label} (${mp.unit})` }, showlegend: false,
+    xaxis: { title: { text: "crouch (°)" } }, yaxis: { title: { text: `${label} (${mp.unit})` } }, showlegend: false,
   }, PLOT_CFG);
 }
 function drawAll() {

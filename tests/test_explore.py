@@ -1,0 +1,232 @@
+"""The interactive explorer: its JSON API and the page in a real headless browser.
+
+One server (in a background thread, free loopback port) serves every test of the
+module. The browser test needs Debian's chromium and chromium-driver; it skips
+(with the reason) only where no browser can be started.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("starlette", reason="the explorer's server needs starlette (pip install 'mjgait[explore]')")
+pytest.importorskip("uvicorn", reason="the explorer's server needs uvicorn (pip install 'mjgait[explore]')")
+
+from mjgait import ParamError, WalkerParams, find_gait  # noqa: E402
+from mjgait.explore.bench import get_json  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+#: the analytic gait at crouch 22.5 has ΔKFS 4.04° (README); the page shows it to 2 decimals
+DKFS_22_5 = 4.04
+
+
+@pytest.fixture(scope="module")
+def base_url():
+    from mjgait.explore.server import start_in_thread
+
+    server, th, url = start_in_thread()
+    yield url
+    server.should_exit = True
+    th.join(timeout=15)
+
+
+def _same(a, b, *, rel: float, path: str = "") -> None:
+    """Recursive equality of JSON values, floats within ``rel`` (relative, or absolute near 0)."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            _same(a[k], b[k], rel=rel, path=f"{path}.{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(x, y, rel=rel, path=f"{path}[{i}]")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert math.isclose(a, b, rel_tol=rel, abs_tol=rel), (path, a, b)
+    else:
+        assert a == b, path
+
+
+# Newton converges to 1e-11 in the section state from whichever neighbour it starts
+# (the CLI continues from the nominal gait, the server from the last solved gait), so
+# measures agree to ~1e-9; 1e-6 leaves room and still catches any real difference.
+# The residual and the solve time depend on the path and are left out.
+PATH_KEYS = ("solve_time_s", "residual")
+
+
+def test_api_equals_cli_json(base_url):
+    status, body = get_json(f"{base_url}/api/gait?crouch=22.5&pushoff=40&hip_k=0&engine=analytic")
+    assert status == 200
+    cli = subprocess.run([sys.executable, "-m", "mjgait.run", "--engine", "analytic", "--crouch", "22.5",
+                          "--json", "-"], capture_output=True, text=True, cwd=REPO, timeout=120,
+                         env=dict(os.environ, PYTHONPATH=str(REPO)))
+    assert cli.returncode == 0, cli.stderr
+    ref = json.loads(cli.stdout)
+    for k in PATH_KEYS:
+        ref.pop(k)
+    _same(ref, {k: body[k] for k in ref}, rel=1e-6)
+    assert body["delta_kfs_deg"] == pytest.approx(DKFS_22_5, abs=0.005)
+    # the extras the page draws
+    assert len(body["cycle"]["knee_deg"]) == len(body["cycle"]["pct"]) == 101
+    assert len(body["trajectory"]["hip"]) == len(body["trajectory"]["t_s"])
+    assert len(body["floquet_complex"]) == 3
+
+
+@pytest.mark.parametrize("qs, field", [
+    ("crouch=70", {"crouch_deg": 70.0}), ("pushoff=0", {"pushoff_Ns": 0.0}), ("hip_k=-1", {"hip_k_Nm_per_rad": -1.0}),
+    ("crouch=abc", None), ("crouch=nan", None), ("engine=opensim", None), ("speed=3", None),
+])
+def test_api_bad_input_is_400(base_url, qs, field):
+    status, body = get_json(f"{base_url}/api/gait?{qs}")
+    assert status == 400, body
+    assert set(body) == {"error"} and body["error"]
+    if field is not None:  # the CLI's words: WalkerParams' validation message
+        with pytest.raises(ParamError) as err:
+            WalkerParams(**field)
+        assert body["error"] == str(err.value)
+
+
+def test_api_concurrent_requests_each_correct(base_url):
+    crouches = [3.0, 7.5, 12.0, 16.5, 19.0, 21.0, 24.0, 26.5]
+    expected = {c: find_gait(WalkerParams(crouch_deg=c), engine="analytic").measures["delta_kfs_deg"]
+                for c in crouches}
+    with ThreadPoolExecutor(8) as ex:
+        answers = list(ex.map(lambda c: get_json(f"{base_url}/api/gait?crouch={c}&pushoff=44"), crouches))
+    for c, (status, body) in zip(crouches, answers, strict=True):
+        assert status == 200
+        assert body["params"]["crouch_deg"] == c and body["params"]["pushoff_Ns"] == 44.0
+        # different push-off from the reference above: the answers must differ from it, per point
+        assert body["delta_kfs_deg"] != pytest.approx(expected[c], abs=1e-3)
+    with ThreadPoolExecutor(8) as ex:
+        answers = list(ex.map(lambda c: get_json(f"{base_url}/api/gait?crouch={c}"), crouches))
+    for c, (status, body) in zip(crouches, answers, strict=True):
+        assert status == 200 and body["params"]["crouch_deg"] == c
+        assert body["delta_kfs_deg"] == pytest.approx(expected[c], rel=1e-6)
+
+
+def test_mujoco_request_does_not_block_analytic(base_url):
+    get_json(f"{base_url}/api/gait?crouch=5")  # a solved neighbour
+    done = {}
+
+    def slow():
+        t0 = time.perf_counter()
+        done["status"], done["body"] = get_json(f"{base_url}/api/compare?crouch=5.5&pushoff=41")
+        done["s"] = time.perf_counter() - t0
+
+    th = threading.Thread(target=slow)
+    th.start()
+    time.sleep(0.1)
+    t0 = time.perf_counter()
+    status, body = get_json(f"{base_url}/api/gait?crouch=6")
+    analytic_s = time.perf_counter() - t0
+    still_running = th.is_alive()
+    th.join(timeout=120)
+    assert status == 200 and body["periodic"]
+    assert done["status"] == 200 and done["body"]["mujoco"]["engine"] == "mujoco"
+    # a warm analytic move takes ~30 ms; 1 s allows for a loaded 2-core machine, while the
+    # MuJoCo gait (its own process) takes about a second or more
+    assert still_running, f"the MuJoCo request finished in {done['s']:.2f} s, too fast to test blocking"
+    assert analytic_s < 1.0, f"analytic answer took {analytic_s:.2f} s while MuJoCo was running"
+
+
+def _browser():
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        pytest.skip("selenium is not installed (pip install selenium)")
+    exe = shutil.which("chromium") or "/usr/bin/chromium"
+    drv = shutil.which("chromedriver") or "/usr/bin/chromedriver"
+    if not (os.path.exists(exe) and os.path.exists(drv)):
+        pytest.skip("no browser: install Debian's chromium and chromium-driver")
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = exe
+    prof = tempfile.mkdtemp(prefix="mjgait-chromium-")
+    for a in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+              "--disable-component-update", "--no-first-run", "--disable-sync", f"--user-data-dir={prof}",
+              "--window-size=1500,1180"):
+        opts.add_argument(a)
+    try:
+        return webdriver.Chrome(service=Service(drv), options=opts), prof
+    except Exception as err:  # noqa: BLE001 - any failure to start the browser is a skip
+        shutil.rmtree(prof, ignore_errors=True)
+        pytest.skip(f"no browser could be started: {type(err).__name__}: {str(err).splitlines()[0]}")
+
+
+def _wait(drv, js: str, timeout_s: float, what: str):
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < timeout_s:
+        v = drv.execute_script(js)
+        if v:
+            return v
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+def test_page_in_headless_browser(base_url):
+    drv, prof = _browser()
+    try:
+        drv.get(base_url + "/")
+        _wait(drv, "const s=document.getElementById('solved'); return s && s.dataset.state === 'ok';", 60,
+              "the first gait")
+        drv.execute_script("const n=document.getElementById('num-crouch'); n.value='22.5';"
+                           "n.dispatchEvent(new Event('change'));")
+        _wait(drv, "const s=document.getElementById('solved'); return s.dataset.crouch === '22.5' && "
+                   "s.dataset.state === 'ok';", 60, "the re-solve at crouch 22.5")
+        dkfs = float(drv.find_element("id", "m-delta_kfs_deg").get_attribute("data-value"))
+        # the page shows the analytic ΔKFS at 22.5° (4.04°); 0.05° is the issue's tolerance
+        assert dkfs == pytest.approx(DKFS_22_5, abs=0.05)
+        assert "4.04" in drv.find_element("id", "m-delta_kfs_deg").text
+        drv.find_element("id", "crosscheck").click()
+        _wait(drv, "return document.getElementById('mj-status').dataset.state === 'done';", 120,
+              "the MuJoCo cross-check")
+        diff = float(drv.find_element("id", "diff-delta_kfs_deg").get_attribute("data-value"))
+        # the engines agree on ΔKFS to 1° (tests/test_cross_engine.py); a zero difference would
+        # mean the page compared the analytic gait with itself
+        assert 0.0 < abs(diff) < 1.0, diff
+        _wait(drv, "return document.getElementById('edge').dataset.edge !== undefined;", 60, "the range edge")
+        edge = drv.find_element("id", "edge").text
+        assert "28.2" in edge, edge  # README: crouch edge 28.19° at 40 N s
+        time.sleep(0.5)
+        out = REPO / "renders" / "explorer.png"
+        out.parent.mkdir(exist_ok=True)
+        drv.save_screenshot(str(out))
+        assert out.stat().st_size > 20_000
+        # no gait: the page says why and keeps the last good one, marked
+        drv.execute_script("const n=document.getElementById('num-crouch'); n.value='45';"
+                           "n.dispatchEvent(new Event('change'));")
+        _wait(drv, "return document.getElementById('solved').dataset.crouch === '45';", 60, "the failed solve")
+        assert drv.find_element("id", "solved").get_attribute("data-state") == "stale"
+        note = drv.find_element("id", "gait-note").text
+        assert "No gait at crouch 45" in note and "last good gait" in note, note
+        assert "4.04" in drv.find_element("id", "m-delta_kfs_deg").text
+        logs = [e for e in drv.get_log("browser") if e.get("level") == "SEVERE"]
+        assert not logs, logs
+    finally:
+        drv.quit()
+        shutil.rmtree(prof, ignore_errors=True)
+
+
+def test_slider_walk_stays_on_the_nominal_branch(base_url):
+    """Crouch 0 -> 28 in 0.5° moves, each warm-started from the last: every gait stable, ΔKFS falling."""
+    dkfs = []
+    for i in range(0, 57):
+        status, body = get_json(f"{base_url}/api/gait?crouch={0.5 * i:g}&pushoff=39")
+        assert status == 200 and body["periodic"] and body["stable"], (0.5 * i, body["status"], body["reason"])
+        dkfs.append(body["delta_kfs_deg"])
+    assert all(b <= a + 1e-9 for a, b in zip(dkfs[:-1], dkfs[1:], strict=True)), dkfs
+    # the same points solved the CLI's way (continued from the nominal gait) are the same gaits
+    for c in (10.0, 27.0):
+        ref = find_gait(WalkerParams(crouch_deg=c, pushoff_Ns=39.0), engine="analytic").measures["delta_kfs_deg"]
+        assert dkfs[int(2 * c)] == pytest.approx(ref, rel=1e-6, abs=1e-6)
