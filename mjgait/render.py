@@ -154,14 +154,46 @@ def _font(px: int):
 
 
 def _legend_items(engine: str, ghost_engine: str | None) -> list[tuple[str, tuple]]:
-    items = [(f"stance ({engine})", STANCE_RGBA), ("swing", SWING_RGBA)]
+    """Legend entries. The colours go with the role, not the physical leg: every renderer paints
+    the leg in stance blue and the leg in swing orange in every frame, so the legs swap colours
+    at each heel strike and the legend holds throughout."""
+    items = [(f"stance leg ({engine})", STANCE_RGBA), ("swing leg", SWING_RGBA)]
     if ghost_engine is not None:
         items.append((f"ghost: {ghost_engine}", GHOST_RGBA[:3] + (1.0,)))
     return items
 
 
-def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]]) -> np.ndarray:
-    """Draw the caption (top) and the colour legend (second line) on an (H, W, 3) uint8 frame."""
+#: gait events marked in videos as they happen: event name -> caption flash
+EVENT_LABELS = {"knee_strike": "knee strike", "toe": "stance toe pivot", "heel_strike": "heel strike + toe-off"}
+#: how long (s of video) an event's flash stays on
+EVENT_FLASH_S = 0.4
+
+
+def frame_events(gait: Any, pb: Playback, *, fps: float, speed: float) -> list[str | None]:
+    """The event flash of each frame of ``pb`` (an EVENT_LABELS text, or None).
+
+    An event at step time ``tau`` of step ``k`` happens at ``k * T + tau``; its flash
+    shows on the frames of the next ``EVENT_FLASH_S`` seconds of video (``speed`` times
+    as much simulated time). The heel strike that ends step ``k`` is also the trailing
+    leg's toe-off that starts step ``k + 1``.
+    """
+    step = _step_of(gait)
+    T = step.step_time_s
+    steps = int(pb.step_index.max()) + 1 if len(pb.t) else 0
+    times = sorted((k * T + min(tau, T), EVENT_LABELS[name]) for k in range(steps)
+                   for name, tau in step.events if name in EVENT_LABELS)
+    window = EVENT_FLASH_S * speed
+    out: list[str | None] = []
+    for t in pb.t:
+        hit = [label for te, label in times if 0.0 <= t - te < window]
+        out.append(hit[-1] if hit else None)
+    return out
+
+
+def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]],
+                  flash: str | None = None) -> np.ndarray:
+    """Draw the caption (top), the colour legend (second line) and an event flash (top right,
+    when ``flash``) on an (H, W, 3) uint8 frame."""
     from PIL import Image, ImageDraw
 
     H, W = img.shape[:2]
@@ -180,6 +212,11 @@ def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]]) -
         x += px + pad
         dr.text((x, y), label, fill=(20, 20, 20), font=font)
         x += int(dr.textlength(label, font=font)) + 3 * pad
+    if flash:
+        w = int(dr.textlength(flash, font=font))
+        x0 = max(x, W - w - 3 * pad)
+        dr.rectangle([x0 - pad, y - pad // 2, x0 + w + pad, y + px + pad // 2], fill=(40, 40, 40, 230))
+        dr.text((x0, y), flash, fill=(255, 255, 255), font=font)
     return np.asarray(im)
 
 
@@ -231,6 +268,9 @@ class _StickRenderer:
         if ghost_params is not None:
             for role in ("ghost_sw", "ghost_st"):
                 leg(role, GHOST_RGBA, 2.2 * lw, 2)
+            for role in ("st", "sw"):  # a thin outline above the walker, visible where they coincide
+                self.lines[f"ghost_outline_{role}"], = ax.plot([], [], color=GHOST_OUTLINE_RGBA[:3],
+                                                              alpha=GHOST_OUTLINE_RGBA[3], lw=0.6 * lw, zorder=6)
             self.lines["ghost_hip"], = ax.plot([], [], "o", color=GHOST_RGBA[:3], alpha=GHOST_RGBA[3],
                                                ms=5 * lw, zorder=2)
         leg("sw", SWING_RGBA, 2.2 * lw, 3)
@@ -246,6 +286,11 @@ class _StickRenderer:
             foot = np.vstack([pts[f"ankle_{role}"][None], pts[f"sole_{role}"]])
             self.lines[f"{prefix}{role}_foot"].set_xy(foot)
         self.lines[f"{prefix}hip"].set_data([pts["hip"][0]], [pts["hip"][1]])
+        if prefix == "ghost_":
+            for role in ("st", "sw"):
+                chain = np.vstack([pts["hip"][None], pts[f"knee_{role}"][None], pts[f"ankle_{role}"][None],
+                                   pts[f"sole_{role}"], pts[f"ankle_{role}"][None]])
+                self.lines[f"ghost_outline_{role}"].set_data(chain[:, 0], chain[:, 1])
         if prefix == "":
             sole = pts["sole_st"]
             c = sole[int(np.argmin(sole[:, 1]))]
@@ -315,8 +360,32 @@ def _scn_sole(scn, pts: dict, role: str, rgba, y: float) -> None:
         _scn_capsule(scn, a, b, SOLE_R, rgba, y)
 
 
+#: the ghost's outline: line radius (m) and depth (m, in front of the walker's near leg)
+GHOST_OUTLINE_R, GHOST_OUTLINE_Y = 0.006, -0.3
+GHOST_OUTLINE_RGBA = (0.05, 0.55, 0.15, 0.9)
+
+
+def _scn_ghost_outline(scn, gp: dict, eye: np.ndarray) -> None:
+    """The ghost's legs as thin lines drawn in front of the walker, where the ghost at the
+    walker's own plane (y = 0) would be seen from ``eye`` (the camera position): each point
+    slides along its line of sight to the depth GHOST_OUTLINE_Y, so the outline lands on the
+    ghost's true place in the image and stays visible when the ghost coincides with the walker."""
+    s = (GHOST_OUTLINE_Y - eye[1]) / (0.0 - eye[1])
+
+    def near(p2):
+        x = eye + (np.array([p2[0], 0.0, p2[1]]) - eye) * s
+        return np.array([x[0], x[2]]), float(x[1])
+
+    for role in ("sw", "st"):
+        chain = [gp["hip"], gp[f"knee_{role}"], gp[f"ankle_{role}"]] + list(gp[f"sole_{role}"][::4])
+        chain.append(gp[f"ankle_{role}"])
+        for a, b in zip(chain[:-1], chain[1:], strict=True):
+            (a2, y), (b2, _) = near(a), near(b)
+            _scn_capsule(scn, a2, b2, GHOST_OUTLINE_R * s, GHOST_OUTLINE_RGBA, y)
+
+
 def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params, *,
-                  y_st: float = 0.0, y_sw: float = 0.0) -> None:
+                  y_st: float = 0.0, y_sw: float = 0.0, eye: np.ndarray | None = None) -> None:
     """Add the soles, the stance marker, the floor markers, a backdrop and the ghost to ``scn``.
 
     ``y_st``, ``y_sw``: depth (m, + away from the camera) at which the stance and swing
@@ -348,6 +417,8 @@ def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_
             _scn_capsule(scn, gp[f"knee_{role}"], gp[f"ankle_{role}"], SHANK_R, GHOST_RGBA, y)
             _scn_sole(scn, gp, role, GHOST_RGBA, y)
         _scn_add(scn, G.mjGEOM_SPHERE, (HIP_R, 0, 0), (gp["hip"][0], y, gp["hip"][1]), GHOST_RGBA)
+        if eye is not None:
+            _scn_ghost_outline(scn, gp, np.asarray(eye, float))
 
 
 class _WalkerView:
@@ -450,8 +521,9 @@ class _MujocoRenderer:
         scn = self.renderer.scene
         self.view.recolor_scene(scn, stance_leg, separate_legs=True)
         ly = self.view.LEG_Y
+        eye = np.mean([np.array(scn.camera[i].pos) for i in range(2)], axis=0)
         _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params,
-                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg])
+                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg], eye=eye)
         return self.renderer.render().copy()
 
     def close(self) -> None:
@@ -503,12 +575,13 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
         draw = lambda i: r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i])  # noqa: E731
     text = caption(gait)
     legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
+    flashes = frame_events(gait, pb, fps=fps, speed=speed)
     from tqdm.auto import tqdm
 
     try:
         for i in tqdm(range(len(pb.t)), desc=f"rendering ({renderer})", unit="frame",
                       disable=not progress, leave=False):
-            yield _draw_caption(draw(i), text, legend)
+            yield _draw_caption(draw(i), text, legend, flashes[i])
     finally:
         r.close()
 

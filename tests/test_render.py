@@ -400,3 +400,60 @@ def test_failed_gait_is_refused_with_its_status():
                           params=WalkerParams(), measures={}, engine="analytic")
     with pytest.raises(ValueError, match="fall"):
         frames(bad, renderer="stick", progress=False)
+
+
+def test_event_flashes_follow_the_events():
+    """Knee strike, toe pivot and heel strike (+ toe-off) each flash from their time on, every step."""
+    from mjgait.render import EVENT_FLASH_S, frame_events, playback
+
+    g = synthetic_gait()
+    T = g.step.step_time_s
+    g.step.events = [("knee_peak", 0.2 * T), ("knee_strike", 0.5 * T), ("toe", 0.7 * T), ("heel_strike", T)]
+    pb = playback(g, steps=2, fps=20)
+    ev = frame_events(g, pb, fps=20, speed=1.0)
+    for k in (0, 1):
+        for frac, label in ((0.5, "knee strike"), (0.7, "stance toe pivot")):
+            t = (k + frac) * T
+            i = int(np.searchsorted(pb.t, t))  # the first frame at or after the event
+            assert ev[i] == label, (k, frac, ev[i])
+            assert ev[i - 1] != label  # not before it
+            j = int(np.searchsorted(pb.t, t + EVENT_FLASH_S + 0.06))
+            assert j >= len(ev) or ev[j] != label  # gone after the flash
+    assert ev[int(np.searchsorted(pb.t, T)) + 1] == "heel strike + toe-off"
+    assert "knee peak" not in ev and None in ev
+
+
+def test_legend_names_roles_and_stance_colour_follows_the_stance_leg():
+    """The legend says stance leg / swing leg; in both steps the stance-coloured pixels sit over the
+    stance foot's contact (the colours follow the role, so the legend is true in every frame)."""
+    from mjgait.analytic.geometry import segment_points
+    from mjgait.render import STANCE_RGBA, _legend_items, frames, playback
+
+    assert [x[0] for x in _legend_items("mujoco", None)] == ["stance leg (mujoco)", "swing leg"]
+    g = synthetic_gait()
+    W, H = 320, 240
+    fr = frames(g, steps=2, fps=10, size=(W, H), renderer="stick", progress=False)
+    pb = playback(g, steps=2, fps=10)
+    blue = np.array(STANCE_RGBA[:3]) * 255
+    for i in (2, len(fr) // 2 + 2):  # the same phase of step 0 (leg 0 in stance) and step 1 (leg 1)
+        mask = np.abs(fr[i].astype(float) - blue).sum(axis=2) < 60
+        mask[: H // 6] = False  # the legend's swatch
+        cols = np.nonzero(mask.any(axis=0))[0]
+        # the camera centres hip_x + 0.1 m and shows 1.6 * W/H m: the stance ankle's x in pixels
+        ankle = segment_points(pb.q[i], g.params)["ankle_st"][0]
+        view_w = 1.6 * W / H
+        x_px = (ankle - (pb.q[i, 0] + 0.1 - view_w / 2)) / view_w * W
+        assert abs(np.median(cols) - x_px) < 0.12 * W, (i, np.median(cols), x_px)
+
+
+def test_stick_ghost_outline_visible_when_it_coincides():
+    """A ghost identical to the walker still shows: its outline is drawn on top."""
+    from mjgait.render import GHOST_OUTLINE_RGBA, frames
+
+    g = synthetic_gait()
+    fr = frames(g, steps=1, fps=5, size=(320, 240), renderer="stick", ghost=synthetic_gait(), progress=False)
+    green = np.array(GHOST_OUTLINE_RGBA[:3]) * 255
+    for f in fr:
+        near = np.abs(f.astype(float) - green).sum(axis=2) < 90
+        near[:40] = False  # the legend
+        assert near.sum() > 30
