@@ -35,6 +35,7 @@ if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .analytic.geometry import segment_points  # noqa: E402
+from .render_overlay import ViewerControls, frame_events, view_texts, viewer_eye  # noqa: E402
 
 __all__ = [
     "frames", "iter_frames", "render_video", "write_video", "caption", "caption_values", "playback",
@@ -47,6 +48,9 @@ RENDERERS = ("mujoco", "stick")
 STANCE_RGBA = (0.16, 0.42, 0.85, 1.0)
 SWING_RGBA = (0.95, 0.50, 0.10, 1.0)
 GHOST_RGBA = (0.20, 0.80, 0.35, 0.35)
+#: the ghost's outline: line radius (m) and depth (m, in front of the walker's near leg)
+GHOST_OUTLINE_R, GHOST_OUTLINE_Y = 0.006, -0.3
+GHOST_OUTLINE_RGBA = (0.05, 0.55, 0.15, 0.9)
 BACKGROUND_RGB = (0.93, 0.93, 0.93)
 
 
@@ -161,33 +165,6 @@ def _legend_items(engine: str, ghost_engine: str | None) -> list[tuple[str, tupl
     if ghost_engine is not None:
         items.append((f"ghost: {ghost_engine}", GHOST_RGBA[:3] + (1.0,)))
     return items
-
-
-#: gait events marked in videos as they happen: event name -> caption flash
-EVENT_LABELS = {"knee_strike": "knee strike", "toe": "stance toe pivot", "heel_strike": "heel strike + toe-off"}
-#: how long (s of video) an event's flash stays on
-EVENT_FLASH_S = 0.4
-
-
-def frame_events(gait: Any, pb: Playback, *, fps: float, speed: float) -> list[str | None]:
-    """The event flash of each frame of ``pb`` (an EVENT_LABELS text, or None).
-
-    An event at step time ``tau`` of step ``k`` happens at ``k * T + tau``; its flash
-    shows on the frames of the next ``EVENT_FLASH_S`` seconds of video (``speed`` times
-    as much simulated time). The heel strike that ends step ``k`` is also the trailing
-    leg's toe-off that starts step ``k + 1``.
-    """
-    step = _step_of(gait)
-    T = step.step_time_s
-    steps = int(pb.step_index.max()) + 1 if len(pb.t) else 0
-    times = sorted((k * T + min(tau, T), EVENT_LABELS[name]) for k in range(steps)
-                   for name, tau in step.events if name in EVENT_LABELS)
-    window = EVENT_FLASH_S * speed
-    out: list[str | None] = []
-    for t in pb.t:
-        hit = [label for te, label in times if 0.0 <= t - te < window]
-        out.append(hit[-1] if hit else None)
-    return out
 
 
 def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]],
@@ -358,11 +335,6 @@ def _scn_sole(scn, pts: dict, role: str, rgba, y: float) -> None:
     chain = np.vstack([pts[f"ankle_{role}"][None], sole, pts[f"ankle_{role}"][None]])
     for a, b in zip(chain[:-1], chain[1:], strict=True):
         _scn_capsule(scn, a, b, SOLE_R, rgba, y)
-
-
-#: the ghost's outline: line radius (m) and depth (m, in front of the walker's near leg)
-GHOST_OUTLINE_R, GHOST_OUTLINE_Y = 0.006, -0.3
-GHOST_OUTLINE_RGBA = (0.05, 0.55, 0.15, 0.9)
 
 
 def _scn_ghost_outline(scn, gp: dict, eye: np.ndarray) -> None:
@@ -671,11 +643,14 @@ def render_video(path: str | os.PathLike, gait: Any, *, fps: float = 30, **kw: A
 
 
 def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
-         max_seconds: float | None = None) -> None:
+         max_seconds: float | None = None, controls: ViewerControls | None = None) -> None:
     """Play the periodic gait in a loop in MuJoCo's interactive viewer (``mujoco.viewer``).
 
-    Blocks until the window is closed (or ``max_seconds`` of wall time have passed).
-    Needs a display; raises :class:`GLUnavailableError` naming the fix when there is none.
+    Keys (:data:`VIEW_KEYS`): space pause/play, right arrow one frame forward, up/down
+    faster/slower, enter ghost on/off. An overlay shows the step, the phase of leg 0,
+    the last gait event and the measures. Blocks until the window is closed (or
+    ``max_seconds`` of wall time have passed). Needs a display; raises
+    :class:`GLUnavailableError` naming the fix when there is none.
     """
     import time
 
@@ -695,18 +670,25 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
     import threading
 
     before = set(threading.enumerate())
+    ctl = controls if controls is not None else ViewerControls(speed=speed)
+    n_loop = 2  # event flashes of a two-step loop (legs swap every step)
+    pb_ev = playback(gait, steps=n_loop, fps=60, speed=1.0)
+    flashes = frame_events(gait, pb_ev, fps=60, speed=1.0)
     try:
-        handle = mujoco.viewer.launch_passive(wv.model, wv.data, show_left_ui=False, show_right_ui=False)
+        handle = mujoco.viewer.launch_passive(wv.model, wv.data, show_left_ui=False, show_right_ui=False,
+                                              key_callback=ctl.key)
     except Exception as err:
         raise GLUnavailableError(f"could not open MuJoCo's viewer window: {err}") from err
     with handle as v:
         _side_camera(v.cam)
-        t_start = time.perf_counter()
+        t_start = last = time.perf_counter()
+        s = 0.0
         while v.is_running():
-            wall = time.perf_counter() - t_start
-            if max_seconds is not None and wall > max_seconds:
+            now = time.perf_counter()
+            if max_seconds is not None and now - t_start > max_seconds:
                 break
-            s = wall * speed
+            s += ctl.advance(now - last)
+            last = now
             k = int(s // T)
             kk, ph = np.array([k]), np.array([s / T - k])
             q = _sample(step, kk, ph)[0]
@@ -716,8 +698,12 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
                 v.cam.lookat[:] = (q[0] + 0.1, 0.0, 0.6)
                 scn = v.user_scn
                 scn.ngeom = 0
-                gq = _sample(_step_of(ghost), kk, ph)[0] if ghost is not None else None
-                _scn_decorate(scn, q, gait.params, gq, ghost.params if ghost is not None else None)
+                gq = _sample(_step_of(ghost), kk, ph)[0] if ghost is not None and ctl.ghost else None
+                _scn_decorate(scn, q, gait.params, gq, ghost.params if ghost is not None else None,
+                              eye=viewer_eye(v.cam))
+            i_ev = min(len(flashes) - 1, int(round((s % (n_loop * T)) * 60)))
+            if hasattr(v, "set_texts"):  # outside v.lock(): set_texts takes the viewer's lock itself
+                v.set_texts(view_texts(gait, ctl, k, float(ph[0]), flashes[i_ev], ghost is not None))
             v.sync()
             time.sleep(1.0 / 60.0)
     # close() only asks the viewer thread to exit; leaving Python before that thread has

@@ -64,7 +64,9 @@ def add_render_args(parser: argparse.ArgumentParser) -> None:
                    help="one gait cycle's hip, knee, thigh and shank angles at 101 points (0-100 %%), "
                         "as CSV or an OpenSim .mot motion file")
     g.add_argument("--view", action="store_true",
-                   help="play the gait in a loop in MuJoCo's interactive viewer (needs a display)")
+                   help="play the gait in a loop in MuJoCo's interactive viewer (needs a display); keys: "
+                        "space pause/play, right arrow one frame forward, up/down arrow faster/slower, "
+                        "enter ghost on/off; an overlay shows the phase and the measures")
 
 
 def parse_size(text: str) -> tuple[int, int]:

@@ -404,7 +404,8 @@ def test_failed_gait_is_refused_with_its_status():
 
 def test_event_flashes_follow_the_events():
     """Knee strike, toe pivot and heel strike (+ toe-off) each flash from their time on, every step."""
-    from mjgait.render import EVENT_FLASH_S, frame_events, playback
+    from mjgait.render import playback
+    from mjgait.render_overlay import EVENT_FLASH_S, frame_events
 
     g = synthetic_gait()
     T = g.step.step_time_s
@@ -457,3 +458,34 @@ def test_stick_ghost_outline_visible_when_it_coincides():
         near = np.abs(f.astype(float) - green).sum(axis=2) < 90
         near[:40] = False  # the legend
         assert near.sum() > 30
+
+
+def test_viewer_keys_change_the_playback():
+    """Space pauses, right arrow steps one frame while paused, up/down change the speed, enter the ghost."""
+    from mjgait.render_overlay import ViewerControls
+
+    c = ViewerControls(speed=1.0)
+    assert c.advance(0.5) == pytest.approx(0.5)
+    c.key(265)
+    assert c.speed == 2.0 and c.advance(0.5) == pytest.approx(1.0)
+    c.key(264), c.key(264)
+    assert c.speed == 0.5
+    c.key(32)
+    assert c.paused and c.advance(0.5) == 0.0
+    c.key(262), c.key(262)
+    assert c.paused and c.advance(0.5) == pytest.approx(2 * c.FRAME_S) and c.advance(0.5) == 0.0
+    c.key(32)
+    assert not c.paused
+    assert c.ghost
+    c.key(257)
+    assert not c.ghost
+    c.key(ord("A"))  # other keys are the viewer's own
+    assert (c.paused, c.speed, c.ghost) == (False, 0.5, False)
+
+
+def test_view_help_documents_the_keys():
+    from mjgait.run import build_parser
+
+    text = " ".join(build_parser().format_help().split())
+    for key in ("space", "right arrow", "up/down arrow", "enter"):
+        assert key in text, key
