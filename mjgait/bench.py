@@ -151,7 +151,7 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     res.update(bench_analytic(quick))
     res.update(bench_mujoco(quick))
     from .explore import bench_explore  # warm slider move through the explorer's HTTP API
-    res.update(bench_explore(moves=8 if quick else 20))
+    res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
     if paper:
         res.update(bench_paper())
     return res

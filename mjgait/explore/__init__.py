@@ -20,7 +20,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def bench_explore(*, moves: int = 20) -> dict[str, float]:
-    """Median latency (ms) of a warm slider move through the HTTP API: ``{"explore_latency_ms": ...}``."""
+    """Median latency (ms) of a warm slider move through the HTTP API: ``{"explore_latency_ms": ...}``
+    (``{}`` when the server's libraries, the ``explore`` extra, are not installed)."""
+    try:
+        import starlette  # noqa: F401
+        import uvicorn  # noqa: F401
+    except ImportError:
+        return {}
     from .bench import bench_explore as _bench
 
     return _bench(moves=moves)
