@@ -230,3 +230,20 @@ def test_slider_walk_stays_on_the_nominal_branch(base_url):
     for c in (10.0, 27.0):
         ref = find_gait(WalkerParams(crouch_deg=c, pushoff_Ns=39.0), engine="analytic").measures["delta_kfs_deg"]
         assert dkfs[int(2 * c)] == pytest.approx(ref, rel=1e-6, abs=1e-6)
+
+
+@pytest.mark.parametrize("argv", [["--port", "abc"], ["--port", "70000"], ["--bogus"]])
+def test_cli_bad_input_is_one_line_exit_2(argv, capsys):
+    from mjgait.explore import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mjgait.explore: error: ") and err.count("\n") == 1, err
+
+
+def test_cli_help_names_the_options():
+    r = subprocess.run([sys.executable, "-m", "mjgait.explore", "--help"], capture_output=True, text=True,
+                       cwd=REPO, timeout=60, env=dict(os.environ, PYTHONPATH=str(REPO)))
+    assert r.returncode == 0
+    for opt in ("--host", "--port", "--no-browser"):
+        assert opt in r.stdout
