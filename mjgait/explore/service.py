@@ -26,7 +26,7 @@ __all__ = [
 
 #: the sliders: (query name, WalkerParams field, slider step in the field's unit)
 SLIDERS = (("crouch", "crouch_deg", 0.5), ("pushoff", "pushoff_Ns", 1.0), ("hip_k", "hip_k_Nm_per_rad", 0.1))
-#: the largest value a slider offers on an open upper bound (the field's bound minus one step)
+#: engines the API accepts (a slider on an open bound stops one step inside it)
 ENGINES = ("analytic", "mujoco")
 #: samples of one step in the trajectory drawn by the page
 TRAJECTORY_SAMPLES = 90
@@ -117,7 +117,9 @@ class AnalyticService:
                 g = find_gait(p, engine="analytic")
             else:
                 g = find_gait(p, engine="analytic", guess=start.fixed_point, guess_params=start.params)
-                if g.fixed_point is None:  # the neighbour was on a dead end: from the nominal gait
+                if g.fixed_point is None and _scaled_distance(start.params, p) > 1.0:
+                    # a long continuation that stalled (e.g. round a fold): try from the nominal gait;
+                    # next to a solved gait a failure means the edge, so no second search there
                     g2 = find_gait(p, engine="analytic")
                     if g2.fixed_point is not None:
                         g = g2
