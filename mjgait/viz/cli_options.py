@@ -22,7 +22,7 @@ import time
 from typing import Any
 
 # MuJoCo fixes its OpenGL backend when it is first imported: choose EGL (head-less) unless
-# the user set MUJOCO_GL, before the engines import mujoco (see mjgait.render)
+# the user set MUJOCO_GL, before the engines import mujoco (see mjgait.viz.render)
 if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -68,7 +68,9 @@ def add_render_args(parser: argparse.ArgumentParser) -> None:
                    help="the walker (its parameters) as an OpenSim model whose coordinates are the "
                         ".mot columns of --export")
     g.add_argument("--view", action="store_true",
-                   help="play the gait in a loop in MuJoCo's interactive viewer (needs a display)")
+                   help="play the gait in a loop in MuJoCo's interactive viewer (needs a display); keys: "
+                        "space pause/play, right arrow one frame forward, up/down arrow faster/slower, "
+                        "enter ghost on/off; an overlay shows the phase and the measures")
 
 
 def parse_size(text: str) -> tuple[int, int]:

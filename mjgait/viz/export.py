@@ -27,7 +27,7 @@ Columns (both formats, in this order; name, unit)::
     com_x, com_y    m     whole-body centre of mass (all 7 bodies), in the frame of pelvis_tx/pelvis_ty,
                           from mjgait's own kinematics (analytic.geometry) and WalkerParams' masses
 
-The "right" leg is the stance leg of the gait's step (:func:`mjgait.measures.cycle_angles`).
+The "right" leg is the stance leg of the gait's step (:func:`mjgait.gait.measures.cycle_angles`).
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ UNITS = {n: _unit(n) for n in ("time", "pct", "hip_flexion_r", "knee_angle_r", "
 def whole_body_com(q: np.ndarray, p: WalkerParams) -> np.ndarray:
     """Whole-body centre of mass (n, 2) (m) of configurations ``q`` (n, 6) = (hip x, hip y, 4 angles in rad).
 
-    Sums the 7 bodies of :func:`mjgait.analytic.geometry.model_arrays` (upper body at the hip, both
+    Sums the 7 bodies of :func:`mjgait.walker.geometry.model_arrays` (upper body at the hip, both
     legs' thigh, shank and foot), each at its chain point, weighted by its mass.
     """
     m = model_arrays(p)

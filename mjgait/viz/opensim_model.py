@@ -2,7 +2,7 @@
 
 :func:`write_osim` writes an OpenSim 4.x model document (``Version="40000"``) built
 from a :class:`~mjgait.params.WalkerParams`, so that the ``.mot`` of
-:mod:`mjgait.export` plays on it in the OpenSim GUI or drives it from the
+:mod:`mjgait.viz.export` plays on it in the OpenSim GUI or drives it from the
 ``opensim`` Python package. Nothing here imports ``opensim``.
 
 Frames and conventions (OpenSim's: X forward, Y up, Z out of the plane, a rotation
@@ -57,7 +57,7 @@ __all__ = ["osim_tree", "write_osim", "COORDINATES", "BODIES", "OSIM_VERSION",
 
 #: the document version written: OpenSim 4.0's format, read by every OpenSim 4.x
 OSIM_VERSION = "40000"
-#: the coordinates, in the order and with the names of the ``.mot`` columns of mjgait.export
+#: the coordinates, in the order and with the names of the ``.mot`` columns of mjgait.viz.export
 COORDINATES = ("pelvis_tx", "pelvis_ty", "hip_flexion_r", "knee_angle_r", "hip_flexion_l", "knee_angle_l")
 BODIES = ("pelvis", "thigh_r", "shank_r", "foot_r", "thigh_l", "shank_l", "foot_l")
 N_SOLE_SPHERES = 9

@@ -34,6 +34,7 @@ import numpy as np
 if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
     os.environ.setdefault("MUJOCO_GL", "egl")
 
+from mjgait.viz.overlay import ViewerControls, frame_events, view_texts, viewer_eye  # noqa: E402
 from mjgait.walker.geometry import segment_points  # noqa: E402
 
 __all__ = [
@@ -47,6 +48,9 @@ RENDERERS = ("mujoco", "stick")
 STANCE_RGBA = (0.16, 0.42, 0.85, 1.0)
 SWING_RGBA = (0.95, 0.50, 0.10, 1.0)
 GHOST_RGBA = (0.20, 0.80, 0.35, 0.35)
+#: the ghost's outline: line radius (m) and depth (m, in front of the walker's near leg)
+GHOST_OUTLINE_R, GHOST_OUTLINE_Y = 0.006, -0.3
+GHOST_OUTLINE_RGBA = (0.05, 0.55, 0.15, 0.9)
 BACKGROUND_RGB = (0.93, 0.93, 0.93)
 
 
@@ -154,14 +158,19 @@ def _font(px: int):
 
 
 def _legend_items(engine: str, ghost_engine: str | None) -> list[tuple[str, tuple]]:
-    items = [(f"stance ({engine})", STANCE_RGBA), ("swing", SWING_RGBA)]
+    """Legend entries. The colours go with the role, not the physical leg: every renderer paints
+    the leg in stance blue and the leg in swing orange in every frame, so the legs swap colours
+    at each heel strike and the legend holds throughout."""
+    items = [(f"stance leg ({engine})", STANCE_RGBA), ("swing leg", SWING_RGBA)]
     if ghost_engine is not None:
         items.append((f"ghost: {ghost_engine}", GHOST_RGBA[:3] + (1.0,)))
     return items
 
 
-def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]]) -> np.ndarray:
-    """Draw the caption (top) and the colour legend (second line) on an (H, W, 3) uint8 frame."""
+def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]],
+                  flash: str | None = None) -> np.ndarray:
+    """Draw the caption (top), the colour legend (second line) and an event flash (top right,
+    when ``flash``) on an (H, W, 3) uint8 frame."""
     from PIL import Image, ImageDraw
 
     H, W = img.shape[:2]
@@ -180,6 +189,11 @@ def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]]) -
         x += px + pad
         dr.text((x, y), label, fill=(20, 20, 20), font=font)
         x += int(dr.textlength(label, font=font)) + 3 * pad
+    if flash:
+        w = int(dr.textlength(flash, font=font))
+        x0 = max(x, W - w - 3 * pad)
+        dr.rectangle([x0 - pad, y - pad // 2, x0 + w + pad, y + px + pad // 2], fill=(40, 40, 40, 230))
+        dr.text((x0, y), flash, fill=(255, 255, 255), font=font)
     return np.asarray(im)
 
 
@@ -231,6 +245,9 @@ class _StickRenderer:
         if ghost_params is not None:
             for role in ("ghost_sw", "ghost_st"):
                 leg(role, GHOST_RGBA, 2.2 * lw, 2)
+            for role in ("st", "sw"):  # a thin outline above the walker, visible where they coincide
+                self.lines[f"ghost_outline_{role}"], = ax.plot([], [], color=GHOST_OUTLINE_RGBA[:3],
+                                                              alpha=GHOST_OUTLINE_RGBA[3], lw=0.6 * lw, zorder=6)
             self.lines["ghost_hip"], = ax.plot([], [], "o", color=GHOST_RGBA[:3], alpha=GHOST_RGBA[3],
                                                ms=5 * lw, zorder=2)
         leg("sw", SWING_RGBA, 2.2 * lw, 3)
@@ -246,6 +263,11 @@ class _StickRenderer:
             foot = np.vstack([pts[f"ankle_{role}"][None], pts[f"sole_{role}"]])
             self.lines[f"{prefix}{role}_foot"].set_xy(foot)
         self.lines[f"{prefix}hip"].set_data([pts["hip"][0]], [pts["hip"][1]])
+        if prefix == "ghost_":
+            for role in ("st", "sw"):
+                chain = np.vstack([pts["hip"][None], pts[f"knee_{role}"][None], pts[f"ankle_{role}"][None],
+                                   pts[f"sole_{role}"], pts[f"ankle_{role}"][None]])
+                self.lines[f"ghost_outline_{role}"].set_data(chain[:, 0], chain[:, 1])
         if prefix == "":
             sole = pts["sole_st"]
             c = sole[int(np.argmin(sole[:, 1]))]
@@ -315,8 +337,27 @@ def _scn_sole(scn, pts: dict, role: str, rgba, y: float) -> None:
         _scn_capsule(scn, a, b, SOLE_R, rgba, y)
 
 
+def _scn_ghost_outline(scn, gp: dict, eye: np.ndarray) -> None:
+    """The ghost's legs as thin lines drawn in front of the walker, where the ghost at the
+    walker's own plane (y = 0) would be seen from ``eye`` (the camera position): each point
+    slides along its line of sight to the depth GHOST_OUTLINE_Y, so the outline lands on the
+    ghost's true place in the image and stays visible when the ghost coincides with the walker."""
+    s = (GHOST_OUTLINE_Y - eye[1]) / (0.0 - eye[1])
+
+    def near(p2):
+        x = eye + (np.array([p2[0], 0.0, p2[1]]) - eye) * s
+        return np.array([x[0], x[2]]), float(x[1])
+
+    for role in ("sw", "st"):
+        chain = [gp["hip"], gp[f"knee_{role}"], gp[f"ankle_{role}"]] + list(gp[f"sole_{role}"][::4])
+        chain.append(gp[f"ankle_{role}"])
+        for a, b in zip(chain[:-1], chain[1:], strict=True):
+            (a2, y), (b2, _) = near(a), near(b)
+            _scn_capsule(scn, a2, b2, GHOST_OUTLINE_R * s, GHOST_OUTLINE_RGBA, y)
+
+
 def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params, *,
-                  y_st: float = 0.0, y_sw: float = 0.0) -> None:
+                  y_st: float = 0.0, y_sw: float = 0.0, eye: np.ndarray | None = None) -> None:
     """Add the soles, the stance marker, the floor markers, a backdrop and the ghost to ``scn``.
 
     ``y_st``, ``y_sw``: depth (m, + away from the camera) at which the stance and swing
@@ -348,11 +389,13 @@ def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_
             _scn_capsule(scn, gp[f"knee_{role}"], gp[f"ankle_{role}"], SHANK_R, GHOST_RGBA, y)
             _scn_sole(scn, gp, role, GHOST_RGBA, y)
         _scn_add(scn, G.mjGEOM_SPHERE, (HIP_R, 0, 0), (gp["hip"][0], y, gp["hip"][1]), GHOST_RGBA)
+        if eye is not None:
+            _scn_ghost_outline(scn, gp, np.asarray(eye, float))
 
 
 class _WalkerView:
     """The walker model prepared for display: its own compiled copy of
-    :class:`mjgait.mujoco_model.WalkerModel` (so these visual tweaks never touch the model
+    :class:`mjgait.engines.mujoco.model.WalkerModel` (so these visual tweaks never touch the model
     the physics uses), posed through ``coords_to_qpos``, legs coloured by role.
 
     The contact arc is a capsule of radius R (0.3 m) that would draw as a large disc, so
@@ -450,8 +493,9 @@ class _MujocoRenderer:
         scn = self.renderer.scene
         self.view.recolor_scene(scn, stance_leg, separate_legs=True)
         ly = self.view.LEG_Y
+        eye = np.mean([np.array(scn.camera[i].pos) for i in range(2)], axis=0)
         _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params,
-                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg])
+                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg], eye=eye)
         return self.renderer.render().copy()
 
     def close(self) -> None:
@@ -503,12 +547,13 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
         draw = lambda i: r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i])  # noqa: E731
     text = caption(gait)
     legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
+    flashes = frame_events(gait, pb, fps=fps, speed=speed)
     from tqdm.auto import tqdm
 
     try:
         for i in tqdm(range(len(pb.t)), desc=f"rendering ({renderer})", unit="frame",
                       disable=not progress, leave=False):
-            yield _draw_caption(draw(i), text, legend)
+            yield _draw_caption(draw(i), text, legend, flashes[i])
     finally:
         r.close()
 
@@ -598,11 +643,14 @@ def render_video(path: str | os.PathLike, gait: Any, *, fps: float = 30, **kw: A
 
 
 def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
-         max_seconds: float | None = None) -> None:
+         max_seconds: float | None = None, controls: ViewerControls | None = None) -> None:
     """Play the periodic gait in a loop in MuJoCo's interactive viewer (``mujoco.viewer``).
 
-    Blocks until the window is closed (or ``max_seconds`` of wall time have passed).
-    Needs a display; raises :class:`GLUnavailableError` naming the fix when there is none.
+    Keys (:data:`VIEW_KEYS`): space pause/play, right arrow one frame forward, up/down
+    faster/slower, enter ghost on/off. An overlay shows the step, the phase of leg 0,
+    the last gait event and the measures. Blocks until the window is closed (or
+    ``max_seconds`` of wall time have passed). Needs a display; raises
+    :class:`GLUnavailableError` naming the fix when there is none.
     """
     import time
 
@@ -622,18 +670,25 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
     import threading
 
     before = set(threading.enumerate())
+    ctl = controls if controls is not None else ViewerControls(speed=speed)
+    n_loop = 2  # event flashes of a two-step loop (legs swap every step)
+    pb_ev = playback(gait, steps=n_loop, fps=60, speed=1.0)
+    flashes = frame_events(gait, pb_ev, fps=60, speed=1.0)
     try:
-        handle = mujoco.viewer.launch_passive(wv.model, wv.data, show_left_ui=False, show_right_ui=False)
+        handle = mujoco.viewer.launch_passive(wv.model, wv.data, show_left_ui=False, show_right_ui=False,
+                                              key_callback=ctl.key)
     except Exception as err:
         raise GLUnavailableError(f"could not open MuJoCo's viewer window: {err}") from err
     with handle as v:
         _side_camera(v.cam)
-        t_start = time.perf_counter()
+        t_start = last = time.perf_counter()
+        s = 0.0
         while v.is_running():
-            wall = time.perf_counter() - t_start
-            if max_seconds is not None and wall > max_seconds:
+            now = time.perf_counter()
+            if max_seconds is not None and now - t_start > max_seconds:
                 break
-            s = wall * speed
+            s += ctl.advance(now - last)
+            last = now
             k = int(s // T)
             kk, ph = np.array([k]), np.array([s / T - k])
             q = _sample(step, kk, ph)[0]
@@ -643,8 +698,12 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
                 v.cam.lookat[:] = (q[0] + 0.1, 0.0, 0.6)
                 scn = v.user_scn
                 scn.ngeom = 0
-                gq = _sample(_step_of(ghost), kk, ph)[0] if ghost is not None else None
-                _scn_decorate(scn, q, gait.params, gq, ghost.params if ghost is not None else None)
+                gq = _sample(_step_of(ghost), kk, ph)[0] if ghost is not None and ctl.ghost else None
+                _scn_decorate(scn, q, gait.params, gq, ghost.params if ghost is not None else None,
+                              eye=viewer_eye(v.cam))
+            i_ev = min(len(flashes) - 1, int(round((s % (n_loop * T)) * 60)))
+            if hasattr(v, "set_texts"):  # outside v.lock(): set_texts takes the viewer's lock itself
+                v.set_texts(view_texts(gait, ctl, k, float(ph[0]), flashes[i_ev], ghost is not None))
             v.sync()
             time.sleep(1.0 / 60.0)
     # close() only asks the viewer thread to exit; leaving Python before that thread has

@@ -1,6 +1,6 @@
 """The gait state machine on MuJoCo: one step of the walker, from heel strike to heel strike.
 
-The controller decides; :class:`~mjgait.mujoco_model.WalkerModel` reports. In one
+The controller decides; :class:`~mjgait.engines.mujoco.model.WalkerModel` reports. In one
 step (stance leg ``st``, swing leg ``sw``):
 
 * single support: stance knee and both ankles locked (``data.eq_active``), the

@@ -14,7 +14,7 @@ stance leg is passed as ``stance`` (``"right"`` or ``"left"``).
 
 :class:`WalkerModel` is a readout object: it reports quantities (sole heights,
 contact points, energies) and maps coordinates; the decisions are in
-:mod:`mjgait.controller`.
+:mod:`mjgait.engines.mujoco.controller`.
 """
 
 from __future__ import annotations
