@@ -407,8 +407,8 @@ def test_failed_gait_is_refused_with_its_status():
 
 def test_event_flashes_follow_the_events():
     """Knee strike, toe pivot and heel strike (+ toe-off) each flash from their time on, every step."""
-    from mjgait.viz.render import playback
     from mjgait.viz.overlay import EVENT_FLASH_S, frame_events
+    from mjgait.viz.render import playback
 
     g = synthetic_gait()
     T = g.step.step_time_s
@@ -430,8 +430,8 @@ def test_event_flashes_follow_the_events():
 def test_legend_names_roles_and_stance_colour_follows_the_stance_leg():
     """The legend says stance leg / swing leg; in both steps the stance-coloured pixels sit over the
     stance foot's contact (the colours follow the role, so the legend is true in every frame)."""
-    from mjgait.walker.geometry import segment_points
     from mjgait.viz.render import STANCE_RGBA, _legend_items, frames, playback
+    from mjgait.walker.geometry import segment_points
 
     assert [x[0] for x in _legend_items("mujoco", None)] == ["stance leg (mujoco)", "swing leg"]
     g = synthetic_gait()

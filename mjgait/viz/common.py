@@ -10,12 +10,12 @@ __all__ = ["require_step"]
 
 
 def require_step(gait: Any, what: str):
-    """The recorded step of ``gait`` (a PeriodicGait or anything with ``.step``).
+    """The recorded step of ``gait`` (a PeriodicGait or anything with ``.step``, or a step itself).
 
     Raises ValueError naming the gait's status and reason when it has no periodic
     gait or its step has no trajectory (``what``: e.g. "plot", "export").
     """
-    step = getattr(gait, "step", None)
+    step = getattr(gait, "step", gait)
     if step is None or getattr(gait, "periodic", True) is False:
         status = getattr(gait, "status", "?")
         reason = getattr(gait, "reason", "") or getattr(status, "message", "")

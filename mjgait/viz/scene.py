@@ -1,0 +1,253 @@
+"""MuJoCo off-screen frames of the walker: the display model, scene decorations, the GL probe.
+
+MuJoCo picks its GL backend from ``MUJOCO_GL`` when ``mujoco`` is first imported;
+:mod:`mjgait.viz.render` sets ``MUJOCO_GL=egl`` if it is unset before anything imports mujoco.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from mjgait.viz.playback import (
+    GHOST_OUTLINE_R,
+    GHOST_OUTLINE_RGBA,
+    GHOST_OUTLINE_Y,
+    GHOST_RGBA,
+    STANCE_RGBA,
+    SWING_RGBA,
+)
+from mjgait.walker.geometry import segment_points
+
+
+class GLUnavailableError(RuntimeError):
+    """No OpenGL context could be made for MuJoCo's off-screen renderer."""
+
+
+# --- MuJoCo renderer ----------------------------------------------------------------------
+
+
+def _gl_fix_message(err: BaseException) -> str:
+    backend = os.environ.get("MUJOCO_GL", "")
+    return (
+        f"could not create an OpenGL context for MuJoCo's off-screen renderer "
+        f"(MUJOCO_GL={backend or 'unset'}; {type(err).__name__}: {err}). Fix: install the GL "
+        "libraries (Debian/Ubuntu: apt-get install libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri; "
+        "or libosmesa6 for MUJOCO_GL=osmesa), set MUJOCO_GL=egl (head-less) or MUJOCO_GL=osmesa "
+        "before Python starts, or draw without GL: --renderer stick / frames(..., renderer='stick')."
+    )
+
+
+THIGH_R, SHANK_R, SOLE_R, HIP_R = 0.04, 0.03, 0.012, 0.06  # visual radii, m (as walker.xml)
+
+
+def _scn_add(scn, gtype: int, size, pos, rgba, mat=None):
+    """Append one decor geom to an MjvScene (None when the scene is full)."""
+    import mujoco
+
+    if scn.ngeom >= scn.maxgeom:
+        return None
+    g = scn.geoms[scn.ngeom]
+    mujoco.mjv_initGeom(g, gtype, np.asarray(size, float), np.asarray(pos, float),
+                        np.eye(3).ravel() if mat is None else np.asarray(mat, float),
+                        np.asarray(rgba, np.float32))
+    g.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scn.ngeom += 1
+    return g
+
+
+def _scn_capsule(scn, a2: np.ndarray, b2: np.ndarray, radius: float, rgba, y: float = 0.0) -> None:
+    """A capsule between the 2-D (x, height) points a2 and b2, in the plane at depth y."""
+    import mujoco
+
+    g = _scn_add(scn, mujoco.mjtGeom.mjGEOM_CAPSULE, (radius, 0, 0), (0, 0, 0), rgba)
+    if g is not None:
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, radius,
+                             np.array([a2[0], y, a2[1]]), np.array([b2[0], y, b2[1]]))
+
+
+def _scn_sole(scn, pts: dict, role: str, rgba, y: float) -> None:
+    """The foot outline, ankle -> sole (heel to toe) -> ankle, as a chain of thin capsules."""
+    sole = pts[f"sole_{role}"][::3]
+    chain = np.vstack([pts[f"ankle_{role}"][None], sole, pts[f"ankle_{role}"][None]])
+    for a, b in zip(chain[:-1], chain[1:], strict=True):
+        _scn_capsule(scn, a, b, SOLE_R, rgba, y)
+
+
+def _scn_ghost_outline(scn, gp: dict, eye: np.ndarray) -> None:
+    """The ghost's legs as thin lines drawn in front of the walker, where the ghost at the
+    walker's own plane (y = 0) would be seen from ``eye`` (the camera position): each point
+    slides along its line of sight to the depth GHOST_OUTLINE_Y, so the outline lands on the
+    ghost's true place in the image and stays visible when the ghost coincides with the walker."""
+    s = (GHOST_OUTLINE_Y - eye[1]) / (0.0 - eye[1])
+
+    def near(p2):
+        x = eye + (np.array([p2[0], 0.0, p2[1]]) - eye) * s
+        return np.array([x[0], x[2]]), float(x[1])
+
+    for role in ("sw", "st"):
+        chain = [gp["hip"], gp[f"knee_{role}"], gp[f"ankle_{role}"]] + list(gp[f"sole_{role}"][::4])
+        chain.append(gp[f"ankle_{role}"])
+        for a, b in zip(chain[:-1], chain[1:], strict=True):
+            (a2, y), (b2, _) = near(a), near(b)
+            _scn_capsule(scn, a2, b2, GHOST_OUTLINE_R * s, GHOST_OUTLINE_RGBA, y)
+
+
+def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params, *,
+                  y_st: float = 0.0, y_sw: float = 0.0, eye: np.ndarray | None = None) -> None:
+    """Add the soles, the stance marker, the floor markers, a backdrop and the ghost to ``scn``.
+
+    ``y_st``, ``y_sw``: depth (m, + away from the camera) at which the stance and swing
+    legs are drawn.
+    """
+    import mujoco
+
+    G = mujoco.mjtGeom
+    # the sole of each leg in its role colour, at its leg's depth
+    pts = segment_points(q, params)
+    _scn_sole(scn, pts, "st", STANCE_RGBA, y_st)
+    _scn_sole(scn, pts, "sw", SWING_RGBA, y_sw)
+    # stance marker: a flat disc of the stance colour on the floor under the contact point
+    sole = pts["sole_st"]
+    c = sole[int(np.argmin(sole[:, 1]))]
+    _scn_add(scn, G.mjGEOM_CYLINDER, (0.08, 0.0015, 0), (c[0], y_st, 0.0015), STANCE_RGBA[:3] + (0.9,))
+    # backdrop: the scene has no skybox, so a pale wall far behind the walker
+    _scn_add(scn, G.mjGEOM_BOX, (40.0, 0.01, 10.0), (q[0], 8.0, 0.0), (0.80, 0.86, 0.92, 1.0))
+    # distance markers across the walkway: thick every 1 m, thin every 0.25 m
+    for xm in np.arange(math.floor(q[0] - 3), math.ceil(q[0] + 3) + 1e-9, 0.25):
+        major = abs(xm - round(xm)) < 1e-9
+        _scn_add(scn, G.mjGEOM_BOX, (0.01 if major else 0.004, 0.3, 0.0008), (xm, 0.0, 0.0008),
+                 (0.1, 0.1, 0.1, 1.0) if major else (0.35, 0.35, 0.35, 1.0))
+    if ghost_q is not None:
+        gp = segment_points(ghost_q, ghost_params)
+        y = 0.25  # behind the walker (seen from the camera), so it never hides it
+        for role in ("sw", "st"):
+            _scn_capsule(scn, gp["hip"], gp[f"knee_{role}"], THIGH_R, GHOST_RGBA, y)
+            _scn_capsule(scn, gp[f"knee_{role}"], gp[f"ankle_{role}"], SHANK_R, GHOST_RGBA, y)
+            _scn_sole(scn, gp, role, GHOST_RGBA, y)
+        _scn_add(scn, G.mjGEOM_SPHERE, (HIP_R, 0, 0), (gp["hip"][0], y, gp["hip"][1]), GHOST_RGBA)
+        if eye is not None:
+            _scn_ghost_outline(scn, gp, np.asarray(eye, float))
+
+
+class _WalkerView:
+    """The walker model prepared for display: its own compiled copy of
+    :class:`mjgait.engines.mujoco.model.WalkerModel` (so these visual tweaks never touch the model
+    the physics uses), posed through ``coords_to_qpos``, legs coloured by role.
+
+    The contact arc is a capsule of radius R (0.3 m) that would draw as a large disc, so
+    it (and the 1 mm toe sphere) is hidden in geom group 3 and the sole is drawn instead
+    by :func:`_scn_decorate`.
+    """
+
+    def __init__(self, params, offscreen_size: tuple[int, int] | None = None) -> None:
+        import mujoco
+
+        from mjgait.engines.mujoco.model import LEGS, WalkerModel
+
+        self.params = params
+        self.walker = WalkerModel(params)
+        m = self.model = self.walker.model
+        if offscreen_size is not None:
+            m.vis.global_.offwidth = max(offscreen_size[0], int(m.vis.global_.offwidth))
+            m.vis.global_.offheight = max(offscreen_size[1], int(m.vis.global_.offheight))
+            # no multisampling: 4x MSAA more than doubled the CPU time of a frame on Mesa's
+            # software renderer (93 against 41 ms at 640x480); H.264 hides most of the aliasing
+            m.vis.quality.offsamples = 0
+        self.legs = LEGS  # physical leg 0, 1 -> MuJoCo leg name
+        self.geom_leg = np.full(m.ngeom, -1)
+        for k, leg in enumerate(LEGS):
+            ids = self.walker.ids[leg]
+            for g in (ids.arc, ids.toe):
+                m.geom_group[g] = 3
+            self.geom_leg[np.isin(m.geom_bodyid, (ids.thigh, ids.shank, ids.foot))] = k
+        m.geom_rgba[m.geom_bodyid == self.walker.pelvis] = (0.25, 0.25, 0.25, 1.0)
+        self.data = mujoco.MjData(m)
+
+    def pose(self, q: np.ndarray, stance_leg: int, *, recolor_model: bool = False) -> None:
+        import mujoco
+
+        self.data.qpos[:] = self.walker.coords_to_qpos(q, self.legs[stance_leg])
+        mujoco.mj_forward(self.model, self.data)
+        if recolor_model:  # the interactive viewer rebuilds its scene from the model
+            for k in (0, 1):
+                self.model.geom_rgba[self.geom_leg == k] = STANCE_RGBA if k == stance_leg else SWING_RGBA
+
+    #: depth (m, + away from the camera) of each physical leg's geoms in rendered frames: the
+    #: model has both legs in the plane y = 0, where the swing leg hides behind the stance leg
+    #: at mid-stance; apart, the walker reads as two legs side by side (near leg 0, far leg 1)
+    LEG_Y = (-0.07, 0.07)
+
+    def recolor_scene(self, scn, stance_leg: int, *, separate_legs: bool = False) -> None:
+        import mujoco
+
+        for i in range(scn.ngeom):
+            g = scn.geoms[i]
+            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and 0 <= g.objid < len(self.geom_leg):
+                leg = self.geom_leg[g.objid]
+                if leg >= 0:
+                    g.rgba[:] = STANCE_RGBA if leg == stance_leg else SWING_RGBA
+                    if separate_legs:
+                        g.pos[1] += self.LEG_Y[leg]
+
+
+def _side_camera(cam) -> None:
+    """Side view from -y (walking direction +x to the right), hip near the frame centre."""
+    import mujoco
+
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.azimuth = 90.0
+    cam.elevation = -5.0
+    cam.distance = 2.3
+
+
+class _MujocoRenderer:
+    """Off-screen MuJoCo rendering of the walker model, with an optional ghost and markers."""
+
+    def __init__(self, params, size: tuple[int, int], ghost_params=None) -> None:
+        try:
+            import mujoco
+        except Exception as err:  # an invalid MUJOCO_GL makes the import itself fail
+            raise GLUnavailableError(_gl_fix_message(err)) from err
+        W, H = size
+        self.ghost_params = ghost_params
+        self.view = _WalkerView(params, (W, H))
+        try:
+            self.renderer = mujoco.Renderer(self.view.model, height=H, width=W)
+        except Exception as err:
+            raise GLUnavailableError(_gl_fix_message(err)) from err
+        self.cam = mujoco.MjvCamera()
+        _side_camera(self.cam)
+        self.opt = mujoco.MjvOption()
+        # shadows cost about 60 % of the frame time on Mesa's software renderer (80 of
+        # 140 ms at 640x480); the stance disc and the floor markers ground the walker instead
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+
+    def render(self, q: np.ndarray, stance_leg: int, ghost_q: np.ndarray | None) -> np.ndarray:
+        self.view.pose(q, stance_leg)
+        self.cam.lookat[:] = (q[0] + 0.1, 0.0, 0.6)
+        self.renderer.update_scene(self.view.data, camera=self.cam, scene_option=self.opt)
+        scn = self.renderer.scene
+        self.view.recolor_scene(scn, stance_leg, separate_legs=True)
+        ly = self.view.LEG_Y
+        eye = np.mean([np.array(scn.camera[i].pos) for i in range(2)], axis=0)
+        _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params,
+                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg], eye=eye)
+        return self.renderer.render().copy()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def probe_gl() -> str | None:
+    """None when MuJoCo can make an off-screen GL context here, else the message naming the fix."""
+    try:
+        import mujoco
+
+        m = mujoco.MjModel.from_xml_string("<mujoco/>")
+        mujoco.Renderer(m, height=8, width=8).close()
+    except Exception as err:
+        return _gl_fix_message(err)
+    return None
