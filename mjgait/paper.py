@@ -52,13 +52,13 @@ ORDER = ("crouch", "pushoff", "hip", "pushoff_x_crouch", "hip_x_crouch", "crouch
          "crouch_constant_pushoff_direction", "swing_no_gravity", "swing_fixed_hip")
 
 
-def _flat(measures: dict[str, Any]) -> dict[str, float]:
-    out = {k: float(v) for k, v in measures.items()
-           if isinstance(v, (int, float)) and not isinstance(v, bool)}
-    for k, v in (measures.get("energy_J") or {}).items():
-        out[f"energy_J.{k}"] = float(v)
-    e = out.get("energy_J.pushoff", math.nan)
-    out["pushoff_swing_share"] = out.get("energy_J.pushoff_swing_leg", math.nan) / e if e else math.nan
+def _flat(gait: Any) -> dict[str, float]:
+    """The gait's flat record (:func:`mjgait.gait.record.gait_record`) plus the push-off share of the swing leg."""
+    from mjgait.gait.record import gait_record
+
+    out = gait_record(gait, classify=False)
+    e = out["energy_J.pushoff"]
+    out["pushoff_swing_share"] = out["energy_J.pushoff_swing_leg"] / e if e else math.nan
     return out
 
 
@@ -110,8 +110,16 @@ def _stick_figure(gait: Any, out_path: Path, title: str) -> Path:
     return out_path
 
 
+#: ΔKFS counts as not rising between neighbouring stable crouch values when it grows by at most this
+#: (deg). A row whose swing knee no longer flexes reads 0 deg at every further crouch, up to the
+#: measure's float round-off: such a flat row is "falls with crouch", not a failure. 1e-6 deg is far
+#: below any physical change between grid points (~0.5 deg of ΔKFS per deg of crouch).
+DKFS_TOL_DEG = 1e-6
+
+
 def _trend(rows: list[dict[str, Any]], row_param: str) -> dict[str, Any]:
-    """Per grid row: does ΔKFS fall with crouch over the stable points? Slope by least squares (deg/deg)."""
+    """Per grid row: is ΔKFS non-increasing with crouch over the stable points (within
+    :data:`DKFS_TOL_DEG`)? Slope by least squares (deg/deg)."""
     by: dict[float, list[tuple[float, float]]] = {}
     for r in rows:
         if r["status"] == "ok":
@@ -122,7 +130,7 @@ def _trend(rows: list[dict[str, Any]], row_param: str) -> dict[str, Any]:
         if len(pts) < 2:
             continue
         c, d = np.array(pts).T
-        mono = bool(np.all(np.diff(d) < 0))
+        mono = bool(np.all(np.diff(d) <= DKFS_TOL_DEG))
         out.append({"row": rv, "n": len(pts), "crouch_max": float(c.max()), "dkfs_at_0": float(d[0]),
                     "dkfs_at_max": float(d[-1]), "slope": float(np.polyfit(c, d, 1)[0]), "monotone": mono})
     return {"rows": out, "all_monotone": all(o["monotone"] for o in out) if out else False}
@@ -140,16 +148,22 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
               only: list[str] | None = None, resume: bool = False, progress: bool = True) -> Path:
     """Run the studies and write ``report.md``; returns its path."""
     from mjgait.gait.measures import cycle_angles
+    from mjgait.studies.executors import make_backend
     from mjgait.studies.figures import plot_knee_families, plot_study
-    from mjgait.sweep import make_backend, read_results, run_study
+    from mjgait.studies.runner import run_study
+    from mjgait.studies.tables import read_results
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
     files = {p.stem: p for p in SWEEPS_DIR.glob("*.toml")}
     names = [n for n in ORDER if n in files] + sorted(set(files) - set(ORDER))
-    if only:
+    if only is not None:
+        unknown = [n for n in only if n not in files]
+        if unknown:
+            raise StudyError(f"--only: unknown stud{'y' if len(unknown) == 1 else 'ies'} "
+                             f"{', '.join(map(repr, unknown))} (known: {', '.join(names)})")
         names = [n for n in names if n in only]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     studies: dict[str, Study] = {n: load_study(files[n]) for n in names}
     results: dict[str, dict[str, Any]] = {}
     figures: dict[str, list[Path]] = {}
@@ -216,7 +230,7 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     L += ["## Nominal and 22.5° crouch gaits", "",
           "| measure | ours, crouch 0° | paper, crouch 0° (published) | ours, crouch 22.5° |",
           "|---|---|---|---|"]
-    fn, fc = _flat(nominal.measures), _flat(crouch22.measures)
+    fn, fc = _flat(nominal), _flat(crouch22)
     keys = list(PAPER_NOMINAL) + [k for k in ("peak_knee_flexion_deg", "peak_knee_flexion_pct",
                                               "energy_J.pushoff_swing_leg") if k not in PAPER_NOMINAL]
     for k in keys:
@@ -258,7 +272,8 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
             L.append("")
             if st.kind == "grid":
                 tr = _trend(rows, st.rows.param)
-                L += [f"ΔKFS falls with crouch along every row: **{tr['all_monotone']}**.", "",
+                L += [f"ΔKFS falls with crouch along every row (non-increasing within {DKFS_TOL_DEG:g}°): "
+                      f"**{tr['all_monotone']}**.", "",
                       f"| `{st.rows.param}` | stable points | largest stable crouch | ΔKFS at 0° | "
                       "ΔKFS at largest | slope (deg/deg) | monotone |", "|---|---|---|---|---|---|---|"]
                 for o in tr["rows"]:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,6 +25,11 @@ GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
 
 class ParamError(ValueError):
     """A parameter is out of its allowed range; the message names the field."""
+
+
+def _show(x: float) -> str:
+    """``x`` short (``%g``) when that is exact, else with every digit (400.0000001, not 400)."""
+    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
 
 
 def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, unit: str = "") -> dict:
@@ -99,11 +105,10 @@ class WalkerParams:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            try:
-                x = float(value)
-            except (TypeError, ValueError):
-                raise ParamError(f"{f.name} must be a number, got {value!r}") from None
-            if isinstance(value, bool) or not math.isfinite(x):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numbers only, no "10"
+                raise ParamError(f"{f.name} must be a number, got {value!r}")
+            x = float(value)
+            if not math.isfinite(x):
                 raise ParamError(f"{f.name} must be a finite number, got {value!r}")
             lo, hi, lo_open, hi_open = f.metadata["range"]
             below = x <= lo if lo_open else x < lo
@@ -111,7 +116,7 @@ class WalkerParams:
             if below or above:
                 unit = f.metadata["unit"]
                 raise ParamError(
-                    f"{f.name} = {x:g} is out of range: allowed "
+                    f"{f.name} = {_show(x)} is out of range: allowed "
                     f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'} {unit}".rstrip()
                 )
             object.__setattr__(self, f.name, x)

@@ -11,6 +11,7 @@ stderr, before any simulation).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -19,7 +20,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from mjgait.params import ParamError, WalkerParams
+from mjgait.gait.record import gait_record
+from mjgait.params import GAIT_PARAMS, ParamError, WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
 
 __all__ = ["main", "gait_json", "ENGINES", "DEFAULT_ENGINE"]
@@ -64,17 +66,31 @@ def _check_writable(path: str, what: str) -> None:
         raise _BadInput(f"{what}: {path!r} is a directory")
 
 
+#: (option, WalkerParams field, metavar, what it is): help and checks from the field's metadata
+_GAIT_OPTIONS = (("--crouch", "crouch_deg", "DEG", "stance knee flexion (crouch) angle"),
+                 ("--pushoff", "pushoff_Ns", "NS", "push-off impulse"),
+                 ("--hip-k", "hip_k_Nm_per_rad", "NM_PER_RAD", "hip spring stiffness"))
+_FIELDS = {f.name: f for f in dataclasses.fields(WalkerParams)}
+_DEFAULTS = WalkerParams().to_dict()
+
+
+def param_range_text(name: str, symbol: str = "x") -> str:
+    """``"0 <= DEG < 60 deg"``: the allowed range of a WalkerParams field, from its metadata."""
+    md = _FIELDS[name].metadata
+    lo, hi, lo_open, hi_open = md["range"]
+    unit = md.get("unit", "")
+    text = f"{lo:g} {'<' if lo_open else '<='} {symbol} {'<' if hi_open else '<='} {hi:g}"
+    return f"{text} {unit}".rstrip()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m mjgait.run", description=(
         "Find the periodic gait of the passive-knee walker and print its outcome measures."))
     p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
                    help=f"simulation engine (default {DEFAULT_ENGINE}); 'analytic' is the exact hybrid model")
-    p.add_argument("--crouch", type=_finite_float("--crouch"), default=0.0, metavar="DEG",
-                   help="stance knee flexion (crouch) angle in degrees, 0 <= DEG < 60 (default 0)")
-    p.add_argument("--pushoff", type=_finite_float("--pushoff"), default=40.0, metavar="NS",
-                   help="push-off impulse in N s, 0 < NS <= 400 (default 40)")
-    p.add_argument("--hip-k", type=_finite_float("--hip-k"), default=0.0, metavar="NM_PER_RAD",
-                   help="hip spring stiffness in N m/rad, 0 <= k <= 100 (default 0)")
+    for flag, name, metavar, what in _GAIT_OPTIONS:
+        p.add_argument(flag, type=_finite_float(flag), default=_DEFAULTS[name], metavar=metavar,
+                       help=f"{what}, {param_range_text(name, metavar)} (default {_DEFAULTS[name]:g})")
     p.add_argument("--json", metavar="PATH|-", default=None,
                    help="write the results as one JSON object to PATH, or to stdout with '-'")
     p.add_argument("--compare", action="store_true",
@@ -105,22 +121,26 @@ def _clean(x: Any) -> Any:
 
 
 def gait_json(gait) -> dict[str, Any]:
-    """The results object of one gait: MODEL.md's keys plus engine, params, status..."""
-    m = gait.measures or {}
-    out: dict[str, Any] = {k: m.get(k, float("nan")) for k in MEASURE_KEYS}
-    out["energy_J"] = {k: m.get("energy_J", {}).get(k, float("nan")) for k in ENERGY_KEYS}
-    out["floquet_abs"] = gait.floquet_abs
+    """The results object of one gait: MODEL.md's keys plus engine, params, status...
+
+    Built from :func:`mjgait.gait.record.gait_record` (the solver's own status, not
+    reclassified; ``energy_J`` nested; ``fixed_point`` the last Newton iterate even
+    when it did not converge).
+    """
+    rec = gait_record(gait, classify=False)
+    out: dict[str, Any] = {k: rec[k] for k in MEASURE_KEYS}
+    out["energy_J"] = {k: rec[f"energy_J.{k}"] for k in ENERGY_KEYS}
+    out["floquet_abs"] = rec["floquet_abs"]
     out.update({
         "engine": gait.engine,
-        "params": {"crouch_deg": gait.params.crouch_deg, "pushoff_Ns": gait.params.pushoff_Ns,
-                   "hip_k_Nm_per_rad": gait.params.hip_k_Nm_per_rad},
-        "periodic": bool(gait.periodic),
-        "stable": bool(gait.stable),
-        "status": gait.status,
-        "reason": gait.reason,
+        "params": {k: getattr(gait.params, k) for k in GAIT_PARAMS},
+        "periodic": rec["periodic"],
+        "stable": rec["stable"],
+        "status": rec["status"],
+        "reason": rec["reason"],
         "fixed_point": None if gait.fixed_point is None else list(gait.fixed_point),
         "residual": gait.residual,
-        "knee_locked_by_impact": bool(m.get("knee_locked_by_impact", False)),
+        "knee_locked_by_impact": rec["knee_locked_by_impact"],
         "solve_time_s": gait.solve_time_s,
     })
     return _clean(out)

@@ -1,6 +1,6 @@
 """The sweep machinery: failures recorded and passed, edges bisected, kill -9 + resume, Dask = local.
 
-Most tests use the deterministic synthetic solver (``mjgait.sweep:synthetic_find_gait``,
+Most tests use the deterministic synthetic solver (``tests/sweep_doubles.py``,
 no physics, a stability edge at crouch 27.35 + 0.02 (P - 40) deg, an isolated
 failure at crouch 12.5 deg, a crash at P = 64 N s) so they are fast and exact;
 one small sweep uses the real analytic engine.
@@ -18,12 +18,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sweep_doubles import SYN
 
 from mjgait.studies.files import load_study
 from mjgait.sweep import main, read_results, run_study
 
 REPO = Path(__file__).resolve().parent.parent
-SYN = "mjgait.sweep:synthetic_find_gait"
+#: for subprocesses: the synthetic solver's module (tests/) and this worktree's package
+SUB_ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "tests"), str(REPO),
+                                                       os.environ.get("PYTHONPATH", "")]))
 
 GRID = """
 [study]
@@ -108,7 +111,7 @@ def test_kill9_then_resume_gives_the_same_csv(tmp_path: Path) -> None:
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "mjgait.sweep", str(f), "--solver", SYN, "--out", str(out), "--workers", "2",
            "--no-progress"]
-    env = dict(os.environ, MJGAIT_SYNTHETIC_DELAY_S="0.03")
+    env = dict(SUB_ENV, MJGAIT_SYNTHETIC_DELAY_S="0.03")
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     journal = out / "points.jsonl"

@@ -190,6 +190,8 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     analytic engine only); the continuation then starts from ``guess``, or from the
     nominal gait with the usual direction.
     """
+    if pushoff_angle_rad is not None and not math.isfinite(pushoff_angle_rad):
+        raise ValueError(f"pushoff_angle_rad must be a finite number (rad), got {pushoff_angle_rad!r}")
     t0 = time.perf_counter()
     eng = resolve_engine(engine)
     opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}

@@ -7,7 +7,7 @@
 * :func:`plot_contours`: Figs 7, 9, contour maps of ΔKFS and clearance over a
   2-D grid, the region without a stable periodic gait drawn as such.
 
-Inputs are rows as read by :func:`mjgait.sweep.read_results` (dicts keyed by
+Inputs are rows as read by :func:`mjgait.studies.tables.read_results` (dicts keyed by
 the CSV columns). Only points with ``status == "ok"`` are plotted as gaits.
 """
 
@@ -171,7 +171,7 @@ def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: st
 
 def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None = None) -> list[Path]:
     """The figure(s) of one study from its ``results.csv``; returns the PNG paths."""
-    from mjgait.sweep import read_results
+    from mjgait.studies.tables import read_results
 
     rows = read_results(csv_path)
     out = Path(out_dir) if out_dir is not None else Path(csv_path).parent

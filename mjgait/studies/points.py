@@ -1,0 +1,102 @@
+"""Solving one study point: calling the periodic-gait solver, and the records of failed points.
+
+A point's record is :func:`mjgait.gait.record.gait_record` of the solver's gait, or
+:func:`~mjgait.gait.record.failed_record` when the parameters are invalid, the
+solver lacks an option the study needs, or the solver raised (one failed point,
+never the end of a sweep).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import time
+from collections.abc import Callable
+from typing import Any
+
+from mjgait.gait.record import failed_record, gait_record
+from mjgait.params import ParamError, WalkerParams
+from mjgait.studies.targets import solve_targets
+from mjgait.walker.results import Status
+
+__all__ = ["DEFAULT_SOLVER", "PUSHOFF_OPTION", "SOLVER_DEFAULTS", "call_solver", "resolve_solver", "solve_point"]
+
+#: the periodic-gait solver, as "module:function"; called as f(params, engine=..., guess=...).
+DEFAULT_SOLVER = "mjgait.gait.shooting:find_gait"
+#: solver option giving an absolute push-off direction (rad from the vertical, + forward),
+#: used by ``[pushoff] direction = "constant"``.
+PUSHOFF_OPTION = "pushoff_angle_rad"
+#: options given to the solver when it accepts them (none by default). E.g.
+#: ``{"max_halvings": 3}`` makes failed points far cheaper (a failed point cost ~5 s
+#: with find_gait's default of 8 halvings, 10x a stable one) but moved the crouch
+#: edge from 27.5 to 27.19 deg in one test, so the solver's defaults are kept.
+SOLVER_DEFAULTS: dict[str, Any] = {}
+
+_SOLVERS: dict[str, tuple[Callable[..., Any], set[str]]] = {}
+
+
+def resolve_solver(spec: str) -> tuple[Callable[..., Any], set[str]]:
+    """Import "module:function" once per process; also return its keyword parameter names."""
+    hit = _SOLVERS.get(spec)
+    if hit is None:
+        mod, _, name = spec.partition(":")
+        if not mod or not name:
+            raise ValueError(f"solver must be 'module:function', got {spec!r}")
+        fn = getattr(importlib.import_module(mod), name)
+        hit = (fn, set(inspect.signature(fn).parameters))
+        _SOLVERS[spec] = hit
+    return hit
+
+
+def call_solver(solver: str, engine: str, params: dict[str, float], guess: list[float] | None,
+                guess_params: dict[str, float] | None = None, kwargs: dict[str, Any] | None = None
+                ) -> dict[str, Any]:
+    """One periodic-gait solve; ``guess`` (3,) is a fixed point at ``guess_params``."""
+    fn, accepted = resolve_solver(solver)
+    try:
+        p = WalkerParams(**params)
+    except (ParamError, TypeError) as e:
+        return failed_record(Status.INVALID_STATE, f"invalid parameters: {e}")
+    import numpy as np
+
+    kw: dict[str, Any] = {}
+    if guess is not None:
+        kw["guess"] = np.asarray(guess, dtype=float)
+        if guess_params is not None and "guess_params" in accepted:
+            kw["guess_params"] = WalkerParams(**guess_params)
+    for k, v in SOLVER_DEFAULTS.items():
+        if k in accepted:
+            kw[k] = v
+    for k, v in (kwargs or {}).items():
+        if k not in accepted:
+            return failed_record(Status.ERROR, f"solver {solver} has no option {k!r} (needed by this study)")
+        kw[k] = v
+    try:
+        gait = fn(p, engine=engine, **kw)
+    except Exception as e:  # a solver crash is one failed point, never the end of the sweep
+        return failed_record(Status.ERROR, f"{type(e).__name__}: {e}")
+    return gait_record(gait)
+
+
+def solve_point(task: dict[str, Any]) -> dict[str, Any]:
+    """Solve one point (runs in a worker process or on a Dask worker).
+
+    ``task``: ``solver`` ("module:function"), ``engine``, ``params`` (WalkerParams
+    overrides), ``carry`` (None or ``{"fixed_point": [3 floats], ...}`` from the
+    previous point), ``targets`` (None or the held-measure spec). Returns the
+    record fields (plain JSON types) plus ``solve_time_s``.
+    """
+    t0 = time.perf_counter()
+    carry = task.get("carry") or {}
+    kwargs = task.get("kwargs")
+    if task.get("targets"):
+        def call(pv: dict[str, float], guess: list[float] | None, gparams: dict[str, float] | None) -> dict:
+            return call_solver(task["solver"], task["engine"], pv, guess, gparams, kwargs)
+
+        rec = solve_targets(call, task["params"], carry, task["targets"])
+    else:
+        rec = call_solver(task["solver"], task["engine"], task["params"], carry.get("fixed_point"),
+                          carry.get("params"), kwargs)
+    rec.pop("_params", None)
+    rec["solve_time_s"] = time.perf_counter() - t0
+    return rec

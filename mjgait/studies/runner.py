@@ -1,0 +1,229 @@
+"""The study driver: :func:`run_study` runs a ``sweep`` or ``grid`` study and writes its files.
+
+Files in the output folder (default ``sweep_out/<study>``):
+
+* ``points.jsonl``: the journal (:mod:`mjgait.studies.journal`);
+* ``results.csv``: one row per point (:mod:`mjgait.studies.tables`), written
+  atomically at the end;
+* ``results.json``: the study definition, engine, package versions, range edges,
+  counts by status and wall time.
+
+A point is *stable* (status ``ok``) when the solver returns status "ok", a
+periodic gait and a stable one; a periodic but unstable gait gets ``unstable``.
+The branches (:mod:`mjgait.studies.branches`) run on an executor
+(:mod:`mjgait.studies.executors`); each finished point is journaled before the
+branch that asked for it goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import queue
+import time
+from collections.abc import Callable, Generator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mjgait.gait.record import as_float, failed_record
+from mjgait.studies.branches import Ctx, Emit, Point, Spawn, study_root
+from mjgait.studies.executors import make_backend
+from mjgait.studies.files import Study, StudyError
+from mjgait.studies.journal import Journal
+from mjgait.studies.points import DEFAULT_SOLVER, solve_point
+from mjgait.studies.tables import atomic_write, csv_columns, csv_text, sort_key
+from mjgait.walker.results import Status
+
+__all__ = ["SweepOutcome", "package_versions", "run_study"]
+
+
+@dataclass
+class SweepOutcome:
+    """What :func:`run_study` produced."""
+
+    study: Study
+    out_dir: Path
+    records: list[dict[str, Any]]
+    edges: list[dict[str, Any]]
+    wall_s: float
+    n_solved: int
+    n_resumed: int
+    interrupted: bool = False
+
+    @property
+    def csv_path(self) -> Path:
+        return self.out_dir / "results.csv"
+
+    @property
+    def json_path(self) -> Path:
+        return self.out_dir / "results.json"
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python and the packages a result depends on."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for name in ("mjgait", "numpy", "scipy", "numba", "mujoco", "dask", "distributed", "matplotlib"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine: str,
+           on_record: Callable[[dict[str, Any]], None]) -> tuple[list[dict], int, int]:
+    """Run the branch generators to completion; returns (summaries, n_solved, n_resumed)."""
+    done_q: queue.Queue = queue.Queue()
+    active: dict[Any, tuple[Generator, Point]] = {}
+    summaries: list[dict[str, Any]] = []
+    runnable: list[tuple[Generator, Any]] = [(root, None)]
+    n_solved = n_resumed = 0
+
+    def finish(pt: Point, rec: dict[str, Any]) -> dict[str, Any]:
+        rec = dict(rec)
+        rec.update(meta=pt.meta, params=dict(pt.params))
+        if "adjusted" in rec:
+            rec["params"].update(rec["adjusted"])
+        journal.add(pt.key, rec)
+        on_record(rec)
+        return journal.records[pt.key]
+
+    while runnable or active:
+        while runnable:
+            gen, value = runnable.pop(0)
+            while True:
+                try:
+                    item = gen.send(value)
+                except StopIteration as stop:
+                    if stop.value:
+                        summaries.append(stop.value)
+                    break
+                value = None
+                if isinstance(item, Spawn):
+                    runnable.extend((g, None) for g in item.branches)
+                elif isinstance(item, Emit):
+                    if item.key not in journal.records:
+                        journal.add(item.key, item.record)
+                        on_record(journal.records[item.key])
+                    else:
+                        n_resumed += 1
+                        on_record(journal.records[item.key])
+                elif isinstance(item, Point):
+                    if item.key in journal.records:
+                        n_resumed += 1
+                        value = journal.records[item.key]
+                        on_record(value)
+                        continue
+                    if item.kwargs and not all(math.isfinite(as_float(v)) for v in item.kwargs.values()):
+                        value = finish(item, failed_record(
+                            Status.ERROR, "constant push-off direction: the reference gait reports no "
+                                          "push-off direction (StepResult.pushoff_direction_deg)"))
+                        continue
+                    task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
+                            "targets": item.targets, "kwargs": item.kwargs or None}
+                    fut = backend.submit(solve_point, task)
+                    active[fut] = (gen, item)
+                    fut.add_done_callback(done_q.put)
+                    break
+                else:  # pragma: no cover
+                    raise TypeError(f"unexpected branch item {item!r}")
+        if not active:
+            break
+        while True:
+            try:
+                fut = done_q.get(timeout=0.5)
+                break
+            except queue.Empty:
+                continue
+        gen, pt = active.pop(fut)
+        try:
+            rec = fut.result()
+        except Exception as e:  # a worker died or the cluster lost the task
+            rec = failed_record(Status.ERROR, f"task failed: {type(e).__name__}: {e}")
+        n_solved += 1
+        runnable.append((gen, finish(pt, rec)))
+    return summaries, n_solved, n_resumed
+
+
+def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | None = None, workers: int = 2,
+              dask: Any = None, resume: bool = False, solver: str = DEFAULT_SOLVER, progress: bool = True,
+              backend: Any = None) -> SweepOutcome:
+    """Run a ``sweep`` or ``grid`` study and write its journal, CSV and JSON.
+
+    ``dask``: a scheduler address or a ``distributed.Client``; else a local pool of
+    ``workers`` processes (1: in this process). ``backend`` (from
+    :func:`make_backend`) may be shared by several studies. ``resume`` replays
+    ``points.jsonl`` in ``out_dir``. Raises :class:`StudyError` for a swing study
+    (see :mod:`mjgait.experiments`) or a journal of another study/engine.
+    """
+    if study.kind == "swing":
+        raise StudyError(f"{study.source}: kind 'swing' is run by mjgait.experiments, "
+                         "not by the sweep runner")
+    out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
+    out.mkdir(parents=True, exist_ok=True)
+    header = {"study": study.name, "engine": engine, "solver": solver}
+    journal = Journal(out / "points.jsonl", header, resume=resume)
+    own_backend = backend is None
+    t0 = time.perf_counter()
+    from tqdm import tqdm
+
+    bar = tqdm(total=study.n_grid_points(), desc=study.name, unit="pt", disable=not progress, leave=False,
+               dynamic_ncols=True)
+    counts: dict[str, int] = {}
+
+    def on_record(rec: dict[str, Any]) -> None:
+        counts[rec["status"]] = counts.get(rec["status"], 0) + 1
+        if rec["meta"]["role"] == "grid":
+            bar.update(1)
+        bar.set_postfix(ok=counts.get(Status.OK, 0), failed=sum(counts.values()) - counts.get(Status.OK, 0),
+                        refresh=False)
+
+    ctx = Ctx(study)
+    reference: dict[str, Any] = {}
+    interrupted = False
+    summaries: list[dict] = []
+    n_solved = n_resumed = 0
+    try:
+        if own_backend:
+            backend = make_backend(workers=workers, dask=dask)
+        summaries, n_solved, n_resumed = _drive(study_root(ctx, reference), backend, journal, solver, engine,
+                                                on_record)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+        journal.close()
+        if own_backend and backend is not None:
+            try:
+                backend.close()
+            except Exception:
+                pass
+    wall = time.perf_counter() - t0
+    records = sorted(journal.records.values(), key=lambda r: sort_key(r, study))
+    edges = sorted((s for s in summaries if s.get("branch") != "start"), key=lambda s: s["branch"])
+    outcome = SweepOutcome(study, out, records, edges, wall, n_solved, n_resumed, interrupted)
+    if interrupted:
+        return outcome
+    cols = csv_columns(study)
+    atomic_write(out / "results.csv", csv_text(records, cols))
+    by_status: dict[str, int] = {}
+    for r in records:
+        by_status[r["status"]] = by_status.get(r["status"], 0) + 1
+    times = [r.get("solve_time_s", 0.0) for r in records if "solve_time_s" in r]
+    meta = {
+        "study": study.to_dict(), "study_file": study.source, "engine": engine, "solver": solver,
+        "versions": package_versions(), "cpu_count": os.cpu_count(),
+        "backend": type(backend).__name__.lstrip("_").lower() if backend is not None else None,
+        "edges": edges, "counts_by_status": by_status, "n_points": len(records),
+        "n_solved_this_run": n_solved,
+        "n_resumed": n_resumed, "wall_s": wall, "solve_time_s_total": float(sum(times)),
+        "targets": ctx.targets, "solver_options": ctx.kwargs,
+        "columns": cols,
+    }
+    atomic_write(out / "results.json", json.dumps(meta, indent=2, default=str) + "\n")
+    return outcome
