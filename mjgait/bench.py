@@ -32,6 +32,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from mjgait.outputs import EXIT_EPILOG, probe_output, write_text
+
 __all__ = ["main", "run_benchmarks"]
 
 
@@ -156,17 +158,26 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mjgait.bench", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m mjgait.bench", description=__doc__.split("\n")[0],
+                                 epilog=EXIT_EPILOG)
     ap.add_argument("--json", metavar="PATH|-", default="-", help="where to write the JSON (default stdout)")
     ap.add_argument("--paper", action="store_true", help="also time the whole paper and a grid's peak memory")
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (for smoke tests)")
     args = ap.parse_args(argv)
+    msg = probe_output(args.json, "--json")
+    if msg:  # before any benchmark
+        print(f"mjgait.bench: error: {msg}", file=sys.stderr)
+        return 2
     res = run_benchmarks(paper=args.paper, quick=args.quick)
     text = json.dumps(res, indent=2)
-    if args.json == "-":
-        print(text)
-    else:
-        Path(args.json).write_text(text + "\n")
+    try:
+        if args.json == "-":
+            print(text)
+        else:
+            write_text(args.json, text + "\n")
+    except OSError as e:
+        print(f"mjgait.bench: error: cannot write output: {e}", file=sys.stderr)
+        return 3
     return 0
 
 

@@ -145,7 +145,8 @@ def _fmt(x: Any, nd: int = 3) -> str:
 
 
 def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2,
-              only: list[str] | None = None, resume: bool = False, progress: bool = True) -> Path:
+              only: list[str] | None = None, resume: bool = False, progress: bool = True,
+              overwrite: bool = False) -> Path:
     """Run the studies and write ``report.md``; returns its path."""
     from mjgait.gait.measures import cycle_angles
     from mjgait.studies.executors import make_backend
@@ -163,7 +164,12 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
                              f"{', '.join(map(repr, unknown))} (known: {', '.join(names)})")
         names = [n for n in names if n in only]
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise StudyError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise StudyError(f"--out {out}: cannot create the folder ({e.strerror or e})") from None
     studies: dict[str, Study] = {n: load_study(files[n]) for n in names}
     results: dict[str, dict[str, Any]] = {}
     figures: dict[str, list[Path]] = {}
@@ -186,7 +192,7 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
                 figures[n] = [Path(results[n]["swing"]["figure"])]
             else:
                 oc = run_study(st, engine=engine, out_dir=out / n, backend=backend, resume=resume,
-                               progress=progress)
+                               progress=progress, overwrite=overwrite)
                 if oc.interrupted:
                     raise KeyboardInterrupt
                 results[n] = {"rows": read_results(oc.csv_path), "edges": oc.edges, "wall_s": oc.wall_s}
@@ -312,27 +318,37 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
 
 
 def main(argv: list[str] | None = None) -> int:
-    """CLI entry point. Exit codes: 0 done, 2 bad input, 130 interrupted."""
-    ap = argparse.ArgumentParser(prog="python -m mjgait.paper", description=(
+    """CLI entry point. Exit codes: 0 done, 2 bad input, 3 infrastructure or I/O failure, 130 interrupted."""
+    from mjgait.outputs import EXIT_EPILOG
+    from mjgait.studies.executors import MAX_WORKERS, InfrastructureError
+
+    ap = argparse.ArgumentParser(prog="python -m mjgait.paper", epilog=EXIT_EPILOG, description=(
         "Run every study of the paper (sweeps/*.toml) and write a Markdown report with PNG figures."))
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--engine", choices=("analytic", "mujoco"), default="analytic",
                     help="engine for the periodic gaits (default analytic)")
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
-                    help="worker processes (>= 1)")
+                    help=f"worker processes, 1..{MAX_WORKERS}")
     ap.add_argument("--only", nargs="*", default=None, metavar="STUDY", help="run only these studies (names)")
     ap.add_argument("--resume", action="store_true", help="continue interrupted studies from their journals")
+    ap.add_argument("--overwrite", action="store_true", help="replace the journals of an earlier run in --out")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = ap.parse_args(argv)
-    if args.workers < 1:
-        print("error: --workers must be >= 1", file=sys.stderr)
+    if not 1 <= args.workers <= MAX_WORKERS:
+        print(f"mjgait.paper: error: --workers must be in 1..{MAX_WORKERS}", file=sys.stderr)
         return 2
     try:
         rep = run_paper(args.out, engine=args.engine, workers=args.workers, only=args.only,
-                        resume=args.resume, progress=not args.no_progress)
+                        resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite)
     except StudyError as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"mjgait.paper: error: {e}", file=sys.stderr)
         return 2
+    except InfrastructureError as e:
+        print(f"mjgait.paper: error: infrastructure failure: {e}; rerun with --resume", file=sys.stderr)
+        return 3
+    except OSError as e:
+        print(f"mjgait.paper: error: I/O failure: {e}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print("interrupted; rerun with --resume", file=sys.stderr)
         return 130

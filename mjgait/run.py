@@ -5,7 +5,8 @@
 
 Exit codes: 0 a periodic gait was found; 1 none was found (the JSON then says
 ``periodic: false`` and the classified ``status``); 2 bad input (one line on
-stderr, before any simulation).
+stderr, before any simulation); 3 an output could not be written (one line);
+130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,13 +15,13 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import sys
 from typing import Any, Sequence
 
 import numpy as np
 
 from mjgait.gait.record import gait_record
+from mjgait.outputs import EXIT_EPILOG, probe_output, same_file, write_text
 from mjgait.params import GAIT_PARAMS, ParamError, WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
 
@@ -54,18 +55,6 @@ def _finite_float(name: str):
     return conv
 
 
-def _check_writable(path: str, what: str) -> None:
-    if path == "-":
-        return
-    d = os.path.dirname(os.path.abspath(path)) or "."
-    if not os.path.isdir(d):
-        raise _BadInput(f"{what}: directory {d!r} does not exist")
-    if not os.access(d, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        raise _BadInput(f"{what}: {path!r} is not writable")
-    if os.path.isdir(path):
-        raise _BadInput(f"{what}: {path!r} is a directory")
-
-
 #: (option, WalkerParams field, metavar, what it is): help and checks from the field's metadata
 _GAIT_OPTIONS = (("--crouch", "crouch_deg", "DEG", "stance knee flexion (crouch) angle"),
                  ("--pushoff", "pushoff_Ns", "NS", "push-off impulse"),
@@ -85,16 +74,19 @@ def param_range_text(name: str, symbol: str = "x") -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m mjgait.run", description=(
-        "Find the periodic gait of the passive-knee walker and print its outcome measures."))
-    p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
-                   help=f"simulation engine (default {DEFAULT_ENGINE}); 'analytic' is the exact hybrid model")
+        "Find the periodic gait of the passive-knee walker and print its outcome measures."),
+        epilog=EXIT_EPILOG)
+    p.add_argument("--engine", choices=ENGINES, default=None,
+                   help=f"simulation engine (default {DEFAULT_ENGINE}); 'analytic' is the exact hybrid model; "
+                        "not with --compare")
     for flag, name, metavar, what in _GAIT_OPTIONS:
         p.add_argument(flag, type=_finite_float(flag), default=_DEFAULTS[name], metavar=metavar,
                        help=f"{what}, {param_range_text(name, metavar)} (default {_DEFAULTS[name]:g})")
     p.add_argument("--json", metavar="PATH|-", default=None,
                    help="write the results as one JSON object to PATH, or to stdout with '-'")
     p.add_argument("--compare", action="store_true",
-                   help="run both engines and show them side by side (JSON: analytic, mujoco, difference)")
+                   help="run both engines (analytic and mujoco; --engine is an error here) and show them side "
+                        "by side (JSON: analytic, mujoco, difference)")
     try:
         from mjgait.viz.cli_options import add_render_args
     except ImportError:  # rendering extras not installed
@@ -207,21 +199,43 @@ def _difference(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _error(code: int, msg: str) -> int:
+    print(f"mjgait.run: error: {msg}", file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Exit codes: 0 periodic gait(s) found, 1 none, 2 bad input, 3 I/O failure, 130 interrupted."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        if args.compare and args.engine is not None:
+            raise _BadInput("--compare runs both engines: drop --engine")
+        args.engine = args.engine or DEFAULT_ENGINE
         params = WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k)
         if args.json is not None:
-            _check_writable(args.json, "--json")
+            msg = probe_output(args.json, "--json")
+            if msg:
+                raise _BadInput(msg)
+        for opt in ("render", "stick", "plot", "export"):
+            if same_file(args.json, getattr(args, opt, None)):
+                raise _BadInput(f"--json and --{opt} name the same file {args.json!r}")
         validate = getattr(sys.modules.get("mjgait.viz.cli_options"), "validate_render_args", None)
         if validate is not None:
             msg = validate(args)
             if msg:
                 raise _BadInput(msg)
     except (_BadInput, ParamError) as e:
-        print(f"mjgait.run: error: {e}", file=sys.stderr)
-        return 2
+        return _error(2, str(e))
+    try:
+        return _run(args, params)
+    except OSError as e:
+        return _error(3, f"cannot write output: {e}")
+    except KeyboardInterrupt:
+        return _error(130, "interrupted")
+
+
+def _run(args: argparse.Namespace, params: WalkerParams) -> int:
     from mjgait.gait.shooting import find_gait
 
     engines = ("analytic", "mujoco") if args.compare else (args.engine,)
@@ -238,9 +252,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = json.dumps(payload, indent=None if args.json == "-" else 2)
         if args.json == "-":
             sys.stdout.write(text + "\n")
+            sys.stdout.flush()
         else:
-            with open(args.json, "w") as f:
-                f.write(text + "\n")
+            write_text(args.json, text + "\n")
     handle = getattr(sys.modules.get("mjgait.viz.cli_options"), "handle_render_args", None)
     main_gait = gaits[engines[-1]] if not args.compare else gaits["mujoco"]
     if handle is not None and main_gait.periodic:

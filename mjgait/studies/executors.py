@@ -2,17 +2,47 @@
 
 Each executor has ``submit(fn, arg) -> future`` (``concurrent.futures`` or Dask
 futures, both with ``add_done_callback`` and ``result``) and ``close()``.
+
+A future that raises (a dead local worker, a lost Dask scheduler or worker, a
+cancelled task; the solver's own errors are caught inside the point) is an
+:class:`InfrastructureError`: the driver stops without recording the point.
+Local workers die with their parent (Linux: ``PR_SET_PDEATHSIG``), so a killed
+sweep leaves no orphans.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing as mp
+import os
 import sys
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["make_backend"]
+__all__ = ["DASK_CONNECT_TIMEOUT_S", "InfrastructureError", "MAX_WORKERS", "make_backend"]
+
+#: seconds to reach a Dask scheduler before giving up (exit 3)
+DASK_CONNECT_TIMEOUT_S = 10.0
+#: the most local worker processes
+MAX_WORKERS = 256
+
+
+class InfrastructureError(RuntimeError):
+    """The executor failed (not the solver): rerun with --resume."""
+
+
+def _die_with_parent(parent: int) -> None:
+    """Worker initializer: receive SIGKILL when the parent dies (Linux), or exit if it already has."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):  # pragma: no cover - no prctl
+            pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
 
 
 class Serial:
@@ -22,7 +52,7 @@ class Serial:
         f: cf.Future = cf.Future()
         try:
             f.set_result(fn(arg))
-        except BaseException as e:  # pragma: no cover - solve_point catches solver errors
+        except Exception as e:  # pragma: no cover - solve_point catches solver errors; Ctrl-C propagates
             f.set_exception(e)
         return f
 
@@ -33,7 +63,8 @@ class Serial:
 class Local:
     def __init__(self, workers: int) -> None:
         ctx = mp.get_context("fork") if sys.platform.startswith("linux") else None
-        self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        self.ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_die_with_parent,
+                                         initargs=(os.getpid(),))
 
     def submit(self, fn: Callable, arg: Any) -> cf.Future:
         return self.ex.submit(fn, arg)
@@ -47,7 +78,11 @@ class Dask:
         from distributed import Client
 
         if isinstance(address_or_client, str):
-            self.client = Client(address_or_client)
+            try:
+                self.client = Client(address_or_client, timeout=DASK_CONNECT_TIMEOUT_S)
+            except (OSError, TimeoutError) as e:
+                raise InfrastructureError(f"cannot reach the Dask scheduler {address_or_client} within "
+                                          f"{DASK_CONNECT_TIMEOUT_S:g} s: {e}") from None
             self.own = True
         else:
             self.client, self.own = address_or_client, False

@@ -37,7 +37,9 @@ SWEEPS_DIR = sweeps_dir()
 
 _KINDS = ("sweep", "grid", "swing")
 _TOP_KEYS = {"study", "base", "axis", "rows", "targets", "pushoff", "swing"}
-_STUDY_KEYS = {"name", "kind", "title", "figure", "description"}
+_STUDY_KEYS = {"name", "kind", "title", "figure", "description", "max_points"}
+#: points a study may expand to unless its [study] table raises ``max_points``
+MAX_POINTS = 100_000
 _AXIS_KEYS = {"param", "start", "min", "max", "step", "edge_tol", "max_failures"}
 _TARGET_KEYS = {"hold", "adjust", "tol"}
 _PUSHOFF_KEYS = {"direction"}
@@ -205,6 +207,29 @@ def _axis(src: str, name: str, table: Any) -> Axis:
     return Axis(param, start, lo, hi, step, edge_tol, mf)
 
 
+def _count(t: Any) -> float:
+    """Grid values of an [axis]/[rows] table, counted from its numbers (no list is built)."""
+    try:
+        lo, hi, step = (float(t[k]) for k in ("min", "max", "step"))
+        start = float(t.get("start", lo))
+        if not (step > 0 and math.isfinite(lo + hi + step + start)):
+            return 1.0
+        return max(0.0, math.floor((hi - start) / step + 1e-9) + 1) + max(0.0, math.floor((start - lo) / step + 1e-9))
+    except (TypeError, ValueError, KeyError, AttributeError):
+        return 1.0  # reported by the table's own checks
+
+
+def _check_size(source: str, data: dict[str, Any], max_points: int) -> None:
+    """Refuse a study of more than ``max_points`` grid points, before any value list is expanded."""
+    n = 1.0
+    for name in ("axis", "rows"):
+        if isinstance(data.get(name), dict):
+            n *= _count(data[name])
+    if n > max_points:
+        raise StudyError(f"{source}: the study expands to {n:.6g} points, more than max_points = {max_points} "
+                         "(raise [study] max_points to allow it)")
+
+
 def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
     """Validate a study table (as from ``tomllib``) into a :class:`Study`.
 
@@ -218,6 +243,11 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
     for k in ("name", "title", "figure", "description"):
         if k in st and not isinstance(st[k], str):
             raise StudyError(f"{source}: [study] '{k}' must be a string")
+
+    max_points = st.get("max_points", MAX_POINTS)
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 1:
+        raise StudyError(f"{source}: [study] 'max_points' must be an integer >= 1, got {max_points!r}")
+    _check_size(source, data, max_points)
 
     base_t = data.get("base", {})
     _check_keys(f"{source}: [base]", base_t, set(WalkerParams.field_names()))
@@ -314,6 +344,8 @@ def load_study(path: str | Path) -> Study:
         text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise StudyError(f"{p}: cannot read: {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise StudyError(f"{p}: not a UTF-8 text file (byte {e.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

@@ -24,17 +24,18 @@ import platform
 import queue
 import time
 from collections.abc import Callable, Generator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from mjgait.gait.record import as_float, failed_record
+from mjgait.outputs import write_text
 from mjgait.studies.branches import Ctx, Emit, Point, Spawn, study_root
-from mjgait.studies.executors import make_backend
+from mjgait.studies.executors import InfrastructureError, make_backend
 from mjgait.studies.files import Study, StudyError
-from mjgait.studies.journal import Journal
-from mjgait.studies.points import DEFAULT_SOLVER, solve_point
-from mjgait.studies.tables import atomic_write, csv_columns, csv_text, sort_key
+from mjgait.studies.journal import Journal, journal_header
+from mjgait.studies.points import DEFAULT_SOLVER, SOLVER_DEFAULTS, solve_point
+from mjgait.studies.tables import csv_columns, csv_text, sort_key
 from mjgait.walker.results import Status
 
 __all__ = ["SweepOutcome", "package_versions", "run_study"]
@@ -52,6 +53,8 @@ class SweepOutcome:
     n_solved: int
     n_resumed: int
     interrupted: bool = False
+    #: (line, why) of journal lines skipped on resume
+    skipped_lines: list = field(default_factory=list)
 
     @property
     def csv_path(self) -> Path:
@@ -126,7 +129,10 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
                         continue
                     task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
                             "targets": item.targets, "kwargs": item.kwargs or None}
-                    fut = backend.submit(solve_point, task)
+                    try:
+                        fut = backend.submit(solve_point, task)
+                    except (RuntimeError, OSError) as e:  # a broken pool, a closed client
+                        raise InfrastructureError(f"{type(e).__name__}: {e}") from None
                     active[fut] = (gen, item)
                     fut.add_done_callback(done_q.put)
                     break
@@ -143,8 +149,10 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
         gen, pt = active.pop(fut)
         try:
             rec = fut.result()
-        except Exception as e:  # a worker died or the cluster lost the task
-            rec = failed_record(Status.ERROR, f"task failed: {type(e).__name__}: {e}")
+        except BaseException as e:  # a worker died, the cluster lost the task, the task was cancelled
+            if isinstance(e, KeyboardInterrupt):
+                raise
+            raise InfrastructureError(f"{type(e).__name__}: {e}".rstrip(": ")) from None
         n_solved += 1
         runnable.append((gen, finish(pt, rec)))
     return summaries, n_solved, n_resumed
@@ -152,22 +160,59 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
 
 def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | None = None, workers: int = 2,
               dask: Any = None, resume: bool = False, solver: str = DEFAULT_SOLVER, progress: bool = True,
-              backend: Any = None) -> SweepOutcome:
+              backend: Any = None, overwrite: bool = False) -> SweepOutcome:
     """Run a ``sweep`` or ``grid`` study and write its journal, CSV and JSON.
 
     ``dask``: a scheduler address or a ``distributed.Client``; else a local pool of
     ``workers`` processes (1: in this process). ``backend`` (from
     :func:`make_backend`) may be shared by several studies. ``resume`` replays
-    ``points.jsonl`` in ``out_dir``. Raises :class:`StudyError` for a swing study
-    (see :mod:`mjgait.experiments`) or a journal of another study/engine.
+    ``points.jsonl`` in ``out_dir``; without it a folder holding a journal is refused
+    unless ``overwrite``. The folder is locked (``.lock``, ``fcntl``) while the study runs.
+
+    Raises :class:`StudyError` (bad input: a swing study, an unusable or busy folder,
+    a journal of another run) before anything is deleted, and
+    :class:`~mjgait.studies.executors.InfrastructureError` when the executor fails
+    (the journal keeps every finished point).
     """
     if study.kind == "swing":
-        raise StudyError(f"{study.source}: kind 'swing' is run by mjgait.experiments, "
+        raise StudyError(f"{study.source}: kind 'swing' is run by mjgait.studies.swing, "
                          "not by the sweep runner")
     out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
-    out.mkdir(parents=True, exist_ok=True)
-    header = {"study": study.name, "engine": engine, "solver": solver}
-    journal = Journal(out / "points.jsonl", header, resume=resume)
+    lock = lock_folder(out)
+    try:
+        return _run_locked(study, out, engine=engine, workers=workers, dask=dask, resume=resume, solver=solver,
+                           progress=progress, backend=backend, overwrite=overwrite)
+    finally:
+        lock.close()
+
+
+def lock_folder(out: Path) -> Any:
+    """Create ``out`` and hold an exclusive lock on ``out/.lock``; StudyError when it cannot be had."""
+    import fcntl
+
+    if out.exists() and not out.is_dir():
+        raise StudyError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fh = open(out / ".lock", "a")
+    except OSError as e:
+        raise StudyError(f"--out {out}: cannot create the folder or write into it ({e.strerror or e})") from None
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        raise StudyError(f"--out {out}: another sweep is writing into this folder (it holds {out / '.lock'})"
+                         ) from None
+    return fh
+
+
+def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any, resume: bool, solver: str,
+                progress: bool, backend: Any, overwrite: bool) -> SweepOutcome:
+    jpath = out / "points.jsonl"
+    if jpath.exists() and not resume and not overwrite:
+        raise StudyError(f"--out {out}: holds the journal of an earlier run ({jpath.name}): "
+                         "continue it with --resume or replace it with --overwrite")
+    header = journal_header(study, engine=engine, solver=solver, options=SOLVER_DEFAULTS)
     own_backend = backend is None
     t0 = time.perf_counter()
     from tqdm import tqdm
@@ -188,29 +233,34 @@ def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | N
     interrupted = False
     summaries: list[dict] = []
     n_solved = n_resumed = 0
+    journal = None
     try:
         if own_backend:
             backend = make_backend(workers=workers, dask=dask)
+        journal = Journal(jpath, header, resume=resume)  # after the executor is reached: nothing lost before
         summaries, n_solved, n_resumed = _drive(study_root(ctx, reference), backend, journal, solver, engine,
                                                 on_record)
     except KeyboardInterrupt:
         interrupted = True
     finally:
         bar.close()
-        journal.close()
+        if journal is not None:
+            journal.close()
         if own_backend and backend is not None:
             try:
                 backend.close()
             except Exception:
                 pass
     wall = time.perf_counter() - t0
-    records = sorted(journal.records.values(), key=lambda r: sort_key(r, study))
+    done = journal.records if journal is not None else {}
+    records = sorted(done.values(), key=lambda r: sort_key(r, study))
     edges = sorted((s for s in summaries if s.get("branch") != "start"), key=lambda s: s["branch"])
-    outcome = SweepOutcome(study, out, records, edges, wall, n_solved, n_resumed, interrupted)
+    outcome = SweepOutcome(study, out, records, edges, wall, n_solved, n_resumed, interrupted,
+                           journal.skipped if journal is not None else [])
     if interrupted:
         return outcome
     cols = csv_columns(study)
-    atomic_write(out / "results.csv", csv_text(records, cols))
+    write_text(out / "results.csv", csv_text(records, cols))
     by_status: dict[str, int] = {}
     for r in records:
         by_status[r["status"]] = by_status.get(r["status"], 0) + 1
@@ -225,5 +275,5 @@ def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | N
         "targets": ctx.targets, "solver_options": ctx.kwargs,
         "columns": cols,
     }
-    atomic_write(out / "results.json", json.dumps(meta, indent=2, default=str) + "\n")
+    write_text(out / "results.json", json.dumps(meta, indent=2, default=str) + "\n")
     return outcome

@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +19,7 @@ from mjgait.params import GAIT_PARAMS, WalkerParams
 from mjgait.studies.files import Study
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES
 
-__all__ = ["FLOQUET_COLUMNS", "atomic_write", "csv_columns", "csv_text", "read_results", "sort_key"]
+__all__ = ["FLOQUET_COLUMNS", "csv_columns", "csv_text", "read_results", "sort_key"]
 
 #: one column per Floquet multiplier magnitude (the reduced section state has 3)
 FLOQUET_COLUMNS = tuple(f"floquet_abs_{i}" for i in range(1, len(SECTION_NAMES) + 1))
@@ -83,20 +82,6 @@ def csv_text(records: list[dict[str, Any]], cols: list[str]) -> str:
     for r in records:
         w.writerow(_csv_row(r, cols))
     return buf.getvalue()
-
-
-def atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, fsync it, rename it over ``path``."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def read_results(path: str | Path) -> list[dict[str, Any]]:

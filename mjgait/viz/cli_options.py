@@ -34,6 +34,10 @@ EXPORT_SUFFIXES = (".csv", ".mot")
 MAX_SIZE = 3840  # pixels per side
 MAX_STEPS = 200
 MAX_FPS = 240.0
+#: a step's duration bound for sizing a video before the gait is solved (s; the studied gaits take ~1 s)
+MAX_STEP_TIME_S = 2.0
+#: frames x pixels of one video at most (about 2 min of 1080p at 30 fps)
+MAX_VIDEO_PIXELS = 8e9
 
 
 def add_render_args(parser: argparse.ArgumentParser) -> None:
@@ -82,14 +86,9 @@ def _path_problem(opt: str, path: str, suffixes: tuple[str, ...]) -> str | None:
     ext = os.path.splitext(path)[1].lower()
     if ext not in suffixes:
         return f"{opt}: {path!r} must end in {' or '.join(suffixes)}"
-    d = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(d):
-        return f"{opt}: directory {os.path.dirname(path) or '.'!r} does not exist"
-    if os.path.isdir(path):
-        return f"{opt}: {path!r} is a directory"
-    if not os.access(d, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        return f"{opt}: {path!r} is not writable"
-    return None
+    from mjgait.outputs import probe_output
+
+    return probe_output(path, opt)  # opens a file beside it for writing: /proc/x.png fails here
 
 
 def validate_render_args(args: argparse.Namespace) -> str | None:
@@ -110,6 +109,12 @@ def validate_render_args(args: argparse.Namespace) -> str | None:
         return f"--speed must be in (0, 100] (1 = real time), got {args.speed:g}"
     if not 1 <= args.steps <= MAX_STEPS:
         return f"--steps must be in 1..{MAX_STEPS}, got {args.steps}"
+    if args.render is not None:
+        w, h = parse_size(args.size)
+        frames = args.steps * MAX_STEP_TIME_S * args.fps / args.speed
+        if frames * w * h > MAX_VIDEO_PIXELS:
+            return (f"--render: up to {frames:.0f} frames of {w}x{h} = {frames * w * h:.3g} pixels, more than "
+                    f"{MAX_VIDEO_PIXELS:.3g}: fewer --steps, a lower --fps, a higher --speed or a smaller --size")
     for opt, path, suffixes in (("--render", args.render, VIDEO_SUFFIXES),
                                 ("--stick", args.stick, FIGURE_SUFFIXES),
                                 ("--plot", args.plot, FIGURE_SUFFIXES),

@@ -1,0 +1,89 @@
+"""Output files of the command lines: probed before any simulation, written atomically.
+
+:func:`probe_output` checks that a file can be written (by creating and removing a
+temporary file beside it) and returns a one-line problem or None; the CLIs call it
+for every output before solving (exit 2). :func:`write_text` writes to a temporary
+file beside the target and renames it over the target (a device such as
+``/dev/full`` or a FIFO is written directly); an ``OSError`` while writing reaches
+the CLI, which exits 3 with one line.
+
+:data:`EXIT_CODES`: the exit codes shared by every command (``run``, ``sweep``,
+``paper``, ``bench``), shown in each ``--help``.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+__all__ = ["EXIT_CODES", "EXIT_EPILOG", "probe_output", "same_file", "write_text"]
+
+EXIT_CODES = {0: "done", 1: "no periodic gait / no stable start gait", 2: "bad input (one line, before any "
+              "simulation)", 3: "infrastructure or I/O failure (one line)", 130: "interrupted"}
+EXIT_EPILOG = "exit status: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
+
+
+def _tmp_beside(path: str) -> str:
+    d, name = os.path.split(os.path.abspath(path))
+    return os.path.join(d, f".{name}.{os.getpid()}.tmp")
+
+
+def _is_special(path: str) -> bool:
+    try:
+        return not stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
+def probe_output(path: str, what: str) -> str | None:
+    """A one-line reason why ``path`` cannot be written, or None ("-" is stdout: fine)."""
+    if path == "-":
+        return None
+    if not path:
+        return f"{what}: empty file name"
+    if os.path.isdir(path):
+        return f"{what}: {path!r} is a directory"
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d):
+        return f"{what}: directory {os.path.dirname(path) or '.'!r} does not exist"
+    try:
+        if _is_special(path):  # a device or FIFO: written in place
+            with open(path, "ab"):
+                pass
+            return None
+        tmp = _tmp_beside(path)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        os.close(fd)
+        os.unlink(tmp)
+        if os.path.exists(path) and not os.access(path, os.W_OK):
+            return f"{what}: {path!r} is not writable"
+    except OSError as e:
+        return f"{what}: {path!r} is not writable ({e.strerror or e})"
+    return None
+
+
+def same_file(a: str | None, b: str | None) -> bool:
+    return bool(a and b and a != "-" and b != "-" and os.path.realpath(a) == os.path.realpath(b))
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` through a temporary file beside ``path`` renamed over it (fsync'ed)."""
+    path = str(path)
+    if _is_special(path):
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        return
+    tmp = _tmp_beside(path)
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
