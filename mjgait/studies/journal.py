@@ -70,8 +70,10 @@ class Journal:
         if torn:
             with open(self.path, "r+b") as fh:
                 fh.truncate(len(data) - len(torn))
-        if not lines:
-            raise StudyError(f"{self.path}: cannot resume: the journal has no complete header line")
+        if not lines:  # killed while writing the header: nothing was journaled yet
+            with open(self.path, "w", encoding="utf-8") as fh:
+                fh.write(json.dumps(header) + "\n")
+            return
         try:
             head = json.loads(lines[0])
         except ValueError:  # bad JSON or bad UTF-8
