@@ -53,9 +53,9 @@ def _wire_ffmpeg() -> None:
 
 _wire_ffmpeg()
 
+from mjgait.gait.periodic import PeriodicGait  # noqa: E402
 from mjgait.gait.shooting import find_gait  # noqa: E402
 from mjgait.params import ParamError, WalkerParams  # noqa: E402
-from mjgait.walker.results import PeriodicGait  # noqa: E402
 
 __all__ = ["WalkerParams", "ParamError", "find_gait", "PeriodicGait", "__version__"]
 from mjgait._version import __version__  # noqa: E402

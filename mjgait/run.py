@@ -5,21 +5,24 @@
 
 Exit codes: 0 a periodic gait was found; 1 none was found (the JSON then says
 ``periodic: false`` and the classified ``status``); 2 bad input (one line on
-stderr, before any simulation).
+stderr, before any simulation); 3 an output could not be written (one line);
+130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
-import os
 import sys
 from typing import Any, Sequence
 
 import numpy as np
 
-from mjgait.params import ParamError, WalkerParams
+from mjgait.gait.record import gait_record
+from mjgait.outputs import EXIT_EPILOG, probe_output, same_file, write_text
+from mjgait.params import GAIT_PARAMS, ParamError, WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
 
 __all__ = ["main", "gait_json", "ENGINES", "DEFAULT_ENGINE"]
@@ -52,33 +55,38 @@ def _finite_float(name: str):
     return conv
 
 
-def _check_writable(path: str, what: str) -> None:
-    if path == "-":
-        return
-    d = os.path.dirname(os.path.abspath(path)) or "."
-    if not os.path.isdir(d):
-        raise _BadInput(f"{what}: directory {d!r} does not exist")
-    if not os.access(d, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        raise _BadInput(f"{what}: {path!r} is not writable")
-    if os.path.isdir(path):
-        raise _BadInput(f"{what}: {path!r} is a directory")
+#: (option, WalkerParams field, metavar, what it is): help and checks from the field's metadata
+_GAIT_OPTIONS = (("--crouch", "crouch_deg", "DEG", "stance knee flexion (crouch) angle"),
+                 ("--pushoff", "pushoff_Ns", "NS", "push-off impulse"),
+                 ("--hip-k", "hip_k_Nm_per_rad", "NM_PER_RAD", "hip spring stiffness"))
+_FIELDS = {f.name: f for f in dataclasses.fields(WalkerParams)}
+_DEFAULTS = WalkerParams().to_dict()
+
+
+def param_range_text(name: str, symbol: str = "x") -> str:
+    """``"0 <= DEG < 60 deg"``: the allowed range of a WalkerParams field, from its metadata."""
+    md = _FIELDS[name].metadata
+    lo, hi, lo_open, hi_open = md["range"]
+    unit = md.get("unit", "")
+    text = f"{lo:g} {'<' if lo_open else '<='} {symbol} {'<' if hi_open else '<='} {hi:g}"
+    return f"{text} {unit}".rstrip()
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="python -m mjgait.run", description=(
-        "Find the periodic gait of the passive-knee walker and print its outcome measures."))
-    p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
-                   help=f"simulation engine (default {DEFAULT_ENGINE}); 'analytic' is the exact hybrid model")
-    p.add_argument("--crouch", type=_finite_float("--crouch"), default=0.0, metavar="DEG",
-                   help="stance knee flexion (crouch) angle in degrees, 0 <= DEG < 60 (default 0)")
-    p.add_argument("--pushoff", type=_finite_float("--pushoff"), default=40.0, metavar="NS",
-                   help="push-off impulse in N s, 0 < NS <= 400 (default 40)")
-    p.add_argument("--hip-k", type=_finite_float("--hip-k"), default=0.0, metavar="NM_PER_RAD",
-                   help="hip spring stiffness in N m/rad, 0 <= k <= 100 (default 0)")
+        "Find the periodic gait of the passive-knee walker and print its outcome measures."),
+        epilog=EXIT_EPILOG)
+    p.add_argument("--engine", choices=ENGINES, default=None,
+                   help=f"simulation engine (default {DEFAULT_ENGINE}); 'analytic' is the exact hybrid model; "
+                        "not with --compare")
+    for flag, name, metavar, what in _GAIT_OPTIONS:
+        p.add_argument(flag, type=_finite_float(flag), default=_DEFAULTS[name], metavar=metavar,
+                       help=f"{what}, {param_range_text(name, metavar)} (default {_DEFAULTS[name]:g})")
     p.add_argument("--json", metavar="PATH|-", default=None,
                    help="write the results as one JSON object to PATH, or to stdout with '-'")
     p.add_argument("--compare", action="store_true",
-                   help="run both engines and show them side by side (JSON: analytic, mujoco, difference)")
+                   help="run both engines (analytic and mujoco; --engine is an error here) and show them side "
+                        "by side (JSON: analytic, mujoco, difference)")
     try:
         from mjgait.viz.cli_options import add_render_args
     except ImportError:  # rendering extras not installed
@@ -105,22 +113,26 @@ def _clean(x: Any) -> Any:
 
 
 def gait_json(gait) -> dict[str, Any]:
-    """The results object of one gait: MODEL.md's keys plus engine, params, status..."""
-    m = gait.measures or {}
-    out: dict[str, Any] = {k: m.get(k, float("nan")) for k in MEASURE_KEYS}
-    out["energy_J"] = {k: m.get("energy_J", {}).get(k, float("nan")) for k in ENERGY_KEYS}
-    out["floquet_abs"] = gait.floquet_abs
+    """The results object of one gait: MODEL.md's keys plus engine, params, status...
+
+    Built from :func:`mjgait.gait.record.gait_record` (the solver's own status, not
+    reclassified; ``energy_J`` nested; ``fixed_point`` the last Newton iterate even
+    when it did not converge).
+    """
+    rec = gait_record(gait, classify=False)
+    out: dict[str, Any] = {k: rec[k] for k in MEASURE_KEYS}
+    out["energy_J"] = {k: rec[f"energy_J.{k}"] for k in ENERGY_KEYS}
+    out["floquet_abs"] = rec["floquet_abs"]
     out.update({
         "engine": gait.engine,
-        "params": {"crouch_deg": gait.params.crouch_deg, "pushoff_Ns": gait.params.pushoff_Ns,
-                   "hip_k_Nm_per_rad": gait.params.hip_k_Nm_per_rad},
-        "periodic": bool(gait.periodic),
-        "stable": bool(gait.stable),
-        "status": gait.status,
-        "reason": gait.reason,
+        "params": {k: getattr(gait.params, k) for k in GAIT_PARAMS},
+        "periodic": rec["periodic"],
+        "stable": rec["stable"],
+        "status": rec["status"],
+        "reason": rec["reason"],
         "fixed_point": None if gait.fixed_point is None else list(gait.fixed_point),
         "residual": gait.residual,
-        "knee_locked_by_impact": bool(m.get("knee_locked_by_impact", False)),
+        "knee_locked_by_impact": rec["knee_locked_by_impact"],
         "solve_time_s": gait.solve_time_s,
     })
     return _clean(out)
@@ -187,21 +199,43 @@ def _difference(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _error(code: int, msg: str) -> int:
+    print(f"mjgait.run: error: {msg}", file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Exit codes: 0 periodic gait(s) found, 1 none, 2 bad input, 3 I/O failure, 130 interrupted."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        if args.compare and args.engine is not None:
+            raise _BadInput("--compare runs both engines: drop --engine")
+        args.engine = args.engine or DEFAULT_ENGINE
         params = WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k)
         if args.json is not None:
-            _check_writable(args.json, "--json")
+            msg = probe_output(args.json, "--json")
+            if msg:
+                raise _BadInput(msg)
+        for opt in ("render", "stick", "plot", "export"):
+            if same_file(args.json, getattr(args, opt, None)):
+                raise _BadInput(f"--json and --{opt} name the same file {args.json!r}")
         validate = getattr(sys.modules.get("mjgait.viz.cli_options"), "validate_render_args", None)
         if validate is not None:
             msg = validate(args)
             if msg:
                 raise _BadInput(msg)
     except (_BadInput, ParamError) as e:
-        print(f"mjgait.run: error: {e}", file=sys.stderr)
-        return 2
+        return _error(2, str(e))
+    try:
+        return _run(args, params)
+    except OSError as e:
+        return _error(3, f"cannot write output: {e}")
+    except KeyboardInterrupt:
+        return _error(130, "interrupted")
+
+
+def _run(args: argparse.Namespace, params: WalkerParams) -> int:
     from mjgait.gait.shooting import find_gait
 
     engines = ("analytic", "mujoco") if args.compare else (args.engine,)
@@ -218,9 +252,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = json.dumps(payload, indent=None if args.json == "-" else 2)
         if args.json == "-":
             sys.stdout.write(text + "\n")
+            sys.stdout.flush()
         else:
-            with open(args.json, "w") as f:
-                f.write(text + "\n")
+            write_text(args.json, text + "\n")
     handle = getattr(sys.modules.get("mjgait.viz.cli_options"), "handle_render_args", None)
     main_gait = gaits[engines[-1]] if not args.compare else gaits["mujoco"]
     if handle is not None and main_gait.periodic:

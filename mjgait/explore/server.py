@@ -26,7 +26,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from mjgait.explore import maps, service
+import mjgait.explore.maps as maps
+import mjgait.explore.service as service
 
 __all__ = ["create_app", "ExplorerState", "start_in_thread", "plotly_js_path"]
 

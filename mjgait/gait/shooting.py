@@ -25,8 +25,9 @@ import numpy as np
 from mjgait.engines.base import Engine, EngineName
 from mjgait.engines.registry import resolve_engine
 from mjgait.gait.newton import Evaluation, NewtonResult, newton
+from mjgait.gait.periodic import PeriodicGait
 from mjgait.params import GAIT_PARAMS, WalkerParams
-from mjgait.walker.results import PeriodicGait, Status, StepResult
+from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import heuristic_guess
 
 __all__ = ["newton_fixed_point", "floquet", "FLOQUET_SMOOTH_TOL", "find_gait", "solve_gait", "cold_start", "NOMINAL"]
@@ -223,6 +224,8 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     if not isinstance(params, WalkerParams):
         raise TypeError(f"find_gait needs a WalkerParams, got {type(params).__name__} "
                         "(e.g. find_gait(WalkerParams(crouch_deg=22.5)))")
+    if pushoff_angle_rad is not None and not math.isfinite(pushoff_angle_rad):
+        raise ValueError(f"pushoff_angle_rad must be a finite number (rad), got {pushoff_angle_rad!r}")
     t0 = time.perf_counter()
     eng = resolve_engine(engine)
     opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}

@@ -85,7 +85,7 @@ def view_texts(gait: Any, ctl: ViewerControls, k: int, phase: float, flash: str 
     state = "paused" if ctl.paused else f"x{ctl.speed:g}"
     top = (f"step {k + 1}\nleg 0: {'stance' if k % 2 == 0 else 'swing'}, {pct:.0f} % of its cycle\n"
            f"{state}   ghost {'on' if ctl.ghost and has_ghost else 'off'}" + (f"\n{flash}" if flash else ""))
-    from mjgait.viz.render import caption_values
+    from mjgait.viz.playback import caption_values
 
     v = caption_values(gait)
     m = gait.measures
