@@ -68,16 +68,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if sub == "studies":
         return list_studies(rest)
-    if sub == "sweep" and rest and not rest[0].startswith("-"):
-        # a shipped study by name (mjgait sweep crouch) or a study file
-        from mjgait.studies.catalog import resolve_study_path
-        from mjgait.studies.files import StudyError
-
-        try:
-            rest = [str(resolve_study_path(rest[0]))] + rest[1:]
-        except StudyError as e:
-            print(f"mjgait sweep: error: {e}", file=sys.stderr)
-            return 2
     module = importlib.import_module(SUBCOMMANDS[sub][0])
     return int(module.main(rest) or 0)
 

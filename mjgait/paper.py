@@ -29,7 +29,7 @@ from mjgait.studies.files import SWEEPS_DIR, Study, StudyError, load_study
 
 __all__ = ["PAPER_NOMINAL", "main", "run_paper"]
 
-#: the paper's published nominal gait (MODEL.md "Nominal gait"); a comparison column only.
+#: the paper's published nominal gait (its nominal-results section); a comparison column only.
 PAPER_NOMINAL: dict[str, tuple[float, str]] = {
     "speed_m_s": (0.85, "m/s"),
     "step_frequency_steps_s": (1.03, "steps/s"),

@@ -20,10 +20,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mjgait._version import __version__
 from mjgait.gait.record import gait_record
 from mjgait.outputs import EXIT_EPILOG, probe_output, same_file, write_text
 from mjgait.params import GAIT_PARAMS, ParamError, WalkerParams
-from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
+from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES
 
 __all__ = ["main", "gait_json", "ENGINES", "DEFAULT_ENGINE"]
 
@@ -113,7 +114,9 @@ def _clean(x: Any) -> Any:
 
 
 def gait_json(gait) -> dict[str, Any]:
-    """The results object of one gait: MODEL.md's keys plus engine, params, status...
+    """The results object of one gait: the outcome measures (README, "The model") plus engine, params,
+    status, the fixed point by name (``fixed_point``: section coordinate -> value) and the
+    package version...
 
     Built from :func:`mjgait.gait.record.gait_record` (the solver's own status, not
     reclassified; ``energy_J`` nested; ``fixed_point`` the last Newton iterate even
@@ -130,10 +133,12 @@ def gait_json(gait) -> dict[str, Any]:
         "stable": rec["stable"],
         "status": rec["status"],
         "reason": rec["reason"],
-        "fixed_point": None if gait.fixed_point is None else list(gait.fixed_point),
+        "fixed_point": None if gait.fixed_point is None else dict(zip(SECTION_NAMES, gait.fixed_point, strict=True)),
         "residual": gait.residual,
         "knee_locked_by_impact": rec["knee_locked_by_impact"],
+        "pushoff_direction_deg": rec["pushoff_direction_deg"],
         "solve_time_s": gait.solve_time_s,
+        "mjgait_version": __version__,
     })
     return _clean(out)
 

@@ -18,8 +18,10 @@ import re
 import sys
 
 from mjgait.outputs import EXIT_EPILOG
+from mjgait.studies.catalog import find_study
 from mjgait.studies.executors import MAX_WORKERS, InfrastructureError, make_backend
-from mjgait.studies.files import StudyError, load_study
+from mjgait.studies.figures import FIGURE_FORMATS
+from mjgait.studies.files import StudyError
 from mjgait.studies.points import DEFAULT_SOLVER
 from mjgait.studies.runner import SweepOutcome, run_study
 from mjgait.studies.tables import csv_columns, read_results
@@ -48,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
         "range edges by bisection, results CSV + JSON. Resumable. Swing studies (kind 'swing') run in "
         "this process with the analytic model; --engine mujoco, --workers, --dask and --resume do not "
         "apply to them and are refused."))
-    ap.add_argument("study", help="study file, e.g. sweeps/crouch.toml")
+    ap.add_argument("study", help="a shipped study's name (see 'mjgait studies'), e.g. crouch, or a study file")
     ap.add_argument("--engine", choices=("analytic", "mujoco"), default=None,
                     help="simulation engine (default analytic)")
     ap.add_argument("--out", default=None, help="output folder (default sweep_out/<study name>)")
@@ -62,6 +64,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--solver", default=DEFAULT_SOLVER, help=argparse.SUPPRESS)
     ap.add_argument("--plot", action="store_true", help="also write the study's figure(s) into --out")
+    ap.add_argument("--figure-format", choices=FIGURE_FORMATS, default="png",
+                    help="format of the --plot figures (default png)")
     return ap
 
 
@@ -79,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             raise _BadInput(f"--workers must be in 1..{MAX_WORKERS}, got {args.workers}")
         if args.dask is not None and not _DASK_ADDRESS.match(args.dask):
             raise _BadInput(f"--dask must be a scheduler address such as tcp://host:8786, got {args.dask!r}")
-        study = load_study(args.study)
+        study = find_study(args.study)
         if study.kind == "swing":
             given = [o for o, v in (("--engine mujoco", args.engine == "mujoco"), ("--workers", args.workers),
                                     ("--dask", args.dask), ("--resume", args.resume)) if v]
@@ -131,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.plot:
         from mjgait.studies.figures import plot_study
 
-        for p in plot_study(outcome.csv_path, study, out_dir=outcome.out_dir):
+        for p in plot_study(outcome.csv_path, study, out_dir=outcome.out_dir, fmt=args.figure_format):
             print(f"  figure {p}")
     start = [r for r in outcome.records if r["meta"]["branch"] == "start"]
     return 0 if start and start[0]["status"] == Status.OK else 1

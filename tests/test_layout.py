@@ -146,3 +146,21 @@ def test_find_gait_rejects_nan_pushoff_angle() -> None:
 
     with pytest.raises(ValueError, match="pushoff_angle_rad"):
         find_gait(WalkerParams(), pushoff_angle_rad=math.nan)
+
+
+def test_contour_levels_are_round_and_cover_the_data() -> None:
+    """Contour levels at round values (a multiple of 1, 2, 2.5 or 5 x 10^k), not 35.14 or 29.28."""
+    import numpy as np
+
+    from mjgait.studies.figures import contour_levels
+
+    for values, symmetric in ((np.array([0.0, 38.38]), False), (np.array([-0.96, 2.40]), True),
+                              (np.array([1.19, 22.04, 4.04]), False), (np.array([5.0, 5.0]), False)):
+        lv = contour_levels(values, symmetric=symmetric)
+        assert lv[0] <= values.min() and lv[-1] >= values.max()
+        step = float(np.median(np.diff(lv)))
+        mant = step / 10 ** np.floor(np.log10(step) + 1e-9)
+        assert any(abs(mant - m) < 1e-6 for m in (1, 2, 2.5, 5)), step
+        np.testing.assert_allclose(lv / step, np.round(lv / step), atol=1e-6)  # multiples of the step
+        if symmetric:
+            assert np.isclose(lv[0], -lv[-1])

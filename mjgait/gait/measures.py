@@ -35,7 +35,7 @@ def swing_clearance(step: StepResult) -> tuple[np.ndarray, np.ndarray]:
 
 
 def compute_measures(step: StepResult) -> dict[str, Any]:
-    """MODEL.md's outcome measures (SI units as in the key names) of one periodic step."""
+    """The outcome measures (README, "The model"; SI units as in the key names) of one periodic step."""
     if not step.ok or step.t.size == 0:
         raise ValueError("measures need a successful step with a recorded trajectory")
     p = step.params

@@ -20,7 +20,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LABELS", "plot_single_sweep", "plot_knee_families", "plot_contours", "plot_study"]
+__all__ = ["LABELS", "plot_single_sweep", "plot_knee_families", "plot_contours", "plot_study", "contour_levels",
+           "FIGURE_FORMATS"]
+
+#: figure formats (by file suffix) that matplotlib writes here
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
 #: axis labels with units, by parameter or measure key
 LABELS = {
@@ -133,6 +137,24 @@ def grid_arrays(rows: Sequence[dict[str, Any]], row_param: str, axis_param: str,
     return xs, ys, Z, ok
 
 
+def contour_levels(values: np.ndarray, *, symmetric: bool = False, n: int = 14) -> np.ndarray:
+    """About ``n`` contour levels at round values (multiples of 1, 2, 2.5 or 5 times a power of
+    ten) covering ``values``; ``symmetric``: centred on 0 (for signed quantities such as clearance)."""
+    from matplotlib.ticker import MaxNLocator
+
+    lo, hi = float(np.min(values)), float(np.max(values))
+    if symmetric:
+        m = max(abs(lo), abs(hi)) or 1.0
+        lo, hi = -m, m
+    if hi - lo < 1e-12:
+        lo, hi = lo - 0.5, hi + 0.5
+    levels = MaxNLocator(nbins=n, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
+    # keep only what is needed to cover [lo, hi]
+    first = max(0, int(np.searchsorted(levels, lo, side="right")) - 1)
+    last = min(len(levels), int(np.searchsorted(levels, hi, side="left")) + 1)
+    return levels[first:last]
+
+
 def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: str, out_path: str | Path, *,
                   title: str = "") -> Path:
     """Figs 7/9: filled contours of ΔKFS and clearance; no-stable-gait cells hatched grey."""
@@ -148,15 +170,11 @@ def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: st
         a.contourf(xs, ys, (~ok).astype(float), levels=[0.5, 1.5], colors=["0.85"], hatches=["//"])
         finite = Z[np.isfinite(Z)]
         if finite.size:
-            if key == "foot_clearance_mm":
-                m = float(np.max(np.abs(finite))) or 1.0
-                levels = np.linspace(-m, m, 17)
-            else:
-                levels = np.linspace(float(finite.min()), float(finite.max()) + 1e-9, 15)
+            levels = contour_levels(finite, symmetric=key == "foot_clearance_mm")
             cs = a.contourf(xs, ys, np.ma.masked_invalid(Z), levels=levels, cmap=cmap)
             fig.colorbar(cs, ax=a)
             cl = a.contour(xs, ys, np.ma.masked_invalid(Z), levels=levels[::2], colors="k", linewidths=0.4)
-            a.clabel(cl, fontsize=6, fmt="%.3g")
+            a.clabel(cl, fontsize=6, fmt="%g")
             if key == "foot_clearance_mm" and finite.min() < 0 < finite.max():
                 a.contour(xs, ys, np.ma.masked_invalid(Z), levels=[0.0], colors="k", linewidths=1.4)
         a.set_xlabel(LABELS.get(axis_param, axis_param))
@@ -169,15 +187,18 @@ def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: st
     return out
 
 
-def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None = None) -> list[Path]:
-    """The figure(s) of one study from its ``results.csv``; returns the PNG paths."""
+def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None = None,
+               fmt: str = "png") -> list[Path]:
+    """The figure(s) of one study from its ``results.csv``, as ``fmt`` (png, svg or pdf); returns the paths."""
+    if fmt not in FIGURE_FORMATS:
+        raise ValueError(f"figure format must be one of {', '.join(FIGURE_FORMATS)}, got {fmt!r}")
     from mjgait.studies.tables import read_results
 
     rows = read_results(csv_path)
     out = Path(out_dir) if out_dir is not None else Path(csv_path).parent
     fig = f"fig{study.figure}_" if study.figure else ""
     if study.kind == "grid":
-        return [plot_contours(rows, study.rows.param, study.axis.param, out / f"{fig}{study.name}.png",
+        return [plot_contours(rows, study.rows.param, study.axis.param, out / f"{fig}{study.name}.{fmt}",
                               title=study.title)]
     import json
 
@@ -186,5 +207,5 @@ def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None =
     if meta.exists():
         found = json.loads(meta.read_text()).get("edges", [])
         edges = [e["edge"] for e in found if e.get("edge") is not None]
-    return [plot_single_sweep(rows, study.axis.param, out / f"{fig}{study.name}.png", title=study.title,
+    return [plot_single_sweep(rows, study.axis.param, out / f"{fig}{study.name}.{fmt}", title=study.title,
                               edges=edges)]

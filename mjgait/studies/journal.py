@@ -30,12 +30,8 @@ JOURNAL_VERSION = 2
 
 def journal_header(study: Study, *, engine: str, solver: str, options: dict[str, Any]) -> dict[str, Any]:
     """What a journal must match to be resumed."""
-    from importlib.metadata import PackageNotFoundError, version
+    from mjgait._version import __version__ as ver
 
-    try:
-        ver = version("mjgait")
-    except PackageNotFoundError:  # pragma: no cover - a source tree without metadata
-        ver = "unknown"
     text = json.dumps(study.to_dict(), sort_keys=True, default=str)
     return {"journal": JOURNAL_VERSION, "study": study.name, "engine": engine, "solver": solver,
             "solver_options": json.loads(json.dumps(options, sort_keys=True, default=str)),

@@ -69,8 +69,10 @@ def package_versions() -> dict[str, str]:
     """Versions of Python and the packages a result depends on."""
     from importlib.metadata import PackageNotFoundError, version
 
-    out = {"python": platform.python_version()}
-    for name in ("mjgait", "numpy", "scipy", "numba", "mujoco", "dask", "distributed", "matplotlib"):
+    from mjgait._version import __version__
+
+    out = {"python": platform.python_version(), "mjgait": __version__}
+    for name in ("numpy", "scipy", "numba", "mujoco", "dask", "distributed", "matplotlib"):
         try:
             out[name] = version(name)
         except PackageNotFoundError:

@@ -19,7 +19,7 @@ from mjgait.params import GAIT_PARAMS, WalkerParams
 from mjgait.studies.files import Study
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES
 
-__all__ = ["FLOQUET_COLUMNS", "csv_columns", "csv_text", "read_results", "sort_key"]
+__all__ = ["FLOQUET_COLUMNS", "StudyTable", "csv_columns", "csv_text", "read_results", "sort_key"]
 
 #: one column per Floquet multiplier magnitude (the reduced section state has 3)
 FLOQUET_COLUMNS = tuple(f"floquet_abs_{i}" for i in range(1, len(SECTION_NAMES) + 1))
@@ -84,9 +84,30 @@ def csv_text(records: list[dict[str, Any]], cols: list[str]) -> str:
     return buf.getvalue()
 
 
-def read_results(path: str | Path) -> list[dict[str, Any]]:
-    """Read ``results.csv`` back: numbers as float, booleans as bool, ``floquet_abs`` as a list again."""
-    rows = []
+class StudyTable(list):
+    """The rows of a study's ``results.csv`` (a list of dicts), with :meth:`to_frame`."""
+
+    def to_frame(self):
+        """The rows as a pandas DataFrame, one column per CSV column (``floquet_abs`` split into
+        ``floquet_abs_1..3`` as in the CSV). Needs pandas (``pip install 'mjgait[pandas]'``)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("DataFrames need pandas: pip install 'mjgait[pandas]' (or pip install pandas)") from None
+        flat = []
+        for r in self:
+            row = {k: v for k, v in r.items() if k != "floquet_abs"}
+            fl = list(r.get("floquet_abs") or [])
+            for i, col in enumerate(FLOQUET_COLUMNS):
+                row[col] = fl[i] if i < len(fl) else float("nan")
+            flat.append(row)
+        return pd.DataFrame(flat)
+
+
+def read_results(path: str | Path) -> StudyTable:
+    """Read ``results.csv`` back: numbers as float, booleans as bool, ``floquet_abs`` as a list again.
+    The result is a list of dicts with ``.to_frame()`` for a pandas DataFrame."""
+    rows = StudyTable()
     with open(path, newline="", encoding="utf-8") as fh:
         for r in csv.DictReader(fh):
             out: dict[str, Any] = {}
