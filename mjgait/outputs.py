@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import os
 import stat
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["EXIT_CODES", "EXIT_EPILOG", "probe_output", "same_file", "write_text"]
+__all__ = ["EXIT_CODES", "EXIT_EPILOG", "atomic_path", "probe_output", "same_file", "write_text"]
 
 EXIT_CODES = {0: "done", 1: "no periodic gait / no stable start gait", 2: "bad input (one line, before any "
               "simulation)", 3: "infrastructure or I/O failure (one line)", 130: "interrupted"}
@@ -81,6 +83,28 @@ def write_text(path: str | Path, text: str) -> None:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path beside ``path`` with the same suffix (writers that pick the format from
+    it keep working), renamed over ``path`` when the block ends without an error and removed
+    otherwise; a device or FIFO is written directly. Creates the parent folder."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if _is_special(str(target)):
+        yield target
+        return
+    tmp = target.with_name(f".{target.stem}.{os.getpid()}.tmp{target.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)

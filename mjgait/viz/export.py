@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from mjgait.gait.measures import cycle_angles
+from mjgait.outputs import atomic_path
 from mjgait.params import WalkerParams
 from mjgait.viz.common import require_step
 from mjgait.walker.geometry import model_arrays
@@ -140,7 +141,7 @@ def export_cycle(gait: Any, path: str | os.PathLike, n: int = N_POINTS) -> Path:
     names = list(cols)
     data = np.column_stack([cols[k] for k in names])
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="\n") as f:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="\n") as f:
         if suffix == ".csv":
             f.write(",".join(csv_header(k) for k in names) + "\n")
             for row in data:

@@ -50,6 +50,7 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from mjgait.outputs import atomic_path
 from mjgait.params import WalkerParams
 
 __all__ = ["osim_tree", "write_osim", "COORDINATES", "BODIES", "OSIM_VERSION",
@@ -227,5 +228,6 @@ def write_osim(p: WalkerParams | None, path: str | os.PathLike, name: str | None
     if path.suffix.lower() != ".osim":
         raise ValueError(f"OpenSim model file must end in .osim, got {path.name!r}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    osim_tree(p, name or path.stem).write(path, encoding="UTF-8", xml_declaration=True)
+    with atomic_path(path) as tmp:
+        osim_tree(p, name or path.stem).write(tmp, encoding="UTF-8", xml_declaration=True)
     return path

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from mjgait.gait.measures import cycle_angles
+from mjgait.outputs import atomic_path
 from mjgait.viz.common import require_step
 from mjgait.walker.geometry import segment_points
 
@@ -41,9 +42,10 @@ def _figure(w_in: float, h_in: float):
 
 
 def _save(fig, path: str | os.PathLike) -> Path:
+    """Save as PNG, SVG or PDF by the suffix, through a temporary file renamed into place."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or None)
     return path
 
 

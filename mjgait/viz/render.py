@@ -31,6 +31,7 @@ if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
 
 from collections.abc import Iterator  # noqa: E402
 
+from mjgait.outputs import atomic_path  # noqa: E402
 from mjgait.viz.overlay import ViewerControls, frame_events, view_texts, viewer_eye  # noqa: E402
 from mjgait.viz.playback import (  # noqa: E402,F401  (re-exported: the public API of videos)
     GHOST_OUTLINE_RGBA,
@@ -166,10 +167,11 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> P
 
     path = _prepare_writer(path)
     fr = np.asarray(frames)
-    if path.suffix.lower() == ".gif":
-        mediapy.write_video(str(path), fr, fps=fps, codec="gif")
-    else:
-        mediapy.write_video(str(path), _even(fr), fps=fps, codec="h264")
+    with atomic_path(path) as tmp:
+        if path.suffix.lower() == ".gif":
+            mediapy.write_video(str(tmp), fr, fps=fps, codec="gif")
+        else:
+            mediapy.write_video(str(tmp), _even(fr), fps=fps, codec="h264")
     return path
 
 
@@ -187,10 +189,11 @@ def render_video(path: str | os.PathLike, gait: Any, *, fps: float = 30, **kw: A
     W, H = _check(kw.get("steps", 4), fps, kw.get("speed", 1.0), kw.get("size", (640, 480)),
                   kw.get("renderer", "mujoco"))
     n = 0
-    with mediapy.VideoWriter(str(path), (H + H % 2, W + W % 2), fps=fps, codec="h264") as w:
-        for fr in iter_frames(gait, fps=fps, **kw):
-            w.add_image(_even(fr))
-            n += 1
+    with atomic_path(path) as tmp:  # an interrupted render leaves no broken video behind
+        with mediapy.VideoWriter(str(tmp), (H + H % 2, W + W % 2), fps=fps, codec="h264") as w:
+            for fr in iter_frames(gait, fps=fps, **kw):
+                w.add_image(_even(fr))
+                n += 1
     return n
 
 
