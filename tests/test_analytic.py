@@ -19,13 +19,14 @@ from mjgait.engines.analytic.dynamics import (
     CONTACT_ARC,
     CONTACT_NONE,
     CONTACT_TOE,
+    body_kinetic_energies,
+    compiled_model,
     constraints,
-    kinetic_energy,
     mass_force,
     potential_energy,
 )
 from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
-from mjgait.engines.analytic.integrate import make_mp, phase_rhs
+from mjgait.engines.analytic.integrate import phase_rhs
 from mjgait.gait.shooting import find_gait, solve_gait
 from mjgait.params import WalkerParams
 from mjgait.walker.geometry import S1, S2, T1, T2, model_arrays, point_jac, point_pos, sole_lowest
@@ -74,9 +75,8 @@ def _phases(step):
 
 
 def _total_energy(p, q, qd):
-    m = model_arrays(p)
-    mp = make_mp(m)
-    return kinetic_energy(q, qd, *mp[:5]) + potential_energy(q, *mp[:3], m.scal)
+    model = compiled_model(model_arrays(p))
+    return body_kinetic_energies(q, qd, model).sum() + potential_energy(q, model)
 
 
 @pytest.mark.parametrize("which", ["nominal", "spring_gait"])
@@ -116,7 +116,7 @@ def test_event_functions_zero_at_event_times(nominal):
         elif name == "knee_peak":
             assert abs(st.qd[i, T2] - st.qd[i, S2]) < 1e-9
         elif name == "heel_strike":
-            assert abs(sole_lowest(q, m.pa, m.pb, m.scal, 1)[1]) < 1e-12
+            assert abs(sole_lowest(q, m.pa, m.pb, m.scalars, 1)[1]) < 1e-12
     assert st.events[-1][0] == "heel_strike"
 
 
@@ -132,7 +132,7 @@ def test_constraint_residuals(nominal):
     for tt, q, qd in zip(st.t, st.q, st.qd, strict=True):
         contact = CONTACT_TOE if tt > t_toe else CONTACT_ARC
         K0 = toe_x if tt > t_toe else p.foot_radius_m * st.q[0, S1]
-        _, _, r = constraints(q, qd, m.pa, m.pb, m.scal, contact, tt > t_ks, True, K0)
+        _, _, r = constraints(q, qd, m.pa, m.pb, m.scalars, contact, tt > t_ks, True, K0)
         worst = max(worst, float(np.max(np.abs(r))))
     assert worst <= 1e-9, worst
     assert st.extra["max_constraint_residual"] <= 1e-9
@@ -147,7 +147,7 @@ def test_heel_strike_impulse_map(nominal):
     Q = y[:6]
     qd1 = st.extra["qd_after_pushoff"]
     qd2 = st.extra["qd_after_heel_strike"]
-    xc, yc, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
+    xc, yc, kind = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
     assert kind == 0 and abs(yc) < 1e-12
 
     def ang_mom(qd):
@@ -180,12 +180,11 @@ def test_pushoff_impulse_map(nominal):
     st = nominal.step
     p = nominal.params
     m = model_arrays(p)
-    mp = make_mp(m)
     y = st.extra["state_before_pushoff"]
     Q, qd0 = y[:6], y[6:]
     qd1 = st.extra["qd_after_pushoff"]
-    M, _ = mass_force(Q, qd0, *mp[:5], m.scal, mp[8])
-    Dc, _, _ = constraints(Q, qd0, m.pa, m.pb, m.scal, CONTACT_NONE, True, True, 0.0)
+    M, _ = mass_force(Q, qd0, compiled_model(m))
+    Dc, _, _ = constraints(Q, qd0, m.pa, m.pb, m.scalars, CONTACT_NONE, True, True, 0.0)
     u = st.extra["pushoff_direction"]
     cp = st.extra["pushoff_point"]
     assert math.isclose(np.linalg.norm(u), 1.0, rel_tol=1e-12)
@@ -222,15 +221,14 @@ def test_fixed_point_converged_in_tolerance(nominal):
 def test_integrator_matches_scipy(nominal):
     """The compiled DOP853 phase agrees with SciPy's solve_ivp on the same right-hand side."""
     p = nominal.params
-    m = model_arrays(p)
-    mp = make_mp(m)
+    model = compiled_model(model_arrays(p))
     st = nominal.step
     y0 = np.concatenate([st.q[0], st.qd[0]])
     K0 = p.foot_radius_m * st.q[0, S1]
     # compare at a recorded sample before the first event (knee peak at ~0.35 s)
     i = int(np.searchsorted(st.t, 0.2))
     assert st.events[0][1] > st.t[i]
-    sol = solve_ivp(lambda t, y: phase_rhs(y, mp, CONTACT_ARC, False, K0)[0], (0, st.t[i]), y0,
+    sol = solve_ivp(lambda t, y: phase_rhs(y, model, CONTACT_ARC, False, K0)[0], (0, st.t[i]), y0,
                     method="DOP853", rtol=1e-12, atol=1e-14)
     assert sol.success
     assert np.max(np.abs(sol.y[:, -1] - np.concatenate([st.q[i], st.qd[i]]))) < 1e-8
@@ -249,10 +247,10 @@ def test_stance_normal_force_positive(nominal):
     from mjgait.engines.analytic.integrate import event_values
 
     p = nominal.params
-    mp = make_mp(model_arrays(p))
+    model = compiled_model(model_arrays(p))
     st = nominal.step
     i1 = int(np.flatnonzero(st.t == st.t_knee_strike_s)[0])
-    N = [event_values(np.concatenate([q, qd]), mp, CONTACT_ARC, False, p.foot_radius_m * st.q[0, S1], 0.3)[4]
+    N = [event_values(np.concatenate([q, qd]), model, CONTACT_ARC, False, p.foot_radius_m * st.q[0, S1], 0.3)[4]
          for q, qd in zip(st.q[:i1], st.qd[:i1], strict=True)]
     # the stance leg carries roughly body weight (~780 N) in single support
     assert min(N) > 0.3 * p.total_mass_kg * p.gravity_m_s2

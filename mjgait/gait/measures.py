@@ -30,7 +30,7 @@ def swing_pct(step: StepResult, t: np.ndarray | float) -> np.ndarray | float:
 def swing_clearance(step: StepResult) -> tuple[np.ndarray, np.ndarray]:
     """Height (m) of the swing foot's lowest sole point at each trajectory sample, and the % cycle."""
     m = model_arrays(step.params)
-    h = np.array([sole_lowest(q, m.pa, m.pb, m.scal, 1)[1] for q in step.q])
+    h = np.array([sole_lowest(q, m.pa, m.pb, m.scalars, 1)[1] for q in step.q])
     return swing_pct(step, step.t), h
 
 

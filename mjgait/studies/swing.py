@@ -10,7 +10,7 @@ crouch angle.
     with gravity removed from the three swing-leg bodies only, from the cyclic
     positions and velocities. Uses the analytic engine's compiled single-support
     dynamics (``phase_rhs`` through ``integrate_phase``) with a per-body gravity
-    scale (``make_mp(..., g_scale)``).
+    scale (``compiled_model(..., g_scale)``).
 (ii) ``hip = "fixed"``, ``initial_velocity = "zero"``: the swing leg alone as a
     double pendulum about a fixed hip, in gravity, from the cyclic positions at
     rest. Its equations are the swing-leg block of the walker's reduced mass
@@ -78,17 +78,17 @@ def _result(p: WalkerParams, t: np.ndarray, Y: np.ndarray, status: str, reason: 
                     float(t[i]) if t.size else math.nan, float(t[-1]) if t.size else 0.0, ended_by, cyc)
 
 
-def _model(p: WalkerParams, gravity: bool) -> tuple[Any, tuple]:
-    """The analytic model arrays of ``p`` and their compiled tuple, with or without gravity on
+def _model(p: WalkerParams, gravity: bool) -> tuple[Any, Any]:
+    """The analytic model arrays of ``p`` and their compiled model, with or without gravity on
     the swing leg."""
-    from mjgait.engines.analytic.integrate import make_mp
+    from mjgait.engines.analytic.dynamics import compiled_model
     from mjgait.walker.geometry import model_arrays
 
     m = model_arrays(p)
     g_scale = np.ones(7)
     if not gravity:
         g_scale[list(_SWING_BODIES)] = 0.0
-    return m, make_mp(m, g_scale)
+    return m, compiled_model(m, g_scale)
 
 
 def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity: bool, duration_s: float,
@@ -98,19 +98,18 @@ def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity
     from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, phase_rhs
     from mjgait.walker.geometry import S1, point_pos
 
-    m, mp = _model(p, gravity)
+    m, model = _model(p, gravity)
     ev = {n: i for i, n in enumerate(EV_NAMES)}
     y = np.concatenate([Q0, Qd0]).astype(float)
     contact = CONTACT_ARC
     # rolling constraint offset: the arc-centre x plus R times the foot angle is constant
-    rc = m.row("centre", 0)
-    K0 = float(point_pos(y[:6], m.pa[rc], m.pb[rc])[0] + p.foot_radius_m * y[S1])
+    K0 = float(point_pos(y[:6], *m.point("centre", 0))[0] + p.foot_radius_m * y[S1])
     y_fall = 0.5 * p.leg_length_m
     cap = int(duration_s / record_dt_s) + 400
     rec_t, rec_y = np.empty(cap), np.empty((cap, 12))
     rec_t[0], rec_y[0] = 0.0, y
     n_rec, t, h = 1, 0.0, 1e-3
-    dy, _ = phase_rhs(y, mp, contact, False, K0)
+    dy, _ = phase_rhs(y, model, contact, False, K0)
     if dy[10] - dy[11] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd)) < 0: it stays locked
         return _result(p, rec_t[:1], rec_y[:1], "ok", "knee stays at its extension limit", "knee_locked", cyc)
     status, reason, ended = "ok", "", "time_limit"
@@ -121,7 +120,7 @@ def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity
         for name in ("knee_strike", "stance_lift", "fall"):
             active[ev[name]] = 1
         t, y, e, h, n_rec, ok = integrate_phase(
-            y, t, duration_s, mp, contact, False, K0, y_fall, active, rtol, rtol * 1e-2, max(h, 1e-6),
+            y, t, duration_s, model, contact, False, K0, y_fall, active, rtol, rtol * 1e-2, max(h, 1e-6),
             record_dt_s, rec_t, rec_y, n_rec)
         if not ok:
             status, reason, ended = "sim_error", f"integration step size collapsed at t = {t:.4f} s", "error"
@@ -131,7 +130,7 @@ def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity
         name = EV_NAMES[e]
         if name == "toe":
             contact = CONTACT_TOE
-            K0 = float(point_pos(y[:6], m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)])[0])
+            K0 = float(point_pos(y[:6], *m.point("toe", 0))[0])
             continue
         ended = name
         if name != "knee_strike":
@@ -150,7 +149,7 @@ def _swing_fixed_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravit
 
     from mjgait.engines.analytic.dynamics import mass_force
 
-    m, mp = _model(p, gravity)
+    _, model = _model(p, gravity)
     Qfix = np.asarray(Q0, dtype=float).copy()
     c = p.crouch_rad
 
@@ -159,7 +158,7 @@ def _swing_fixed_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravit
         Q[4:6] = s[:2]
         Qd = np.zeros(6)
         Qd[4:6] = s[2:]
-        M, fr = mass_force(Q, Qd, *mp[:5], mp[7], mp[8])  # includes the hip spring
+        M, fr = mass_force(Q, Qd, model)  # includes the hip spring
         qdd = np.linalg.solve(M[4:6, 4:6], fr[4:6])
         return np.concatenate([s[2:], qdd])
 

@@ -23,21 +23,40 @@ import numpy as np
 from numba import njit
 
 from mjgait.params import WalkerParams
-from mjgait.walker.sole import sole_lowest_world, sole_points_foot_frame
+from mjgait.walker.sole import SoleGeometry, sole_geometry, sole_lowest_world, sole_points_foot_frame
 
 __all__ = [
-    "IX", "IY", "T1", "S1", "T2", "S2", "ModelArrays", "model_arrays",
+    "IX", "IY", "T1", "S1", "T2", "S2", "POINT_NAMES", "POINT_ROW", "N_POINT_PER_LEG", "KNEE_ROW", "ANKLE_ROW",
+    "CENTRE_ROW", "TOE_ROW", "HEEL_ROW", "point_row", "SCALARS_DTYPE", "ModelArrays", "model_arrays",
     "point_pos", "point_jac", "point_conv", "sole_lowest", "segment_points", "rolling_jac",
 ]
 
 IX, IY, T1, S1, T2, S2 = 0, 1, 2, 3, 4, 5
 LEG_IDX = ((T1, S1), (T2, S2))  # (thigh, shank) coordinate indices of stance (0) and swing (1) leg
 
-# rows of the named-point table, per leg: POINT_ROW[name] + 6 * leg
+# Rows of the named-point table (ModelArrays.pa, .pb): the stance leg's rows are POINT_ROW[name], the
+# swing leg's POINT_ROW[name] + N_POINT_PER_LEG. The *_ROW constants (stance leg) are module-level ints,
+# which numba compiles as constants, so reordering POINT_NAMES reorders the compiled code with it.
 POINT_NAMES = ("knee", "ankle", "centre", "toe", "heel", "thigh_com", "shank_com", "foot_com")
 POINT_ROW = {name: i for i, name in enumerate(POINT_NAMES)}
 N_POINT_PER_LEG = len(POINT_NAMES)
+KNEE_ROW = POINT_ROW["knee"]
 ANKLE_ROW = POINT_ROW["ankle"]
+CENTRE_ROW = POINT_ROW["centre"]  # the foot arc's centre
+TOE_ROW = POINT_ROW["toe"]
+HEEL_ROW = POINT_ROW["heel"]
+
+
+def point_row(name: str, leg: int) -> int:
+    """Row of the named point ``name`` of ``leg`` (0 stance, 1 swing) in the point table."""
+    return N_POINT_PER_LEG * leg + POINT_ROW[name]
+
+
+#: The walker's scalar constants as one record (ModelArrays.scalars is a (1,) array of it; compiled
+#: code reads ``scalars[0].radius_m``). The sole fields are those of :class:`SoleGeometry`.
+SCALARS_DTYPE = np.dtype(
+    [("crouch_rad", np.float64), ("hip_k_Nm_per_rad", np.float64), ("gravity_m_s2", np.float64)]
+    + [(name, np.float64) for name in SoleGeometry._fields], align=True)
 
 
 class ModelArrays:
@@ -50,8 +69,7 @@ class ModelArrays:
         (upper body, stance thigh, shank, foot, swing thigh, shank, foot).
     body_m : (7,) kg;  body_I : (7,) kg m^2;  body_ang : (7,) int, angle coordinate of each body (-1: none).
     leg_of_body : (7,) int, -1 upper body, 0 stance leg, 1 swing leg.
-    scal : (12,) float: R, crouch_rad, hip_k, g, toe_arc_angle, heel_arc_angle, toe_fwd, toe_up,
-        centre_fwd, centre_up, heel_fwd, heel_up.
+    scalars : (1,) array of :data:`SCALARS_DTYPE` (crouch, hip spring, gravity and the sole's geometry).
     """
 
     def __init__(self, p: WalkerParams) -> None:
@@ -69,13 +87,12 @@ class ModelArrays:
             "foot_com": (p.foot_com_forward_m, -p.foot_com_down_m),
         }
         for leg, (ti, si) in enumerate(LEG_IDX):
-            base = N_POINT_PER_LEG * leg
-            pa[base + POINT_ROW["knee"], ti] = lt
-            pa[base + POINT_ROW["thigh_com"], ti] = p.thigh_com_m
-            pa[base + POINT_ROW["shank_com"], ti] = lt
-            pa[base + POINT_ROW["shank_com"], si] = p.shank_com_m
+            pa[point_row("knee", leg), ti] = lt
+            pa[point_row("thigh_com", leg), ti] = p.thigh_com_m
+            pa[point_row("shank_com", leg), ti] = lt
+            pa[point_row("shank_com", leg), si] = p.shank_com_m
             for name, (fwd, up) in foot_pts.items():
-                r = base + POINT_ROW[name]
+                r = point_row(name, leg)
                 pa[r, ti] = lt
                 pa[r, si] = ls - up
                 pb[r, si] = fwd
@@ -93,21 +110,24 @@ class ModelArrays:
         for leg, (ti, si) in enumerate(LEG_IDX):
             for j in range(3):
                 bi = 1 + 3 * leg + j
-                r = N_POINT_PER_LEG * leg + POINT_ROW[body_rows[j + 1]]
+                r = point_row(body_rows[j + 1], leg)
                 self.body_a[bi] = pa[r]
                 self.body_b[bi] = pb[r]
                 self.body_m[bi] = seg_m[j]
                 self.body_I[bi] = seg_I[j]
                 self.body_ang[bi] = ti if j == 0 else si
                 self.leg_of_body[bi] = leg
-        self.scal = np.array([
-            p.foot_radius_m, p.crouch_rad, p.hip_k_Nm_per_rad, p.gravity_m_s2,
-            p.toe_arc_angle_rad, p.heel_arc_angle_rad, toe[0], toe[1],
-            p.foot_centre_forward_m, p.foot_centre_up_m, heel[0], heel[1],
-        ])
+        self.scalars = np.zeros(1, dtype=SCALARS_DTYPE)
+        self.scalars[0] = (p.crouch_rad, p.hip_k_Nm_per_rad, p.gravity_m_s2) + tuple(sole_geometry(p))
 
     def row(self, name: str, leg: int) -> int:
-        return N_POINT_PER_LEG * leg + POINT_ROW[name]
+        """Row of a named point (:func:`point_row`)."""
+        return point_row(name, leg)
+
+    def point(self, name: str, leg: int) -> tuple[np.ndarray, np.ndarray]:
+        """The chain coefficients (a, b) of the named point ``name`` of ``leg``."""
+        r = point_row(name, leg)
+        return self.pa[r], self.pb[r]
 
 
 _CACHE: dict[WalkerParams, ModelArrays] = {}
@@ -182,26 +202,32 @@ def point_conv(Q, Qd, a, b):
 
 
 @njit(cache=True)
-def sole_lowest(Q, pa, pb, scal, leg):
+def sole_lowest(Q, pa, pb, scalars, leg):
     """Lowest point of a foot's sole (heel end to toe end) at Q: :func:`mjgait.walker.sole.sole_lowest_world`
-    at the leg's ankle and foot angle.
+    at the leg's ankle and foot angle (``scalars``: ModelArrays.scalars).
 
     Returns (x, y, kind): kind 0 = on the arc (directly below the arc centre),
     1 = the toe end, 2 = the heel end.
     """
-    base = N_POINT_PER_LEG * leg
-    ankle = point_pos(Q, pa[base + ANKLE_ROW], pb[base + ANKLE_ROW])
-    return sole_lowest_world(ankle[0], ankle[1], Q[3 + 2 * leg], scal[0], scal[8], scal[9], scal[4], scal[5],
-                             scal[6], scal[7], scal[10], scal[11])
+    r = ANKLE_ROW + N_POINT_PER_LEG * leg
+    ankle = point_pos(Q, pa[r], pb[r])
+    s = scalars[0]
+    return sole_lowest_world(ankle[0], ankle[1], Q[S1 + 2 * leg], s.radius_m, s.centre_forward_m, s.centre_up_m,
+                             s.toe_arc_angle_rad, s.heel_arc_angle_rad, s.toe_forward_m, s.toe_up_m,
+                             s.heel_forward_m, s.heel_up_m)
 
 
 # --- constraint rows ----------------------------------------------------------------
 
-def rolling_jac(m: ModelArrays, Q: np.ndarray, leg: int) -> np.ndarray:
-    """Rows (2, 6) of the rolling-arc constraint of ``leg``: centre_x + R*shank, centre_y."""
-    r = m.row("centre", leg)
+def rolling_jac(m, Q: np.ndarray, leg: int) -> np.ndarray:
+    """Rows (2, 6) of the rolling-arc constraint of ``leg``: centre_x + R*shank, centre_y.
+
+    ``m``: anything with the point table ``pa``, ``pb`` and ``scalars`` (a ModelArrays or the
+    engine's compiled model).
+    """
+    r = point_row("centre", leg)
     D = point_jac(Q, m.pa[r], m.pb[r]).copy()
-    D[0, LEG_IDX[leg][1]] += m.scal[0]
+    D[0, LEG_IDX[leg][1]] += float(m.scalars[0]["radius_m"])
     return D
 
 

@@ -58,7 +58,7 @@ def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndar
     def trailing_height(phi: float) -> float:
         Q[T2] = phi
         Q[S2] = phi - c
-        return sole_lowest(Q, m.pa, m.pb, m.scal, 1)[1]
+        return sole_lowest(Q, m.pa, m.pb, m.scalars, 1)[1]
 
     lo, hi = -math.pi / 2 + c, min(Q[T1], 0.0) + 1e-9
     h_lo, h_hi = trailing_height(lo), trailing_height(hi)
@@ -66,7 +66,7 @@ def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndar
         raise SectionError(f"no trailing-leg angle puts its foot on the floor (stance shank {th:.4f} rad)")
     phi = brentq(trailing_height, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=200)
     trailing_height(phi)
-    x, y, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
+    x, y, kind = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
     Qd = np.zeros(6)
     Qd[T1] = Qd[S1] = v[1]
     Qd[T2] = Qd[S2] = v[2]

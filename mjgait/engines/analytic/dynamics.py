@@ -13,54 +13,92 @@ through the augmented system of eq. (22)::
 
 so the generalized constraint force is ``-D^T lam``. Impulses use the same blocks
 (eqs. 28 and 31).
+
+The compiled functions take the walker as a :class:`CompiledModel` (a named tuple of
+arrays, which numba compiles as a struct: field access costs nothing) or, for the
+geometric ones, as its point table and scalars record.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
-from mjgait.walker.geometry import point_conv, point_jac, point_pos
+from mjgait.walker.geometry import CENTRE_ROW, S1, S2, T1, T2, TOE_ROW, point_conv, point_jac, point_pos
 
 __all__ = [
-    "CONTACT_ARC", "CONTACT_TOE", "CONTACT_NONE", "mass_force", "constraints", "rhs",
-    "impulse_solve", "kinetic_energy", "potential_energy", "body_kinetic_energies",
+    "CONTACT_ARC", "CONTACT_TOE", "CONTACT_NONE", "CompiledModel", "compiled_model", "mass_force", "constraints",
+    "rhs_into", "impulse_solve", "potential_energy", "body_kinetic_energies", "WORK_SIZE",
 ]
 
 CONTACT_ARC = 0
 CONTACT_TOE = 1
 CONTACT_NONE = 2
 
-# scal layout (see geometry.ModelArrays): R, crouch, k, g, toe angle, heel angle, toe fwd, toe up
+#: size of the scratch array of the compiled right-hand side (see _mass_force_into, rhs_into)
+WORK_SIZE = 160
+
+
+class CompiledModel(NamedTuple):
+    """The walker as the compiled functions take it (arrays of :class:`mjgait.walker.geometry.ModelArrays`).
+
+    ``g_scale`` (7,) multiplies gravity per body (1 everywhere for the walker; the
+    discussion experiments switch gravity off on the swing leg). ``work`` is the
+    right-hand side's scratch array: the compiled functions are not re-entrant on one
+    ``work``, so do not share a CompiledModel between threads (:func:`compiled_model`
+    makes a fresh one).
+    """
+
+    body_a: np.ndarray
+    body_b: np.ndarray
+    body_m: np.ndarray
+    body_I: np.ndarray
+    body_ang: np.ndarray
+    pa: np.ndarray
+    pb: np.ndarray
+    scalars: np.ndarray
+    g_scale: np.ndarray
+    work: np.ndarray
+
+
+def compiled_model(m, g_scale: np.ndarray | None = None) -> CompiledModel:
+    """A :class:`CompiledModel` of the ModelArrays ``m`` with its own scratch array."""
+    g = np.ones(7) if g_scale is None else np.asarray(g_scale, dtype=float)
+    return CompiledModel(m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb, m.scalars, g,
+                         np.empty(WORK_SIZE))
 
 
 @njit(cache=True)
-def mass_force(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale):
+def mass_force(Q, Qd, model):
     """Reduced mass matrix (6, 6) and force vector (6,) of the free (flying) walker.
 
     ``Mbar = sum_i m_i J_i^T J_i + I_i e_i e_i^T`` and
     ``fbar = sum_i J_i^T (m_i g_i - m_i (dJ_i/dt) Qd) + Q_spring`` over the bodies i,
     with J_i the Jacobian of body i's CoM (the chain-point Jacobian of geometry.py,
-    evaluated inline because this is the innermost loop of the integrator).
-    ``g_scale`` (7,) multiplies gravity per body (1 everywhere for the walker; the
-    discussion experiments switch gravity off on the swing leg).
+    evaluated inline because this is the innermost loop of the integrator), gravity
+    scaled per body by ``model.g_scale``.
     """
     work = np.empty(WORK_SIZE)
-    _mass_force_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale, work)
+    _mass_force_into(Q, Qd, model, work)
     return work[0:36].reshape((6, 6)).copy(), work[36:42].copy()
 
 
-#: size of the scratch array of the compiled right-hand side (see _mass_force_into, rhs_into)
-WORK_SIZE = 160
-
-
 @njit(cache=True)
-def _mass_force_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale, work):
+def _mass_force_into(Q, Qd, model, work):
     """mass_force writing M into work[0:36] (row-major 6x6) and f into work[36:42].
 
     Scratch use: work[42:66]. No allocation: this runs ~13 times per integration step.
     """
-    g = scal[3]
+    body_a = model.body_a
+    body_b = model.body_b
+    body_m = model.body_m
+    body_I = model.body_I
+    body_ang = model.body_ang
+    g_scale = model.g_scale
+    sc = model.scalars[0]
+    g = sc.gravity_m_s2
     for r in range(42):
         work[r] = 0.0
     sn = work[42:48]
@@ -100,30 +138,31 @@ def _mass_force_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_sc
     for r in range(6):
         for c in range(r + 1, 6):
             work[6 * c + r] = work[6 * r + c]
-    k = scal[2]
+    k = sc.hip_k_Nm_per_rad
     if k != 0.0:
-        tq = -k * (Q[2] - Q[4])
-        work[38] += tq
-        work[40] -= tq
+        tq = -k * (Q[T1] - Q[T2])
+        work[36 + T1] += tq
+        work[36 + T2] -= tq
 
 
 @njit(cache=True)
-def constraints(Q, Qd, pa, pb, scal, contact, sw_locked, st_locked, K0):
+def constraints(Q, Qd, pa, pb, scalars, contact, sw_locked, st_locked, K0):
     """Constraint Jacobian D (nc, 6), convective term (nc,) = (dD/dt) Qd and residual (nc,).
 
     Rows, in order: stance contact (2 rows: x, y; none for CONTACT_NONE),
     stance knee lock (if ``st_locked``), swing knee lock (if ``sw_locked``).
     ``K0`` is the contact's x constant: for the arc, centre_x + R*shank_st; for the toe, toe x.
+    ``pa``, ``pb``, ``scalars``: the point table and scalars of ModelArrays.
     """
-    R = scal[0]
-    crouch = scal[1]
+    R = scalars[0].radius_m
+    crouch = scalars[0].crouch_rad
     nc = (2 if contact != CONTACT_NONE else 0) + (1 if st_locked else 0) + (1 if sw_locked else 0)
     D = np.zeros((nc, 6))
     cv = np.zeros(nc)
     res = np.zeros(nc)
     r = 0
     if contact != CONTACT_NONE:
-        row = 2 if contact == CONTACT_ARC else 3  # the stance arc centre or toe (geometry.POINT_NAMES)
+        row = CENTRE_ROW if contact == CONTACT_ARC else TOE_ROW  # of the stance leg
         J = point_jac(Q, pa[row], pb[row])
         c2 = point_conv(Q, Qd, pa[row], pb[row])
         p = point_pos(Q, pa[row], pb[row])
@@ -134,22 +173,22 @@ def constraints(Q, Qd, pa, pb, scal, contact, sw_locked, st_locked, K0):
         cv[1] = c2[1]
         if contact == CONTACT_ARC:
             # rolling: the centre moves by -R per radian of foot rotation, at height R
-            D[0, 3] += R
-            res[0] = p[0] + R * Q[3] - K0
+            D[0, S1] += R
+            res[0] = p[0] + R * Q[S1] - K0
             res[1] = p[1] - R
         else:
             res[0] = p[0] - K0
             res[1] = p[1]
         r = 2
     if st_locked:
-        D[r, 2] = 1.0
-        D[r, 3] = -1.0
-        res[r] = Q[2] - Q[3] - crouch
+        D[r, T1] = 1.0
+        D[r, S1] = -1.0
+        res[r] = Q[T1] - Q[S1] - crouch
         r += 1
     if sw_locked:
-        D[r, 4] = 1.0
-        D[r, 5] = -1.0
-        res[r] = Q[4] - Q[5] - crouch
+        D[r, T2] = 1.0
+        D[r, S2] = -1.0
+        res[r] = Q[T2] - Q[S2] - crouch
         r += 1
     return D, cv, res
 
@@ -207,18 +246,8 @@ def gauss_solve(A, b):
 
 
 @njit(cache=True)
-def rhs(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, contact, sw_locked, K0):
-    """Accelerations (6,) and contact multipliers (2,) in single support (eq. 22); see rhs_into."""
-    work = np.empty(WORK_SIZE)
-    rhs_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, contact, sw_locked,
-             K0, work)
-    return work[132:138].copy(), work[138:140].copy()
-
-
-@njit(cache=True)
-def rhs_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, contact, sw_locked, K0,
-             work):
-    """Single-support accelerations into work[132:138], contact multipliers into work[138:140].
+def rhs_into(Q, Qd, model, contact, sw_locked, K0):
+    """Single-support accelerations into model.work[132:138], contact multipliers into model.work[138:140].
 
     Eq. (22) is solved by the null-space method, which gives the same solution as
     the augmented system with fewer operations: the admissible velocities are
@@ -232,7 +261,8 @@ def rhs_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_sc
     CONTACT_NONE the hip is free and ``lam`` is zero. No allocation (``work`` has
     WORK_SIZE entries).
     """
-    _mass_force_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, scal, g_scale, work)
+    work = model.work
+    _mass_force_into(Q, Qd, model, work)
     nsw = 1 if sw_locked else 2
     free_hip = contact == CONTACT_NONE
     nu = (2 if free_hip else 0) + 1 + nsw
@@ -251,9 +281,10 @@ def rhs_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_sc
     else:
         work[66 + 5 * nu + o + 2] = 1.0
     if not free_hip:
-        row = 2 if contact == CONTACT_ARC else 3
-        a = pa[row]
-        b = pb[row]
+        row = CENTRE_ROW if contact == CONTACT_ARC else TOE_ROW  # of the stance leg
+        a = model.pa[row]
+        b = model.pb[row]
+        R = model.scalars[0].radius_m
         cvx = 0.0
         cvy = 0.0
         for k in range(2, 6):
@@ -263,8 +294,8 @@ def rhs_into(Q, Qd, body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_sc
             ck = work[48 + k]
             jxk = ak * ck - bk * sk
             jyk = ak * sk + bk * ck
-            if contact == CONTACT_ARC and k == 3:
-                jxk += scal[0]
+            if contact == CONTACT_ARC and k == S1:
+                jxk += R
             w2 = Qd[k] * Qd[k]
             cvx -= w2 * (ak * sk + bk * ck)
             cvy += w2 * (ak * ck - bk * sk)
@@ -320,14 +351,23 @@ def impulse_solve(M, D, Qd_minus, gen_impulse):
     nc = D.shape[0]
     A = _augmented(M, D)
     b = np.zeros(6 + nc)
-    b[:6] = M @ Qd_minus + gen_impulse
-    x = np.linalg.solve(A, b)
-    return x[:6], x[6:]
+    for r in range(6):
+        acc = gen_impulse[r]
+        for c in range(6):
+            acc += M[r, c] * Qd_minus[c]
+        b[r] = acc
+    x = gauss_solve(A, b)
+    return x[:6].copy(), x[6:].copy()
 
 
 @njit(cache=True)
-def body_kinetic_energies(Q, Qd, body_a, body_b, body_m, body_I, body_ang):
+def body_kinetic_energies(Q, Qd, model):
     """Kinetic energy (7,) of each body, J."""
+    body_a = model.body_a
+    body_b = model.body_b
+    body_m = model.body_m
+    body_I = model.body_I
+    body_ang = model.body_ang
     out = np.zeros(body_m.shape[0])
     for i in range(body_m.shape[0]):
         J = point_jac(Q, body_a[i], body_b[i])
@@ -345,17 +385,12 @@ def body_kinetic_energies(Q, Qd, body_a, body_b, body_m, body_I, body_ang):
 
 
 @njit(cache=True)
-def kinetic_energy(Q, Qd, body_a, body_b, body_m, body_I, body_ang):
-    return body_kinetic_energies(Q, Qd, body_a, body_b, body_m, body_I, body_ang).sum()
-
-
-@njit(cache=True)
-def potential_energy(Q, body_a, body_b, body_m, scal):
+def potential_energy(Q, model):
     """Gravitational plus hip-spring potential energy, J (floor at y = 0)."""
+    sc = model.scalars[0]
     e = 0.0
-    for i in range(body_m.shape[0]):
-        p = point_pos(Q, body_a[i], body_b[i])
-        e += body_m[i] * scal[3] * p[1]
-    k = scal[2]
-    d = Q[2] - Q[4]
-    return e + 0.5 * k * d * d
+    for i in range(model.body_m.shape[0]):
+        p = point_pos(Q, model.body_a[i], model.body_b[i])
+        e += model.body_m[i] * sc.gravity_m_s2 * p[1]
+    d = Q[T1] - Q[T2]
+    return e + 0.5 * sc.hip_k_Nm_per_rad * d * d

@@ -25,30 +25,16 @@ import numpy as np
 
 from mjgait.engines.analytic.dynamics import (
     CONTACT_ARC,
-    CONTACT_NONE,
     CONTACT_TOE,
-    body_kinetic_energies,
+    compiled_model,
     constraints,
-    impulse_solve,
-    mass_force,
     potential_energy,
 )
-from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, make_mp, phase_rhs
+from mjgait.engines.analytic.impacts import StepFailure, Transition, double_support, knee_strike
+from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, phase_rhs
 from mjgait.engines.base import EngineOptions
 from mjgait.params import WalkerParams
-from mjgait.walker.geometry import (
-    IX,
-    IY,
-    S1,
-    S2,
-    T1,
-    T2,
-    model_arrays,
-    point_jac,
-    point_pos,
-    rolling_jac,
-    sole_lowest,
-)
+from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, sole_lowest
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import SectionError, heuristic_guess, section_to_full
 from mjgait.walker.sole import heel_strike_allowed
@@ -78,94 +64,6 @@ class StepOptions(EngineOptions):
     integrator: str = "compiled"
 
 
-class _Fail(Exception):
-    def __init__(self, status: str, reason: str) -> None:
-        super().__init__(reason)
-        self.status = status
-        self.reason = reason
-
-
-@dataclass
-class Transition:
-    """The double-support transition at heel strike: push-off (eq. 28), then the heel collision
-    (eq. 31, e = 0), with the work each does. Velocities (6,) in the step's labelling."""
-
-    qd_before: np.ndarray
-    qd_after_pushoff: np.ndarray
-    qd_after_heel_strike: np.ndarray
-    pushoff_J: float
-    pushoff_swing_leg_J: float
-    heel_strike_loss_J: float
-    heel_normal_impulse_Ns: float
-    trailing_contact_vy_m_s: float
-    pushoff_direction: np.ndarray
-    pushoff_point: np.ndarray
-    lead_contact_x: float
-    ke_bodies_before: np.ndarray
-
-
-def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
-                   pushoff_angle_rad: float | None = None) -> Transition:
-    """Push-off under the trailing (stance) foot, then the leading (swing) foot's collision.
-
-    Both at configuration ``Q`` with all joints locked. The push-off impulse of
-    magnitude ``p.pushoff_Ns`` acts at the trailing foot's contact point (the arc
-    point under its centre, or the toe when ``contact`` is CONTACT_TOE), directed at
-    the hip (or at ``pushoff_angle_rad`` from the vertical); neither foot is
-    constrained. The collision then fixes the leading foot (rolling) with the
-    trailing foot free. Raises ``_Fail`` when the leading impulse would pull, the
-    trailing foot would not leave the floor, the hip would move backwards, or the
-    leading contact is off the arc.
-    """
-    m = model_arrays(p)
-    mp = make_mp(m)
-    M, _ = mass_force(Q, Qd, *mp[:5], m.scal, mp[8])
-    ke_bodies0 = body_kinetic_energies(Q, Qd, *mp[:5])
-    if contact == CONTACT_ARC:
-        fwd, up = p.arc_point_foot_frame(-Q[S1])
-        a = np.zeros(6)
-        b = np.zeros(6)
-        a[T1] = p.thigh_length_m
-        a[S1] = p.shank_length_m - up
-        b[S1] = fwd
-    else:
-        a, b = m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)]
-    cp = point_pos(Q, a, b)
-    Jp = point_jac(Q, a, b)
-    if pushoff_angle_rad is None:
-        u = Q[IX:IY + 1] - cp
-        u = u / np.linalg.norm(u)
-    else:
-        u = np.array([math.sin(pushoff_angle_rad), math.cos(pushoff_angle_rad)])
-    Dc, _, _ = constraints(Q, Qd, m.pa, m.pb, m.scal, CONTACT_NONE, True, True, 0.0)
-    Qd1, _ = impulse_solve(M, Dc, Qd, Jp.T @ (p.pushoff_Ns * u))
-    ke_bodies1 = body_kinetic_energies(Q, Qd1, *mp[:5])
-    dke = ke_bodies1 - ke_bodies0
-    if Qd1[IX] <= 0.0:
-        raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
-    xl, _, kind = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
-    if kind != 0:
-        raise _Fail(Status.CONTACT_OFF_ARC,
-                    f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
-    Qd2, rho = impulse_solve(M, np.vstack([rolling_jac(m, Q, 1), Dc]), Qd1, np.zeros(6))
-    normal_impulse = float(-rho[1])
-    if normal_impulse <= 0.0:
-        raise _Fail(Status.HEEL_IMPULSE_TENSILE,
-                    f"leading-foot impulse would pull on the floor ({normal_impulse:.3g} N s)")
-    vy_trailing = float((Jp @ Qd2)[1])
-    if vy_trailing <= 0.0:
-        raise _Fail(Status.TRAILING_FOOT_STUCK,
-                    f"trailing foot does not leave the floor (contact velocity {vy_trailing:.3g} m/s)")
-    if Qd2[IX] <= 0.0:
-        raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
-    return Transition(
-        qd_before=Qd, qd_after_pushoff=Qd1, qd_after_heel_strike=Qd2, pushoff_J=float(dke.sum()),
-        pushoff_swing_leg_J=float(dke[m.leg_of_body == 0].sum()),
-        heel_strike_loss_J=float(ke_bodies1.sum() - body_kinetic_energies(Q, Qd2, *mp[:5]).sum()),
-        heel_normal_impulse_Ns=normal_impulse, trailing_contact_vy_m_s=vy_trailing, pushoff_direction=u,
-        pushoff_point=cp, lead_contact_x=float(xl), ke_bodies_before=ke_bodies0)
-
-
 class AnalyticEngine:
     """The paper's TMT model (appendix A.2-A.7) with exact event localisation.
 
@@ -190,7 +88,7 @@ class AnalyticEngine:
         res = StepResult(engine=self.name, params=params, status=Status.OK, reason="", v_start=v)
         try:
             self._run(v, params, res, record=record, pushoff_angle_rad=pushoff_angle_rad)
-        except _Fail as f:
+        except StepFailure as f:
             res.status, res.reason, res.v_end = f.status, f.reason, None
         except SectionError as e:
             res.status, res.reason, res.v_end = Status.INVALID_STATE, str(e), None
@@ -204,12 +102,12 @@ class AnalyticEngine:
     def _run(self, v, p: WalkerParams, res: StepResult, *, record: bool, pushoff_angle_rad) -> None:
         o = self.options
         m = model_arrays(p)
-        mp = make_mp(m)
+        model = compiled_model(m)
         Q, Qd, _ = section_to_full(v, p)
         y = np.concatenate([Q, Qd])
         R = p.foot_radius_m
         contact = CONTACT_ARC
-        K0 = float(point_pos(Q, m.pa[m.row("centre", 0)], m.pb[m.row("centre", 0)])[0] + R * Q[S1])
+        K0 = float(point_pos(Q, *m.point("centre", 0))[0] + R * Q[S1])
         sw_locked = False
         armed = True
         peak_done = False
@@ -226,7 +124,7 @@ class AnalyticEngine:
         res.events = events
         # The unlocked swing knee starts at its extension limit with zero velocity: if
         # gravity and the hip motion would extend it further, it stays locked.
-        dy, _ = phase_rhs(y, mp, contact, False, K0)
+        dy, _ = phase_rhs(y, model, contact, False, K0)
         if dy[6 + T2] - dy[6 + S2] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd))
             sw_locked = True
             events.append(("knee_strike", 0.0))
@@ -245,31 +143,28 @@ class AnalyticEngine:
             active[EV["hip_backwards"]] = 1
             active[EV["knee_peak"]] = (not sw_locked) and (not peak_done)
             t, y, ev, h, n_rec, ok = integrate(
-                y, t, o.t_max_s, mp, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
+                y, t, o.t_max_s, model, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
                 max(h, 1e-6), h_max, rec_t, rec_y, n_rec)
             if not ok:
-                raise _Fail(Status.SIM_ERROR, f"integration step size collapsed at t = {t:.4f} s")
+                raise StepFailure(Status.SIM_ERROR, f"integration step size collapsed at t = {t:.4f} s")
             if ev < 0:
-                raise _Fail(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
+                raise StepFailure(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
             name = EV_NAMES[ev]
             if name == "toe":
                 contact = CONTACT_TOE
-                K0 = float(point_pos(y[:6], m.pa[m.row("toe", 0)], m.pb[m.row("toe", 0)])[0])
+                K0 = float(point_pos(y[:6], *m.point("toe", 0))[0])
                 events.append(("toe", t))
                 res.t_toe_pivot_s = t
             elif name == "knee_strike":
-                M, _ = mass_force(y[:6], y[6:], *mp[:5], m.scal, mp[8])
-                D, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, True, True, K0)
-                max_res = max(max_res, float(np.max(np.abs(r[:-1]))))
-                ke0 = float(body_kinetic_energies(y[:6], y[6:], *mp[:5]).sum())
-                qd_new, _ = impulse_solve(M, D, y[6:], np.zeros(6))
+                qd_new, loss, r = knee_strike(y[:6], y[6:], model, contact, K0)
+                max_res = max(max_res, r)
                 y[6:] = qd_new
-                e_ks += ke0 - float(body_kinetic_energies(y[:6], y[6:], *mp[:5]).sum())
+                e_ks += loss
                 sw_locked = True
                 events.append(("knee_strike", t))
                 res.t_knee_strike_s = t
                 if y[6 + IX] <= 0.0:
-                    raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards after knee strike (t = {t:.3f} s)")
+                    raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards after knee strike (t = {t:.3f} s)")
             elif name == "heel_crossing":
                 if self._heel_guard(y[:6], m):
                     events.append(("heel_strike", t))
@@ -285,18 +180,19 @@ class AnalyticEngine:
                 peak_done = True
                 events.append(("knee_peak", t))
             elif name == "stance_lift":
-                raise _Fail(Status.STANCE_FOOT_LIFT, f"stance foot would lift (normal force < 0) at t = {t:.3f} s")
+                raise StepFailure(Status.STANCE_FOOT_LIFT,
+                                  f"stance foot would lift (normal force < 0) at t = {t:.3f} s")
             elif name == "fall":
-                raise _Fail(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {t:.3f} s")
+                raise StepFailure(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {t:.3f} s")
             elif name == "hip_backwards":
-                raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards at t = {t:.3f} s")
+                raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards at t = {t:.3f} s")
             y = self._project(y, m, contact, sw_locked, K0)
         # ---- heel strike: push-off then collision, at one instant -------------------
-        _, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, sw_locked, True, K0)
+        _, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scalars, contact, sw_locked, True, K0)
         max_res = max(max_res, float(np.max(np.abs(r))))
         res.knee_locked_by_impact = not sw_locked
         Q = y[:6].copy()
-        tr = double_support(Q, y[6:].copy(), p, contact, pushoff_angle_rad)
+        tr = double_support(Q, y[6:].copy(), p, contact, pushoff_angle_rad, model)
         # ---- legs swap roles; shift x so that the new contact is at 0 -------------------
         perm = np.array([IX, IY, T2, S2, T1, S1])
         Qn = Q[perm].copy()
@@ -323,11 +219,11 @@ class AnalyticEngine:
             "qd_after_pushoff": tr.qd_after_pushoff,
             "qd_after_heel_strike": tr.qd_after_heel_strike,
             "state_after_swap": np.concatenate([Qn, Qdn]),
-            "energy_total_end_J": float(tr.ke_bodies_before.sum() + potential_energy(Q, *mp[:3], m.scal)),
+            "energy_total_end_J": float(tr.ke_bodies_before.sum() + potential_energy(Q, model)),
         }
         if record:
             if n_rec >= cap:
-                raise _Fail(Status.SIM_ERROR, "trajectory record overflowed")
+                raise StepFailure(Status.SIM_ERROR, "trajectory record overflowed")
             t_d, y_d = hermite_resample(rec_t[:n_rec], rec_y[:n_rec], o.record_dt_s)
             res.t = t_d
             res.q = y_d[:, :6]
@@ -339,8 +235,8 @@ class AnalyticEngine:
     def _heel_guard(self, Q: np.ndarray, m) -> bool:
         """Whether the swing sole's floor crossing at ``Q`` is a heel strike
         (:func:`mjgait.walker.sole.heel_strike_allowed`)."""
-        xs, _, _ = sole_lowest(Q, m.pa, m.pb, m.scal, 1)
-        xst, _, _ = sole_lowest(Q, m.pa, m.pb, m.scal, 0)
+        xs, _, _ = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
+        xst, _, _ = sole_lowest(Q, m.pa, m.pb, m.scalars, 0)
         return heel_strike_allowed(xs, Q[IX], xst, self.options.heel_margin_m)
 
     @staticmethod
@@ -352,17 +248,18 @@ class AnalyticEngine:
         contact residuals (drift is O(1e-12), so one pass suffices).
         """
         y = y.copy()
-        crouch = m.scal[1]
+        crouch = m.params.crouch_rad
         y[S1] = y[T1] - crouch
         y[6 + S1] = y[6 + T1]
         if sw_locked:
             y[S2] = y[T2] - crouch
             y[6 + S2] = y[6 + T2]
-        D, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, False, False, K0)
+        D, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scalars, contact, False, False, K0)
         y[0:2] -= r
-        D, _, _ = constraints(y[:6], y[6:], m.pa, m.pb, m.scal, contact, False, False, K0)
+        # D depends on the angles only (the hip columns are the identity), so it holds after the shift
         y[6:8] -= D @ y[6:]
         return y
+
 
 def hermite_resample(t: np.ndarray, yd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Resample integrator records to spacing ``dt`` by cubic Hermite interpolation.

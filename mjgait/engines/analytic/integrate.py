@@ -17,10 +17,11 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from mjgait.engines.analytic.dynamics import CONTACT_ARC, WORK_SIZE, rhs_into
-from mjgait.walker.geometry import sole_lowest
+from mjgait.engines.analytic.dynamics import CONTACT_NONE, rhs_into
+from mjgait.walker.geometry import S1, S2, T2, sole_lowest
 
-__all__ = ["EV_NAMES", "N_EV", "integrate_phase", "phase_rhs", "event_values"]
+__all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "integrate_phase_scipy", "phase_rhs",
+           "event_values"]
 
 _NS = _dop.N_STAGES  # 12
 _A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
@@ -38,11 +39,13 @@ REARM_HEIGHT_M = 1e-9
 
 
 @njit(cache=True)
-def phase_rhs(y, mp, contact, sw_locked, K0):
-    """dy/dt (12,) and contact multipliers (2,) for y = (Q, Qd) (12,) in single support."""
-    body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale, work = mp
-    rhs_into(y[:6], y[6:], body_a, body_b, body_m, body_I, body_ang, pa, pb, scal, g_scale,
-             contact, sw_locked, K0, work)
+def phase_rhs(y, model, contact, sw_locked, K0):
+    """dy/dt (12,) and contact multipliers (2,) for y = (Q, Qd) (12,) in single support.
+
+    ``model``: a :class:`mjgait.engines.analytic.dynamics.CompiledModel` (its scratch array is used).
+    """
+    rhs_into(y[:6], y[6:], model, contact, sw_locked, K0)
+    work = model.work
     dy = np.empty(12)
     for i in range(6):
         dy[i] = y[6 + i]
@@ -54,35 +57,33 @@ def phase_rhs(y, mp, contact, sw_locked, K0):
 
 
 @njit(cache=True)
-def event_values(y, mp, contact, sw_locked, K0, y_fall):
+def event_values(y, model, contact, sw_locked, K0, y_fall):
     """All event functions (N_EV,) at state y; see EV_NAMES."""
-    _, lam = phase_rhs(y, mp, contact, sw_locked, K0)
-    return _event_values(y, lam, mp, contact, y_fall)
+    _, lam = phase_rhs(y, model, contact, sw_locked, K0)
+    return _event_values(y, lam, model, contact, y_fall)
 
 
 @njit(cache=True)
-def _event_values(y, lam, mp, contact, y_fall):
+def _event_values(y, lam, model, contact, y_fall):
     """Event functions at y, given the constraint multipliers lam at y."""
-    pa = mp[5]
-    pb = mp[6]
-    scal = mp[7]
+    sc = model.scalars[0]
     g = np.empty(8)
-    g[0] = -y[3] - scal[4]
-    g[1] = y[4] - y[5] - scal[1]
-    h = sole_lowest(y[:6], pa, pb, scal, 1)[1]
+    g[0] = -y[S1] - sc.toe_arc_angle_rad
+    g[1] = y[T2] - y[S2] - sc.crouch_rad
+    h = sole_lowest(y[:6], model.pa, model.pb, model.scalars, 1)[1]
     g[2] = h
     # re-arm a little above the floor, so that the restart right after a skipped
     # crossing (h ~ 0, of either sign after round-off) is always on the negative side
     g[3] = h - REARM_HEIGHT_M
-    g[4] = -lam[1] if contact != 2 else 1.0
+    g[4] = -lam[1] if contact != CONTACT_NONE else 1.0
     g[5] = y[1] - y_fall
     g[6] = y[6]
-    g[7] = y[10] - y[11]
+    g[7] = y[6 + T2] - y[6 + S2]
     return g
 
 
 @njit(cache=True)
-def _rk_step(y, k0, h, mp, contact, sw_locked, K0, K, yy):
+def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
     """One DOP853 step of size h from y (with k0 = f(y)); fills K (13, 12), uses the buffer yy (12,).
 
     Returns (y_new, lam_new): the new state and the constraint multipliers there
@@ -96,14 +97,14 @@ def _rk_step(y, k0, h, mp, contact, sw_locked, K0, K, yy):
             for j in range(s):
                 acc += _A[s, j] * K[j, i]
             yy[i] = y[i] + h * acc
-        K[s] = phase_rhs(yy, mp, contact, sw_locked, K0)[0]
+        K[s] = phase_rhs(yy, model, contact, sw_locked, K0)[0]
     y_new = np.empty(n)
     for i in range(n):
         acc = 0.0
         for j in range(_NS):
             acc += _B[j] * K[j, i]
         y_new[i] = y[i] + h * acc
-    dy, lam = phase_rhs(y_new, mp, contact, sw_locked, K0)
+    dy, lam = phase_rhs(y_new, model, contact, sw_locked, K0)
     K[_NS] = dy
     return y_new, lam
 
@@ -140,7 +141,7 @@ def _record(rec_t, rec_y, n_rec, t, y, dy):
 
 
 @njit(cache=True)
-def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
+def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
                     rec_t, rec_y, n_rec):
     """Integrate single support from (t0, y0) to the first active event or t_end.
 
@@ -162,15 +163,15 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
     yy = np.empty(12)
     t = t0
     y = y0.copy()
-    k0, lam0 = phase_rhs(y, mp, contact, sw_locked, K0)
-    g_old = _event_values(y, lam0, mp, contact, y_fall)
+    k0, lam0 = phase_rhs(y, model, contact, sw_locked, K0)
+    g_old = _event_values(y, lam0, model, contact, y_fall)
     with_dy = rec_y.shape[1] >= 24
     h = min(h0, h_max)
     n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
     while True:
         if t + h >= t_end:
             h = t_end - t
-        y_new, lam_new = _rk_step(y, k0, h, mp, contact, sw_locked, K0, K, yy)
+        y_new, lam_new = _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy)
         err = _err_norm(y, y_new, K, h, rtol, atol)
         if err > 1.0 or not np.all(np.isfinite(y_new)):
             fac = 0.2 if not np.isfinite(err) else max(0.2, 0.9 * err ** (-1.0 / 8.0))
@@ -178,13 +179,13 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
             if h < 1e-12:
                 return t, y, -1, h, n_rec, False
             continue
-        g_new = _event_values(y_new, lam_new, mp, contact, y_fall)
+        g_new = _event_values(y_new, lam_new, model, contact, y_fall)
         # earliest event crossing in this step
         best = -1
         best_h = h
         best_y = y_new
         best_dy = k0
-        for e in range(8):
+        for e in range(N_EV):
             if active[e] == 0:
                 continue
             d = EV_DIRECTION[e]
@@ -202,8 +203,8 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
                 hm = (a_h * gb - b_h * ga) / (gb - ga)
                 if not (a_h < hm < b_h):
                     hm = 0.5 * (a_h + b_h)
-                ym, lam_m = _rk_step(y, k0, hm, mp, contact, sw_locked, K0, Kt, yy)
-                gm = _event_values(ym, lam_m, mp, contact, y_fall)[e]
+                ym, lam_m = _rk_step(y, k0, hm, model, contact, sw_locked, K0, Kt, yy)
+                gm = _event_values(ym, lam_m, model, contact, y_fall)[e]
                 if (gm > 0.0) == (ga > 0.0) and gm != 0.0:
                     a_h = hm
                     ga = gm
@@ -223,7 +224,7 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
                 best = e
                 best_h = b_h
                 best_y = yb
-                best_dy = phase_rhs(yb, mp, contact, sw_locked, K0)[0] if with_dy else k0
+                best_dy = phase_rhs(yb, model, contact, sw_locked, K0)[0] if with_dy else k0
         if best >= 0:
             t_ev = t + best_h
             n_rec = _record(rec_t, rec_y, n_rec, t_ev, best_y, best_dy)
@@ -239,20 +240,7 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
         h = min(h * fac, h_max)
 
 
-def make_mp(m, g_scale: np.ndarray | None = None) -> tuple:
-    """The tuple of model arrays that the compiled functions take (see geometry.ModelArrays)."""
-    if g_scale is None:
-        g_scale = np.ones(7)
-    # the last entry is the compiled right-hand side's scratch array (one per tuple:
-    # the functions are not re-entrant, so do not share a tuple between threads)
-    return (m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb, m.scal,
-            np.asarray(g_scale, dtype=float), np.empty(WORK_SIZE))
-
-
-__all__ += ["make_mp", "EV_DIRECTION", "CONTACT_ARC"]
-
-
-def integrate_phase_scipy(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
+def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
                           rec_t, rec_y, n_rec):
     """:func:`integrate_phase` on SciPy's ``solve_ivp`` (DOP853, Python stepping loop).
 
@@ -263,13 +251,13 @@ def integrate_phase_scipy(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, act
     from scipy.integrate import solve_ivp
 
     def fun(t, y):
-        return phase_rhs(y, mp, contact, sw_locked, K0)[0]
+        return phase_rhs(y, model, contact, sw_locked, K0)[0]
 
     evs, idx = [], []
     for e in range(N_EV):
         if active[e]:
             def ev(t, y, e=e):
-                return event_values(y, mp, contact, sw_locked, K0, y_fall)[e]
+                return event_values(y, model, contact, sw_locked, K0, y_fall)[e]
             ev.terminal = True
             ev.direction = float(EV_DIRECTION[e])
             evs.append(ev)

@@ -1,0 +1,192 @@
+"""The impulse maps of the exact hybrid model: knee strike, push-off and heel strike (eqs. 28 and 31, e = 0).
+
+Each map is the velocity jump of an impulse at one configuration, with constraints
+held (:func:`mjgait.engines.analytic.dynamics.impulse_solve`):
+
+* :func:`knee_strike`: the swing knee locks at the crouch angle, the stance contact
+  and the stance knee lock are held;
+* :func:`push_off`: an impulse of magnitude ``pushoff_Ns`` at the trailing (stance)
+  foot's contact point, neither foot constrained, all knees locked;
+* :func:`heel_strike`: the leading (swing) foot starts rolling from rest, the
+  trailing foot is free, all knees locked;
+* :func:`double_support`: push-off, then heel strike, with the engine's checks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from mjgait.engines.analytic.dynamics import (
+    CONTACT_ARC,
+    CONTACT_NONE,
+    CompiledModel,
+    body_kinetic_energies,
+    compiled_model,
+    constraints,
+    impulse_solve,
+    mass_force,
+)
+from mjgait.params import WalkerParams
+from mjgait.walker.geometry import (
+    CENTRE_ROW,
+    IX,
+    IY,
+    N_POINT_PER_LEG,
+    S1,
+    S2,
+    T1,
+    model_arrays,
+    point_jac,
+    point_pos,
+    sole_lowest,
+)
+from mjgait.walker.results import Status
+
+__all__ = ["StepFailure", "Transition", "knee_strike", "push_off", "heel_strike", "double_support"]
+
+
+class StepFailure(Exception):
+    """A step ends in a failure ``status`` (a :class:`mjgait.walker.results.Status`) for ``reason``."""
+
+    def __init__(self, status: str, reason: str) -> None:
+        super().__init__(reason)
+        self.status = status
+        self.reason = reason
+
+
+@njit(cache=True)
+def knee_strike(Q, Qd, model, contact, K0):
+    """The swing knee's perfectly inelastic lock (eq. 31 with the knee row added).
+
+    The stance contact (``contact``, with its x constant ``K0``) and the stance knee
+    lock are held; ``model`` is a :class:`CompiledModel`. Returns ``(Qd+, energy lost
+    [J], residual)``: the largest residual of the held constraints at ``Q`` (the swing
+    knee's own row, the event function, excluded).
+    """
+    M, _ = mass_force(Q, Qd, model)
+    D, _, r = constraints(Q, Qd, model.pa, model.pb, model.scalars, contact, True, True, K0)
+    qd, _ = impulse_solve(M, D, Qd, np.zeros(6))
+    loss = body_kinetic_energies(Q, Qd, model).sum() - body_kinetic_energies(Q, qd, model).sum()
+    res = 0.0
+    for i in range(r.shape[0] - 1):
+        res = max(res, abs(r[i]))
+    return qd, loss, res
+
+
+@njit(cache=True)
+def _pushoff_impulse(Q, Qd, model, a, b, impulse):
+    """Velocity after the impulse (2,) at the chain point (a, b), all knees locked, no foot held."""
+    M, _ = mass_force(Q, Qd, model)
+    Dc, _, _ = constraints(Q, Qd, model.pa, model.pb, model.scalars, CONTACT_NONE, True, True, 0.0)
+    qd, _ = impulse_solve(M, Dc, Qd, point_jac(Q, a, b).T @ impulse)
+    return qd
+
+
+def push_off(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, model: CompiledModel, contact: int,
+             pushoff_angle_rad: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Push-off (eq. 28): the impulse ``p.pushoff_Ns * u`` at the trailing foot's contact point.
+
+    The point is the arc point under the arc centre, or the toe when ``contact`` is
+    CONTACT_TOE; ``u`` points at the hip, or at ``pushoff_angle_rad`` from the vertical
+    (+ forward). Neither foot is constrained, both knees stay locked. Returns
+    ``(Qd+, u, point (2,), point Jacobian (2, 6))``.
+    """
+    if contact == CONTACT_ARC:
+        fwd, up = p.arc_point_foot_frame(-Q[S1])
+        a = np.zeros(6)
+        b = np.zeros(6)
+        a[T1] = p.thigh_length_m
+        a[S1] = p.shank_length_m - up
+        b[S1] = fwd
+    else:
+        a, b = model_arrays(p).point("toe", 0)
+    cp = point_pos(Q, a, b)
+    if pushoff_angle_rad is None:
+        u = Q[IX:IY + 1] - cp
+        u = u / np.linalg.norm(u)
+    else:
+        u = np.array([math.sin(pushoff_angle_rad), math.cos(pushoff_angle_rad)])
+    qd = _pushoff_impulse(Q, Qd, model, a, b, p.pushoff_Ns * u)
+    return qd, u, cp, point_jac(Q, a, b)
+
+
+@njit(cache=True)
+def heel_strike(Q, Qd, model):
+    """Heel strike (eq. 31, e = 0): the leading (swing) foot rolls from rest on its arc, the
+    trailing foot is free, both knees stay locked; ``model`` is a :class:`CompiledModel`.
+
+    Returns ``(Qd+, rho)``: the constraint impulse on the walker is ``-D^T rho`` with D the
+    leading foot's rolling rows (x, y) then the knee locks, so ``-rho[1]`` is the normal impulse.
+    """
+    M, _ = mass_force(Q, Qd, model)
+    Dc, _, _ = constraints(Q, Qd, model.pa, model.pb, model.scalars, CONTACT_NONE, True, True, 0.0)
+    row = CENTRE_ROW + N_POINT_PER_LEG  # the swing leg's arc centre
+    D = np.zeros((2 + Dc.shape[0], 6))
+    D[0:2] = point_jac(Q, model.pa[row], model.pb[row])
+    D[0, S2] += model.scalars[0].radius_m  # rolling: centre_x + R * shank, as geometry.rolling_jac
+    D[2:] = Dc
+    return impulse_solve(M, D, Qd, np.zeros(6))
+
+
+@dataclass
+class Transition:
+    """The double-support transition at heel strike: push-off (eq. 28), then the heel collision
+    (eq. 31, e = 0), with the work each does. Velocities (6,) in the step's labelling."""
+
+    qd_before: np.ndarray
+    qd_after_pushoff: np.ndarray
+    qd_after_heel_strike: np.ndarray
+    pushoff_J: float
+    pushoff_swing_leg_J: float
+    heel_strike_loss_J: float
+    heel_normal_impulse_Ns: float
+    trailing_contact_vy_m_s: float
+    pushoff_direction: np.ndarray
+    pushoff_point: np.ndarray
+    lead_contact_x: float
+    ke_bodies_before: np.ndarray
+
+
+def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
+                   pushoff_angle_rad: float | None = None, model: CompiledModel | None = None) -> Transition:
+    """Push-off under the trailing (stance) foot, then the leading (swing) foot's collision.
+
+    Both at configuration ``Q`` with all joints locked (:func:`push_off`, then
+    :func:`heel_strike`). Raises :class:`StepFailure` when the leading impulse would
+    pull, the trailing foot would not leave the floor, the hip would move backwards,
+    or the leading contact is off the arc. ``model`` defaults to ``p``'s.
+    """
+    m = model_arrays(p)
+    if model is None:
+        model = compiled_model(m)
+    ke_bodies0 = body_kinetic_energies(Q, Qd, model)
+    Qd1, u, cp, Jp = push_off(Q, Qd, p, model, contact, pushoff_angle_rad)
+    ke_bodies1 = body_kinetic_energies(Q, Qd1, model)
+    dke = ke_bodies1 - ke_bodies0
+    if Qd1[IX] <= 0.0:
+        raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
+    xl, _, kind = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
+    if kind != 0:
+        raise StepFailure(Status.CONTACT_OFF_ARC,
+                          f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
+    Qd2, rho = heel_strike(Q, Qd1, model)
+    normal_impulse = float(-rho[1])
+    if normal_impulse <= 0.0:
+        raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
+                          f"leading-foot impulse would pull on the floor ({normal_impulse:.3g} N s)")
+    vy_trailing = float((Jp @ Qd2)[1])
+    if vy_trailing <= 0.0:
+        raise StepFailure(Status.TRAILING_FOOT_STUCK,
+                          f"trailing foot does not leave the floor (contact velocity {vy_trailing:.3g} m/s)")
+    if Qd2[IX] <= 0.0:
+        raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
+    return Transition(
+        qd_before=Qd, qd_after_pushoff=Qd1, qd_after_heel_strike=Qd2, pushoff_J=float(dke.sum()),
+        pushoff_swing_leg_J=float(dke[m.leg_of_body == 0].sum()),
+        heel_strike_loss_J=float(ke_bodies1.sum() - body_kinetic_energies(Q, Qd2, model).sum()),
+        heel_normal_impulse_Ns=normal_impulse, trailing_contact_vy_m_s=vy_trailing, pushoff_direction=u,
+        pushoff_point=cp, lead_contact_x=float(xl), ke_bodies_before=ke_bodies0)
