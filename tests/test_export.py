@@ -6,11 +6,10 @@ import csv
 
 import numpy as np
 import pytest
-from test_render import synthetic_gait
 
 
 @pytest.fixture(scope="module")
-def gait():
+def gait(synthetic_gait):
     return synthetic_gait(22.5, dkfs_deg=12.0)
 
 

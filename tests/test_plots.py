@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_render import synthetic_gait
 
 
 @pytest.fixture(scope="module")
-def gaits():
+def gaits(synthetic_gait):
     return synthetic_gait(0.0), synthetic_gait(22.5, dkfs_deg=12.0, engine="mujoco")
 
 

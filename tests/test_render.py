@@ -18,57 +18,8 @@ import numpy as np
 import pytest
 
 from mjgait.params import WalkerParams
-from mjgait.walker.geometry import segment_points
-from mjgait.walker.results import Status, StepResult
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def synthetic_gait(crouch_deg: float = 0.0, *, engine: str = "analytic", n: int = 200,
-                   step_time_s: float = 0.97, dkfs_deg: float = 38.0) -> SimpleNamespace:
-    """A PeriodicGait-like object with a smooth plausible step (not a solution of the dynamics).
-
-    Stance shank goes from +0.36 to -0.36 rad while its foot rolls on the arc
-    (arc centre directly above the contact, contact at x = 0 at the start); the
-    swing thigh goes from -0.36 - ... to +0.36 + c with a knee flexion bump of
-    ``dkfs_deg`` peaking at one third of swing.
-    """
-    p = WalkerParams(crouch_deg=crouch_deg)
-    c = p.crouch_rad
-    t = np.linspace(0.0, step_time_s, n)
-    u = t / step_time_s
-    s0 = 0.36
-    shank_st = s0 - 2 * s0 * u
-    thigh_st = shank_st + c
-    thigh_sw = -(s0 + c) + 2 * (s0 + c) * (0.5 - 0.5 * np.cos(np.pi * u))
-    bump = np.sin(np.pi * np.clip(u / 0.75, 0, 1)) ** 2 * np.exp(-((u - 0.33) / 0.3) ** 2)
-    bump /= bump.max()
-    knee_sw = c + np.radians(dkfs_deg) * bump
-    shank_sw = thigh_sw - knee_sw
-    q = np.stack([np.zeros(n), np.zeros(n), thigh_st, shank_st, thigh_sw, shank_sw], axis=1)
-    pts = segment_points(q, p)
-    # rolling without slip: centre x = R * (s0 - shank), centre y = R
-    q[:, 0] = p.foot_radius_m * (s0 - shank_st) - pts["centre_st"][:, 0]
-    q[:, 1] = p.foot_radius_m - pts["centre_st"][:, 1]
-    qd = np.gradient(q, t, axis=0)
-    step_length = float(q[-1, 0] - q[0, 0])
-    step = StepResult(engine=engine, params=p, status=Status.OK, reason="", v_start=np.zeros(3),
-                      v_end=np.zeros(3), t=t, q=q, qd=qd, step_time_s=step_time_s,
-                      step_length_m=step_length, t_knee_strike_s=0.75 * step_time_s)
-    knee = np.degrees(knee_sw)
-    i = int(np.argmax(knee))
-    measures = {
-        "speed_m_s": step_length / step_time_s,
-        "step_frequency_steps_s": 1.0 / step_time_s,
-        "step_length_m": step_length,
-        "peak_knee_flexion_deg": float(knee[i]),
-        "delta_kfs_deg": float(knee[i] - crouch_deg),
-        "peak_knee_flexion_pct": 50.0 + 50.0 * float(u[i]),
-        "knee_strike_pct": 87.5,
-        "foot_clearance_mm": 2.0,
-        "energy_J": {"pushoff": 10.0},
-    }
-    return SimpleNamespace(step=step, measures=measures, params=p, engine=engine)
 
 
 def read_mp4(path) -> tuple[np.ndarray, float, float]:
@@ -87,12 +38,12 @@ def read_mp4(path) -> tuple[np.ndarray, float, float]:
 
 
 @pytest.fixture(scope="module")
-def gait():
+def gait(synthetic_gait):
     return synthetic_gait(0.0)
 
 
 @pytest.fixture(scope="module")
-def crouch_gait():
+def crouch_gait(synthetic_gait):
     return synthetic_gait(22.5, dkfs_deg=12.0)
 
 
@@ -178,7 +129,7 @@ def test_stick_renderer_works_without_gl(tmp_path):
     out = tmp_path / "stick.mp4"
     code = (
         "import sys; sys.path.insert(0, %r)\n"
-        "from test_render import synthetic_gait\n"
+        "from conftest import make_synthetic_gait as synthetic_gait\n"
         "from mjgait.viz.render import frames, write_video\n"
         "fr = frames(synthetic_gait(), steps=1, fps=8, size=(96, 64), renderer='stick', progress=False)\n"
         "write_video(%r, fr, fps=8)\n"
@@ -192,7 +143,7 @@ def test_stick_renderer_works_without_gl(tmp_path):
 def test_bad_gl_backend_error_names_the_fix():
     code = (
         "import sys; sys.path.insert(0, %r)\n"
-        "from test_render import synthetic_gait\n"
+        "from conftest import make_synthetic_gait as synthetic_gait\n"
         "from mjgait.viz.render import frames, GLUnavailableError\n"
         "try:\n"
         "    frames(synthetic_gait(), steps=1, fps=5, size=(64, 48), progress=False)\n"
@@ -365,7 +316,7 @@ def test_view_plays_under_xvfb():
         pytest.skip("xvfb-run not installed (Debian: apt-get install xvfb xauth)")
     code = (
         "import sys; sys.path.insert(0, %r)\n"
-        "from test_render import synthetic_gait\n"
+        "from conftest import make_synthetic_gait as synthetic_gait\n"
         "from mjgait.viz.render import view\n"
         "view(synthetic_gait(), ghost=synthetic_gait(22.5), max_seconds=2)\n"
         "print('VIEW OK')\n"
