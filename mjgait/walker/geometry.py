@@ -26,8 +26,8 @@ from mjgait.params import WalkerParams
 from mjgait.walker.sole import SoleGeometry, sole_geometry, sole_lowest_world, sole_points_foot_frame
 
 __all__ = [
-    "IX", "IY", "T1", "S1", "T2", "S2", "POINT_NAMES", "POINT_ROW", "N_POINT_PER_LEG", "KNEE_ROW", "ANKLE_ROW",
-    "CENTRE_ROW", "TOE_ROW", "HEEL_ROW", "point_row", "SCALARS_DTYPE", "ModelArrays", "model_arrays",
+    "IX", "IY", "T1", "S1", "T2", "S2", "POINT_NAMES", "POINT_ROW", "N_POINT_PER_LEG", "ANKLE_ROW",
+    "CENTRE_ROW", "TOE_ROW", "point_row", "SCALARS_DTYPE", "ModelArrays", "model_arrays",
     "point_pos", "point_jac", "point_conv", "sole_lowest", "segment_points", "rolling_jac",
 ]
 
@@ -40,11 +40,9 @@ LEG_IDX = ((T1, S1), (T2, S2))  # (thigh, shank) coordinate indices of stance (0
 POINT_NAMES = ("knee", "ankle", "centre", "toe", "heel", "thigh_com", "shank_com", "foot_com")
 POINT_ROW = {name: i for i, name in enumerate(POINT_NAMES)}
 N_POINT_PER_LEG = len(POINT_NAMES)
-KNEE_ROW = POINT_ROW["knee"]
 ANKLE_ROW = POINT_ROW["ankle"]
 CENTRE_ROW = POINT_ROW["centre"]  # the foot arc's centre
 TOE_ROW = POINT_ROW["toe"]
-HEEL_ROW = POINT_ROW["heel"]
 
 
 def point_row(name: str, leg: int) -> int:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
+from numba import njit
 
 from mjgait.params import WalkerParams
 from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, rolling_jac, sole_lowest
@@ -55,17 +55,12 @@ def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndar
     Q[IX] = -cen[0]
     Q[IY] = p.foot_radius_m - cen[1]
 
-    def trailing_height(phi: float) -> float:
-        Q[T2] = phi
-        Q[S2] = phi - c
-        return sole_lowest(Q, m.pa, m.pb, m.scalars, 1)[1]
-
     lo, hi = -math.pi / 2 + c, min(Q[T1], 0.0) + 1e-9
-    h_lo, h_hi = trailing_height(lo), trailing_height(hi)
+    h_lo = _trailing_height(Q, m.pa, m.pb, m.scalars, lo)
+    h_hi = _trailing_height(Q, m.pa, m.pb, m.scalars, hi)
     if not (h_lo > 0.0 > h_hi):
         raise SectionError(f"no trailing-leg angle puts its foot on the floor (stance shank {th:.4f} rad)")
-    phi = brentq(trailing_height, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=200)
-    trailing_height(phi)
+    _trailing_height(Q, m.pa, m.pb, m.scalars, _trailing_root(Q, m.pa, m.pb, m.scalars, lo, hi, h_lo, h_hi))
     x, y, kind = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
     Qd = np.zeros(6)
     Qd[T1] = Qd[S1] = v[1]
@@ -74,6 +69,49 @@ def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndar
     Qd[0:2] = -D[:, 2:] @ Qd[2:]
     return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
 
+
+
+@njit(cache=True)
+def _trailing_height(Q, pa, pb, scalars, phi):
+    """Height of the trailing (swing) sole's lowest point with its thigh at ``phi`` and its knee
+    locked at the crouch angle; sets Q[T2], Q[S2]."""
+    Q[T2] = phi
+    Q[S2] = phi - scalars[0].crouch_rad
+    return sole_lowest(Q, pa, pb, scalars, 1)[1]
+
+
+@njit(cache=True)
+def _trailing_root(Q, pa, pb, scalars, a, b, fa, fb):
+    """The thigh angle in [a, b] (fa > 0 > fb) that puts the trailing sole on the floor.
+
+    Illinois (modified regula falsi) iteration down to a bracket of ~1e-15 rad, in
+    compiled code: the height is continuous but kinked where the lowest point leaves
+    the arc for its toe end, so a bracketing method. Returns the bracket end with the
+    smaller height.
+    """
+    ga = fa  # the true values at the bracket ends (fa, fb carry the Illinois halving)
+    gb = fb
+    side = 0
+    for _ in range(200):
+        x = (a * fb - b * fa) / (fb - fa)
+        if not (a < x < b):
+            x = 0.5 * (a + b)
+        fx = _trailing_height(Q, pa, pb, scalars, x)
+        if fx == 0.0:
+            return x
+        if fx > 0.0:
+            a, fa, ga = x, fx, fx
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb, gb = x, fx, fx
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        if b - a <= 1e-15 * (1.0 + abs(x)):
+            break
+    return a if abs(ga) < abs(gb) else b
 
 
 def heuristic_guess(params: WalkerParams) -> np.ndarray:
