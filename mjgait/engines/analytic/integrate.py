@@ -18,7 +18,7 @@ from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from mjgait.engines.analytic.dynamics import CONTACT_NONE, rhs_into
-from mjgait.walker.geometry import S1, S2, T2, sole_lowest
+from mjgait.walker.geometry import IX, IY, S1, S2, T2, sole_lowest
 
 __all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "integrate_phase_scipy", "phase_rhs",
            "event_values"]
@@ -76,8 +76,8 @@ def _event_values(y, lam, model, contact, y_fall):
     # crossing (h ~ 0, of either sign after round-off) is always on the negative side
     g[3] = h - REARM_HEIGHT_M
     g[4] = -lam[1] if contact != CONTACT_NONE else 1.0
-    g[5] = y[1] - y_fall
-    g[6] = y[6]
+    g[5] = y[IY] - y_fall
+    g[6] = y[6 + IX]
     g[7] = y[6 + T2] - y[6 + S2]
     return g
 
