@@ -356,7 +356,7 @@ def test_failed_gait_is_refused_with_its_status():
         frames(bad, renderer="stick", progress=False)
 
 
-def test_event_flashes_follow_the_events():
+def test_event_flashes_follow_the_events(synthetic_gait):
     """Knee strike, toe pivot and heel strike (+ toe-off) each flash from their time on, every step."""
     from mjgait.viz.overlay import EVENT_FLASH_S, frame_events
     from mjgait.viz.render import playback
@@ -378,7 +378,7 @@ def test_event_flashes_follow_the_events():
     assert "knee peak" not in ev and None in ev
 
 
-def test_legend_names_roles_and_stance_colour_follows_the_stance_leg():
+def test_legend_names_roles_and_stance_colour_follows_the_stance_leg(synthetic_gait):
     """The legend says stance leg / swing leg; in both steps the stance-coloured pixels sit over the
     stance foot's contact (the colours follow the role, so the legend is true in every frame)."""
     from mjgait.viz.render import STANCE_RGBA, _legend_items, frames, playback
@@ -401,7 +401,7 @@ def test_legend_names_roles_and_stance_colour_follows_the_stance_leg():
         assert abs(np.median(cols) - x_px) < 0.12 * W, (i, np.median(cols), x_px)
 
 
-def test_stick_ghost_outline_visible_when_it_coincides():
+def test_stick_ghost_outline_visible_when_it_coincides(synthetic_gait):
     """A ghost identical to the walker still shows: its outline is drawn on top."""
     from mjgait.viz.render import GHOST_OUTLINE_RGBA, frames
 

@@ -255,7 +255,10 @@ def _kill_and_resume(tmp_path: Path, f: Path, ref: bytes, workers: int, delay_s:
     out = tmp_path / f"k{workers}_{i}"
     cmd = [sys.executable, "-m", "mjgait.sweep", str(f), "--solver", SYN, "--out", str(out), "--workers",
            str(workers), "--no-progress"]
-    proc = subprocess.Popen(cmd, env=dict(ENV, MJGAIT_SYNTHETIC_DELAY_S="0.01"), start_new_session=True,
+    # 0.08 s per point: the 54-point sweep solves for ~4.3 s serially, ~2.2 s on two workers, so
+    # every kill moment below (0.4-2.0 s, start-up included) falls inside a running sweep however
+    # fast the machine is
+    proc = subprocess.Popen(cmd, env=dict(ENV, MJGAIT_SYNTHETIC_DELAY_S="0.08"), start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(delay_s)
     mid_run = proc.poll() is None
@@ -276,7 +279,7 @@ def test_kill9_at_random_moments_then_resume_is_byte_identical(tmp_path: Path) -
     ref_csv = ref.csv_path.read_bytes()
     rng = random.Random(11)
     mid = 0
-    # start-up (imports) takes ~0.5-1 s and the sweep ~1 s more: moments from 0.4 to 2.5 s
+    # start-up (imports) takes ~0.5 s: moments from 0.4 to 2.0 s hit the imports or the solving
     for i in range(10):
-        mid += _kill_and_resume(tmp_path, f, ref_csv, 2 if i % 2 else 1, rng.uniform(0.4, 2.5), i)
+        mid += _kill_and_resume(tmp_path, f, ref_csv, 2 if i % 2 else 1, rng.uniform(0.4, 2.0), i)
     assert mid >= 5  # most kills hit a running sweep

@@ -31,8 +31,20 @@ class InfrastructureError(RuntimeError):
     """The executor failed (not the solver): rerun with --resume."""
 
 
+#: file descriptors of the parent that forked workers must not keep open (the output folders'
+#: locks: an flock is held while any copy of its descriptor is open, so a worker that kept one
+#: would hold a killed sweep's folder locked for as long as the worker takes to die)
+PARENT_ONLY_FDS: set[int] = set()
+
+
 def _die_with_parent(parent: int) -> None:
-    """Worker initializer: receive SIGKILL when the parent dies (Linux), or exit if it already has."""
+    """Worker initializer: receive SIGKILL when the parent dies (Linux), or exit if it already has;
+    close the parent's lock descriptors (:data:`PARENT_ONLY_FDS`)."""
+    for fd in sorted(PARENT_ONLY_FDS):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
     if sys.platform.startswith("linux"):
         import ctypes
         import signal

@@ -31,7 +31,7 @@ from typing import Any
 from mjgait.gait.record import as_float, failed_record
 from mjgait.outputs import write_text
 from mjgait.studies.branches import Ctx, Emit, Point, Spawn, study_root
-from mjgait.studies.executors import InfrastructureError, make_backend
+from mjgait.studies.executors import PARENT_ONLY_FDS, InfrastructureError, make_backend
 from mjgait.studies.files import Study, StudyError
 from mjgait.studies.journal import Journal, journal_header
 from mjgait.studies.points import DEFAULT_SOLVER, SOLVER_DEFAULTS, solve_point
@@ -205,7 +205,20 @@ def lock_folder(out: Path) -> Any:
         fh.close()
         raise StudyError(f"--out {out}: another sweep is writing into this folder (it holds {out / '.lock'})"
                          ) from None
-    return fh
+    return _ParentOnlyLock(fh)
+
+
+class _ParentOnlyLock:
+    """The open lock file of an output folder; forked workers close their copy at start."""
+
+    def __init__(self, fh: Any) -> None:
+        self.fh = fh
+        self.fd = fh.fileno()
+        PARENT_ONLY_FDS.add(self.fd)
+
+    def close(self) -> None:
+        PARENT_ONLY_FDS.discard(self.fd)
+        self.fh.close()
 
 
 def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any, resume: bool, solver: str,
