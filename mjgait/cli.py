@@ -5,6 +5,7 @@
     mjgait paper ...     every study of the paper and a report (python -m mjgait.paper)
     mjgait bench ...     benchmark medians as JSON (python -m mjgait.bench)
     mjgait studies       the shipped studies, with their titles and figures
+    mjgait explore ...   the interactive explorer, a local web page (python -m mjgait.explore)
     mjgait --version
 
 Each subcommand takes the options of its module; ``mjgait SUB --help`` lists them.
@@ -27,6 +28,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "paper": ("mjgait.paper", "run every study of the paper and write a Markdown report"),
     "bench": ("mjgait.bench", "benchmark medians as JSON"),
     "studies": ("mjgait.cli", "list the shipped studies"),
+    "explore": ("mjgait.explore", "the interactive explorer: a local web page (needs the 'explore' extra)"),
 }
 
 
