@@ -27,7 +27,7 @@ paper: $(STAMP)
 	$(BIN)/python -m mjgait.paper --out paper_out
 
 renders: $(STAMP)
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m mjgait.render_assets renders
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m mjgait.viz.assets renders
 
 clean:
 	rm -rf $(VENV) build *.egg-info

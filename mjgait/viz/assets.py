@@ -1,4 +1,4 @@
-"""Regenerate the small images the README shows: ``python -m mjgait.render_assets renders``.
+"""Regenerate the small images the README shows: ``python -m mjgait.viz.assets renders``.
 
 Writes into the given folder (``make renders``):
 
@@ -37,7 +37,7 @@ def _pkfs_frame_index(gait, fps: float) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mjgait.render_assets", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m mjgait.viz.assets", description=__doc__.split("\n")[0])
     ap.add_argument("out", nargs="?", default="renders", help="output folder (default renders)")
     ap.add_argument("--engine", choices=("mujoco", "analytic"), default="mujoco",
                     help="engine of the rendered walker (default mujoco; the ghost is the analytic gait)")
