@@ -184,12 +184,21 @@ class AnalyticEngine:
 
     # -- public API ---------------------------------------------------------------
     def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
-             pushoff_angle_rad: float | None = None) -> StepResult:
-        """One step from the reduced section state ``v`` (3,); see mjgait.results."""
+             pushoff_angle_rad: float | None = None, floor_m: float = 0.0,
+             start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
+        """One step from the reduced section state ``v`` (3,); see mjgait.results.
+
+        ``floor_m``: height (m) of the floor that this step's heel strike lands on,
+        relative to the stance foot's floor (negative: a step down); the end state is
+        shifted so that the new stance contact is at (0, 0) again
+        (``extra["state_after_swap"]``, (12,)). ``start``: a full start state
+        (Q (6,), Qd (6,)) with the stance contact at (0, 0), instead of ``v``'s (the
+        step after a floor change, whose trailing foot is off the stance floor)."""
         v = np.asarray(v, dtype=float).copy()
         res = StepResult(engine=self.name, params=params, status=Status.OK, reason="", v_start=v)
         try:
-            self._run(v, params, res, record=record, pushoff_angle_rad=pushoff_angle_rad)
+            self._run(v, params, res, record=record, pushoff_angle_rad=pushoff_angle_rad,
+                      floor_m=float(floor_m), start=start)
         except _Fail as f:
             res.status, res.reason, res.v_end = f.status, f.reason, None
         except SectionError as e:
@@ -201,11 +210,15 @@ class AnalyticEngine:
         return heuristic_guess(params)
 
     # -- internals ----------------------------------------------------------------
-    def _run(self, v, p: WalkerParams, res: StepResult, *, record: bool, pushoff_angle_rad) -> None:
+    def _run(self, v, p: WalkerParams, res: StepResult, *, record: bool, pushoff_angle_rad,
+             floor_m: float = 0.0, start=None) -> None:
         o = self.options
         m = model_arrays(p)
         mp = make_mp(m)
-        Q, Qd, _ = section_to_full(v, p)
+        if start is None:
+            Q, Qd, _ = section_to_full(v, p)
+        else:
+            Q, Qd = (np.array(a, dtype=float) for a in start)
         y = np.concatenate([Q, Qd])
         R = p.foot_radius_m
         contact = CONTACT_ARC
@@ -246,7 +259,7 @@ class AnalyticEngine:
             active[EV["knee_peak"]] = (not sw_locked) and (not peak_done)
             t, y, ev, h, n_rec, ok = integrate(
                 y, t, o.t_max_s, mp, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
-                max(h, 1e-6), h_max, rec_t, rec_y, n_rec)
+                max(h, 1e-6), h_max, rec_t, rec_y, n_rec, floor_m)
             if not ok:
                 raise _Fail(Status.SIM_ERROR, f"integration step size collapsed at t = {t:.4f} s")
             if ev < 0:
@@ -301,6 +314,7 @@ class AnalyticEngine:
         perm = np.array([IX, IY, T2, S2, T1, S1])
         Qn = Q[perm].copy()
         Qn[IX] -= tr.lead_contact_x
+        Qn[IY] -= floor_m  # the new stance contact (on the floor at floor_m) to y = 0
         Qdn = tr.qd_after_heel_strike[perm]
         res.v_end = np.array([Qn[S1], Qdn[S1], Qdn[T2]])
         res.step_time_s = t

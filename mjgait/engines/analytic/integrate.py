@@ -54,14 +54,15 @@ def phase_rhs(y, mp, contact, sw_locked, K0):
 
 
 @njit(cache=True)
-def event_values(y, mp, contact, sw_locked, K0, y_fall):
-    """All event functions (N_EV,) at state y; see EV_NAMES."""
+def event_values(y, mp, contact, sw_locked, K0, y_fall, y_floor=0.0):
+    """All event functions (N_EV,) at state y; see EV_NAMES. ``y_floor``: the height (m)
+    of the floor under the swing foot (heel strike is its sole reaching it)."""
     _, lam = phase_rhs(y, mp, contact, sw_locked, K0)
-    return _event_values(y, lam, mp, contact, y_fall)
+    return _event_values(y, lam, mp, contact, y_fall, y_floor)
 
 
 @njit(cache=True)
-def _event_values(y, lam, mp, contact, y_fall):
+def _event_values(y, lam, mp, contact, y_fall, y_floor):
     """Event functions at y, given the constraint multipliers lam at y."""
     pa = mp[5]
     pb = mp[6]
@@ -69,7 +70,7 @@ def _event_values(y, lam, mp, contact, y_fall):
     g = np.empty(8)
     g[0] = -y[3] - scal[4]
     g[1] = y[4] - y[5] - scal[1]
-    h = sole_lowest(y[:6], pa, pb, scal, 1)[1]
+    h = sole_lowest(y[:6], pa, pb, scal, 1)[1] - y_floor
     g[2] = h
     # re-arm a little above the floor, so that the restart right after a skipped
     # crossing (h ~ 0, of either sign after round-off) is always on the negative side
@@ -141,7 +142,7 @@ def _record(rec_t, rec_y, n_rec, t, y, dy):
 
 @njit(cache=True)
 def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
-                    rec_t, rec_y, n_rec):
+                    rec_t, rec_y, n_rec, y_floor=0.0):
     """Integrate single support from (t0, y0) to the first active event or t_end.
 
     Parameters
@@ -151,6 +152,7 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
     rec_t, rec_y : preallocated record arrays (cap,), (cap, 12) or (cap, 24); rows from n_rec on
         are filled with every accepted step (when the capacity allows); with 24 columns the
         derivative dy/dt is stored beside y (for Hermite interpolation of the trajectory).
+    y_floor : height (m) of the floor under the swing foot (0: the stance foot's level).
 
     Returns
     -------
@@ -163,7 +165,7 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
     t = t0
     y = y0.copy()
     k0, lam0 = phase_rhs(y, mp, contact, sw_locked, K0)
-    g_old = _event_values(y, lam0, mp, contact, y_fall)
+    g_old = _event_values(y, lam0, mp, contact, y_fall, y_floor)
     with_dy = rec_y.shape[1] >= 24
     h = min(h0, h_max)
     n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
@@ -178,7 +180,7 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
             if h < 1e-12:
                 return t, y, -1, h, n_rec, False
             continue
-        g_new = _event_values(y_new, lam_new, mp, contact, y_fall)
+        g_new = _event_values(y_new, lam_new, mp, contact, y_fall, y_floor)
         # earliest event crossing in this step
         best = -1
         best_h = h
@@ -203,7 +205,7 @@ def integrate_phase(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, r
                 if not (a_h < hm < b_h):
                     hm = 0.5 * (a_h + b_h)
                 ym, lam_m = _rk_step(y, k0, hm, mp, contact, sw_locked, K0, Kt, yy)
-                gm = _event_values(ym, lam_m, mp, contact, y_fall)[e]
+                gm = _event_values(ym, lam_m, mp, contact, y_fall, y_floor)[e]
                 if (gm > 0.0) == (ga > 0.0) and gm != 0.0:
                     a_h = hm
                     ga = gm
@@ -253,7 +255,7 @@ __all__ += ["make_mp", "EV_DIRECTION", "CONTACT_ARC"]
 
 
 def integrate_phase_scipy(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
-                          rec_t, rec_y, n_rec):
+                          rec_t, rec_y, n_rec, y_floor=0.0):
     """:func:`integrate_phase` on SciPy's ``solve_ivp`` (DOP853, Python stepping loop).
 
     Same arguments and return value. It runs the same compiled right-hand side and
@@ -269,7 +271,7 @@ def integrate_phase_scipy(y0, t0, t_end, mp, contact, sw_locked, K0, y_fall, act
     for e in range(N_EV):
         if active[e]:
             def ev(t, y, e=e):
-                return event_values(y, mp, contact, sw_locked, K0, y_fall)[e]
+                return event_values(y, mp, contact, sw_locked, K0, y_fall, y_floor)[e]
             ev.terminal = True
             ev.direction = float(EV_DIRECTION[e])
             evs.append(ev)
