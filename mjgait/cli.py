@@ -1,6 +1,7 @@
 """The ``mjgait`` command (also ``python -m mjgait``): one entry point with subcommands.
 
     mjgait run ...       a periodic gait, its measures, videos and figures (python -m mjgait.run)
+    mjgait walk ...      N steps from the periodic gait, perturbed (python -m mjgait.walk)
     mjgait sweep STUDY   a study by name or file (python -m mjgait.sweep)
     mjgait paper ...     every study of the paper and a report (python -m mjgait.paper)
     mjgait bench ...     benchmark medians as JSON (python -m mjgait.bench)
@@ -23,6 +24,7 @@ __all__ = ["main", "SUBCOMMANDS"]
 #: subcommand -> (module with main(argv) -> int, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("mjgait.run", "find the periodic gait at one point; measures, JSON, videos, figures, export"),
+    "walk": ("mjgait.walk", "walk N steps from the periodic gait, with floor contact, floor steps, push-off duration"),
     "sweep": ("mjgait.sweep", "run one study (a shipped study's name or a study file)"),
     "paper": ("mjgait.paper", "run every study of the paper and write a Markdown report"),
     "bench": ("mjgait.bench", "benchmark medians as JSON"),

@@ -71,6 +71,7 @@ class Status(StrEnum):
     FALL = "fall", "the hip fell below the fall height"
     NO_HEEL_STRIKE = "no_heel_strike", "no heel strike within the time limit"
     HIP_BACKWARDS = "hip_backwards", "the hip moves backwards"
+    TRIPPED = "tripped", "the swing foot was on the floor when heel strike became possible"
     CONTACT_OFF_ARC = "contact_off_arc", "the heel-strike contact lies outside the arc (its toe or heel end)"
     INVALID_STATE = "invalid_state", "the section state has no valid walker configuration"
     SIM_ERROR = "sim_error", "the integrator or simulator failed"

@@ -39,6 +39,7 @@ import numpy as np
 
 from mjgait.engines.base import EngineOptions
 from mjgait.engines.mujoco.model import WalkerModel, other_leg
+from mjgait.engines.mujoco.perturb import StepFailure, SwingFloorContact, pushoff_with_duration
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG, WalkerSim
 from mjgait.walker.results import Status
 from mjgait.walker.sole import heel_strike_allowed, sole_lowest_world
@@ -103,11 +104,7 @@ class StepOutcome:
     extra: dict = field(default_factory=dict)
 
 
-class _Fail(Exception):
-    def __init__(self, status: str, reason: str) -> None:
-        super().__init__(reason)
-        self.status = status
-        self.reason = reason
+_Fail = StepFailure
 
 
 class GaitController(WalkerSim):
@@ -119,12 +116,19 @@ class GaitController(WalkerSim):
 
     # ------------------------------------------------------------ the step
     def run_step(self, qpos: np.ndarray, qvel: np.ndarray, stance: str, pushoff_Ns: float, *,
-                 record: bool = True, pushoff_direction: np.ndarray | None = None) -> StepOutcome:
+                 record: bool = True, pushoff_direction: np.ndarray | None = None,
+                 floor_m: float = 0.0, swing_floor_contact: bool = False,
+                 pushoff_duration_s: float = 0.0, start_pushoff_s: float | None = None) -> StepOutcome:
         """One step from (qpos, qvel) (8,) with ``stance`` the stance leg, to just after
-        the next heel strike; see the module docstring. Never raises on a failed step:
-        the outcome's ``status`` says why (``mjgait.results.Status``)."""
+        the next heel strike; see the module docstring and :mod:`mjgait.engines.mujoco.perturb`
+        for ``floor_m``, ``swing_floor_contact`` and ``pushoff_duration_s`` (the duration of
+        this step's heel-strike push-off; ``start_pushoff_s``: of the one at the start, the
+        previous heel strike's; default the same). Never raises
+        on a failed step: the outcome's ``status`` says why (``mjgait.results.Status``)."""
         out = StepOutcome()
         self.reset_to(qpos, qvel, stance)
+        start_T = pushoff_duration_s if start_pushoff_s is None else start_pushoff_s
+        self._perturb = (float(floor_m), bool(swing_floor_contact), float(start_T), float(pushoff_duration_s))
         try:
             self._run(out, stance, pushoff_Ns, record, pushoff_direction)
         except _Fail as f:
@@ -182,6 +186,20 @@ class GaitController(WalkerSim):
             rec_q.append(d.qpos.copy())
             rec_v.append(d.qvel.copy())
 
+        floor_m, sw_contact_on, po_start, po_T = self._perturb
+        z_touch_hs = z_touch + floor_m  # the heel strike lands on the floor at floor_m
+        if po_start > 0.0:
+            # the previous heel strike's push-off, spread over po_start (see perturb.py)
+            if record:
+                rec()
+            po = pushoff_with_duration(self, stance, pushoff_Ns, po_start, pushoff_direction,
+                                       rec if record else None, o.record_every)
+            out.energy_J["pushoff"] = po["work_J"]
+            out.extra["pushoff_phase"] = po
+            if d.qpos[iz] < y_fall:
+                raise _Fail(Status.FALL, f"hip fell below {y_fall:.3f} m during the push-off")
+        swing = SwingFloorContact(self, stance, sole_xz, margin) if sw_contact_on else None
+        out.extra["swing_floor_contacts"] = swing.log if swing is not None else []
         ql = d.qpos.tolist()
         K_start = wm.arc_centre_xz(d.qpos, stance)[0] + R * wm.foot_angle(d.qpos, stance)
         slip = 0.0
@@ -248,9 +266,11 @@ class GaitController(WalkerSim):
             # --- heel strike: the swing sole crosses the floor downward inside the window.
             # Only tested while the swing thigh points forward: with the thigh behind the
             # vertical the sole is at most C_x = 0.05 m ahead of the hip, outside the window.
+            if swing is not None:
+                swing.after_step(ql)
             if ql[wh] > 0.0:
                 xs, zs = sole_xz(ql, wh, wk, wa)
-                zs -= z_touch
+                zs -= z_touch_hs
                 if not heel_watch:
                     heel_watch = True
                     z_prev = zs
@@ -299,7 +319,7 @@ class GaitController(WalkerSim):
                         return -q[wk] - crouch
                 else:
                     def guard(q: list) -> float:
-                        return sole_xz(q, wh, wk, wa)[1] - z_touch
+                        return sole_xz(q, wh, wk, wa)[1] - z_touch_hs
                 self._localise(guard, f_event)
                 if record:
                     if record_every and k % record_every == 0:
@@ -331,7 +351,7 @@ class GaitController(WalkerSim):
             g_toe_prev = ql[sh] + ql[sk] + ql[sa] - toe_phi
             g_knee_prev = -ql[wk] - crouch
             if heel_watch:
-                z_prev = sole_xz(ql, wh, wk, wa)[1] - z_touch
+                z_prev = sole_xz(ql, wh, wk, wa)[1] - z_touch_hs
             take_snap = False
 
         # ------------------------------------------------ heel strike
@@ -360,7 +380,14 @@ class GaitController(WalkerSim):
             self.lock_knee(sw, float(d.qpos[wk]))
             out.knee_locked_by_impact = True
         out.energy_J["knee_strike_loss"] = e_ks
+        out.extra["qpos_hs"] = d.qpos.copy()
+        if swing is not None:
+            swing.finish()
         mujoco.mj_forward(m, d)
+        if po_T > 0.0:
+            self._collision_only(out, stance, sole_xz)
+            self._finish(out, record, rec_t, rec_q, rec_v)
+            return
         # push-off: neither foot constrained, knees and ankles locked
         self.set_foot_contact(stance, arc=False, toe=False)
         self.set_foot_contact(sw, arc=False, toe=False)
@@ -379,6 +406,11 @@ class GaitController(WalkerSim):
         out.extra["pushoff_dqvel"] = po["dqvel"]
         if d.qvel[wm.rootx_v] <= 0.0:
             raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
+        if floor_m != 0.0:
+            # the heel strike lands on the floor at floor_m: with no contact on, move the
+            # walker by -floor_m instead of the floor (MuJoCo keeps the world's geoms where
+            # they were compiled), so the leading foot meets the floor at 0
+            d.qpos[wm.rootz_q] -= floor_m
         # heel collision through MuJoCo's contact: the leading foot's contacts on
         e_after_po = self.total_energy()
         cp = wm.arc_lowest_xz(d.qpos, sw)
@@ -410,6 +442,36 @@ class GaitController(WalkerSim):
             raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
         vl = self.point_velocity(W.foot, np.array([out.heel_contact_x, 0.0, 0.0]))
         out.extra["leading_contact_speed_m_s"] = float(np.hypot(vl[0], vl[2]))
+        self._finish(out, record, rec_t, rec_q, rec_v)
+
+    def _collision_only(self, out: StepOutcome, stance: str, sole_xz) -> None:
+        """Heel strike with the push-off spread over time (it acts at the start of the next
+        step): the leading foot's collision alone, the trailing foot's contact left on
+        (double support; the push-off lifts it). Then the usual checks."""
+        wm, m, d, o = self.wm, self.model, self.data, self.options
+        sw = other_leg(stance)
+        W = wm.ids[sw]
+        e0 = self.total_energy()
+        cp = wm.arc_lowest_xz(d.qpos, sw)
+        vz_lead = float(self.point_velocity(W.foot, np.array([cp[0], 0.0, cp[1]]))[2])
+        out.extra["leading_vz_after_pushoff_m_s"] = vz_lead
+        if vz_lead >= 0.0:
+            raise _Fail(Status.HEEL_IMPULSE_TENSILE, f"the leading foot moves up at heel strike ({vz_lead:.3g} m/s)")
+        self.set_foot_contact(sw, arc=True, toe=False)
+        m.geom_solimp[W.arc, :3] = IMPACT_SOLIMP
+        for _ in range(o.settle_steps):
+            mujoco.mj_step(m, d)
+        mujoco.mj_forward(m, d)
+        out.energy_J["heel_strike_loss"] = e0 - wm.total_energy(d)
+        zl = sole_xz(d.qpos.tolist(), W.hip_q, W.knee_q, W.ankle_q)[1]
+        if zl > o.lift_tol_m:
+            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+                        f"the leading foot left the floor after heel strike ({zl * 1e3:.2f} mm)")
+        if d.qvel[wm.rootx_v] <= 0.0:
+            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
+
+    def _finish(self, out: StepOutcome, record: bool, rec_t: list, rec_q: list, rec_v: list) -> None:
+        d = self.data
         out.t_end = d.time
         out.qpos_end = d.qpos.copy()
         out.qvel_end = d.qvel.copy()

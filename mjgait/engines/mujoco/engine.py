@@ -82,7 +82,9 @@ class MujocoEngine:
         return wm.coords_to_qpos(q, STANCE), wm.coords_to_qvel(qd, STANCE), info
 
     def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
-             pushoff_angle_rad: float | None = None) -> StepResult:
+             pushoff_angle_rad: float | None = None, floor_m: float = 0.0, swing_floor_contact: bool = False,
+             pushoff_duration_s: float = 0.0, start_pushoff_s: float | None = None,
+             start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
         """One step from the reduced section state ``v`` (3,) (rad, rad/s, rad/s).
 
         Returns a :class:`StepResult` with ``v_end`` (3,) the section state after the
@@ -91,21 +93,42 @@ class MujocoEngine:
         of this step; recorded every ``options.record_every`` steps and at each event),
         events, energies (J) and MuJoCo extras (``extra``: slip, lock deflection,
         n_steps, the outcome object).
+
+        Beyond the paper (:mod:`mjgait.engines.mujoco.perturb`): ``floor_m`` the height (m)
+        of the floor the heel strike lands on (as the analytic engine's); ``swing_floor_contact``
+        the swing foot collides with the floor (``extra["swing_floor_contacts"]``);
+        ``pushoff_duration_s`` the push-off as a constant force over that time (0: the
+        impulse; it acts at the start of the next step, see ``perturb``; ``start_pushoff_s``
+        the one at the start of this step, default the same); ``start`` a full start state
+        (Q (6,), Qd (6,)) instead of ``v``'s.
+        ``extra["state_after_swap"]`` (12,): the full state at the heel-strike instant,
+        legs swapped, the new stance contact at (0, 0).
         """
         v = np.asarray(v, dtype=float).copy()
         res = StepResult(engine=self.name, params=params, status=Status.OK, reason="", v_start=v)
         ctrl = self.controller(params)
         wm = ctrl.wm
-        try:
-            qpos, qvel, _info = self.full_state(v, params)
-        except SectionError as e:
-            res.status, res.reason = Status.INVALID_STATE, str(e)
-            return res
+        if pushoff_duration_s < 0.0 or not math.isfinite(pushoff_duration_s):
+            raise ValueError(f"pushoff_duration_s must be >= 0, got {pushoff_duration_s!r}")
+        if pushoff_duration_s > 0.0 and floor_m != 0.0:
+            raise ValueError("a floor step with a push-off with duration is not supported "
+                             "(the trailing foot stays on the old floor during the collision)")
+        if start is not None:
+            qpos, qvel = wm.coords_to_qpos(np.asarray(start[0], dtype=float), STANCE), \
+                wm.coords_to_qvel(np.asarray(start[1], dtype=float), STANCE)
+        else:
+            try:
+                qpos, qvel, _info = self.full_state(v, params)
+            except SectionError as e:
+                res.status, res.reason = Status.INVALID_STATE, str(e)
+                return res
         direction = None
         if pushoff_angle_rad is not None:
             direction = np.array([np.sin(pushoff_angle_rad), 0.0, np.cos(pushoff_angle_rad)])
         out = ctrl.run_step(qpos, qvel, STANCE, params.pushoff_Ns, record=record,
-                            pushoff_direction=direction)
+                            pushoff_direction=direction, floor_m=float(floor_m),
+                            swing_floor_contact=bool(swing_floor_contact),
+                            pushoff_duration_s=float(pushoff_duration_s), start_pushoff_s=start_pushoff_s)
         self._fill(res, out, wm, qpos, record)
         return res
 
@@ -161,4 +184,11 @@ class MujocoEngine:
             phi_hs = c_end[3] - tau * cd_end[3]
         res.v_end = np.array([phi_hs, cd_end[3] - tau * acc_end[3], cd_end[4] - tau * acc_end[4]])
         res.extra["v_end_raw"] = np.array([c_end[3], cd_end[3], cd_end[4]])
+        # the full state at the heel strike instant (positions there, velocities referred
+        # back as above), legs swapped, shifted so the new stance contact is at (0, 0)
+        q_hs = wm.qpos_to_coords(out.extra["qpos_hs"], SWING)
+        cx, cz = wm.arc_lowest_xz(out.extra["qpos_hs"], SWING)
+        q_hs[0] -= cx
+        q_hs[1] -= cz
+        res.extra["state_after_swap"] = np.concatenate([q_hs, cd_end - tau * acc_end])
         res.extra["t_end_s"] = out.t_end
