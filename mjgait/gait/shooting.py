@@ -208,7 +208,7 @@ def _gait_key(p: WalkerParams) -> np.ndarray:
 
 def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
               guess_params: WalkerParams | None = None, max_halvings: int = 8,
-              pushoff_angle_rad: float | None = None) -> PeriodicGait:
+              pushoff_angle_rad: float | None = None, pushoff_duration_s: float = 0.0) -> PeriodicGait:
     """The periodic gait at ``params`` on the branch connected to the nominal gait.
 
     With ``guess`` (a fixed point at ``guess_params``, a neighbour in a sweep) the
@@ -219,7 +219,9 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     multipliers and measures. ``pushoff_angle_rad`` fixes the push-off direction in
     space (from the vertical, + forward) instead of pointing it at the hip (the
     analytic engine only); the continuation then starts from ``guess``, or from the
-    nominal gait with the usual direction.
+    nominal gait with the usual direction. ``pushoff_duration_s`` > 0 (the MuJoCo engine
+    only): the push-off as a constant force over that time
+    (:mod:`mjgait.engines.mujoco.perturb`); the analytic gait (an impulse) is the start.
     """
     if not isinstance(params, WalkerParams):
         raise TypeError(f"find_gait needs a WalkerParams, got {type(params).__name__} "
@@ -229,6 +231,10 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     t0 = time.perf_counter()
     eng = resolve_engine(engine)
     opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}
+    if pushoff_duration_s:
+        if eng.name != "mujoco":
+            raise ValueError("pushoff_duration_s needs the mujoco engine (the analytic push-off is an impulse)")
+        opts["pushoff_duration_s"] = float(pushoff_duration_s)
     if guess is None and eng.name != "analytic":
         # start from the analytic gait at the same parameters, with its Jacobian as
         # Newton's first estimate; only if that fails, continue in this engine
