@@ -13,6 +13,7 @@ and :mod:`~mjgait.studies.targets` one point, :mod:`~mjgait.studies.journal`,
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import sys
@@ -49,7 +50,8 @@ def _parser() -> argparse.ArgumentParser:
         "Run one study file (sweeps/*.toml): continuation of periodic gaits from the nominal gait, "
         "range edges by bisection, results CSV + JSON. Resumable. Swing studies (kind 'swing') run in "
         "this process with the analytic model; --engine mujoco, --workers, --dask and --resume do not "
-        "apply to them and are refused."))
+        "apply to them and are refused. Walk studies (kind 'walk') name their engines; --resume reuses "
+        "a finished run of the same study."))
     ap.add_argument("study", help="a shipped study's name (see 'mjgait studies'), e.g. crouch, or a study file")
     ap.add_argument("--engine", choices=("analytic", "mujoco"), default=None,
                     help="simulation engine (default analytic)")
@@ -90,6 +92,11 @@ def main(argv: list[str] | None = None) -> int:
             if given:
                 raise _BadInput(f"{study.source}: a swing study runs here with the analytic model; "
                                 f"{', '.join(given)} do not apply to it")
+        if study.kind == "walk":  # issue 13: walk studies name their engines in [walk]
+            given = [o for o, v in (("--engine", args.engine), ("--dask", args.dask)) if v]
+            if given:
+                raise _BadInput(f"{study.source}: a walk study names its engines in [walk] and runs on local "
+                                f"workers; {', '.join(given)} do not apply to it")
     except (_BadInput, StudyError) as e:
         return _err(2, str(e))
     engine = args.engine or "analytic"
@@ -100,6 +107,14 @@ def main(argv: list[str] | None = None) -> int:
 
             res = run_swing_study(study, engine=engine, out_dir=args.out)
             print(f"{study.name}: wrote {res['out_dir']}")
+            return 0
+        if study.kind == "walk":
+            from mjgait.studies.walk_studies import run_walk_study
+
+            res = run_walk_study(study, out_dir=args.out, workers=workers, reuse=args.resume,
+                                 fmt=args.figure_format, progress=not args.no_progress)
+            print(f"{study.name}: {len(res['rows'])} rows in {res['wall_s']:.1f} s -> {res['figure']}")
+            print(f"  {json.dumps(res['summary'])[:400]}")
             return 0
         outcome = run_study(study, engine=engine, out_dir=args.out, workers=workers, dask=args.dask,
                             resume=args.resume, solver=args.solver, progress=not args.no_progress,

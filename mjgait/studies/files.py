@@ -10,7 +10,10 @@ A study file is engine-independent. It names the walker parameters held fixed
     a 2-D grid: a continuation along ``[rows]`` at ``axis.start`` seeds one
     independent continuation along ``[axis]`` per row value;
 ``kind = "swing"``
-    the swing-leg-only experiments of the discussion (``[swing]``).
+    the swing-leg-only experiments of the discussion (``[swing]``);
+``kind = "walk"``
+    perturbed walks and robustness measures beyond the paper (``[walk]``,
+    :mod:`mjgait.studies.walk_spec`, run by :mod:`mjgait.studies.walk_studies`).
 
 Optional tables: ``[targets]`` (hold measures of the reference gait constant by
 adjusting parameters per point) and ``[pushoff]`` (push-off direction rule).
@@ -28,6 +31,7 @@ from typing import Any
 
 from mjgait.params import ParamError, WalkerParams
 from mjgait.resources import sweeps_dir
+from mjgait.studies.walk_spec import WalkSpecError, parse_walk
 from mjgait.walker.results import MEASURE_KEYS
 
 __all__ = ["StudyError", "Axis", "Targets", "SwingSpec", "Study", "load_study", "parse_study", "SWEEPS_DIR"]
@@ -35,8 +39,8 @@ __all__ = ["StudyError", "Axis", "Targets", "SwingSpec", "Study", "load_study", 
 #: the study files shipped with the package (the repository's ``sweeps/``).
 SWEEPS_DIR = sweeps_dir()
 
-_KINDS = ("sweep", "grid", "swing")
-_TOP_KEYS = {"study", "base", "axis", "rows", "targets", "pushoff", "swing"}
+_KINDS = ("sweep", "grid", "swing", "walk")
+_TOP_KEYS = {"study", "base", "axis", "rows", "targets", "pushoff", "swing", "walk"}
 _STUDY_KEYS = {"name", "kind", "title", "figure", "description", "max_points"}
 #: points a study may expand to unless its [study] table raises ``max_points``
 MAX_POINTS = 100_000
@@ -128,6 +132,8 @@ class Study:
     pushoff_direction: str = "hip"
     swing: SwingSpec | None = None
     figure: str = ""
+    #: the [walk] table of a kind "walk" study (mjgait.studies.walk_spec.WalkSpec)
+    walk: Any = None
     description: str = ""
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict)
@@ -141,6 +147,8 @@ class Study:
         """Number of nominal grid points (bisection points not counted)."""
         if self.kind == "swing":
             return len(self.swing.crouch_deg) if self.swing else 0
+        if self.kind == "walk":
+            return self.walk.n_points() if self.walk else 0
         n = len(self.axis.values()) if self.axis else 1
         return n * (len(self.rows.values()) if self.rows else 1)
 
@@ -281,13 +289,20 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
                 except ParamError as e:
                     raise StudyError(f"{source}: range of {a.param!r}: {e}") from None
     else:
-        for k in ("axis", "rows", "targets"):
-            if k in data:
-                raise StudyError(f"{source}: [{k}] is not allowed with kind 'swing'")
-        if "swing" not in data:
-            raise StudyError(f"{source}: kind 'swing' needs a [swing] table")
-    if kind != "swing" and "swing" in data:
-        raise StudyError(f"{source}: [swing] is only allowed with kind 'swing'")
+        for k in ("axis", "rows", "targets", "pushoff"):
+            if k in data and not (k == "pushoff" and kind == "swing"):
+                raise StudyError(f"{source}: [{k}] is not allowed with kind '{kind}'")
+        if kind not in data:
+            raise StudyError(f"{source}: kind '{kind}' needs a [{kind}] table")
+    for k in ("swing", "walk"):
+        if kind != k and k in data:
+            raise StudyError(f"{source}: [{k}] is only allowed with kind '{k}'")
+    walk = None
+    if kind == "walk":  # issue 13: walk studies (mjgait.studies.walk_studies)
+        try:
+            walk = parse_walk(source, data["walk"], base)
+        except WalkSpecError as e:
+            raise StudyError(str(e)) from None
 
     if "targets" in data:
         where = f"{source}: [targets]"
@@ -333,7 +348,7 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
     return Study(
         name=st["name"], kind=kind, title=st.get("title", st["name"]), base=base, axis=axis, rows=rows,
         targets=targets, pushoff_direction=direction, swing=swing, figure=st.get("figure", ""),
-        description=st.get("description", ""), source=source, raw=data,
+        description=st.get("description", ""), source=source, raw=data, walk=walk,
     )
 
 
