@@ -5,6 +5,7 @@
     mjgait sweep STUDY   a study by name or file (python -m mjgait.sweep)
     mjgait paper ...     every study of the paper and a report (python -m mjgait.paper)
     mjgait bench ...     benchmark medians as JSON (python -m mjgait.bench)
+    mjgait crosscheck    both engines over the crouch, push-off, hip sweeps (python -m mjgait.crosscheck)
     mjgait studies       the shipped studies, with their titles and figures
     mjgait explore ...   the interactive explorer, a local web page (python -m mjgait.explore)
     mjgait --version
@@ -29,6 +30,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("mjgait.sweep", "run one study (a shipped study's name or a study file)"),
     "paper": ("mjgait.paper", "run every study of the paper and write a Markdown report"),
     "bench": ("mjgait.bench", "benchmark medians as JSON"),
+    "crosscheck": ("mjgait.crosscheck", "run the sweeps in both engines and compare them at every common point"),
     "studies": ("mjgait.cli", "list the shipped studies"),
     "explore": ("mjgait.explore", "the interactive explorer: a local web page (needs the 'explore' extra)"),
 }
@@ -38,7 +40,7 @@ def _usage() -> str:
     lines = [f"usage: mjgait [--version] {{{','.join(SUBCOMMANDS)}}} ...", "",
              "The planar passive-knee walker of 'How crouch gait can dynamically induce stiff-knee gait'.", "",
              "subcommands:"]
-    lines += [f"  {name:<9} {text}" for name, (_, text) in SUBCOMMANDS.items()]
+    lines += [f"  {name:<11} {text}" for name, (_, text) in SUBCOMMANDS.items()]
     lines += ["", "'mjgait SUBCOMMAND --help' lists a subcommand's options.",
               "Exit codes: 0 done, 1 no gait found, 2 bad input, 3 infrastructure or I/O failure, 130 interrupted."]
     return "\n".join(lines)

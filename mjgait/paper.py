@@ -146,8 +146,9 @@ def _fmt(x: Any, nd: int = 3) -> str:
 
 def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2,
               only: list[str] | None = None, resume: bool = False, progress: bool = True,
-              overwrite: bool = False) -> Path:
-    """Run the studies and write ``report.md``; returns its path."""
+              overwrite: bool = False, beyond: bool = True) -> Path:
+    """Run the studies and write ``report.md``; returns its path. ``beyond``: also the walk
+    studies (kind "walk") and the report's "Beyond the paper" section."""
     from mjgait.gait.measures import cycle_angles
     from mjgait.studies.executors import make_backend
     from mjgait.studies.figures import plot_knee_families, plot_study
@@ -171,6 +172,11 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     except OSError as e:
         raise StudyError(f"--out {out}: cannot create the folder ({e.strerror or e})") from None
     studies: dict[str, Study] = {n: load_study(files[n]) for n in names}
+    # -- issue 13: walk studies form the "Beyond the paper" section (mjgait.studies.beyond) --
+    walk_studies = {n: st for n, st in studies.items() if st.kind == "walk"} if beyond else {}
+    studies = {n: st for n, st in studies.items() if st.kind != "walk"}
+    names = [n for n in names if n in studies]
+    # -- end issue 13 --
     results: dict[str, dict[str, Any]] = {}
     figures: dict[str, list[Path]] = {}
     timings: dict[str, float] = {}
@@ -228,6 +234,12 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
         fams.append((f"{panel} ({param})", curves))
     fig5 = plot_knee_families(fams, out / "fig5_knee_families.png") if fams else None
     timings["gaits_and_fig5"] = time.perf_counter() - t0
+    # -- issue 13 --
+    from mjgait.studies.beyond import beyond_section, run_beyond
+
+    beyond_res, beyond_t = run_beyond(walk_studies, out, workers=workers, resume=resume)
+    timings.update(beyond_t)
+    # -- end issue 13 --
     wall = time.perf_counter() - t_all
 
     # ---- report ------------------------------------------------------------------
@@ -308,6 +320,7 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
         L.append("")
     if fig5 is not None:
         L += ["## Fig 5: knee angle over the gait cycle", "", f"![fig5]({fig5.name})", ""]
+    L += beyond_section(walk_studies, beyond_res, out, beyond_t)  # issue 13
     L += ["## Wall times", "", "| part | s |", "|---|---|"]
     L += [f"| {k} | {v:.1f} |" for k, v in timings.items()] + [f"| total | {wall:.1f} |", ""]
     rep = out / "report.md"
@@ -333,13 +346,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resume", action="store_true", help="continue interrupted studies from their journals")
     ap.add_argument("--overwrite", action="store_true", help="replace the journals of an earlier run in --out")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
+    ap.add_argument("--no-beyond", action="store_true",
+                    help="skip the walk studies and the report's 'Beyond the paper' section")
     args = ap.parse_args(argv)
     if not 1 <= args.workers <= MAX_WORKERS:
         print(f"mjgait.paper: error: --workers must be in 1..{MAX_WORKERS}", file=sys.stderr)
         return 2
     try:
         rep = run_paper(args.out, engine=args.engine, workers=args.workers, only=args.only,
-                        resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite)
+                        resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite,
+                        beyond=not args.no_beyond)
     except StudyError as e:
         print(f"mjgait.paper: error: {e}", file=sys.stderr)
         return 2
