@@ -66,9 +66,11 @@ def run_pair(study, out: Path, *, workers: int = 1, resume: bool = True, progres
 
 
 def _num(r: dict, k: str) -> float:
-    if k == "floquet_max":
-        vals = [_num(r, f"floquet_abs_{i}") for i in (1, 2, 3)]
-        vals = [v for v in vals if not math.isnan(v)]
+    if k == "floquet_max":  # read_results gives a list "floquet_abs"; the raw CSV floquet_abs_1..3
+        raw = r.get("floquet_abs")
+        if not isinstance(raw, (list, tuple)):
+            raw = [r.get(f"floquet_abs_{i}") for i in (1, 2, 3)]
+        vals = [float(v) for v in raw if v not in (None, "") and not math.isnan(float(v))]
         return max(vals) if vals else math.nan
     v = r.get(k)
     try:

@@ -1,0 +1,153 @@
+"""Walk studies (kind "walk", mjgait sweep NAME), the report's "Beyond the paper" section and the
+engines' cross-check (issue 13)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from mjgait.studies.files import SWEEPS_DIR, StudyError, parse_study
+from mjgait.sweep import main as sweep_main
+
+WALK = """
+[study]
+name = "w"
+kind = "walk"
+[base]
+pushoff_Ns = 40.0
+[walk]
+measure = "floor_step"
+engines = ["analytic"]
+crouch_deg = [0.0]
+steps = 4
+tol_mm = 4.0
+max_mm = 60.0
+"""
+
+
+def _bad(tmp_path: Path, text: str, capsys: pytest.CaptureFixture[str]) -> str:
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    assert sweep_main([str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(lines) == 1, lines
+    assert not (tmp_path / "o").exists()
+    return lines[0]
+
+
+@pytest.mark.parametrize("old,new,msg", [
+    ('measure = "floor_step"', 'measure = "trips"', "'measure' must be one of"),
+    ('engines = ["analytic"]', 'engines = ["analytic", "analytic"]', "'engines' must be a list of distinct"),
+    ('measure = "floor_step"', 'measure = "trip"', "'max_mm' does not apply to measure 'trip'"),
+    ("crouch_deg = [0.0]", "crouch_deg = [0.0, 70.0]", "'crouch_deg' value 70 lies outside"),
+    ("steps = 4", "steps = 0", "'steps' must be an integer"),
+    ("max_mm = 60.0", "max_mm = 3.0", "'max_mm' 3 must exceed 'tol_mm' 4"),
+    ("steps = 4", "steps = 4\nsetps = 3", "unknown key 'setps'"),
+    ("pushoff_Ns = 40.0", "pushoff_Ns = 40.0\n[axis]\nparam='crouch_deg'\nmin=0\nmax=1\nstep=1",
+     "[axis] is not allowed with kind 'walk'"),
+])
+def test_bad_walk_tables_are_one_line(tmp_path, capsys, old, new, msg):
+    assert old in WALK
+    assert msg in _bad(tmp_path, WALK.replace(old, new), capsys)
+
+
+def test_mujoco_only_measures_and_missing_durations(tmp_path, capsys):
+    trip = WALK.replace('measure = "floor_step"', 'measure = "trip"').replace("tol_mm = 4.0\nmax_mm = 60.0\n", "")
+    assert "needs the mujoco engine alone" in _bad(tmp_path, trip, capsys)
+    dur = WALK.replace('measure = "floor_step"', 'measure = "pushoff_duration"').replace(
+        'engines = ["analytic"]', 'engines = ["mujoco"]').replace("tol_mm = 4.0\nmax_mm = 60.0\n", "")
+    assert "needs 'duration_ms'" in _bad(tmp_path, dur, capsys)
+
+
+def test_shipped_walk_studies_parse_and_are_listed(capsys):
+    from mjgait.cli import main
+
+    names = {"trip_crouch", "stepdown_crouch", "gsn_crouch", "pushoff_duration"}
+    for n in names:
+        st = parse_study(__import__("tomllib").loads((SWEEPS_DIR / f"{n}.toml").read_text()), source=n)
+        assert st.kind == "walk" and st.walk is not None and st.n_grid_points() > 0
+    assert main(["studies"]) == 0
+    listed = {ln.split()[0] for ln in capsys.readouterr().out.splitlines()[1:] if " walk " in ln}
+    assert listed == names
+    # the walk study names its engines: --engine is refused with one line
+    assert sweep_main(["gsn_crouch", "--engine", "mujoco"]) == 2
+
+
+def test_floor_step_study_bisects_to_its_tolerance(tmp_path):
+    """The study's answer h is survived for `steps` steps and h + tol is not (the bisection's
+    invariant), and the files are written."""
+    from mjgait import WalkerParams, find_gait
+    from mjgait.gait.walk import walk
+
+    f = tmp_path / "w.toml"
+    f.write_text(WALK)
+    assert sweep_main([str(f), "--out", str(tmp_path / "o"), "--workers", "1", "--no-progress"]) == 0
+    res = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert (tmp_path / "o" / "results.csv").read_text().startswith("engine,crouch_deg")
+    assert Path(res["figure"]).is_file()
+    (row,) = res["rows"]
+    g = find_gait(WalkerParams(), engine="analytic")
+    for key, sign in (("step_down_mm", 1.0), ("step_up_mm", -1.0)):
+        h = row[key]
+        assert 0.0 < h < 60.0, (key, h)
+        assert not walk(WalkerParams(), steps=4, gait=g, floor_step_m=sign * h * 1e-3).fell
+        assert walk(WalkerParams(), steps=4, gait=g, floor_step_m=sign * (h + 4.0) * 1e-3).fell
+    # --resume reuses the finished run of the same study (nothing recomputed: same wall time)
+    assert sweep_main([str(f), "--out", str(tmp_path / "o"), "--resume", "--no-progress"]) == 0
+    assert json.loads((tmp_path / "o" / "results.json").read_text())["wall_s"] == res["wall_s"]
+
+
+def test_beyond_section_tables():
+    """The report section turns each study's rows into its table (synthetic results)."""
+    import tomllib
+
+    from mjgait.studies.beyond import beyond_section
+
+    trip = parse_study(tomllib.loads((SWEEPS_DIR / "trip_crouch.toml").read_text()), source="t")
+    rows = [{"crouch_deg": c, "pushoff_Ns": P, "steps_completed": 20 if c < 12 else 3, "n_contacts": int(c),
+             "tripped": c >= 12} for c in trip.walk.crouch_deg for P in trip.walk.pushoff_Ns]
+    from mjgait.studies.walk_studies import summarize
+
+    res = {"rows": rows, "summary": summarize(trip.walk, rows)}
+    text = "\n".join(beyond_section({"trip_crouch": trip}, {"trip_crouch": res}, Path(".")))
+    assert "## Beyond the paper" in text
+    assert "| 24 | 12 |" in text and "| 8 | 20 / 8 | 20 / 8 | 20 / 8 |" in text
+
+
+def test_crosscheck_limits_flag_a_disagreement():
+    from mjgait.studies.crosscheck import agreement_tables, compare_rows
+
+    base = {"crouch_deg": 0.0, "pushoff_Ns": 40.0, "hip_k_Nm_per_rad": 0.0, "status": "ok", "delta_kfs_deg": 38.0,
+            "peak_knee_flexion_deg": 38.0, "foot_clearance_mm": 2.4, "speed_m_s": 0.857, "floquet_abs_1": 0.25,
+            "floquet_abs_2": 0.2, "floquet_abs_3": 0.1}
+    near = {**base, "delta_kfs_deg": 38.04, "speed_m_s": 0.857 * 1.0019}
+    far = {**base, "delta_kfs_deg": 38.06}
+    assert compare_rows([base], [near], "s")[0]["pass"]
+    (bad,) = compare_rows([base], [far], "s")
+    assert not bad["pass"] and bad["delta_kfs_deg.diff"] == pytest.approx(0.06)
+    md, _ = agreement_tables([bad], [])
+    assert "| s | `delta_kfs_deg` | 1 | +0.0600 deg |" in md and "**no**" in md
+    # a point periodic in one engine only is not a common point
+    assert compare_rows([base], [{**far, "status": "not_converged"}], "s") == []
+
+
+def test_crosscheck_two_points_agree(tmp_path):
+    """Crouch 0 and 2° in both engines: within every limit of the whole-region check."""
+    from mjgait.studies.crosscheck import compare_rows, run_pair
+
+    st = parse_study({"study": {"name": "cc", "kind": "sweep"}, "base": {"pushoff_Ns": 40.0},
+                      "axis": {"param": "crouch_deg", "start": 0.0, "min": 0.0, "max": 2.0, "step": 2.0}})
+    res = run_pair(st, tmp_path, workers=1)
+    pts = compare_rows(res["analytic"][0], res["mujoco"][0], "cc")
+    assert len(pts) == 2
+    for p in pts:
+        assert p["pass"], p
+        assert not math.isnan(p["floquet_max.diff"])
+
+
+def test_walk_study_is_not_a_sweep():
+    with pytest.raises(StudyError, match="needs a \\[walk\\] table"):
+        parse_study({"study": {"name": "x", "kind": "walk"}})
