@@ -1,7 +1,7 @@
 """Walk studies (``kind = "walk"``, issue 13 "Beyond the paper"): perturbed walks and
 robustness measures over crouch, run by ``mjgait sweep NAME`` like the other studies.
 
-A walk study's ``[walk]`` table (validated by :func:`parse_walk`, one-line
+A walk study's ``[walk]`` table (validated by :func:`mjgait.studies.walk_spec.parse_walk`, one-line
 :class:`~mjgait.studies.files.StudyError` s) names a ``measure`` and its grid:
 
 ``measure = "trip"`` (MuJoCo)
