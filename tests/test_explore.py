@@ -199,7 +199,9 @@ def test_page_in_headless_browser(base_url):
         edge = drv.find_element("id", "edge").text
         assert "28.2" in edge, edge  # README: crouch edge 28.19° at 40 N s
         time.sleep(0.5)
-        out = REPO / "renders" / "explorer.png"
+        # MJGAIT_WRITE_RENDERS=1 writes the README's screenshot; otherwise it goes to a temporary file
+        out = REPO / "renders" / "explorer.png" if os.environ.get("MJGAIT_WRITE_RENDERS") else \
+            Path(tempfile.mkdtemp()) / "explorer.png"
         out.parent.mkdir(exist_ok=True)
         drv.save_screenshot(str(out))
         assert out.stat().st_size > 20_000
