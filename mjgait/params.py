@@ -17,10 +17,12 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "range_text"]
+__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "range_text"]
 
 #: the gait parameters the studies vary (the others describe the body)
 GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
+#: the joints a torque acts on (the prefixes of the torque fields; mjgait.torques)
+TORQUE_JOINTS = ("knee", "swing_hip", "stance_hip")
 
 
 class ParamError(ValueError):
@@ -36,6 +38,11 @@ def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, 
          doc: str = "") -> dict:
     """Field metadata: the allowed range (with open/closed ends), the unit and a description."""
     return {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc}
+
+
+def _tq(lo: float, hi: float, unit: str, doc: str) -> Any:
+    """A joint-torque field: default 0, range [lo, hi]."""
+    return field(default=0.0, metadata=_rng(lo, hi, unit=unit, doc=doc))
 
 
 def range_text(name: str) -> str:
@@ -139,6 +146,48 @@ class WalkerParams:
         )))
     gravity_m_s2: float = field(default=9.81, metadata=_rng(0.0, 100.0, unit="m/s^2"))
 
+    # --- joint torques (mjgait.torques; all zero by default) ------------------------
+    # Per joint a constant over a window, a half-sine pulse over a window (windows in % of
+    # torque_ref_swing_s from the step's start, i.e. toe-off) and a spring/damper about a
+    # neutral angle; positive = flexion at the knee, swing leg forward at the swing hip,
+    # stance thigh forward at the stance hip. README, "Joint torques".
+    knee_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: constant torque over its window.")
+    knee_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    knee_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    knee_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: half-sine pulse amplitude.")
+    knee_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    knee_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    knee_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing knee: spring -k (angle - neutral).")
+    knee_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    knee_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing knee: damper -b d(angle)/dt.")
+    swing_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: constant torque over its window.")
+    swing_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    swing_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    swing_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: half-sine pulse amplitude.")
+    swing_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    swing_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    swing_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing hip: spring -k (angle - neutral).")
+    swing_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    swing_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing hip: damper -b d(angle)/dt.")
+    stance_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: constant torque over its window.")
+    stance_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    stance_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    stance_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: half-sine pulse amplitude.")
+    stance_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    stance_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    stance_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "stance hip: spring -k (angle - neutral).")
+    stance_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    stance_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "stance hip: damper -b d(angle)/dt.")
+    torque_ref_swing_s: float = field(default=0.97, metadata=_rng(0.0, 10.0, lo_open=True, unit="s", doc=(
+        "the reference swing time the torque windows' % refer to (t = pct/100 * this, from the\n"
+        "step's start); fixed, so a window does not move with the (unknown) swing duration.\n"
+        "0.97 s is about the nominal gait's step time (0.969 s)."
+        )))
+    knee_omega0_rad_s: float = field(default=0.0, metadata=_rng(0.0, 50.0, unit="rad/s", doc=(
+        "knee flexion velocity of the new swing knee as it unlocks at the step's start\n"
+        "(toe-off): an internal impulse pair at the knee (README, \"Knee velocity at toe-off\")."
+        )))
+
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
@@ -163,6 +212,11 @@ class WalkerParams:
                 "heel_back_m and toe_forward_m must put the heel behind and the toe ahead of the "
                 f"arc's lowest point (arc centre {self.foot_centre_forward_m:g} m ahead of the ankle)"
             )
+        for j in TORQUE_JOINTS:
+            for shape in ("const", "pulse"):
+                s, e = getattr(self, f"{j}_{shape}_start_pct"), getattr(self, f"{j}_{shape}_end_pct")
+                if e < s:
+                    raise ParamError(f"{j}_{shape}_end_pct = {_show(e)} is before {j}_{shape}_start_pct = {_show(s)}")
         if self.thigh_com_m > self.thigh_length_m or self.shank_com_m > self.shank_length_m:
             raise ParamError("thigh_com_m/shank_com_m must lie within the segment length")
 

@@ -16,9 +16,21 @@ import numpy as np
 from numba import njit
 
 from mjgait.params import WalkerParams
-from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, rolling_jac, sole_lowest
+from mjgait.walker.geometry import (
+    IX,
+    IY,
+    S1,
+    S2,
+    T1,
+    T2,
+    model_arrays,
+    point_jac,
+    point_pos,
+    rolling_jac,
+    sole_lowest,
+)
 
-__all__ = ["SectionError", "section_to_full", "heuristic_guess"]
+__all__ = ["SectionError", "section_to_full", "heuristic_guess", "knee_unlock"]
 
 
 class SectionError(ValueError):
@@ -69,6 +81,42 @@ def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndar
     Qd[0:2] = -D[:, 2:] @ Qd[2:]
     return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
 
+
+def knee_unlock(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, float]:
+    """The new swing knee unlocking with flexion velocity ``p.knee_omega0_rad_s`` (toe-off).
+
+    At the step's start (the same instant as the section state, whose knee velocity is 0),
+    an internal impulse pair at the swing knee (equal and opposite angular impulses on the
+    swing thigh and shank) sets ``d(thigh_sw - shank_sw)/dt = omega0``, while the stance
+    foot keeps rolling (its contact impulse responds) and the stance knee stays locked:
+    ``[[M, D^T], [D, 0]] [Qd+; rho] = [M Qd-; 0, 0, 0, omega0]`` with D the rolling rows,
+    the stance knee lock and the swing knee row. The swing leg's momentum balance about the
+    hip then holds with the hip's reaction impulse. Returns ``(Qd+, kinetic energy added [J])``;
+    ``(Qd, 0.0)`` unchanged when omega0 is 0 (a zero option changes nothing).
+    """
+    w = p.knee_omega0_rad_s
+    if w == 0.0:
+        return Qd, 0.0
+    m = model_arrays(p)
+    M = np.zeros((6, 6))
+    for i in range(m.body_m.shape[0]):
+        J = point_jac(Q, m.body_a[i], m.body_b[i])
+        M += m.body_m[i] * (J.T @ J)
+        if m.body_ang[i] >= 0:
+            M[m.body_ang[i], m.body_ang[i]] += m.body_I[i]
+    D = np.zeros((4, 6))
+    D[0:2] = rolling_jac(m, Q, 0)
+    D[2, T1], D[2, S1] = 1.0, -1.0
+    D[3, T2], D[3, S2] = 1.0, -1.0
+    A = np.zeros((10, 10))
+    A[:6, :6] = M
+    A[:6, 6:] = D.T
+    A[6:, :6] = D
+    b = np.zeros(10)
+    b[:6] = M @ Qd
+    b[9] = w
+    qd = np.linalg.solve(A, b)[:6]
+    return qd, float(0.5 * qd @ M @ qd - 0.5 * Qd @ M @ Qd)
 
 
 @njit(cache=True)

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from mjgait.torques import joint_torque, torque_table
 from mjgait.walker.geometry import CENTRE_ROW, S1, S2, T1, T2, TOE_ROW, point_conv, point_jac, point_pos
 
 __all__ = [
@@ -49,6 +50,12 @@ class CompiledModel(NamedTuple):
     right-hand side's scratch array: the compiled functions are not re-entrant on one
     ``work``, so do not share a CompiledModel between threads (:func:`compiled_model`
     makes a fresh one).
+
+    Joint torques (:mod:`mjgait.torques`): ``torque`` (3, 9) their table, ``torque_on`` whether
+    any term is non-zero (if not, the compiled code skips them: a zero torque changes nothing),
+    ``clock`` (2,) the time of the evaluation (set by ``phase_rhs`` from the state's time entry)
+    and the start of the integration segment (set by ``integrate_phase``); the joint powers of
+    the last right-hand side are left in ``work[140:143]``.
     """
 
     body_a: np.ndarray
@@ -61,13 +68,17 @@ class CompiledModel(NamedTuple):
     scalars: np.ndarray
     g_scale: np.ndarray
     work: np.ndarray
+    torque: np.ndarray
+    torque_on: bool
+    clock: np.ndarray
 
 
 def compiled_model(m, g_scale: np.ndarray | None = None) -> CompiledModel:
     """A :class:`CompiledModel` of the ModelArrays ``m`` with its own scratch array."""
     g = np.ones(7) if g_scale is None else np.asarray(g_scale, dtype=float)
+    tab = torque_table(m.params)
     return CompiledModel(m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb, m.scalars, g,
-                         np.empty(WORK_SIZE))
+                         np.empty(WORK_SIZE), tab, bool(np.any(tab[:, [0, 3, 6, 8]] != 0.0)), np.zeros(2))
 
 
 @njit(cache=True)
@@ -143,6 +154,25 @@ def _mass_force_into(Q, Qd, model, work):
         tq = -k * (Q[T1] - Q[T2])
         work[36 + T1] += tq
         work[36 + T2] -= tq
+    if model.torque_on:
+        _add_joint_torques(Q, Qd, model, work)
+
+
+@njit(cache=True)
+def _add_joint_torques(Q, Qd, model, work):
+    """Add the joint torques (mjgait.torques) to f (work[36:42]); their powers into work[140:143]."""
+    tab = model.torque
+    t = model.clock[0]
+    ts = model.clock[1]
+    tk = joint_torque(tab, 0, t, ts, Q[T2] - Q[S2], Qd[T2] - Qd[S2])  # swing knee flexion
+    th = joint_torque(tab, 1, t, ts, Q[T2] - Q[T1], Qd[T2] - Qd[T1])  # swing hip (between the legs)
+    ta = joint_torque(tab, 2, t, ts, Q[T1], Qd[T1])  # stance hip (stance thigh vs upright trunk)
+    work[36 + T2] += tk + th
+    work[36 + S2] -= tk
+    work[36 + T1] += ta - th
+    work[140] = tk * (Qd[T2] - Qd[S2])
+    work[141] = th * (Qd[T2] - Qd[T1])
+    work[142] = ta * Qd[T1]
 
 
 @njit(cache=True)

@@ -34,9 +34,10 @@ from mjgait.engines.analytic.impacts import StepFailure, Transition, double_supp
 from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, phase_rhs
 from mjgait.engines.base import EngineOptions
 from mjgait.params import WalkerParams
+from mjgait.torques import WORK_KEYS, torque_breakpoints
 from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, sole_lowest
 from mjgait.walker.results import Status, StepResult
-from mjgait.walker.section import SectionError, heuristic_guess, section_to_full
+from mjgait.walker.section import SectionError, heuristic_guess, knee_unlock, section_to_full
 from mjgait.walker.sole import heel_strike_allowed
 
 __all__ = ["AnalyticEngine", "StepOptions", "Transition", "double_support"]
@@ -104,7 +105,10 @@ class AnalyticEngine:
         m = model_arrays(p)
         model = compiled_model(m)
         Q, Qd, _ = section_to_full(v, p)
-        y = np.concatenate([Q, Qd])
+        Qd, e_unlock = knee_unlock(Q, Qd, p)
+        # with joint torques the state carries the time and each torque's work (phase_rhs)
+        y = np.concatenate([Q, Qd, np.zeros(4)]) if model.torque_on else np.concatenate([Q, Qd])
+        breaks = [b for b in torque_breakpoints(model.torque) if b < o.t_max_s] if model.torque_on else []
         R = p.foot_radius_m
         contact = CONTACT_ARC
         K0 = float(point_pos(Q, *m.point("centre", 0))[0] + R * Q[S1])
@@ -125,7 +129,7 @@ class AnalyticEngine:
         # The unlocked swing knee starts at its extension limit with zero velocity: if
         # gravity and the hip motion would extend it further, it stays locked.
         dy, _ = phase_rhs(y, model, contact, False, K0)
-        if dy[6 + T2] - dy[6 + S2] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd))
+        if e_unlock == 0.0 and dy[6 + T2] - dy[6 + S2] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd))
             sw_locked = True
             events.append(("knee_strike", 0.0))
             res.t_knee_strike_s = 0.0
@@ -142,11 +146,18 @@ class AnalyticEngine:
             active[EV["fall"]] = 1
             active[EV["hip_backwards"]] = 1
             active[EV["knee_peak"]] = (not sw_locked) and (not peak_done)
+            while breaks and breaks[0] <= t:  # the torque windows' edges: phases restart there
+                breaks.pop(0)
+            t_end = breaks[0] if breaks else o.t_max_s
             t, y, ev, h, n_rec, ok = integrate(
-                y, t, o.t_max_s, model, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
+                y, t, t_end, model, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
                 max(h, 1e-6), h_max, rec_t, rec_y, n_rec)
             if not ok:
                 raise StepFailure(Status.SIM_ERROR, f"integration step size collapsed at t = {t:.4f} s")
+            if ev < 0 and t_end < o.t_max_s:
+                y = self._project(y, m, contact, sw_locked, K0)
+                y[12] = t
+                continue
             if ev < 0:
                 raise StepFailure(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
             name = EV_NAMES[ev]
@@ -156,9 +167,9 @@ class AnalyticEngine:
                 events.append(("toe", t))
                 res.t_toe_pivot_s = t
             elif name == "knee_strike":
-                qd_new, loss, r = knee_strike(y[:6], y[6:], model, contact, K0)
+                qd_new, loss, r = knee_strike(y[:6], y[6:12], model, contact, K0)
                 max_res = max(max_res, r)
-                y[6:] = qd_new
+                y[6:12] = qd_new
                 e_ks += loss
                 sw_locked = True
                 events.append(("knee_strike", t))
@@ -188,11 +199,11 @@ class AnalyticEngine:
                 raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards at t = {t:.3f} s")
             y = self._project(y, m, contact, sw_locked, K0)
         # ---- heel strike: push-off then collision, at one instant -------------------
-        _, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scalars, contact, sw_locked, True, K0)
+        _, _, r = constraints(y[:6], y[6:12], m.pa, m.pb, m.scalars, contact, sw_locked, True, K0)
         max_res = max(max_res, float(np.max(np.abs(r))))
         res.knee_locked_by_impact = not sw_locked
         Q = y[:6].copy()
-        tr = double_support(Q, y[6:].copy(), p, contact, pushoff_angle_rad, model)
+        tr = double_support(Q, y[6:12].copy(), p, contact, pushoff_angle_rad, model)
         # ---- legs swap roles; shift x so that the new contact is at 0 -------------------
         perm = np.array([IX, IY, T2, S2, T1, S1])
         Qn = Q[perm].copy()
@@ -208,7 +219,10 @@ class AnalyticEngine:
             "pushoff_body": tr.pushoff_J - tr.pushoff_swing_leg_J,
             "heel_strike_loss": tr.heel_strike_loss_J,
             "knee_strike_loss": e_ks,
+            "knee_unlock": e_unlock,
         }
+        for i, k in enumerate(WORK_KEYS):  # the work of each joint torque over the step (0 without)
+            res.energy_J[k] = float(y[13 + i]) if model.torque_on else 0.0
         res.extra = {
             "max_constraint_residual": max_res,
             "heel_normal_impulse_Ns": tr.heel_normal_impulse_Ns,
@@ -254,10 +268,10 @@ class AnalyticEngine:
         if sw_locked:
             y[S2] = y[T2] - crouch
             y[6 + S2] = y[6 + T2]
-        D, _, r = constraints(y[:6], y[6:], m.pa, m.pb, m.scalars, contact, False, False, K0)
+        D, _, r = constraints(y[:6], y[6:12], m.pa, m.pb, m.scalars, contact, False, False, K0)
         y[0:2] -= r
         # D depends on the angles only (the hip columns are the identity), so it holds after the shift
-        y[6:8] -= D @ y[6:]
+        y[6:8] -= D @ y[6:12]
         return y
 
 

@@ -40,16 +40,25 @@ REARM_HEIGHT_M = 1e-9
 
 @njit(cache=True)
 def phase_rhs(y, model, contact, sw_locked, K0):
-    """dy/dt (12,) and contact multipliers (2,) for y = (Q, Qd) (12,) in single support.
+    """dy/dt and contact multipliers (2,) for y = (Q, Qd) (12,) in single support.
 
     ``model``: a :class:`mjgait.engines.analytic.dynamics.CompiledModel` (its scratch array is used).
+    With joint torques the state is y = (Q, Qd, t, W) (16,): the time since the step's start and
+    the work done by each joint's torque (mjgait.torques), whose rates are 1 and the joint powers.
     """
-    rhs_into(y[:6], y[6:], model, contact, sw_locked, K0)
+    n = y.shape[0]
+    if n > 12:
+        model.clock[0] = y[12]
+    rhs_into(y[:6], y[6:12], model, contact, sw_locked, K0)
     work = model.work
-    dy = np.empty(12)
+    dy = np.empty(n)
     for i in range(6):
         dy[i] = y[6 + i]
         dy[6 + i] = work[132 + i]
+    if n > 12:
+        dy[12] = 1.0
+        for i in range(3):
+            dy[13 + i] = work[140 + i]
     lam = np.empty(2)
     lam[0] = work[138]
     lam[1] = work[139]
@@ -133,9 +142,9 @@ def _record(rec_t, rec_y, n_rec, t, y, dy):
     """Append (t, y[, dy]) to the record arrays if there is room; returns the new count."""
     if n_rec < rec_t.shape[0]:
         rec_t[n_rec] = t
-        rec_y[n_rec, :12] = y
+        rec_y[n_rec, :12] = y[:12]
         if rec_y.shape[1] >= 24:
-            rec_y[n_rec, 12:24] = dy
+            rec_y[n_rec, 12:24] = dy[:12]
         n_rec += 1
     return n_rec
 
@@ -147,7 +156,8 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
 
     Parameters
     ----------
-    y0 : (12,) state (Q, Qd).  active : (N_EV,) int, 1 where the event is watched.
+    y0 : (12,) state (Q, Qd), or (16,) (Q, Qd, t, W) with joint torques (see phase_rhs).
+    active : (N_EV,) int, 1 where the event is watched.
     h0 : first step size to try (s); h_max : largest step (s; record spacing).
     rec_t, rec_y : preallocated record arrays (cap,), (cap, 12) or (cap, 24); rows from n_rec on
         are filled with every accepted step (when the capacity allows); with 24 columns the
@@ -158,9 +168,11 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
     (t, y, event, h_next, n_rec, ok): event is the index of the event that ended the phase
     (-1: t_end reached); ok is False when the step size collapsed.
     """
-    K = np.empty((_NS + 1, 12))
-    Kt = np.empty((_NS + 1, 12))
-    yy = np.empty(12)
+    n = y0.shape[0]
+    K = np.empty((_NS + 1, n))
+    Kt = np.empty((_NS + 1, n))
+    yy = np.empty(n)
+    model.clock[1] = t0  # the torque windows' state over this phase (it never straddles an edge)
     t = t0
     y = y0.copy()
     k0, lam0 = phase_rhs(y, model, contact, sw_locked, K0)
@@ -249,6 +261,8 @@ def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, 
     integrator and as the benchmark's baseline of a straightforward SciPy driver.
     """
     from scipy.integrate import solve_ivp
+
+    model.clock[1] = t0
 
     def fun(t, y):
         return phase_rhs(y, model, contact, sw_locked, K0)[0]
