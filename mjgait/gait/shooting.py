@@ -26,7 +26,7 @@ from mjgait.engines.base import Engine, EngineName
 from mjgait.engines.registry import resolve_engine
 from mjgait.gait.newton import Evaluation, NewtonResult, newton
 from mjgait.gait.periodic import PeriodicGait
-from mjgait.params import GAIT_PARAMS, WalkerParams
+from mjgait.params import GAIT_PARAMS, TORQUE_JOINTS, WalkerParams
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import heuristic_guess
 
@@ -199,11 +199,19 @@ CONTINUATION_STEP = np.array([1.0, 4.0, 0.25])
 #: halvings of the step when Newton from a neighbour fails and the walk is retried in smaller steps
 DIRECT_RETRY_HALVINGS = 3
 
+#: the joint torques' amplitudes and the toe-off knee velocity: zero at the root of every
+#: continuation and walked like the gait parameters (in steps of at most DRIVE_STEP N m, N m/rad,
+#: N m s/rad or rad/s), but only when they differ between start and target, so a gait without
+#: them is found exactly as before
+DRIVE_PARAMS = tuple(f"{j}_{s}" for j in TORQUE_JOINTS for s in ("const_Nm", "pulse_Nm", "k_Nm_per_rad",
+                                                                  "b_Nms_per_rad")) + ("knee_omega0_rad_s",)
+DRIVE_STEP = 0.5
+
 _NOMINAL_CACHE: dict[tuple[str, WalkerParams], np.ndarray] = {}
 
 
-def _gait_key(p: WalkerParams) -> np.ndarray:
-    return np.array([getattr(p, k) for k in GAIT_PARAMS])
+def _gait_key(p: WalkerParams, keys: tuple[str, ...] = GAIT_PARAMS) -> np.ndarray:
+    return np.array([getattr(p, k) for k in keys])
 
 
 def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
@@ -239,7 +247,7 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
                 gait.solve_time_s = time.perf_counter() - t0
                 return gait
     if guess is None:
-        base = params.replace(**NOMINAL)
+        base = params.replace(**NOMINAL, **{k: 0.0 for k in DRIVE_PARAMS})
         key = (eng.name, base)
         if key not in _NOMINAL_CACHE:
             if eng.name != "analytic":
@@ -256,13 +264,15 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
         guess, guess_params = _NOMINAL_CACHE[key], base
     elif guess_params is None:
         guess_params = params
-    a = _gait_key(guess_params)
-    b = _gait_key(params)
+    keys = GAIT_PARAMS + tuple(k for k in DRIVE_PARAMS if getattr(guess_params, k) != getattr(params, k))
+    step_max = np.concatenate([CONTINUATION_STEP, np.full(len(keys) - len(GAIT_PARAMS), DRIVE_STEP)])
+    a = _gait_key(guess_params, keys)
+    b = _gait_key(params, keys)
     v = np.asarray(guess, dtype=float)
     # walk from a to b: the first step is at most CONTINUATION_STEP in each gait
     # parameter; steps grow by 1.5 on success and halve on failure; each new
     # guess is extrapolated linearly from the last two solved points (secant predictor).
-    span = float(np.max(np.abs(b - a) / CONTINUATION_STEP))
+    span = float(np.max(np.abs(b - a) / step_max))
     if span <= 1.0:
         # a neighbour: Newton straight from it; only if that finds no fixed point,
         # walk there in smaller steps (at most DIRECT_RETRY_HALVINGS of them)
@@ -278,7 +288,7 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     while s < 1.0:
         s_try = min(1.0, s + ds)
         x = a + s_try * (b - a)
-        p_try = params.replace(**{k: float(xk) for k, xk in zip(GAIT_PARAMS, x, strict=True)})
+        p_try = params.replace(**{k: float(xk) for k, xk in zip(keys, x, strict=True)})
         pred = v if v_prev is None else v + (v - v_prev) * (s_try - s) / (s - s_prev)
         g = solve_gait(p_try, pred, engine=eng, with_floquet=False, record=False, step_options=opts)
         if g.fixed_point is not None:

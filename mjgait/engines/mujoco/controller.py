@@ -40,6 +40,8 @@ import numpy as np
 from mjgait.engines.base import EngineOptions
 from mjgait.engines.mujoco.model import WalkerModel, other_leg
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG, WalkerSim
+from mjgait.engines.mujoco.torques import TorqueDriver
+from mjgait.torques import WORK_KEYS
 from mjgait.walker.results import Status
 from mjgait.walker.sole import heel_strike_allowed, sole_lowest_world
 
@@ -187,10 +189,16 @@ class GaitController(WalkerSim):
         slip = 0.0
         toe_x0 = 0.0
         on_toe = False
+        # --- joint torques (mjgait.torques): qfrc_applied before every step
+        tq = TorqueDriver(p, S, W) if TorqueDriver.active(p) else None
+        if tq is not None:
+            tq.apply(d, dt)
+            mujoco.mj_forward(m, d)
         # The free swing knee starts at its extension limit with zero relative velocity:
         # if the dynamics would extend it further, it stays locked (as the analytic model).
+        # With a toe-off knee velocity (knee_omega0_rad_s) it is flexing: free.
         sw_locked = False
-        if -d.qacc[W.knee_v] < 0.0:
+        if p.knee_omega0_rad_s == 0.0 and -d.qacc[W.knee_v] < 0.0:
             self.lock_knee(sw)
             sw_locked = True
             out.events.append(("knee_strike", 0.0))
@@ -212,10 +220,16 @@ class GaitController(WalkerSim):
         record_every = o.record_every if record else 0
 
         while True:
+            if tq is not None:
+                tq.apply(d, dt)
             if take_snap:
                 getstate(m, d, snapbuf, sig)
                 snap_k = k
+                if tq is not None:
+                    tq.snapshot()
             step(m, d)
+            if tq is not None:
+                tq.after_step(d)
             k += 1
             ql = d.qpos.tolist()
             take_snap = False
@@ -301,6 +315,8 @@ class GaitController(WalkerSim):
                     def guard(q: list) -> float:
                         return sole_xz(q, wh, wk, wa)[1] - z_touch
                 self._localise(guard, f_event)
+                if tq is not None:
+                    tq.after_localise(d)
                 if record:
                     if record_every and k % record_every == 0:
                         rec_t.pop(), rec_q.pop(), rec_v.pop()
@@ -360,6 +376,9 @@ class GaitController(WalkerSim):
             self.lock_knee(sw, float(d.qpos[wk]))
             out.knee_locked_by_impact = True
         out.energy_J["knee_strike_loss"] = e_ks
+        for i, key in enumerate(WORK_KEYS):
+            out.energy_J[key] = float(tq.work[i]) if tq is not None else 0.0
+        d.qfrc_applied[:] = 0.0  # the torques act in single support only
         mujoco.mj_forward(m, d)
         # push-off: neither foot constrained, knees and ankles locked
         self.set_foot_contact(stance, arc=False, toe=False)

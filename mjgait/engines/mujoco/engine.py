@@ -28,7 +28,7 @@ from mjgait.engines.mujoco.controller import ControllerOptions, GaitController, 
 from mjgait.engines.mujoco.model import WalkerModel
 from mjgait.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
-from mjgait.walker.section import SectionError, heuristic_guess, section_to_full
+from mjgait.walker.section import SectionError, heuristic_guess, knee_unlock, section_to_full
 
 __all__ = ["MujocoEngine"]
 
@@ -97,16 +97,19 @@ class MujocoEngine:
         ctrl = self.controller(params)
         wm = ctrl.wm
         try:
-            qpos, qvel, _info = self.full_state(v, params)
+            q, qd, _info = section_to_full(v, params)
         except SectionError as e:
             res.status, res.reason = Status.INVALID_STATE, str(e)
             return res
+        qd, e_unlock = knee_unlock(q, qd, params)  # the toe-off knee velocity (0: unchanged)
+        qpos, qvel = wm.coords_to_qpos(q, STANCE), wm.coords_to_qvel(qd, STANCE)
         direction = None
         if pushoff_angle_rad is not None:
             direction = np.array([np.sin(pushoff_angle_rad), 0.0, np.cos(pushoff_angle_rad)])
         out = ctrl.run_step(qpos, qvel, STANCE, params.pushoff_Ns, record=record,
                             pushoff_direction=direction)
         self._fill(res, out, wm, qpos, record)
+        res.energy_J["knee_unlock"] = e_unlock
         return res
 
     def bare_step_loop(self, params: WalkerParams, sim_time_s: float, v: np.ndarray | None = None) -> int:
