@@ -29,14 +29,23 @@ EXPECTED = {"crouch", "pushoff", "pushoff_x_crouch", "hip", "hip_x_crouch", "cro
             "crouch_constant_pushoff_direction", "swing_no_gravity", "swing_fixed_hip"}
 
 
+# the treatment what-ifs (joint torques issue): coarse on purpose, so that the paper still runs in
+# minutes; their finest step per varied parameter, with the studies named here
+WHATIF = {"knee_torque_needed", "knee_torque_needed_clearance", "knee_velocity_toe_off", "rectus_femoris",
+          "crouch_constant_speed_pushoff_only", "crouch_constant_speed_stiffness_only"}
+WHATIF_MAX_STEP = {"crouch_deg": 22.5, "knee_omega0_rad_s": 1.0, "knee_pulse_Nm": 1.0}
+
+
 def test_every_shipped_study_parses_at_paper_resolution() -> None:
     studies = {p.stem: load_study(p) for p in SWEEPS_DIR.glob("*.toml")}
     assert EXPECTED <= set(studies)
+    assert WHATIF <= set(studies)
     for name, st in studies.items():
         assert st.name == name
+        steps = WHATIF_MAX_STEP if name in WHATIF else MAX_STEP
         for ax in (st.axis, st.rows):
             if ax is not None:
-                assert ax.step <= MAX_STEP[ax.param], (name, ax.param, ax.step)
+                assert ax.step <= steps[ax.param], (name, ax.param, ax.step)
 
 
 def _run_bad(tmp_path: Path, text: str, capsys: pytest.CaptureFixture[str]) -> str:
