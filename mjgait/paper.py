@@ -308,6 +308,9 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
         L.append("")
     if fig5 is not None:
         L += ["## Fig 5: knee angle over the gait cycle", "", f"![fig5]({fig5.name})", ""]
+    from mjgait.studies.whatif import whatif_lines  # the joint-torque what-ifs (none ran: no lines)
+
+    L += whatif_lines({n: results[n]["rows"] for n in names if studies[n].kind != "swing"})
     L += ["## Wall times", "", "| part | s |", "|---|---|"]
     L += [f"| {k} | {v:.1f} |" for k, v in timings.items()] + [f"| total | {wall:.1f} |", ""]
     rep = out / "report.md"

@@ -154,3 +154,27 @@ def test_engines_agree_with_torques(shape):
     for k in WORK_KEYS + ("knee_unlock",):
         if abs(a["energy_J"][k]) > 0.01:
             assert m["energy_J"][k] == pytest.approx(a["energy_J"][k], rel=1e-2), k
+
+
+@pytest.mark.parametrize("engine", [AnalyticEngine(), MujocoEngine()], ids=["analytic", "mujoco"])
+def test_swing_hip_spring_is_the_hip_spring(engine):
+    """The swing-hip torque's spring term is the hip spring (which constant_speed lets go negative):
+    the same step within the integrators' accuracy (different code paths: 1e-9 analytic; MuJoCo's
+    tendon spring is implicit-free too, but evaluated at another point of its time step: 1e-6)."""
+    a = engine.step(V_NOM, WalkerParams(hip_k_Nm_per_rad=2.0), record=False)
+    b = engine.step(V_NOM, WalkerParams(swing_hip_k_Nm_per_rad=2.0), record=False)
+    assert a.ok and b.ok
+    tol = 1e-9 if engine.name == "analytic" else 1e-6
+    assert np.max(np.abs(a.v_end - b.v_end)) <= tol
+    assert WalkerParams(swing_hip_k_Nm_per_rad=-3.0).swing_hip_k_Nm_per_rad == -3.0
+
+
+def test_whatif_report_lines():
+    from mjgait.studies.whatif import whatif_lines
+
+    rows = [{"crouch_deg": 0.0, "status": "ok", "role": "grid", "swing_hip_k_Nm_per_rad": 0.0},
+            {"crouch_deg": 12.0, "status": "ok", "role": "grid", "swing_hip_k_Nm_per_rad": -0.1},
+            {"crouch_deg": 14.0, "status": "not_converged", "role": "grid", "swing_hip_k_Nm_per_rad": -9.0}]
+    text = "\n".join(whatif_lines({"crouch_constant_speed": rows}))
+    assert "| 0-12 | 12-12 |" in text
+    assert whatif_lines({}) == []
