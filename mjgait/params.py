@@ -17,10 +17,14 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "range_text"]
+__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "LEG_PER_HEIGHT", "range_text"]
 
 #: the gait parameters the studies vary (the others describe the body)
 GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
+#: leg length (hip to floor, straight leg) per body height, for WalkerParams.height_m and scaled():
+#: about 0.53 for adults (anthropometric tables put the greater trochanter at 0.52-0.53 of height);
+#: the paper's walker (leg 0.993 m) is then 1.87 m tall
+LEG_PER_HEIGHT = 0.53
 #: the joints a torque acts on (the prefixes of the torque fields; mjgait.torques)
 TORQUE_JOINTS = ("knee", "swing_hip", "stance_hip")
 
@@ -259,6 +263,51 @@ class WalkerParams:
     @property
     def total_mass_kg(self) -> float:
         return self.upper_body_mass_kg + 2 * (self.thigh_mass_kg + self.shank_mass_kg + self.foot_mass_kg)
+
+    @property
+    def height_m(self) -> float:
+        """Body height implied by the leg length (not a parameter): leg length / LEG_PER_HEIGHT."""
+        return self.leg_length_m / LEG_PER_HEIGHT
+
+    def scaled(self, *, height_m: float, mass_kg: float, dynamic: bool = True) -> "WalkerParams":
+        """The same walker at another body height and total mass (the paper's proportions).
+
+        Lengths scale with ``height_m / self.height_m`` (= s_L), masses with ``mass_kg /
+        self.total_mass_kg`` (= s_M), inertias with s_M s_L^2; angles and gravity stay. With
+        ``dynamic`` (dynamic similarity at fixed gravity, times scaling as sqrt(L/g)) the
+        push-off scales as s_M sqrt(s_L) (an impulse M sqrt(gL)), hip stiffness and joint
+        torques and springs as s_M s_L (M g L), dampers as s_M s_L^1.5, the torque windows'
+        reference time as sqrt(s_L) and the toe-off knee velocity as 1/sqrt(s_L): every angle,
+        % timing and Froude number of the gait is then unchanged.
+        """
+        if not (height_m > 0.0 and mass_kg > 0.0):
+            raise ParamError(f"height_m and mass_kg must be > 0, got {height_m!r}, {mass_kg!r}")
+        sl, sm = height_m / self.height_m, mass_kg / self.total_mass_kg
+        ch: dict[str, float] = {}
+        for f in dataclasses.fields(self):
+            n, u = f.name, f.metadata["unit"]
+            x = getattr(self, n)
+            if u == "m":
+                ch[n] = x * sl
+            elif u == "kg":
+                ch[n] = x * sm
+            elif u == "kg m^2":
+                ch[n] = x * sm * sl * sl
+            elif not dynamic:
+                continue
+            elif u == "N s":
+                ch[n] = x * sm * math.sqrt(sl)
+            elif u in ("N m", "N m/rad"):
+                ch[n] = x * sm * sl
+            elif u == "N m s/rad":
+                ch[n] = x * sm * sl ** 1.5
+            elif u == "s":
+                ch[n] = x * math.sqrt(sl)
+            elif u == "rad/s":
+                ch[n] = x / math.sqrt(sl)
+        out = dataclasses.replace(self, **ch)
+        # the arc constraint R - C_y = foot length holds to round-off only: make it exact
+        return dataclasses.replace(out, foot_centre_up_m=out.foot_radius_m - out.foot_length_m)
 
     def replace(self, **changes: Any) -> "WalkerParams":
         """A copy with some fields changed (validated again)."""

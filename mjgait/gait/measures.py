@@ -57,6 +57,9 @@ def compute_measures(step: StepResult) -> dict[str, Any]:
         "knee_strike_pct": (float(swing_pct(step, step.t_knee_strike_s))
                             if step.t_knee_strike_s is not None else float("nan")),
         "foot_clearance_mm": 1e3 * clearance,
+        # Froude-normalised (leg length L = hip to floor, straight leg): v / sqrt(g L), step / L
+        "speed_froude": step.step_length_m / T / math.sqrt(p.gravity_m_s2 * p.leg_length_m),
+        "step_length_per_leg": step.step_length_m / p.leg_length_m,
         "energy_J": {k: float(v) for k, v in step.energy_J.items()},
         "knee_locked_by_impact": bool(step.knee_locked_by_impact),
     }

@@ -210,6 +210,15 @@ DRIVE_STEP = 0.5
 _NOMINAL_CACHE: dict[tuple[str, WalkerParams], np.ndarray] = {}
 
 
+def _nominal_for(p: WalkerParams) -> dict[str, float]:
+    """NOMINAL for the body of ``p``: the push-off scaled as M sqrt(g L) from the default body's
+    (dynamic similarity, see WalkerParams.scaled; exactly NOMINAL for the default body)."""
+    d = WalkerParams()
+    f = (p.total_mass_kg / d.total_mass_kg) * math.sqrt(p.gravity_m_s2 * p.leg_length_m
+                                                        / (d.gravity_m_s2 * d.leg_length_m))
+    return dict(NOMINAL, pushoff_Ns=NOMINAL["pushoff_Ns"] * f) if f != 1.0 else dict(NOMINAL)
+
+
 def _gait_key(p: WalkerParams, keys: tuple[str, ...] = GAIT_PARAMS) -> np.ndarray:
     return np.array([getattr(p, k) for k in keys])
 
@@ -247,7 +256,7 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
                 gait.solve_time_s = time.perf_counter() - t0
                 return gait
     if guess is None:
-        base = params.replace(**NOMINAL, **{k: 0.0 for k in DRIVE_PARAMS})
+        base = params.replace(**_nominal_for(params), **{k: 0.0 for k in DRIVE_PARAMS})
         key = (eng.name, base)
         if key not in _NOMINAL_CACHE:
             if eng.name != "analytic":

@@ -1,7 +1,8 @@
 """The paper report's section on the treatment what-ifs (joint torques, toe-off knee velocity).
 
 :func:`whatif_lines` summarises the studies ``knee_torque_needed`` (and ``_clearance``),
-``knee_velocity_toe_off``, ``rectus_femoris`` and ``crouch_constant_speed`` with its variants from
+``knee_velocity_toe_off``, ``rectus_femoris``, ``crouch_constant_speed`` with its variants and
+``child_crouch`` against ``crouch`` from
 their records (as :mod:`mjgait.paper` holds them: a list of flat rows per study).
 """
 
@@ -67,5 +68,19 @@ def whatif_lines(rows_of: dict[str, list[dict[str, Any]]]) -> list[str]:
             span = f"{min(cr):g}-{max(cr):g}" if cr else "–"
             nspan = f"{min(neg):g}-{max(neg):g}" if neg else "none"
             L.append(f"| `{n}` | {what} | {span} | {nspan} |")
+        L.append("")
+    child, adult = rows_of.get("child_crouch"), rows_of.get("crouch")
+    if child is not None and adult is not None:
+        ad = {float(r["crouch_deg"]): r for r in _ok(adult)}
+        L += ["## Body size: an 8-year-old (1.28 m, 26 kg) against the adult, in Froude terms", "",
+              "| crouch (deg) | ΔKFS adult / child (deg) | v/sqrt(gL) adult / child | step/L adult / child |",
+              "|---|---|---|---|"]
+        for r in sorted(_ok(child), key=lambda r: float(r["crouch_deg"])):
+            a = ad.get(float(r["crouch_deg"]))
+            if a is None:
+                continue
+            L.append(f"| {float(r['crouch_deg']):g} | {_f(a['delta_kfs_deg'], '.3f')} / {_f(r['delta_kfs_deg'], '.3f')}"
+                     f" | {_f(a['speed_froude'], '.4f')} / {_f(r['speed_froude'], '.4f')}"
+                     f" | {_f(a['step_length_per_leg'], '.4f')} / {_f(r['step_length_per_leg'], '.4f')} |")
         L.append("")
     return L

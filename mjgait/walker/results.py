@@ -52,6 +52,7 @@ ENERGY_KEYS = ("pushoff", "pushoff_swing_leg", "pushoff_body", "heel_strike_loss
 MEASURE_KEYS = (
     "speed_m_s", "step_frequency_steps_s", "step_length_m", "peak_knee_flexion_deg",
     "delta_kfs_deg", "peak_knee_flexion_pct", "knee_strike_pct", "foot_clearance_mm",
+    "speed_froude", "step_length_per_leg",
 )
 
 
