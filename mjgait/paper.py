@@ -276,7 +276,7 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
             L.append(f"{len(rows)} points ({', '.join(f'{k}: {v}' for k, v in sorted(cnt.items()))}), "
                      f"{timings[n]:.1f} s.")
             L.append("")
-            if st.kind == "grid":
+            if st.kind == "grid" and st.axis.param == "crouch_deg":
                 tr = _trend(rows, st.rows.param)
                 L += [f"ΔKFS falls with crouch along every row (non-increasing within {DKFS_TOL_DEG:g}°): "
                       f"**{tr['all_monotone']}**.", "",
@@ -287,9 +287,10 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
                              f"{o['dkfs_at_max']:.2f} | {o['slope']:.3f} | {o['monotone']} |")
             else:
                 ok = sorted((r for r in rows if r["status"] == "ok" and r["role"] == "grid"),
-                            key=lambda r: r[st.axis.param])
-                sel = ok[:: max(1, len(ok) // 8)] + ok[-1:]
-                extra = [a for a in (st.targets.adjust if st.targets else ())]
+                            key=lambda r: (r[st.rows.param] if st.rows else 0.0, r[st.axis.param]))
+                sel = ok[:: max(1, len(ok) // 8)] + ok[-1:] if st.rows is None else ok
+                # a grid over another axis than crouch (the what-ifs): every point, its row first
+                extra = ([st.rows.param] if st.rows else []) + [a for a in (st.targets.adjust if st.targets else ())]
                 L += ["| " + " | ".join([f"`{st.axis.param}`", "ΔKFS (deg)", "clearance (mm)", "speed (m/s)",
                                          "step length (m)", *[f"`{a}`" for a in extra]]) + " |",
                       "|" + "---|" * (5 + len(extra))]
