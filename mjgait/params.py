@@ -17,10 +17,16 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "range_text"]
+__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "LEG_PER_HEIGHT", "range_text"]
 
 #: the gait parameters the studies vary (the others describe the body)
 GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
+#: leg length (hip to floor, straight leg) per body height, for WalkerParams.height_m and scaled():
+#: about 0.53 for adults (anthropometric tables put the greater trochanter at 0.52-0.53 of height);
+#: the paper's walker (leg 0.993 m) is then 1.87 m tall
+LEG_PER_HEIGHT = 0.53
+#: the joints a torque acts on (the prefixes of the torque fields; mjgait.torques)
+TORQUE_JOINTS = ("knee", "swing_hip", "stance_hip")
 
 
 class ParamError(ValueError):
@@ -36,6 +42,11 @@ def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, 
          doc: str = "") -> dict:
     """Field metadata: the allowed range (with open/closed ends), the unit and a description."""
     return {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc}
+
+
+def _tq(lo: float, hi: float, unit: str, doc: str) -> Any:
+    """A joint-torque field: default 0, range [lo, hi]."""
+    return field(default=0.0, metadata=_rng(lo, hi, unit=unit, doc=doc))
 
 
 def range_text(name: str) -> str:
@@ -139,6 +150,48 @@ class WalkerParams:
         )))
     gravity_m_s2: float = field(default=9.81, metadata=_rng(0.0, 100.0, unit="m/s^2"))
 
+    # --- joint torques (mjgait.torques; all zero by default) ------------------------
+    # Per joint a constant over a window, a half-sine pulse over a window (windows in % of
+    # torque_ref_swing_s from the step's start, i.e. toe-off) and a spring/damper about a
+    # neutral angle; positive = flexion at the knee, swing leg forward at the swing hip,
+    # stance thigh forward at the stance hip. README, "Joint torques".
+    knee_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: constant torque over its window.")
+    knee_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    knee_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    knee_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: half-sine pulse amplitude.")
+    knee_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    knee_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    knee_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing knee: spring -k (angle - neutral).")
+    knee_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    knee_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing knee: damper -b d(angle)/dt.")
+    swing_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: constant torque over its window.")
+    swing_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    swing_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    swing_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: half-sine pulse amplitude.")
+    swing_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    swing_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    swing_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing hip: spring -k (angle - neutral).")
+    swing_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    swing_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing hip: damper -b d(angle)/dt.")
+    stance_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: constant torque over its window.")
+    stance_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    stance_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    stance_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: half-sine pulse amplitude.")
+    stance_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    stance_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    stance_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "stance hip: spring -k (angle - neutral).")
+    stance_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    stance_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "stance hip: damper -b d(angle)/dt.")
+    torque_ref_swing_s: float = field(default=0.97, metadata=_rng(0.0, 10.0, lo_open=True, unit="s", doc=(
+        "the reference swing time the torque windows' % refer to (t = pct/100 * this, from the\n"
+        "step's start); fixed, so a window does not move with the (unknown) swing duration.\n"
+        "0.97 s is about the nominal gait's step time (0.969 s)."
+        )))
+    knee_omega0_rad_s: float = field(default=0.0, metadata=_rng(0.0, 50.0, unit="rad/s", doc=(
+        "knee flexion velocity of the new swing knee as it unlocks at the step's start\n"
+        "(toe-off): an internal impulse pair at the knee (README, \"Knee velocity at toe-off\")."
+        )))
+
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
@@ -163,6 +216,11 @@ class WalkerParams:
                 "heel_back_m and toe_forward_m must put the heel behind and the toe ahead of the "
                 f"arc's lowest point (arc centre {self.foot_centre_forward_m:g} m ahead of the ankle)"
             )
+        for j in TORQUE_JOINTS:
+            for shape in ("const", "pulse"):
+                s, e = getattr(self, f"{j}_{shape}_start_pct"), getattr(self, f"{j}_{shape}_end_pct")
+                if e < s:
+                    raise ParamError(f"{j}_{shape}_end_pct = {_show(e)} is before {j}_{shape}_start_pct = {_show(s)}")
         if self.thigh_com_m > self.thigh_length_m or self.shank_com_m > self.shank_length_m:
             raise ParamError("thigh_com_m/shank_com_m must lie within the segment length")
 
@@ -205,6 +263,51 @@ class WalkerParams:
     @property
     def total_mass_kg(self) -> float:
         return self.upper_body_mass_kg + 2 * (self.thigh_mass_kg + self.shank_mass_kg + self.foot_mass_kg)
+
+    @property
+    def height_m(self) -> float:
+        """Body height implied by the leg length (not a parameter): leg length / LEG_PER_HEIGHT."""
+        return self.leg_length_m / LEG_PER_HEIGHT
+
+    def scaled(self, *, height_m: float, mass_kg: float, dynamic: bool = True) -> "WalkerParams":
+        """The same walker at another body height and total mass (the paper's proportions).
+
+        Lengths scale with ``height_m / self.height_m`` (= s_L), masses with ``mass_kg /
+        self.total_mass_kg`` (= s_M), inertias with s_M s_L^2; angles and gravity stay. With
+        ``dynamic`` (dynamic similarity at fixed gravity, times scaling as sqrt(L/g)) the
+        push-off scales as s_M sqrt(s_L) (an impulse M sqrt(gL)), hip stiffness and joint
+        torques and springs as s_M s_L (M g L), dampers as s_M s_L^1.5, the torque windows'
+        reference time as sqrt(s_L) and the toe-off knee velocity as 1/sqrt(s_L): every angle,
+        % timing and Froude number of the gait is then unchanged.
+        """
+        if not (height_m > 0.0 and mass_kg > 0.0):
+            raise ParamError(f"height_m and mass_kg must be > 0, got {height_m!r}, {mass_kg!r}")
+        sl, sm = height_m / self.height_m, mass_kg / self.total_mass_kg
+        ch: dict[str, float] = {}
+        for f in dataclasses.fields(self):
+            n, u = f.name, f.metadata["unit"]
+            x = getattr(self, n)
+            if u == "m":
+                ch[n] = x * sl
+            elif u == "kg":
+                ch[n] = x * sm
+            elif u == "kg m^2":
+                ch[n] = x * sm * sl * sl
+            elif not dynamic:
+                continue
+            elif u == "N s":
+                ch[n] = x * sm * math.sqrt(sl)
+            elif u in ("N m", "N m/rad"):
+                ch[n] = x * sm * sl
+            elif u == "N m s/rad":
+                ch[n] = x * sm * sl ** 1.5
+            elif u == "s":
+                ch[n] = x * math.sqrt(sl)
+            elif u == "rad/s":
+                ch[n] = x / math.sqrt(sl)
+        out = dataclasses.replace(self, **ch)
+        # the arc constraint R - C_y = foot length holds to round-off only: make it exact
+        return dataclasses.replace(out, foot_centre_up_m=out.foot_radius_m - out.foot_length_m)
 
     def replace(self, **changes: Any) -> "WalkerParams":
         """A copy with some fields changed (validated again)."""

@@ -32,15 +32,18 @@ Snapshots, switches and the push-off are :class:`~mjgait.engines.mujoco.sim.Walk
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from mjgait.engines.base import EngineOptions
 from mjgait.engines.mujoco.model import WalkerModel, other_leg
+from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.engines.mujoco.perturb import StepFailure, SwingFloorContact, pushoff_with_duration
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG, WalkerSim
+from mjgait.engines.mujoco.torques import TorqueDriver
+from mjgait.torques import WORK_KEYS
 from mjgait.walker.results import Status
 from mjgait.walker.sole import heel_strike_allowed, sole_lowest_world
 
@@ -73,40 +76,6 @@ class ControllerOptions(EngineOptions):
     record_every: int = 10
 
 
-@dataclass
-class StepOutcome:
-    """What :meth:`GaitController.run_step` found. Times in s from the step's start.
-
-    ``qpos_end``/``qvel_end`` (8,): the MuJoCo state at the end (``settle_steps``
-    after the push-off step); ``t_end``: its time; ``t_heel_strike``: the localised
-    time of the sole's floor crossing (push-off and collision start there).
-    ``rec_t`` (n,), ``rec_qpos``/``rec_qvel`` (n, 8): the recorded trajectory.
-    """
-
-    status: str = Status.OK
-    reason: str = ""
-    events: list[tuple[str, float]] = field(default_factory=list)
-    t_knee_strike: float | None = None
-    t_toe: float | None = None
-    t_heel_strike: float = float("nan")
-    t_end: float = float("nan")
-    knee_locked_by_impact: bool = False
-    heel_contact_x: float = float("nan")
-    qpos_end: np.ndarray | None = None
-    qvel_end: np.ndarray | None = None
-    qacc_end: np.ndarray | None = None
-    energy_J: dict[str, float] = field(default_factory=dict)
-    rec_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    rec_qpos: np.ndarray = field(default_factory=lambda: np.zeros((0, 8)))
-    rec_qvel: np.ndarray = field(default_factory=lambda: np.zeros((0, 8)))
-    n_steps: int = 0
-    n_unlocalised: int = 0
-    extra: dict = field(default_factory=dict)
-
-
-_Fail = StepFailure
-
-
 class GaitController(WalkerSim):
     """Runs steps of the walker (the gait state machine) on a :class:`WalkerSim`."""
 
@@ -131,7 +100,7 @@ class GaitController(WalkerSim):
         self._perturb = (float(floor_m), bool(swing_floor_contact), float(start_T), float(pushoff_duration_s))
         try:
             self._run(out, stance, pushoff_Ns, record, pushoff_direction)
-        except _Fail as f:
+        except StepFailure as f:
             out.status, out.reason = f.status, f.reason
         if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
             out.status, out.reason = Status.SIM_ERROR, "non-finite MuJoCo state"
@@ -197,7 +166,7 @@ class GaitController(WalkerSim):
             out.energy_J["pushoff"] = po["work_J"]
             out.extra["pushoff_phase"] = po
             if d.qpos[iz] < y_fall:
-                raise _Fail(Status.FALL, f"hip fell below {y_fall:.3f} m during the push-off")
+                raise StepFailure(Status.FALL, f"hip fell below {y_fall:.3f} m during the push-off")
         swing = SwingFloorContact(self, stance, sole_xz, margin) if sw_contact_on else None
         out.extra["swing_floor_contacts"] = swing.log if swing is not None else []
         ql = d.qpos.tolist()
@@ -205,10 +174,16 @@ class GaitController(WalkerSim):
         slip = 0.0
         toe_x0 = 0.0
         on_toe = False
+        # --- joint torques (mjgait.torques): qfrc_applied before every step
+        tq = TorqueDriver(p, S, W) if TorqueDriver.active(p) else None
+        if tq is not None:
+            tq.apply(d, dt)
+            mujoco.mj_forward(m, d)
         # The free swing knee starts at its extension limit with zero relative velocity:
         # if the dynamics would extend it further, it stays locked (as the analytic model).
+        # With a toe-off knee velocity (knee_omega0_rad_s) it is flexing: free.
         sw_locked = False
-        if -d.qacc[W.knee_v] < 0.0:
+        if p.knee_omega0_rad_s == 0.0 and -d.qacc[W.knee_v] < 0.0:
             self.lock_knee(sw)
             sw_locked = True
             out.events.append(("knee_strike", 0.0))
@@ -230,10 +205,16 @@ class GaitController(WalkerSim):
         record_every = o.record_every if record else 0
 
         while True:
+            if tq is not None:
+                tq.apply(d, dt)
             if take_snap:
                 getstate(m, d, snapbuf, sig)
                 snap_k = k
+                if tq is not None:
+                    tq.snapshot()
             step(m, d)
+            if tq is not None:
+                tq.after_step(d)
             k += 1
             ql = d.qpos.tolist()
             take_snap = False
@@ -291,16 +272,16 @@ class GaitController(WalkerSim):
                     z_prev = zs
             # --- failures
             if ql[iz] < y_fall:
-                raise _Fail(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {d.time:.4f} s")
+                raise StepFailure(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {d.time:.4f} s")
             if k % check_every == 0:
                 if d.qvel[wm.rootx_v] < 0.0:
-                    raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards at t = {d.time:.4f} s")
+                    raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards at t = {d.time:.4f} s")
                 zst = sole_xz(ql, sh, sk, sa)[1]
                 if zst > o.lift_tol_m:
-                    raise _Fail(Status.STANCE_FOOT_LIFT,
+                    raise StepFailure(Status.STANCE_FOOT_LIFT,
                                 f"stance foot lifted {zst * 1e3:.2f} mm at t = {d.time:.4f} s")
                 if k >= n_max:
-                    raise _Fail(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
+                    raise StepFailure(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
             if k == ks_pending:
                 e_ks += e_before_ks - self.total_energy()
                 ks_pending = -1
@@ -321,6 +302,8 @@ class GaitController(WalkerSim):
                     def guard(q: list) -> float:
                         return sole_xz(q, wh, wk, wa)[1] - z_touch_hs
                 self._localise(guard, f_event)
+                if tq is not None:
+                    tq.after_localise(d)
                 if record:
                     if record_every and k % record_every == 0:
                         rec_t.pop(), rec_q.pop(), rec_v.pop()
@@ -371,7 +354,7 @@ class GaitController(WalkerSim):
         # where the leading sole touches: it must be the arc, not its toe or heel end
         phi_l = wm.foot_angle(d.qpos, sw)
         if not (a_heel <= -phi_l <= a_toe):
-            raise _Fail(Status.CONTACT_OFF_ARC, "heel strike contact is the "
+            raise StepFailure(Status.CONTACT_OFF_ARC, "heel strike contact is the "
                         f"{'toe' if -phi_l > a_toe else 'heel'} end, not the arc")
         out.heel_contact_x = wm.arc_lowest_xz(d.qpos, sw)[0]
         out.extra["new_stance_shank_at_hs_rad"] = wm.foot_angle(d.qpos, sw)
@@ -383,6 +366,9 @@ class GaitController(WalkerSim):
         out.extra["qpos_hs"] = d.qpos.copy()
         if swing is not None:
             swing.finish()
+        for i, key in enumerate(WORK_KEYS):
+            out.energy_J[key] = float(tq.work[i]) if tq is not None else 0.0
+        d.qfrc_applied[:] = 0.0  # the torques act in single support only
         mujoco.mj_forward(m, d)
         if po_T > 0.0:
             self._collision_only(out, stance, sole_xz)
@@ -405,7 +391,7 @@ class GaitController(WalkerSim):
         out.extra["pushoff_direction"] = po["direction"]
         out.extra["pushoff_dqvel"] = po["dqvel"]
         if d.qvel[wm.rootx_v] <= 0.0:
-            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
+            raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
         if floor_m != 0.0:
             # the heel strike lands on the floor at floor_m: with no contact on, move the
             # walker by -floor_m instead of the floor (MuJoCo keeps the world's geoms where
@@ -417,7 +403,7 @@ class GaitController(WalkerSim):
         vz_lead = float(self.point_velocity(W.foot, np.array([cp[0], 0.0, cp[1]]))[2])
         out.extra["leading_vz_after_pushoff_m_s"] = vz_lead
         if vz_lead >= 0.0:
-            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+            raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
                         f"the leading foot moves up after push-off ({vz_lead:.3g} m/s): no heel strike")
         self.set_foot_contact(sw, arc=True, toe=False)
         # the impact impedance for the collision (the rolling one is softer at tiny
@@ -431,15 +417,15 @@ class GaitController(WalkerSim):
         # the leading foot must now be on the floor, the trailing foot off it
         zl = sole_xz(d.qpos.tolist(), wh, wk, wa)[1]
         if zl > o.lift_tol_m:
-            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+            raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
                         f"the leading foot left the floor after heel strike ({zl * 1e3:.2f} mm)")
         vt = self.point_velocity(S.foot, po["point"])
         out.extra["trailing_vz_m_s"] = float(vt[2])
         if vt[2] <= 0.0:
-            raise _Fail(Status.TRAILING_FOOT_STUCK,
+            raise StepFailure(Status.TRAILING_FOOT_STUCK,
                         f"trailing foot does not leave the floor (contact velocity {vt[2]:.3g} m/s)")
         if d.qvel[wm.rootx_v] <= 0.0:
-            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
+            raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
         vl = self.point_velocity(W.foot, np.array([out.heel_contact_x, 0.0, 0.0]))
         out.extra["leading_contact_speed_m_s"] = float(np.hypot(vl[0], vl[2]))
         self._finish(out, record, rec_t, rec_q, rec_v)
@@ -456,7 +442,8 @@ class GaitController(WalkerSim):
         vz_lead = float(self.point_velocity(W.foot, np.array([cp[0], 0.0, cp[1]]))[2])
         out.extra["leading_vz_after_pushoff_m_s"] = vz_lead
         if vz_lead >= 0.0:
-            raise _Fail(Status.HEEL_IMPULSE_TENSILE, f"the leading foot moves up at heel strike ({vz_lead:.3g} m/s)")
+            raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
+                              f"the leading foot moves up at heel strike ({vz_lead:.3g} m/s)")
         self.set_foot_contact(sw, arc=True, toe=False)
         m.geom_solimp[W.arc, :3] = IMPACT_SOLIMP
         for _ in range(o.settle_steps):
@@ -465,10 +452,10 @@ class GaitController(WalkerSim):
         out.energy_J["heel_strike_loss"] = e0 - wm.total_energy(d)
         zl = sole_xz(d.qpos.tolist(), W.hip_q, W.knee_q, W.ankle_q)[1]
         if zl > o.lift_tol_m:
-            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
+            raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
                         f"the leading foot left the floor after heel strike ({zl * 1e3:.2f} mm)")
         if d.qvel[wm.rootx_v] <= 0.0:
-            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
+            raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
 
     def _finish(self, out: StepOutcome, record: bool, rec_t: list, rec_q: list, rec_v: list) -> None:
         d = self.data

@@ -24,11 +24,12 @@ import math
 import mujoco
 import numpy as np
 
-from mjgait.engines.mujoco.controller import ControllerOptions, GaitController, StepOutcome
+from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
 from mjgait.engines.mujoco.model import WalkerModel
+from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
-from mjgait.walker.section import SectionError, heuristic_guess, section_to_full
+from mjgait.walker.section import SectionError, heuristic_guess, knee_unlock, section_to_full
 
 __all__ = ["MujocoEngine"]
 
@@ -114,14 +115,15 @@ class MujocoEngine:
             raise ValueError("a floor step with a push-off with duration is not supported "
                              "(the trailing foot stays on the old floor during the collision)")
         if start is not None:
-            qpos, qvel = wm.coords_to_qpos(np.asarray(start[0], dtype=float), STANCE), \
-                wm.coords_to_qvel(np.asarray(start[1], dtype=float), STANCE)
+            q, qd = (np.asarray(x, dtype=float) for x in start)
         else:
             try:
-                qpos, qvel, _info = self.full_state(v, params)
+                q, qd, _info = section_to_full(v, params)
             except SectionError as e:
                 res.status, res.reason = Status.INVALID_STATE, str(e)
                 return res
+        qd, e_unlock = knee_unlock(q, qd, params)  # the toe-off knee velocity (0: unchanged)
+        qpos, qvel = wm.coords_to_qpos(q, STANCE), wm.coords_to_qvel(qd, STANCE)
         direction = None
         if pushoff_angle_rad is not None:
             direction = np.array([np.sin(pushoff_angle_rad), 0.0, np.cos(pushoff_angle_rad)])
@@ -130,6 +132,7 @@ class MujocoEngine:
                             swing_floor_contact=bool(swing_floor_contact),
                             pushoff_duration_s=float(pushoff_duration_s), start_pushoff_s=start_pushoff_s)
         self._fill(res, out, wm, qpos, record)
+        res.energy_J["knee_unlock"] = e_unlock
         return res
 
     def bare_step_loop(self, params: WalkerParams, sim_time_s: float, v: np.ndarray | None = None) -> int:

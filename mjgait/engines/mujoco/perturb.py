@@ -47,7 +47,7 @@ LIFT_M = 1e-4
 
 
 class StepFailure(Exception):
-    """A failed MuJoCo step (the controller's ``_Fail``): ``status`` and ``reason``."""
+    """A failed MuJoCo step: ``status`` and ``reason``."""
 
     def __init__(self, status: str, reason: str) -> None:
         super().__init__(reason)
