@@ -7,12 +7,20 @@ says), with the machine's core count and the library versions:
 * ``analytic_step_map_scipy_ms``: the same map driven by SciPy's ``solve_ivp`` on the
   same compiled right-hand side (the baseline of a straightforward SciPy driver),
   and ``analytic_speedup_vs_scipy``;
-* ``analytic_cycle_warm_s``: a periodic gait from a neighbouring one (one
-  continuation step, Floquet multipliers and measures included);
+* ``analytic_cycle_warm_s``: one continuation step of a study's branch (1 deg of crouch or 4 N s
+  of push-off) from the last gait, its Jacobian and the gait before it, as a branch carries them
+  (Floquet multipliers and measures included);
 * ``analytic_cycle_cold_s``: a periodic gait from the built-in initial guess;
 * ``mujoco_step_map_ms``, ``mujoco_bare_step_ms``, ``mujoco_overhead_ratio``: the MuJoCo
   step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
   ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point;
+* ``analytic_maps_per_point``: step maps (recorded step included) per warm continuation point;
+* ``mujoco_sweep_crouch_s``: the MuJoCo crouch sweep (``sweeps/crouch.toml``, edge bisection
+  included) on 2 worker processes (not with ``--quick``);
+* ``first_run_s``: ``python -m mjgait.run --engine analytic --json -`` with an empty numba cache
+  (a fresh ``NUMBA_CACHE_DIR``), as after a fresh install (not with ``--quick``);
+* ``render_fps``: frames per second of ``render_video`` (MuJoCo renderer, 640x480, H.264), from the
+  gait to the written file;
 * ``explore_latency_ms``: a warm slider move in the explorer (analytic, 0.5° of crouch)
   through its HTTP API;
 * with ``--paper``: ``paper_total_s`` (``python -m mjgait.paper``, analytic, every
@@ -35,6 +43,9 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from mjgait.outputs import EXIT_EPILOG, probe_output, write_text
+
+if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
+    os.environ.setdefault("MUJOCO_GL", "egl")  # the render benchmark needs head-less GL
 
 __all__ = ["main", "run_benchmarks"]
 
@@ -74,15 +85,43 @@ def bench_analytic(quick: bool) -> dict[str, float]:
     out["analytic_step_map_scipy_ms"] = 1e3 * _median_time(lambda: scipy_eng.step(v, p, record=False),
                                                            1 if quick else 3)
     out["analytic_speedup_vs_scipy"] = out["analytic_step_map_scipy_ms"] / out["analytic_step_map_ms"]
-    neighbours = [p.replace(crouch_deg=1.0), p.replace(pushoff_Ns=44.0), p.replace(pushoff_Ns=36.0),
-                  p.replace(hip_k_Nm_per_rad=0.25), p.replace(crouch_deg=1.0, pushoff_Ns=44.0)]
-    warm = []
-    for q in neighbours * (1 if quick else 2):
-        t0 = time.perf_counter()
-        g = cycle.find_gait(q, engine="analytic", guess=v, guess_params=p)
-        warm.append(time.perf_counter() - t0)
-        assert g.periodic, g.reason
+    # continuation steps as a study's branch takes them: 1 deg of crouch or 4 N s of push-off,
+    # from the last point, its Jacobian and the point before it (secant predictor)
+    paths = [[p.replace(crouch_deg=float(c)) for c in range(0, 8)],
+             [p.replace(pushoff_Ns=40.0 + 4.0 * k) for k in range(0, 8)],
+             [p.replace(crouch_deg=10.0 + c) for c in range(0, 8)]]
+    chains = []
+    for path in paths:
+        gs = [cycle.find_gait(path[0], engine="analytic")]
+        for q in path[1:]:
+            gs.append(cycle.find_gait(q, engine="analytic", guess=gs[-1].fixed_point, guess_params=gs[-1].params))
+        chains.append(gs)
+    warm, maps = [], []
+    real_step = eng.step
+    counter = [0]
+
+    def counting_step(*a: Any, **k: Any) -> Any:
+        counter[0] += 1
+        return real_step(*a, **k)
+
+    eng.step = counting_step  # type: ignore[method-assign]
+    try:
+        for _ in range(1 if quick else 2):
+            for gs in chains:
+                for k in range(2, len(gs)):
+                    g1, g0 = gs[k - 1], gs[k - 2]
+                    counter[0] = 0
+                    t0 = time.perf_counter()
+                    g = cycle.find_gait(gs[k].params, engine="analytic", guess=g1.fixed_point,
+                                        guess_params=g1.params, guess_jacobian=g1.jacobian,
+                                        guess_prev=(g0.fixed_point, g0.params, g0.jacobian))
+                    warm.append(time.perf_counter() - t0)
+                    maps.append(counter[0])
+                    assert g.periodic, g.reason
+    finally:
+        del eng.step
     out["analytic_cycle_warm_s"] = statistics.median(warm)
+    out["analytic_maps_per_point"] = statistics.median(maps)
 
     def cold() -> None:
         g = cycle.cold_start(p, engine="analytic")
@@ -115,7 +154,51 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     g = cycle.solve_gait(p, v, engine=eng)
     out["mujoco_cycle_s"] = time.perf_counter() - t0
     out["mujoco_cycle_periodic"] = bool(g.periodic)
+    if not quick:
+        out.update(bench_mujoco_sweep())
     return out
+
+
+def bench_mujoco_sweep() -> dict[str, float]:
+    """The MuJoCo crouch sweep (edge bisection included) on 2 local worker processes."""
+    from mjgait.studies.files import SWEEPS_DIR, load_study
+    from mjgait.studies.runner import run_study
+
+    study = load_study(SWEEPS_DIR / "crouch.toml")
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        oc = run_study(study, engine="mujoco", out_dir=d, workers=2, progress=False)
+        wall = time.perf_counter() - t0
+    edge = next((e.get("edge") for e in oc.edges if e.get("edge") is not None), None)
+    return {"mujoco_sweep_crouch_s": wall, "mujoco_sweep_crouch_edge_deg": edge}
+
+
+def bench_first_run() -> dict[str, float]:
+    """``mjgait.run --engine analytic --json -`` in a fresh interpreter with an empty numba cache."""
+    with tempfile.TemporaryDirectory() as d:
+        env = {**os.environ, "NUMBA_CACHE_DIR": d}
+        t0 = time.perf_counter()
+        rc = subprocess.call([sys.executable, "-m", "mjgait.run", "--engine", "analytic", "--json", "-"],
+                             stdout=subprocess.DEVNULL, env=env)
+        return {"first_run_s": time.perf_counter() - t0, "first_run_exit_code": rc}
+
+
+def bench_render(quick: bool) -> dict[str, float]:
+    """Frames per second of ``render_video`` (MuJoCo renderer, 640x480) of the nominal gait."""
+    from mjgait.gait import shooting as cycle
+    from mjgait.params import WalkerParams
+    from mjgait.viz.render import probe_gl, render_video
+
+    if probe_gl() is not None:
+        return {}
+    g = cycle.find_gait(WalkerParams(), engine="analytic")
+    fps = []
+    with tempfile.TemporaryDirectory() as d:
+        for _ in range(1 if quick else 3):
+            t0 = time.perf_counter()
+            n = render_video(Path(d) / "bench.mp4", g, fps=30, steps=2, size=(640, 480), progress=False)
+            fps.append(n / (time.perf_counter() - t0))
+    return {"render_fps": statistics.median(fps)}
 
 
 def _run_child(cmd: list[str]) -> tuple[float, float, int]:
@@ -154,6 +237,9 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     res: dict[str, Any] = {"cores": os.cpu_count(), "versions": _versions(), "machine": platform.machine()}
     res.update(bench_analytic(quick))
     res.update(bench_mujoco(quick))
+    res.update(bench_render(quick))
+    if not quick:
+        res.update(bench_first_run())
     from mjgait.explore import bench_explore  # warm slider move through the explorer's HTTP API
     res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
     if paper:

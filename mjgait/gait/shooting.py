@@ -51,19 +51,20 @@ def _section_residual(step: Callable[[np.ndarray], StepResult]) -> Callable[[np.
 
 
 def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray, *, tol: float = 1e-11,
-                       max_iter: int = 25, eps: float = 1e-6, jacobian: np.ndarray | None = None
-                       ) -> NewtonResult:
+                       max_iter: int = 25, eps: float = 1e-6, jacobian: np.ndarray | None = None,
+                       first: Any = None) -> NewtonResult:
     """Solve ``S(v) = v`` by Newton's method with a backtracking line search.
 
     ``step(v)`` returns a StepResult whose ``v_end`` is ``S(v)``. The Jacobian is
     ``jacobian`` (an estimate of dS/dv, e.g. from another engine at the same gait)
     or forward differences (step ``eps``); after full steps that reduce the
     residual, Broyden updates replace fresh finite differences. The result's
-    ``jacobian`` is dS/dv; ``last.payload`` is the step from the returned ``x``.
+    ``jacobian`` is dS/dv; ``last.payload`` is the step from the returned ``x``. ``first``: the
+    :class:`Evaluation` at ``v0`` when the caller has it (e.g. a previous result's ``last``).
     """
     n = np.asarray(v0).size
     A0 = None if jacobian is None else np.asarray(jacobian, dtype=float) - np.eye(n)
-    nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0)
+    nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0, first=first)
     if nr.jacobian is not None:
         nr.jacobian = nr.jacobian + np.eye(n)
     return nr
@@ -78,7 +79,8 @@ FLOQUET_SMOOTH_TOL = 2e-3
 
 
 def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6,
-            base: StepResult | None = None
+            base: StepResult | None = None,
+            step_many: Callable[[list[np.ndarray]], list[StepResult]] | None = None
             ) -> tuple[np.ndarray | None, np.ndarray | None, float | None]:
     """Floquet multipliers (eigenvalues of dS/dv at v), the Jacobian dS/dv and a smoothness check.
 
@@ -90,6 +92,8 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
     a piecewise-smooth map and neither, nor their mean, gives trustworthy multipliers
     (compare with :data:`FLOQUET_SMOOTH_TOL`). Where one side's step fails, the other
     one-sided difference is used and the third value is None (unchecked).
+    ``step_many(vs)``: the steps of a list of states at once (e.g. on several threads);
+    by default ``step`` one after the other.
     """
     v = np.asarray(v, dtype=float)
     n = v.size
@@ -100,10 +104,11 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
     J = np.empty((n, n))
     mismatch: float | None = 0.0
     diff = np.zeros((n, n))
+    dvs = [eps * np.eye(n)[j] for j in range(n)]
+    vs = [x for dv in dvs for x in (v + dv, v - dv)]
+    rs = step_many(vs) if step_many is not None else [step(x) for x in vs]
     for j in range(n):
-        dv = np.zeros(n)
-        dv[j] = eps
-        rp, rm = step(v + dv), step(v - dv)
+        rp, rm = rs[2 * j], rs[2 * j + 1]
         if rp.ok and rm.ok:
             jf = (rp.v_end - base.v_end) / eps
             jb = (base.v_end - rm.v_end) / eps
@@ -141,13 +146,34 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     def step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=False, **opts)
 
-    nr = newton_fixed_point(step, guess, tol=eng.newton_tol if tol is None else tol, jacobian=jacobian)
+    from mjgait.gait import parallel
+
+    tol = eng.newton_tol if tol is None else tol
+    many = parallel.step_many_fn(eng, params, opts)
+    early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= FLOQUET_AT_RESIDUAL
+    recorded = None  # the recorded step at the fixed point, run beside Newton's last map
+    if with_floquet and tol < FLOQUET_AT_RESIDUAL:
+        nr = newton_fixed_point(step, guess, tol=FLOQUET_AT_RESIDUAL, jacobian=jacobian)
+        if nr.status == Status.OK and nr.residual > tol:
+            early = floquet(step, nr.x, base=nr.last.payload, step_many=many)
+            if early[1] is not None:
+                nr, recorded = _final_newton(step, nr, early[1], tol, eng, params, opts, record)
+            else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
+                early = None
+                nr = newton_fixed_point(step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last)
+    else:
+        nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
                         stable=False, fixed_point=nr.x if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
+        if record and recorded is None and early is None and many is not None \
+                and getattr(eng, "thread_safe", False):
+            # the recorded step runs beside the Floquet maps
+            recorded = parallel.submit(lambda: eng.step(nr.x, params, record=True, **opts))
         if with_floquet:
-            mult, J, mismatch = floquet(step, nr.x, base=nr.last.payload)
+            mult, J, mismatch = early if early is not None else \
+                floquet(step, nr.x, base=nr.last.payload, step_many=many)
             gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
@@ -160,7 +186,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
                         f"(one-sided Jacobians differ by {mismatch:.2g} relative)")
                 gait.reason = f"{gait.reason}; {note}" if gait.reason else note
         if record:
-            gait.step = eng.step(nr.x, params, record=True, **opts)
+            gait.step = recorded.result() if recorded is not None else eng.step(nr.x, params, record=True, **opts)
             gait.measures = compute_measures(gait.step)
             gait.measures["floquet_abs"] = gait.floquet_abs
         if with_floquet:
@@ -168,6 +194,43 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
             gait.measures["floquet_one_sided_mismatch"] = mismatch
     gait.solve_time_s = time.perf_counter() - t0
     return gait
+
+
+#: solve_gait forms the Floquet Jacobian (central differences) at the first Newton iterate whose
+#: residual is at most this, and finishes Newton with that Jacobian (one iteration, quadratic).
+#: The iterate lies within ~1e-7 of the fixed point, so the multipliers differ from those formed
+#: at the fixed point itself by O(1e-7), below the central differences' own noise (map noise
+#: 1e-12 over eps 1e-6: ~1e-6).
+FLOQUET_AT_RESIDUAL = 1e-7
+
+
+def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J: np.ndarray, tol: float,
+                  eng: Any, params: WalkerParams, opts: dict[str, Any], record: bool
+                  ) -> tuple[NewtonResult, Any]:
+    """Newton from ``nr.x`` to ``tol`` with the Jacobian ``J``; with ``record`` on a thread-safe engine,
+    the recorded step at Newton's first full step runs beside that step's map (a Future, or None)."""
+    from mjgait.gait import parallel
+
+    recorded = None
+    if record and getattr(eng, "thread_safe", False):
+        F = nr.last.F
+        try:  # the same operations as newton's first full step, so the point is bit-identical
+            x2 = nr.x + (-np.linalg.solve(np.asarray(J, dtype=float) - np.eye(nr.x.size), F))
+        except np.linalg.LinAlgError:
+            x2 = None
+        if x2 is not None and np.all(np.isfinite(x2)):
+            recorded = (x2, parallel.submit(lambda: eng.step(x2, params, record=True, **opts)))
+    n0, maps0, trace0 = nr.iterations, nr.trace[-1]["maps"], nr.trace
+    nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last)
+    nr2.iterations += n0
+    nr2.trace = trace0 + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0 + 2 * nr.x.size}
+                          for t in nr2.trace[1:]]
+    if recorded is not None:
+        x2, fut = recorded
+        recorded = fut if nr2.status == Status.OK and np.array_equal(nr2.x, x2) else None
+        if recorded is None:
+            fut.result()  # let it finish; the fixed point moved on
+    return nr2, recorded
 
 
 def cold_start(params: WalkerParams, *, engine: EngineName | Engine = "analytic") -> PeriodicGait:
@@ -206,9 +269,34 @@ def _gait_key(p: WalkerParams) -> np.ndarray:
     return np.array([getattr(p, k) for k in GAIT_PARAMS])
 
 
+#: the secant predictor extrapolates only along (nearly) the same direction in parameter space
+#: (cosine above this) and at most this many times the last step
+SECANT_MIN_COSINE, SECANT_MAX_RATIO = 0.999, 2.0
+
+
+def _secant(v: np.ndarray, jac: np.ndarray | None, a: np.ndarray, b: np.ndarray, prev: tuple | None
+            ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The guess ``v`` and its Jacobian ``jac`` (at gait parameters ``a``) extrapolated to ``b``
+    along the line from the previous point ``prev`` = (fixed point, params[, Jacobian]); (None,
+    ``jac``) where there is no usable previous point."""
+    if prev is None or prev[0] is None:
+        return None, jac
+    d0 = (a - _gait_key(prev[1])) / CONTINUATION_STEP
+    d1 = (b - a) / CONTINUATION_STEP
+    n0, n1 = float(np.linalg.norm(d0)), float(np.linalg.norm(d1))
+    if n0 == 0.0 or n1 == 0.0 or float(d0 @ d1) < SECANT_MIN_COSINE * n0 * n1 or n1 > SECANT_MAX_RATIO * n0:
+        return None, jac
+    r = n1 / n0
+    pj = prev[2] if len(prev) > 2 else None
+    if jac is not None and pj is not None:
+        jac = np.asarray(jac, dtype=float) + (np.asarray(jac, dtype=float) - np.asarray(pj, dtype=float)) * r
+    return v + (v - np.asarray(prev[0], dtype=float)) * r, jac
+
+
 def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
               guess_params: WalkerParams | None = None, max_halvings: int = 8,
-              pushoff_angle_rad: float | None = None) -> PeriodicGait:
+              pushoff_angle_rad: float | None = None, guess_jacobian: np.ndarray | None = None,
+              guess_prev: tuple | None = None) -> PeriodicGait:
     """The periodic gait at ``params`` on the branch connected to the nominal gait.
 
     With ``guess`` (a fixed point at ``guess_params``, a neighbour in a sweep) the
@@ -220,6 +308,12 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     space (from the vertical, + forward) instead of pointing it at the hip (the
     analytic engine only); the continuation then starts from ``guess``, or from the
     nominal gait with the usual direction.
+
+    A neighbour's ``guess_jacobian`` (its dS/dv) is Newton's first Jacobian estimate
+    (no finite differences), and ``guess_prev`` (the fixed point, parameters and, optionally,
+    Jacobian of the point before it on the same path) extrapolates the guess and its Jacobian
+    linearly to ``params`` (secant predictor); where Newton from the extrapolated guess fails,
+    it is retried from ``guess`` itself.
     """
     if not isinstance(params, WalkerParams):
         raise TypeError(f"find_gait needs a WalkerParams, got {type(params).__name__} "
@@ -266,7 +360,14 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     if span <= 1.0:
         # a neighbour: Newton straight from it; only if that finds no fixed point,
         # walk there in smaller steps (at most DIRECT_RETRY_HALVINGS of them)
-        gait = solve_gait(params, v, engine=eng, step_options=opts)
+        gait = None
+        pred, pred_jac = _secant(v, guess_jacobian, a, b, guess_prev)
+        if pred is not None:
+            gait = solve_gait(params, pred, engine=eng, step_options=opts, jacobian=pred_jac)
+        if gait is None or gait.fixed_point is None:
+            gait = solve_gait(params, v, engine=eng, step_options=opts, jacobian=guess_jacobian)
+        if gait.fixed_point is None and guess_jacobian is not None:
+            gait = solve_gait(params, v, engine=eng, step_options=opts)
         if gait.fixed_point is not None or span == 0.0:
             gait.solve_time_s = time.perf_counter() - t0
             return gait

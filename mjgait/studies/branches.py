@@ -64,10 +64,17 @@ def _key(role: str, values: dict[str, float]) -> str:
     return role + "|" + "|".join(f"{k}={v!r}" for k, v in sorted(values.items()))
 
 
-def _carry_of(rec: dict[str, Any]) -> dict[str, Any] | None:
+def _carry_of(rec: dict[str, Any], prev: dict[str, Any] | None = None) -> dict[str, Any] | None:
+    """What the next point of a branch starts from: the fixed point, its parameters and Jacobian,
+    and (``prev``, the carry before it) the fixed point before it, for a secant predictor."""
     if not _ok(rec):
         return None
     c: dict[str, Any] = {"fixed_point": rec["fixed_point"], "params": rec.get("params")}
+    if rec.get("jacobian") is not None:
+        c["jacobian"] = rec["jacobian"]
+    if prev and prev.get("fixed_point") is not None:
+        c["prev"] = {"fixed_point": prev["fixed_point"], "params": prev.get("params"),
+                     "jacobian": prev.get("jacobian")}
     if "adjusted" in rec:
         c["adjust"] = list(rec["adjusted"].values())
         c["jac"] = rec.get("carry_jac")
@@ -121,7 +128,7 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
         rec = yield Point(_key("grid", vals), ctx.params(vals, last_ok_carry), last_ok_carry, meta,
                            ctx.targets, ctx.kwargs)
         if _ok(rec):
-            last_ok_v, last_ok_carry, fails, first_fail_after_ok = v, _carry_of(rec), 0, None
+            last_ok_v, last_ok_carry, fails, first_fail_after_ok = v, _carry_of(rec, last_ok_carry), 0, None
         else:
             fails += 1
             stopped_at, last_fail_reason = v, rec.get("reason", "")
@@ -147,7 +154,7 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
             rec = yield Point(_key("edge", vals), ctx.params(vals, ca), ca, {"role": "edge", "branch": name},
                                ctx.targets, ctx.kwargs)
             if _ok(rec):
-                a, ca = m, _carry_of(rec)
+                a, ca = m, _carry_of(rec, ca)
             else:
                 b, reason_b = m, rec.get("reason", "")
     summary.update(edge=a, first_failed=b, reason=reason_b)

@@ -49,9 +49,12 @@ def resolve_solver(spec: str) -> tuple[Callable[..., Any], set[str]]:
 
 
 def call_solver(solver: str, engine: str, params: dict[str, float], guess: list[float] | None,
-                guess_params: dict[str, float] | None = None, kwargs: dict[str, Any] | None = None
-                ) -> dict[str, Any]:
-    """One periodic-gait solve; ``guess`` (3,) is a fixed point at ``guess_params``."""
+                guess_params: dict[str, float] | None = None, kwargs: dict[str, Any] | None = None,
+                carry: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One periodic-gait solve; ``guess`` (3,) is a fixed point at ``guess_params``. From a
+    branch's ``carry``, the guess's Jacobian (``jacobian``, 3x3) and the fixed point before it
+    (``prev``: ``fixed_point``, ``params``, ``jacobian``) go to a solver that takes ``guess_jacobian`` and
+    ``guess_prev``. The record gets the gait's Jacobian (``jacobian``) for the next point."""
     fn, accepted = resolve_solver(solver)
     try:
         p = WalkerParams(**params)
@@ -64,6 +67,14 @@ def call_solver(solver: str, engine: str, params: dict[str, float], guess: list[
         kw["guess"] = np.asarray(guess, dtype=float)
         if guess_params is not None and "guess_params" in accepted:
             kw["guess_params"] = WalkerParams(**guess_params)
+    c = carry or {}
+    if guess is not None and c.get("jacobian") is not None and "guess_jacobian" in accepted:
+        kw["guess_jacobian"] = np.asarray(c["jacobian"], dtype=float)
+    prev = c.get("prev")
+    if guess is not None and prev and prev.get("fixed_point") is not None and prev.get("params") is not None \
+            and "guess_prev" in accepted:
+        kw["guess_prev"] = (np.asarray(prev["fixed_point"], dtype=float), WalkerParams(**prev["params"]),
+                            None if prev.get("jacobian") is None else np.asarray(prev["jacobian"], dtype=float))
     for k, v in SOLVER_DEFAULTS.items():
         if k in accepted:
             kw[k] = v
@@ -75,7 +86,11 @@ def call_solver(solver: str, engine: str, params: dict[str, float], guess: list[
         gait = fn(p, engine=engine, **kw)
     except Exception as e:  # a solver crash is one failed point, never the end of the sweep
         return failed_record(Status.ERROR, f"{type(e).__name__}: {e}")
-    return gait_record(gait)
+    rec = gait_record(gait)
+    jac = getattr(gait, "jacobian", None)
+    if rec.get("fixed_point") is not None and jac is not None and np.all(np.isfinite(jac)):
+        rec["jacobian"] = np.asarray(jac, dtype=float).tolist()
+    return rec
 
 
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
@@ -96,7 +111,7 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
         rec = solve_targets(call, task["params"], carry, task["targets"])
     else:
         rec = call_solver(task["solver"], task["engine"], task["params"], carry.get("fixed_point"),
-                          carry.get("params"), kwargs)
+                          carry.get("params"), kwargs, carry)
     rec.pop("_params", None)
     rec["solve_time_s"] = time.perf_counter() - t0
     return rec
