@@ -13,7 +13,8 @@ says), with the machine's core count and the library versions:
 * ``analytic_cycle_cold_s``: a periodic gait from the built-in initial guess;
 * ``mujoco_step_map_ms``, ``mujoco_bare_step_ms``, ``mujoco_overhead_ratio``: the MuJoCo
   step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
-  ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point;
+  ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point and Jacobian (as
+  ``find_gait(engine="mujoco")`` starts; MuJoCo's own Floquet multipliers included);
 * ``analytic_maps_per_point``: step maps (recorded step included) per warm continuation point;
 * ``mujoco_sweep_crouch_s``: the MuJoCo crouch sweep (``sweeps/crouch.toml``, edge bisection
   included) on 2 worker processes (not with ``--quick``);
@@ -141,7 +142,8 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     from mjgait.params import WalkerParams
 
     p = WalkerParams()
-    v = cycle.find_gait(p, engine="analytic").fixed_point
+    ga = cycle.find_gait(p, engine="analytic")
+    v = ga.fixed_point
     eng = get_engine("mujoco")
     r = eng.step(v, p, record=False)
     out: dict[str, float] = {}
@@ -151,7 +153,7 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
         out["mujoco_bare_step_ms"] = 1e3 * _median_time(lambda: bare(p, r.step_time_s), 3 if quick else 9)
         out["mujoco_overhead_ratio"] = out["mujoco_step_map_ms"] / out["mujoco_bare_step_ms"]
     t0 = time.perf_counter()
-    g = cycle.solve_gait(p, v, engine=eng)
+    g = cycle.solve_gait(p, v, engine=eng, jacobian=ga.jacobian)  # as find_gait(engine="mujoco") starts
     out["mujoco_cycle_s"] = time.perf_counter() - t0
     out["mujoco_cycle_periodic"] = bool(g.periodic)
     if not quick:

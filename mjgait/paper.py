@@ -3,7 +3,8 @@
     python -m mjgait.paper --out DIR [--engine analytic|mujoco] [--workers N] [--only NAME ...]
 
 Runs each study file in ``sweeps/`` (continuation sweeps and grids through
-:mod:`mjgait.sweep`, swing experiments through :mod:`mjgait.experiments`),
+:mod:`mjgait.sweep`, all at once on one shared worker pool; swing experiments
+through :mod:`mjgait.studies.swing`),
 then writes ``DIR/report.md`` with: the nominal and 22.5 deg gaits (measures
 and stick figures), our nominal measures beside the paper's published ones,
 Figs 4-9, the range edges found, the ΔKFS-with-crouch trend per grid row, the
@@ -19,6 +20,7 @@ import math
 import os
 import sys
 import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -60,6 +62,10 @@ def _flat(gait: Any) -> dict[str, float]:
     e = out["energy_J.pushoff"]
     out["pushoff_swing_share"] = out["energy_J.pushoff_swing_leg"] / e if e else math.nan
     return out
+
+
+def _noop(i: int) -> int:
+    return i
 
 
 def _nearest_ok(rows: list[dict[str, Any]], param: str, value: float) -> dict[str, Any] | None:
@@ -175,29 +181,66 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     figures: dict[str, list[Path]] = {}
     timings: dict[str, float] = {}
     backend = make_backend(workers=workers)
-    try:
-        for n, st in studies.items():
-            t0 = time.perf_counter()
-            if st.kind == "swing":
-                from mjgait.studies.swing import run_swing_study
+    # one work queue for all studies: every sweep and grid runs at once on its own driver thread,
+    # all feeding the shared worker pool (a study's tail, a lone branch or an edge bisection, no
+    # longer leaves cores idle); the swing experiments run here once the crouch study is done,
+    # and each study's figures are drawn as it finishes
+    sweep_names = sorted((n for n in names if studies[n].kind != "swing"),
+                         key=lambda n: (studies[n].kind != "grid", names.index(n)))
+    swing_names = [n for n in names if studies[n].kind == "swing"]
 
-                # reuse the crouch study's fixed points as warm starts for the cyclic gaits
-                crows = results.get("crouch", {}).get("rows") if st.base.get("pushoff_Ns", 40.0) == 40.0 \
-                    and st.base.get("hip_k_Nm_per_rad", 0.0) == 0.0 else None
-                gaits = None
-                if crows:
-                    gaits = {c: _gait_at(WalkerParams(**{**st.base, "crouch_deg": c}), crows, "crouch_deg",
-                                         "analytic") for c in st.swing.crouch_deg}
-                results[n] = {"swing": run_swing_study(st, engine=engine, out_dir=out / n, gaits=gaits)}
-                figures[n] = [Path(results[n]["swing"]["figure"])]
-            else:
-                oc = run_study(st, engine=engine, out_dir=out / n, backend=backend, resume=resume,
-                               progress=progress, overwrite=overwrite)
+    def one(n: str) -> tuple[Any, float]:
+        t0 = time.perf_counter()
+        oc = run_study(studies[n], engine=engine, out_dir=out / n, backend=backend, resume=resume,
+                       progress=progress, overwrite=overwrite)
+        return oc, time.perf_counter() - t0
+
+    # start the workers now, from this thread alone: a pool that forks them later would fork
+    # from a process running the driver threads
+    for f in [backend.submit(_noop, i) for i in range(max(1, workers))]:
+        f.result()
+    drivers = ThreadPoolExecutor(max_workers=max(1, len(sweep_names)), thread_name_prefix="mjgait-study")
+    try:
+        futs = {drivers.submit(one, n): n for n in sweep_names}
+        pending = set(futs)
+
+        def collect(done: set) -> None:
+            for f in sorted(done, key=lambda f: names.index(futs[f])):
+                n = futs[f]
+                oc, dt = f.result()
                 if oc.interrupted:
                     raise KeyboardInterrupt
                 results[n] = {"rows": read_results(oc.csv_path), "edges": oc.edges, "wall_s": oc.wall_s}
-                figures[n] = plot_study(oc.csv_path, st, out_dir=out)
+                figures[n] = plot_study(oc.csv_path, studies[n], out_dir=out)
+                timings[n] = dt
+
+        crouch_f = next((f for f, n in futs.items() if n == "crouch"), None)
+        while crouch_f is not None and crouch_f in pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            collect(done)
+        for n in swing_names:
+            st = studies[n]
+            t0 = time.perf_counter()
+            from mjgait.studies.swing import run_swing_study
+
+            # reuse the crouch study's fixed points as warm starts for the cyclic gaits
+            crows = results.get("crouch", {}).get("rows") if st.base.get("pushoff_Ns", 40.0) == 40.0 \
+                and st.base.get("hip_k_Nm_per_rad", 0.0) == 0.0 else None
+            gaits = None
+            if crows:
+                gaits = {c: _gait_at(WalkerParams(**{**st.base, "crouch_deg": c}), crows, "crouch_deg",
+                                     "analytic") for c in st.swing.crouch_deg}
+            results[n] = {"swing": run_swing_study(st, engine=engine, out_dir=out / n, gaits=gaits)}
+            figures[n] = [Path(results[n]["swing"]["figure"])]
             timings[n] = time.perf_counter() - t0
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            collect(done)
+    except BaseException:
+        drivers.shutdown(wait=False, cancel_futures=True)
+        raise
+    else:
+        drivers.shutdown(wait=True)
     finally:
         backend.close()
 

@@ -128,13 +128,14 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
 
 def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | Engine = "analytic",
                tol: float | None = None, with_floquet: bool = True, record: bool = True,
-               step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None
-               ) -> PeriodicGait:
+               step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None,
+               max_iter: int = 25) -> PeriodicGait:
     """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures.
 
     ``step_options`` are passed to the engine's ``step`` (e.g. ``pushoff_angle_rad``, a
     push-off direction fixed in space). ``tol``: Newton's residual tolerance, by default
-    the engine's ``newton_tol`` (the residual its step map can reach).
+    the engine's ``newton_tol`` (the residual its step map can reach). ``max_iter``: Newton
+    iterations (each phase).
     """
     from mjgait.gait.measures import compute_measures
 
@@ -152,17 +153,19 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     many = parallel.step_many_fn(eng, params, opts)
     early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= FLOQUET_AT_RESIDUAL
     recorded = None  # the recorded step at the fixed point, run beside Newton's last map
-    if with_floquet and tol < FLOQUET_AT_RESIDUAL:
-        nr = newton_fixed_point(step, guess, tol=FLOQUET_AT_RESIDUAL, jacobian=jacobian)
+    floquet_at = float(getattr(eng, "floquet_at_residual", FLOQUET_AT_RESIDUAL))
+    if with_floquet and tol < floquet_at:
+        nr = newton_fixed_point(step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter)
         if nr.status == Status.OK and nr.residual > tol:
             early = floquet(step, nr.x, base=nr.last.payload, step_many=many)
             if early[1] is not None:
                 nr, recorded = _final_newton(step, nr, early[1], tol, eng, params, opts, record)
             else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
                 early = None
-                nr = newton_fixed_point(step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last)
+                nr = newton_fixed_point(step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
+                                        max_iter=max_iter)
     else:
-        nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian)
+        nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian, max_iter=max_iter)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
                         stable=False, fixed_point=nr.x if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
@@ -197,29 +200,33 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
 
 
 #: solve_gait forms the Floquet Jacobian (central differences) at the first Newton iterate whose
-#: residual is at most this, and finishes Newton with that Jacobian (one iteration, quadratic).
-#: The iterate lies within ~1e-7 of the fixed point, so the multipliers differ from those formed
-#: at the fixed point itself by O(1e-7), below the central differences' own noise (map noise
-#: 1e-12 over eps 1e-6: ~1e-6).
+#: residual is at most this (an engine's ``floquet_at_residual`` where it has one), and finishes
+#: Newton with that Jacobian (one iteration, quadratic). The iterate lies within ~1e-7 of the
+#: fixed point, so the multipliers differ from those formed at the fixed point itself by O(1e-7),
+#: below the central differences' own noise (map noise 1e-12 over eps 1e-6: ~1e-6).
 FLOQUET_AT_RESIDUAL = 1e-7
 
 
 def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J: np.ndarray, tol: float,
                   eng: Any, params: WalkerParams, opts: dict[str, Any], record: bool
                   ) -> tuple[NewtonResult, Any]:
-    """Newton from ``nr.x`` to ``tol`` with the Jacobian ``J``; with ``record`` on a thread-safe engine,
-    the recorded step at Newton's first full step runs beside that step's map (a Future, or None)."""
+    """Newton from ``nr.x`` to ``tol`` with the Jacobian ``J``; with ``record``, the recorded step at
+    Newton's first full step runs beside that step's map, on the engine itself where it is thread-safe
+    or on a ``thread_copy`` (returns the result and a Future of that step, or None)."""
     from mjgait.gait import parallel
 
     recorded = None
-    if record and getattr(eng, "thread_safe", False):
+    rec_eng = eng if getattr(eng, "thread_safe", False) else None
+    if record and rec_eng is None and getattr(eng, "thread_copy", None) is not None and parallel.THREADS > 1:
+        rec_eng = eng.thread_copy(params)
+    if record and rec_eng is not None:
         F = nr.last.F
         try:  # the same operations as newton's first full step, so the point is bit-identical
             x2 = nr.x + (-np.linalg.solve(np.asarray(J, dtype=float) - np.eye(nr.x.size), F))
         except np.linalg.LinAlgError:
             x2 = None
         if x2 is not None and np.all(np.isfinite(x2)):
-            recorded = (x2, parallel.submit(lambda: eng.step(x2, params, record=True, **opts)))
+            recorded = (x2, parallel.submit(lambda: rec_eng.step(x2, params, record=True, **opts)))
     n0, maps0, trace0 = nr.iterations, nr.trace[-1]["maps"], nr.trace
     nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last)
     nr2.iterations += n0
@@ -269,6 +276,9 @@ def _gait_key(p: WalkerParams) -> np.ndarray:
     return np.array([getattr(p, k) for k in GAIT_PARAMS])
 
 
+#: Newton iterations of the predicted start (guess and Jacobian carried by a branch) before the
+#: plain start from the guess with fresh finite differences takes over
+FAST_PATH_MAX_ITER = 8
 #: the secant predictor extrapolates only along (nearly) the same direction in parameter space
 #: (cosine above this) and at most this many times the last step
 SECANT_MIN_COSINE, SECANT_MAX_RATIO = 0.999, 2.0
@@ -362,11 +372,12 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
         # walk there in smaller steps (at most DIRECT_RETRY_HALVINGS of them)
         gait = None
         pred, pred_jac = _secant(v, guess_jacobian, a, b, guess_prev)
-        if pred is not None:
-            gait = solve_gait(params, pred, engine=eng, step_options=opts, jacobian=pred_jac)
+        if pred is not None or pred_jac is not None:
+            # the fast path: a predicted guess and Jacobian converge within a few iterations
+            # or not at all; where they do not, the plain path below runs as without them
+            gait = solve_gait(params, v if pred is None else pred, engine=eng, step_options=opts,
+                              jacobian=pred_jac, max_iter=FAST_PATH_MAX_ITER)
         if gait is None or gait.fixed_point is None:
-            gait = solve_gait(params, v, engine=eng, step_options=opts, jacobian=guess_jacobian)
-        if gait.fixed_point is None and guess_jacobian is not None:
             gait = solve_gait(params, v, engine=eng, step_options=opts)
         if gait.fixed_point is not None or span == 0.0:
             gait.solve_time_s = time.perf_counter() - t0
