@@ -52,7 +52,7 @@ def _section_residual(step: Callable[[np.ndarray], StepResult]) -> Callable[[np.
 
 def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray, *, tol: float = 1e-11,
                        max_iter: int = 25, eps: float = 1e-6, jacobian: np.ndarray | None = None,
-                       first: Any = None) -> NewtonResult:
+                       first: Any = None, strict: bool = False) -> NewtonResult:
     """Solve ``S(v) = v`` by Newton's method with a backtracking line search.
 
     ``step(v)`` returns a StepResult whose ``v_end`` is ``S(v)``. The Jacobian is
@@ -61,10 +61,13 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
     residual, Broyden updates replace fresh finite differences. The result's
     ``jacobian`` is dS/dv; ``last.payload`` is the step from the returned ``x``. ``first``: the
     :class:`Evaluation` at ``v0`` when the caller has it (e.g. a previous result's ``last``).
+    ``strict``: every iteration must be a full step that halves the residual, or Newton stops
+    (not converged): a start that is not inside Newton's contraction region fails at once.
     """
     n = np.asarray(v0).size
     A0 = None if jacobian is None else np.asarray(jacobian, dtype=float) - np.eye(n)
-    nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0, first=first)
+    kw: dict[str, Any] = {"max_halvings": 0, "stagnation_window": 1} if strict else {}
+    nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0, first=first, **kw)
     if nr.jacobian is not None:
         nr.jacobian = nr.jacobian + np.eye(n)
     return nr
@@ -129,13 +132,13 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
 def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | Engine = "analytic",
                tol: float | None = None, with_floquet: bool = True, record: bool = True,
                step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None,
-               max_iter: int = 25) -> PeriodicGait:
+               max_iter: int = 25, strict: bool = False) -> PeriodicGait:
     """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures.
 
     ``step_options`` are passed to the engine's ``step`` (e.g. ``pushoff_angle_rad``, a
     push-off direction fixed in space). ``tol``: Newton's residual tolerance, by default
     the engine's ``newton_tol`` (the residual its step map can reach). ``max_iter``: Newton
-    iterations (each phase).
+    iterations (each phase); ``strict``: see :func:`newton_fixed_point`.
     """
     from mjgait.gait.measures import compute_measures
 
@@ -155,17 +158,17 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     recorded = None  # the recorded step at the fixed point, run beside Newton's last map
     floquet_at = float(getattr(eng, "floquet_at_residual", FLOQUET_AT_RESIDUAL))
     if with_floquet and tol < floquet_at:
-        nr = newton_fixed_point(step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter)
+        nr = newton_fixed_point(step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter, strict=strict)
         if nr.status == Status.OK and nr.residual > tol:
             early = floquet(step, nr.x, base=nr.last.payload, step_many=many)
             if early[1] is not None:
-                nr, recorded = _final_newton(step, nr, early[1], tol, eng, params, opts, record)
+                nr, recorded = _final_newton(step, nr, early[1], tol, eng, params, opts, record, strict)
             else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
                 early = None
                 nr = newton_fixed_point(step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
-                                        max_iter=max_iter)
+                                        max_iter=max_iter, strict=strict)
     else:
-        nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian, max_iter=max_iter)
+        nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian, max_iter=max_iter, strict=strict)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
                         stable=False, fixed_point=nr.x if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
@@ -208,7 +211,7 @@ FLOQUET_AT_RESIDUAL = 1e-7
 
 
 def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J: np.ndarray, tol: float,
-                  eng: Any, params: WalkerParams, opts: dict[str, Any], record: bool
+                  eng: Any, params: WalkerParams, opts: dict[str, Any], record: bool, strict: bool = False
                   ) -> tuple[NewtonResult, Any]:
     """Newton from ``nr.x`` to ``tol`` with the Jacobian ``J``; with ``record``, the recorded step at
     Newton's first full step runs beside that step's map, on the engine itself where it is thread-safe
@@ -228,7 +231,7 @@ def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J:
         if x2 is not None and np.all(np.isfinite(x2)):
             recorded = (x2, parallel.submit(lambda: rec_eng.step(x2, params, record=True, **opts)))
     n0, maps0, trace0 = nr.iterations, nr.trace[-1]["maps"], nr.trace
-    nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last)
+    nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last, strict=strict)
     nr2.iterations += n0
     nr2.trace = trace0 + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0 + 2 * nr.x.size}
                           for t in nr2.trace[1:]]
@@ -373,11 +376,15 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
         gait = None
         pred, pred_jac = _secant(v, guess_jacobian, a, b, guess_prev)
         if pred is not None or pred_jac is not None:
-            # the fast path: a predicted guess and Jacobian converge within a few iterations
-            # or not at all; where they do not, the plain path below runs as without them
+            # the fast path: from a predicted guess and Jacobian, Newton must contract at every
+            # iteration (strict) to a stable gait; anything else (a start outside the contraction
+            # region, which could reach another cycle, or an unstable or failed gait) is
+            # decided by the plain path below, exactly as without the prediction
             gait = solve_gait(params, v if pred is None else pred, engine=eng, step_options=opts,
-                              jacobian=pred_jac, max_iter=FAST_PATH_MAX_ITER)
-        if gait is None or gait.fixed_point is None:
+                              jacobian=pred_jac, max_iter=FAST_PATH_MAX_ITER, strict=True)
+            if gait.status != Status.OK:
+                gait = None
+        if gait is None:
             gait = solve_gait(params, v, engine=eng, step_options=opts)
         if gait.fixed_point is not None or span == 0.0:
             gait.solve_time_s = time.perf_counter() - t0
