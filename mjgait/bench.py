@@ -152,9 +152,12 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     if bare is not None and r.ok:
         out["mujoco_bare_step_ms"] = 1e3 * _median_time(lambda: bare(p, r.step_time_s), 3 if quick else 9)
         out["mujoco_overhead_ratio"] = out["mujoco_step_map_ms"] / out["mujoco_bare_step_ms"]
-    t0 = time.perf_counter()
-    g = cycle.solve_gait(p, v, engine=eng, jacobian=ga.jacobian)  # as find_gait(engine="mujoco") starts
-    out["mujoco_cycle_s"] = time.perf_counter() - t0
+    cyc = []
+    for _ in range(1 if quick else 3):
+        t0 = time.perf_counter()
+        g = cycle.solve_gait(p, v, engine=eng, jacobian=ga.jacobian)  # as find_gait(engine="mujoco") starts
+        cyc.append(time.perf_counter() - t0)
+    out["mujoco_cycle_s"] = statistics.median(cyc)
     out["mujoco_cycle_periodic"] = bool(g.periodic)
     if not quick:
         out.update(bench_mujoco_sweep())

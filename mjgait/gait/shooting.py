@@ -82,8 +82,7 @@ FLOQUET_SMOOTH_TOL = 2e-3
 
 
 def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6,
-            base: StepResult | None = None,
-            step_many: Callable[[list[np.ndarray]], list[StepResult]] | None = None
+            base: StepResult | None = None
             ) -> tuple[np.ndarray | None, np.ndarray | None, float | None]:
     """Floquet multipliers (eigenvalues of dS/dv at v), the Jacobian dS/dv and a smoothness check.
 
@@ -95,8 +94,6 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
     a piecewise-smooth map and neither, nor their mean, gives trustworthy multipliers
     (compare with :data:`FLOQUET_SMOOTH_TOL`). Where one side's step fails, the other
     one-sided difference is used and the third value is None (unchecked).
-    ``step_many(vs)``: the steps of a list of states at once (e.g. on several threads);
-    by default ``step`` one after the other.
     """
     v = np.asarray(v, dtype=float)
     n = v.size
@@ -109,7 +106,7 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
     diff = np.zeros((n, n))
     dvs = [eps * np.eye(n)[j] for j in range(n)]
     vs = [x for dv in dvs for x in (v + dv, v - dv)]
-    rs = step_many(vs) if step_many is not None else [step(x) for x in vs]
+    rs = [step(x) for x in vs]
     for j in range(n):
         rp, rm = rs[2 * j], rs[2 * j + 1]
         if rp.ok and rm.ok:
@@ -150,36 +147,35 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     def step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=False, **opts)
 
-    from mjgait.gait import parallel
+    # where recording changes neither the map nor its cost, Newton's own maps are recorded and
+    # the last one is the gait's step (no extra map)
+    rec_free = record and bool(getattr(eng, "record_free", False))
+
+    def newton_step(v: np.ndarray) -> StepResult:
+        return eng.step(v, params, record=rec_free, **opts)
 
     tol = eng.newton_tol if tol is None else tol
-    many = parallel.step_many_fn(eng, params, opts)
-    early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= FLOQUET_AT_RESIDUAL
-    recorded = None  # the recorded step at the fixed point, run beside Newton's last map
+    early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= floquet_at
     floquet_at = float(getattr(eng, "floquet_at_residual", FLOQUET_AT_RESIDUAL))
     if with_floquet and tol < floquet_at:
-        nr = newton_fixed_point(step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter, strict=strict)
+        nr = newton_fixed_point(newton_step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter, strict=strict)
         if nr.status == Status.OK and nr.residual > tol:
-            early = floquet(step, nr.x, base=nr.last.payload, step_many=many)
+            early = floquet(step, nr.x, base=nr.last.payload)
             if early[1] is not None:
-                nr, recorded = _final_newton(step, nr, early[1], tol, eng, params, opts, record, strict)
+                nr = _final_newton(newton_step, nr, early[1], tol, strict)
             else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
                 early = None
-                nr = newton_fixed_point(step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
+                nr = newton_fixed_point(newton_step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
                                         max_iter=max_iter, strict=strict)
     else:
-        nr = newton_fixed_point(step, guess, tol=tol, jacobian=jacobian, max_iter=max_iter, strict=strict)
+        nr = newton_fixed_point(newton_step, guess, tol=tol, jacobian=jacobian, max_iter=max_iter,
+                                strict=strict)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
                         stable=False, fixed_point=nr.x if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
-        if record and recorded is None and early is None and many is not None \
-                and getattr(eng, "thread_safe", False):
-            # the recorded step runs beside the Floquet maps
-            recorded = parallel.submit(lambda: eng.step(nr.x, params, record=True, **opts))
         if with_floquet:
-            mult, J, mismatch = early if early is not None else \
-                floquet(step, nr.x, base=nr.last.payload, step_many=many)
+            mult, J, mismatch = early if early is not None else floquet(step, nr.x, base=nr.last.payload)
             gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
@@ -192,7 +188,8 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
                         f"(one-sided Jacobians differ by {mismatch:.2g} relative)")
                 gait.reason = f"{gait.reason}; {note}" if gait.reason else note
         if record:
-            gait.step = recorded.result() if recorded is not None else eng.step(nr.x, params, record=True, **opts)
+            last = nr.last.payload if rec_free else None
+            gait.step = last if last is not None and last.t.size else eng.step(nr.x, params, record=True, **opts)
             gait.measures = compute_measures(gait.step)
             gait.measures["floquet_abs"] = gait.floquet_abs
         if with_floquet:
@@ -211,36 +208,15 @@ FLOQUET_AT_RESIDUAL = 1e-7
 
 
 def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J: np.ndarray, tol: float,
-                  eng: Any, params: WalkerParams, opts: dict[str, Any], record: bool, strict: bool = False
-                  ) -> tuple[NewtonResult, Any]:
-    """Newton from ``nr.x`` to ``tol`` with the Jacobian ``J``; with ``record``, the recorded step at
-    Newton's first full step runs beside that step's map, on the engine itself where it is thread-safe
-    or on a ``thread_copy`` (returns the result and a Future of that step, or None)."""
-    from mjgait.gait import parallel
-
-    recorded = None
-    rec_eng = eng if getattr(eng, "thread_safe", False) else None
-    if record and rec_eng is None and getattr(eng, "thread_copy", None) is not None and parallel.THREADS > 1:
-        rec_eng = eng.thread_copy(params)
-    if record and rec_eng is not None:
-        F = nr.last.F
-        try:  # the same operations as newton's first full step, so the point is bit-identical
-            x2 = nr.x + (-np.linalg.solve(np.asarray(J, dtype=float) - np.eye(nr.x.size), F))
-        except np.linalg.LinAlgError:
-            x2 = None
-        if x2 is not None and np.all(np.isfinite(x2)):
-            recorded = (x2, parallel.submit(lambda: rec_eng.step(x2, params, record=True, **opts)))
+                  strict: bool = False) -> NewtonResult:
+    """Newton from ``nr.x`` (with its evaluation) to ``tol`` with the Jacobian ``J``; iterations and
+    trace continue those of ``nr`` (the Floquet maps counted in ``maps``)."""
     n0, maps0, trace0 = nr.iterations, nr.trace[-1]["maps"], nr.trace
     nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last, strict=strict)
     nr2.iterations += n0
     nr2.trace = trace0 + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0 + 2 * nr.x.size}
                           for t in nr2.trace[1:]]
-    if recorded is not None:
-        x2, fut = recorded
-        recorded = fut if nr2.status == Status.OK and np.array_equal(nr2.x, x2) else None
-        if recorded is None:
-            fut.result()  # let it finish; the fixed point moved on
-    return nr2, recorded
+    return nr2
 
 
 def cold_start(params: WalkerParams, *, engine: EngineName | Engine = "analytic") -> PeriodicGait:

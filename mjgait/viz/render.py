@@ -83,10 +83,6 @@ def _check(steps, fps, speed, size, renderer) -> tuple[int, int]:
     return W, H
 
 
-#: frames rendered ahead of the one whose caption is being drawn
-CAPTION_AHEAD = 2
-
-
 def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),
                 speed: float = 1.0, ghost: Any | None = None, renderer: str = "mujoco",
                 progress: bool = True) -> Iterator[np.ndarray]:
@@ -105,23 +101,12 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
     text = caption(gait)
     legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
     flashes = frame_events(gait, pb, fps=fps, speed=speed)
-    from collections import deque
-    from concurrent.futures import ThreadPoolExecutor
-
     from tqdm.auto import tqdm
 
-    # the caption of frame i is drawn on a second thread while frame i + 1 renders (MuJoCo's
-    # render and pixel read release the GIL); at most CAPTION_AHEAD frames wait in between
     try:
-        with ThreadPoolExecutor(1, thread_name_prefix="mjgait-caption") as ex:
-            pending: deque = deque()
-            for i in tqdm(range(len(pb.t)), desc=f"rendering ({renderer})", unit="frame",
-                          disable=not progress, leave=False):
-                pending.append(ex.submit(_draw_caption, draw(i), text, legend, flashes[i]))
-                if len(pending) > CAPTION_AHEAD:
-                    yield pending.popleft().result()
-            while pending:
-                yield pending.popleft().result()
+        for i in tqdm(range(len(pb.t)), desc=f"rendering ({renderer})", unit="frame",
+                      disable=not progress, leave=False):
+            yield _draw_caption(draw(i), text, legend, flashes[i])
     finally:
         r.close()
 

@@ -40,9 +40,6 @@ def _gl_fix_message(err: BaseException) -> str:
     )
 
 
-#: tessellation of round geoms in off-screen frames (slices around, stacks along)
-OFFSCREEN_SLICES, OFFSCREEN_STACKS = 16, 8
-
 THIGH_R, SHANK_R, SOLE_R, HIP_R = 0.04, 0.03, 0.012, 0.06  # visual radii, m (as walker.xml)
 
 
@@ -159,11 +156,6 @@ class _WalkerView:
             # no multisampling: 4x MSAA more than doubled the CPU time of a frame on Mesa's
             # software renderer (93 against 41 ms at 640x480); H.264 hides most of the aliasing
             m.vis.quality.offsamples = 0
-            # coarser capsules and spheres (MuJoCo's default 28 slices x 16 stacks): about 100 of
-            # them are drawn per frame, and on Mesa's software renderer their triangles cost more
-            # than the pixels; at video sizes 16 x 8 looks the same
-            m.vis.quality.numslices = OFFSCREEN_SLICES
-            m.vis.quality.numstacks = OFFSCREEN_STACKS
         self.legs = LEGS  # physical leg 0, 1 -> MuJoCo leg name
         self.geom_leg = np.full(m.ngeom, -1)
         for k, leg in enumerate(LEGS):

@@ -76,9 +76,6 @@ class AnalyticEngine:
     name = "analytic"
     #: the exact step map is smooth to round-off: Newton converges to 1e-11
     newton_tol = 1e-11
-    #: steps may run on several threads at once (each builds its own compiled model; the
-    #: integration releases the GIL): see mjgait.gait.parallel
-    thread_safe = True
 
     def __init__(self, options: StepOptions | None = None) -> None:
         self.options = options or StepOptions()

@@ -19,7 +19,6 @@ first-order correction of the gravity-driven change during the few settle steps)
 
 from __future__ import annotations
 
-import copy
 import math
 
 import mujoco
@@ -55,6 +54,9 @@ class MujocoEngine:
     #: noise (~1e-10) over the difference step (1e-6) makes the central differences good to
     #: ~1e-4, far coarser than the O(1e-6) change of the Jacobian between there and the fixed point
     floquet_at_residual = 1e-6
+    #: recording a step changes neither its result (bit-exact) nor its cost (~1 %): solve_gait
+    #: records Newton's maps and keeps the last one as the gait's step
+    record_free = True
 
     def __init__(self, options: ControllerOptions | None = None, *, timestep_s: float | None = None,
                  cache_size: int = 8) -> None:
@@ -74,14 +76,6 @@ class MujocoEngine:
             wm = WalkerModel(params, timestep_s=self.timestep_s)  # own model: the controller edits it
             c = self._cache[params] = GaitController(wm, self.options)
         return c
-
-    def thread_copy(self, params: WalkerParams) -> MujocoEngine:
-        """An engine for another thread with a deep copy of ``params``' controller (its model with
-        any edits made to it, its own ``MjData``): its steps give the same bits as this engine's,
-        and both run at once (``mj_step`` releases the GIL). See :mod:`mjgait.gait.parallel`."""
-        e = MujocoEngine(self.options, timestep_s=self.timestep_s, cache_size=self._cache_size)
-        e._cache[params] = copy.deepcopy(self.controller(params))
-        return e
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:
         """A rough starting section state (the analytic fixed point is the usual start)."""
