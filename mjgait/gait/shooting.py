@@ -51,19 +51,23 @@ def _section_residual(step: Callable[[np.ndarray], StepResult]) -> Callable[[np.
 
 
 def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray, *, tol: float = 1e-11,
-                       max_iter: int = 25, eps: float = 1e-6, jacobian: np.ndarray | None = None
-                       ) -> NewtonResult:
+                       max_iter: int = 25, eps: float = 1e-6, jacobian: np.ndarray | None = None,
+                       first: Any = None, strict: bool = False) -> NewtonResult:
     """Solve ``S(v) = v`` by Newton's method with a backtracking line search.
 
     ``step(v)`` returns a StepResult whose ``v_end`` is ``S(v)``. The Jacobian is
     ``jacobian`` (an estimate of dS/dv, e.g. from another engine at the same gait)
     or forward differences (step ``eps``); after full steps that reduce the
     residual, Broyden updates replace fresh finite differences. The result's
-    ``jacobian`` is dS/dv; ``last.payload`` is the step from the returned ``x``.
+    ``jacobian`` is dS/dv; ``last.payload`` is the step from the returned ``x``. ``first``: the
+    :class:`Evaluation` at ``v0`` when the caller has it (e.g. a previous result's ``last``).
+    ``strict``: every iteration must be a full step that halves the residual, or Newton stops
+    (not converged): a start that is not inside Newton's contraction region fails at once.
     """
     n = np.asarray(v0).size
     A0 = None if jacobian is None else np.asarray(jacobian, dtype=float) - np.eye(n)
-    nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0)
+    kw: dict[str, Any] = {"max_halvings": 0, "stagnation_window": 1} if strict else {}
+    nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0, first=first, **kw)
     if nr.jacobian is not None:
         nr.jacobian = nr.jacobian + np.eye(n)
     return nr
@@ -100,10 +104,11 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
     J = np.empty((n, n))
     mismatch: float | None = 0.0
     diff = np.zeros((n, n))
+    dvs = [eps * np.eye(n)[j] for j in range(n)]
+    vs = [x for dv in dvs for x in (v + dv, v - dv)]
+    rs = [step(x) for x in vs]
     for j in range(n):
-        dv = np.zeros(n)
-        dv[j] = eps
-        rp, rm = step(v + dv), step(v - dv)
+        rp, rm = rs[2 * j], rs[2 * j + 1]
         if rp.ok and rm.ok:
             jf = (rp.v_end - base.v_end) / eps
             jb = (base.v_end - rm.v_end) / eps
@@ -123,13 +128,14 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
 
 def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | Engine = "analytic",
                tol: float | None = None, with_floquet: bool = True, record: bool = True,
-               step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None
-               ) -> PeriodicGait:
+               step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None,
+               max_iter: int = 25, strict: bool = False) -> PeriodicGait:
     """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures.
 
     ``step_options`` are passed to the engine's ``step`` (e.g. ``pushoff_angle_rad``, a
     push-off direction fixed in space). ``tol``: Newton's residual tolerance, by default
-    the engine's ``newton_tol`` (the residual its step map can reach).
+    the engine's ``newton_tol`` (the residual its step map can reach). ``max_iter``: Newton
+    iterations (each phase); ``strict``: see :func:`newton_fixed_point`.
     """
     from mjgait.gait.measures import compute_measures
 
@@ -141,13 +147,35 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     def step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=False, **opts)
 
-    nr = newton_fixed_point(step, guess, tol=eng.newton_tol if tol is None else tol, jacobian=jacobian)
+    # where recording changes neither the map nor its cost, Newton's own maps are recorded and
+    # the last one is the gait's step (no extra map)
+    rec_free = record and bool(getattr(eng, "record_free", False))
+
+    def newton_step(v: np.ndarray) -> StepResult:
+        return eng.step(v, params, record=rec_free, **opts)
+
+    tol = eng.newton_tol if tol is None else tol
+    early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= floquet_at
+    floquet_at = float(getattr(eng, "floquet_at_residual", FLOQUET_AT_RESIDUAL))
+    if with_floquet and tol < floquet_at:
+        nr = newton_fixed_point(newton_step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter, strict=strict)
+        if nr.status == Status.OK and nr.residual > tol:
+            early = floquet(step, nr.x, base=nr.last.payload)
+            if early[1] is not None:
+                nr = _final_newton(newton_step, nr, early[1], tol, strict)
+            else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
+                early = None
+                nr = newton_fixed_point(newton_step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
+                                        max_iter=max_iter, strict=strict)
+    else:
+        nr = newton_fixed_point(newton_step, guess, tol=tol, jacobian=jacobian, max_iter=max_iter,
+                                strict=strict)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
                         stable=False, fixed_point=nr.x if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
         if with_floquet:
-            mult, J, mismatch = floquet(step, nr.x, base=nr.last.payload)
+            mult, J, mismatch = early if early is not None else floquet(step, nr.x, base=nr.last.payload)
             gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
@@ -160,7 +188,8 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
                         f"(one-sided Jacobians differ by {mismatch:.2g} relative)")
                 gait.reason = f"{gait.reason}; {note}" if gait.reason else note
         if record:
-            gait.step = eng.step(nr.x, params, record=True, **opts)
+            last = nr.last.payload if rec_free else None
+            gait.step = last if last is not None and last.t.size else eng.step(nr.x, params, record=True, **opts)
             gait.measures = compute_measures(gait.step)
             gait.measures["floquet_abs"] = gait.floquet_abs
         if with_floquet:
@@ -168,6 +197,26 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
             gait.measures["floquet_one_sided_mismatch"] = mismatch
     gait.solve_time_s = time.perf_counter() - t0
     return gait
+
+
+#: solve_gait forms the Floquet Jacobian (central differences) at the first Newton iterate whose
+#: residual is at most this (an engine's ``floquet_at_residual`` where it has one), and finishes
+#: Newton with that Jacobian (one iteration, quadratic). The iterate lies within ~1e-7 of the
+#: fixed point, so the multipliers differ from those formed at the fixed point itself by O(1e-7),
+#: below the central differences' own noise (map noise 1e-12 over eps 1e-6: ~1e-6).
+FLOQUET_AT_RESIDUAL = 1e-7
+
+
+def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J: np.ndarray, tol: float,
+                  strict: bool = False) -> NewtonResult:
+    """Newton from ``nr.x`` (with its evaluation) to ``tol`` with the Jacobian ``J``; iterations and
+    trace continue those of ``nr`` (the Floquet maps counted in ``maps``)."""
+    n0, maps0, trace0 = nr.iterations, nr.trace[-1]["maps"], nr.trace
+    nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last, strict=strict)
+    nr2.iterations += n0
+    nr2.trace = trace0 + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0 + 2 * nr.x.size}
+                          for t in nr2.trace[1:]]
+    return nr2
 
 
 def cold_start(params: WalkerParams, *, engine: EngineName | Engine = "analytic") -> PeriodicGait:
@@ -223,9 +272,37 @@ def _gait_key(p: WalkerParams, keys: tuple[str, ...] = GAIT_PARAMS) -> np.ndarra
     return np.array([getattr(p, k) for k in keys])
 
 
+#: Newton iterations of the predicted start (guess and Jacobian carried by a branch) before the
+#: plain start from the guess with fresh finite differences takes over
+FAST_PATH_MAX_ITER = 8
+#: the secant predictor extrapolates only along (nearly) the same direction in parameter space
+#: (cosine above this) and at most this many times the last step
+SECANT_MIN_COSINE, SECANT_MAX_RATIO = 0.999, 2.0
+
+
+def _secant(v: np.ndarray, jac: np.ndarray | None, a: np.ndarray, b: np.ndarray, prev: tuple | None
+            ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The guess ``v`` and its Jacobian ``jac`` (at gait parameters ``a``) extrapolated to ``b``
+    along the line from the previous point ``prev`` = (fixed point, params[, Jacobian]); (None,
+    ``jac``) where there is no usable previous point."""
+    if prev is None or prev[0] is None:
+        return None, jac
+    d0 = (a - _gait_key(prev[1])) / CONTINUATION_STEP
+    d1 = (b - a) / CONTINUATION_STEP
+    n0, n1 = float(np.linalg.norm(d0)), float(np.linalg.norm(d1))
+    if n0 == 0.0 or n1 == 0.0 or float(d0 @ d1) < SECANT_MIN_COSINE * n0 * n1 or n1 > SECANT_MAX_RATIO * n0:
+        return None, jac
+    r = n1 / n0
+    pj = prev[2] if len(prev) > 2 else None
+    if jac is not None and pj is not None:
+        jac = np.asarray(jac, dtype=float) + (np.asarray(jac, dtype=float) - np.asarray(pj, dtype=float)) * r
+    return v + (v - np.asarray(prev[0], dtype=float)) * r, jac
+
+
 def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
               guess_params: WalkerParams | None = None, max_halvings: int = 8,
-              pushoff_angle_rad: float | None = None, pushoff_duration_s: float = 0.0) -> PeriodicGait:
+              pushoff_angle_rad: float | None = None, pushoff_duration_s: float = 0.0,
+              guess_jacobian: np.ndarray | None = None, guess_prev: tuple | None = None) -> PeriodicGait:
     """The periodic gait at ``params`` on the branch connected to the nominal gait.
 
     With ``guess`` (a fixed point at ``guess_params``, a neighbour in a sweep) the
@@ -239,6 +316,12 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     nominal gait with the usual direction. ``pushoff_duration_s`` > 0 (the MuJoCo engine
     only): the push-off as a constant force over that time
     (:mod:`mjgait.engines.mujoco.perturb`); the analytic gait (an impulse) is the start.
+
+    A neighbour's ``guess_jacobian`` (its dS/dv) is Newton's first Jacobian estimate
+    (no finite differences), and ``guess_prev`` (the fixed point, parameters and, optionally,
+    Jacobian of the point before it on the same path) extrapolates the guess and its Jacobian
+    linearly to ``params`` (secant predictor); where Newton from the extrapolated guess fails,
+    it is retried from ``guess`` itself.
     """
     if not isinstance(params, WalkerParams):
         raise TypeError(f"find_gait needs a WalkerParams, got {type(params).__name__} "
@@ -291,7 +374,19 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     if span <= 1.0:
         # a neighbour: Newton straight from it; only if that finds no fixed point,
         # walk there in smaller steps (at most DIRECT_RETRY_HALVINGS of them)
-        gait = solve_gait(params, v, engine=eng, step_options=opts)
+        gait = None
+        pred, pred_jac = _secant(v, guess_jacobian, a, b, guess_prev)
+        if pred is not None or pred_jac is not None:
+            # the fast path: from a predicted guess and Jacobian, Newton must contract at every
+            # iteration (strict) to a stable gait; anything else (a start outside the contraction
+            # region, which could reach another cycle, or an unstable or failed gait) is
+            # decided by the plain path below, exactly as without the prediction
+            gait = solve_gait(params, v if pred is None else pred, engine=eng, step_options=opts,
+                              jacobian=pred_jac, max_iter=FAST_PATH_MAX_ITER, strict=True)
+            if gait.status != Status.OK:
+                gait = None
+        if gait is None:
+            gait = solve_gait(params, v, engine=eng, step_options=opts)
         if gait.fixed_point is not None or span == 0.0:
             gait.solve_time_s = time.perf_counter() - t0
             return gait
