@@ -3,7 +3,6 @@ floor steps and a push-off with duration (issue 13)."""
 
 import json
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -93,44 +92,66 @@ def test_pushoff_duration_zero_is_the_impulse(gaits):
     eng = resolve_engine("mujoco")
     v = gaits["mujoco"].fixed_point
     a = eng.step(v, WalkerParams(), record=False)
-    b = eng.step(v, WalkerParams(), record=False, pushoff_duration_s=0.0, start_pushoff_s=0.0)
+    b = eng.step(v, WalkerParams(), record=False, pushoff_duration_s=0.0)
     np.testing.assert_array_equal(a.v_end, b.v_end)
     assert a.energy_J == b.energy_J
+    assert "pushoff_phase" not in b.extra
 
 
-@pytest.mark.parametrize("T", [0.05, 0.01234])
-def test_pushoff_with_duration_transfers_the_impulse(gaits, T):
-    """Momentum: the walker's linear momentum changes by the push-off impulse plus the
-    floor's impulse on the feet plus gravity's, over the push-off; the force's time
-    integral is P exactly (the last MuJoCo step shortened to the remainder). The balance
-    holds to the semi-implicit Euler scheme's first order (the momentum is read with
-    the Jacobian of the step's end, the forces act with the one of its start): 1e-4 P."""
-    from mjgait.engines.mujoco.perturb import pushoff_with_duration
+def _duration_step(gaits, T, momentum=False):
     from mjgait.engines.registry import resolve_engine
 
     p = WalkerParams()
     eng = resolve_engine("mujoco")
     qpos, qvel, _ = eng.full_state(gaits["mujoco"].fixed_point, p)
     ctrl = eng.controller(p)
-    m, d = ctrl.model, ctrl.data
+    out = ctrl.run_step(qpos, qvel, "right", p.pushoff_Ns, record=False, pushoff_duration_s=T, momentum=momentum)
+    assert out.status == "ok", out.reason
+    return ctrl, out, out.extra["pushoff_phase"]
+
+
+@pytest.mark.parametrize("T", [0.05, 0.01234, 0.1])
+def test_pushoff_with_duration_transfers_the_impulse(gaits, T):
+    """The late-stance force's time integral plus the rest applied at heel strike is P
+    exactly; the window ends at the predicted heel strike (the impulsive step's). Momentum:
+    from the first forced step to heel strike the walker's linear momentum changes by the
+    force's impulse plus the floor's on the feet plus gravity's. It holds to the
+    semi-implicit Euler scheme's first order (the momentum is read with the Jacobian of a
+    step's end, the forces act with the one of its start): 1e-4 P."""
+    ctrl, out, ph = _duration_step(gaits, T, momentum=True)
+    P = WalkerParams().pushoff_Ns
+    assert ph["delivered_Ns"] + ph["remaining_Ns"] == pytest.approx(P, rel=1e-12)
+    assert np.linalg.norm(ph["applied_impulse"]) <= ph["delivered_Ns"] * (1 + 1e-12)
+    assert ph["t_start_s"] == pytest.approx(ph["t_predicted_heel_strike_s"] - T, abs=1e-12)
+    m = ctrl.model
     mass = float(m.body_mass.sum())
+    gravity = mass * m.opt.gravity * (out.t_heel_strike - ph["t_first_s"])
+    dp = ph["momentum_end"] - ph["momentum_first"]
+    np.testing.assert_allclose(dp, ph["applied_impulse"] + ph["floor_impulse"] + gravity, atol=1e-4 * P)
+    # without the force the balance would miss by its whole impulse
+    assert np.linalg.norm(dp - (ph["floor_impulse"] + gravity)) > 0.9 * ph["delivered_Ns"]
 
-    def momentum():
-        mujoco.mj_forward(m, d)
-        mujoco.mj_subtreeVel(m, d)
-        return mass * d.subtree_linvel[0].copy()
 
-    ctrl.reset_to(qpos, qvel, "right")
-    p0 = momentum()
-    po = pushoff_with_duration(ctrl, "right", p.pushoff_Ns, T, None, None, 0)
-    p1 = momentum()
-    assert d.time == pytest.approx(T, abs=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(po["applied_impulse"]), p.pushoff_Ns, rtol=1e-12)
-    gravity = mass * m.opt.gravity * T
-    expected = po["applied_impulse"] + po["floor_impulse"] + gravity
-    np.testing.assert_allclose(p1 - p0, expected, atol=1e-4 * p.pushoff_Ns)
-    # without the push-off the balance would miss by the whole impulse
-    assert np.linalg.norm(p1 - p0 - (po["floor_impulse"] + gravity)) > 0.9 * p.pushoff_Ns
+def test_early_heel_strike_gets_the_rest_impulsively(gaits):
+    # at 100 ms (400 N, below the stance foot's load) the floor absorbs the force and heel
+    # strike comes 25 us before the prediction: the undelivered 0.01 N s is applied at heel strike
+    _, out, ph = _duration_step(gaits, 0.1)
+    assert out.t_heel_strike < ph["t_predicted_heel_strike_s"]
+    assert ph["remaining_Ns"] > 1e-3
+    # the force at a rolling contact point does almost no work (measured 6 mJ of the impulse's 10 J)
+    assert ph["work_J"] < 0.01 * out.energy_J["pushoff"] + 0.01
+
+
+def test_short_pushoff_and_the_soft_stance_contact(gaits):
+    """At 40 N s the force (>= 800 N for T <= 50 ms) exceeds the stance foot's load and lifts
+    it: at T = 10 ms the floor passes 0.018 N s (< 0.1 % of P, limit 0.1 %). As T -> 0+ the
+    soft contact still holds during the first forced step and passes a friction-limited
+    impulse (tangential = 10 x normal) that grows as 1/T (0.034 N s at 1 ms, 0.34 at 0.1 ms):
+    in MuJoCo T -> 0+ is therefore not T = 0 (measured ratio 9.96 for 0.1/1 ms; 8-12 allowed)."""
+    P = WalkerParams().pushoff_Ns
+    fl = {T: _duration_step(gaits, T)[2]["floor_impulse"] for T in (1e-4, 1e-3, 1e-2)}
+    assert np.linalg.norm(fl[1e-2]) < 1e-3 * P
+    assert 8.0 < np.linalg.norm(fl[1e-4]) / np.linalg.norm(fl[1e-3]) < 12.0
 
 
 def test_walk_cli(tmp_path):

@@ -12,8 +12,9 @@
   Both engines.
 * ``floor_contact`` (MuJoCo only): the swing foot collides with the floor during swing
   (:mod:`mjgait.engines.mujoco.perturb`); each swing-foot contact is logged.
-* ``pushoff_duration_s`` (MuJoCo only): from the first heel strike on, each push-off is
-  a constant force over that time instead of an impulse.
+* ``pushoff_duration_s`` (MuJoCo only): every push-off is a force of constant magnitude
+  over that time in late stance, ending at heel strike, instead of an impulse
+  (:mod:`mjgait.engines.mujoco.perturb`).
 
 A step that fails (no valid heel strike, a fall, a trip, ...) ends the walk.
 """
@@ -120,8 +121,7 @@ def walk(params: WalkerParams, *, engine: str = "analytic", steps: int = 20, flo
         floor = -floor_step_m if i == 0 else 0.0
         opts: dict[str, Any] = {"floor_m": floor, "start": start}
         if eng.name == "mujoco":
-            opts.update(swing_floor_contact=bool(floor_contact), pushoff_duration_s=pushoff_duration_s,
-                        start_pushoff_s=0.0 if i == 0 else pushoff_duration_s)
+            opts.update(swing_floor_contact=bool(floor_contact), pushoff_duration_s=pushoff_duration_s)
         r = eng.step(v, params, record=True, **opts)
         for c in r.extra.get("swing_floor_contacts", []) or []:
             # % of the gait cycle; a failed step's is taken on the periodic step's time

@@ -15,7 +15,8 @@ step (stance leg ``st``, swing leg ``sw``):
   are switched off and the push-off force ``P/dt`` is applied through
   ``mj_applyFT`` at the trailing contact point toward the hip during exactly one
   ``mj_step``; then the leading foot's contact is switched on and MuJoCo's stiff
-  contact arrests it over ``settle_steps`` steps.
+  contact arrests it over ``settle_steps`` steps. (With a push-off duration, the
+  late-stance force of :mod:`~mjgait.engines.mujoco.perturb` comes first; this impulse is its rest.)
 
 Events are tested after every ``mj_step`` on fresh coordinates: the guards are
 functions of ``qpos`` alone, evaluated in floats (no ``mj_kinematics``). Each event
@@ -39,7 +40,7 @@ import numpy as np
 
 from mjgait.engines.base import EngineOptions
 from mjgait.engines.mujoco.model import WalkerModel, other_leg
-from mjgait.engines.mujoco.perturb import StepFailure, SwingFloorContact, pushoff_with_duration
+from mjgait.engines.mujoco.perturb import LateStancePushoff, StepFailure, SwingFloorContact, predicted_heel_strike
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG, WalkerSim
 from mjgait.walker.results import Status
 from mjgait.walker.sole import heel_strike_allowed, sole_lowest_world
@@ -118,18 +119,24 @@ class GaitController(WalkerSim):
     def run_step(self, qpos: np.ndarray, qvel: np.ndarray, stance: str, pushoff_Ns: float, *,
                  record: bool = True, pushoff_direction: np.ndarray | None = None,
                  floor_m: float = 0.0, swing_floor_contact: bool = False,
-                 pushoff_duration_s: float = 0.0, start_pushoff_s: float | None = None) -> StepOutcome:
+                 pushoff_duration_s: float = 0.0, momentum: bool = False) -> StepOutcome:
         """One step from (qpos, qvel) (8,) with ``stance`` the stance leg, to just after
         the next heel strike; see the module docstring and :mod:`mjgait.engines.mujoco.perturb`
-        for ``floor_m``, ``swing_floor_contact`` and ``pushoff_duration_s`` (the duration of
-        this step's heel-strike push-off; ``start_pushoff_s``: of the one at the start, the
-        previous heel strike's; default the same). Never raises
+        for ``floor_m``, ``swing_floor_contact`` and ``pushoff_duration_s`` (this step's
+        late-stance push-off; ``momentum``: its momentum readouts). Never raises
         on a failed step: the outcome's ``status`` says why (``mjgait.results.Status``)."""
         out = StepOutcome()
-        self.reset_to(qpos, qvel, stance)
-        start_T = pushoff_duration_s if start_pushoff_s is None else start_pushoff_s
-        self._perturb = (float(floor_m), bool(swing_floor_contact), float(start_T), float(pushoff_duration_s))
+        self._push = None
         try:
+            if pushoff_duration_s > 0.0:
+                t_pred = predicted_heel_strike(self, qpos, qvel, stance, pushoff_Ns, floor_m=floor_m,
+                                               pushoff_direction=pushoff_direction,
+                                               swing_floor_contact=swing_floor_contact)
+                self._push = LateStancePushoff(self, stance, pushoff_Ns, pushoff_duration_s,
+                                               max(t_pred - pushoff_duration_s, 0.0), pushoff_direction, momentum)
+                out.extra["pushoff_phase"] = {"t_predicted_heel_strike_s": t_pred}
+            self.reset_to(qpos, qvel, stance)
+            self._perturb = (float(floor_m), bool(swing_floor_contact))
             self._run(out, stance, pushoff_Ns, record, pushoff_direction)
         except _Fail as f:
             out.status, out.reason = f.status, f.reason
@@ -186,18 +193,9 @@ class GaitController(WalkerSim):
             rec_q.append(d.qpos.copy())
             rec_v.append(d.qvel.copy())
 
-        floor_m, sw_contact_on, po_start, po_T = self._perturb
+        floor_m, sw_contact_on = self._perturb
         z_touch_hs = z_touch + floor_m  # the heel strike lands on the floor at floor_m
-        if po_start > 0.0:
-            # the previous heel strike's push-off, spread over po_start (see perturb.py)
-            if record:
-                rec()
-            po = pushoff_with_duration(self, stance, pushoff_Ns, po_start, pushoff_direction,
-                                       rec if record else None, o.record_every)
-            out.energy_J["pushoff"] = po["work_J"]
-            out.extra["pushoff_phase"] = po
-            if d.qpos[iz] < y_fall:
-                raise _Fail(Status.FALL, f"hip fell below {y_fall:.3f} m during the push-off")
+        push = self._push  # the late-stance push-off with duration (perturb.py), or None
         swing = SwingFloorContact(self, stance, sole_xz, margin) if sw_contact_on else None
         out.extra["swing_floor_contacts"] = swing.log if swing is not None else []
         ql = d.qpos.tolist()
@@ -230,6 +228,8 @@ class GaitController(WalkerSim):
         record_every = o.record_every if record else 0
 
         while True:
+            if push is not None:
+                push.before_step()
             if take_snap:
                 getstate(m, d, snapbuf, sig)
                 snap_k = k
@@ -296,7 +296,7 @@ class GaitController(WalkerSim):
                 if d.qvel[wm.rootx_v] < 0.0:
                     raise _Fail(Status.HIP_BACKWARDS, f"hip moves backwards at t = {d.time:.4f} s")
                 zst = sole_xz(ql, sh, sk, sa)[1]
-                if zst > o.lift_tol_m:
+                if zst > o.lift_tol_m and (push is None or not push.started(d.time)):
                     raise _Fail(Status.STANCE_FOOT_LIFT,
                                 f"stance foot lifted {zst * 1e3:.2f} mm at t = {d.time:.4f} s")
                 if k >= n_max:
@@ -355,6 +355,9 @@ class GaitController(WalkerSim):
             take_snap = False
 
         # ------------------------------------------------ heel strike
+        po_rest = pushoff_Ns if push is None else push.finish()
+        if push is not None:
+            out.extra["pushoff_phase"] = push.summary(out.extra["pushoff_phase"]["t_predicted_heel_strike_s"])
         out.n_steps = k
         t_hs = d.time
         out.t_heel_strike = t_hs
@@ -384,21 +387,17 @@ class GaitController(WalkerSim):
         if swing is not None:
             swing.finish()
         mujoco.mj_forward(m, d)
-        if po_T > 0.0:
-            self._collision_only(out, stance, sole_xz)
-            self._finish(out, record, rec_t, rec_q, rec_v)
-            return
-        # push-off: neither foot constrained, knees and ankles locked
+        # push-off (with duration: the rest of it): neither foot constrained, knees and ankles locked
         self.set_foot_contact(stance, arc=False, toe=False)
         self.set_foot_contact(sw, arc=False, toe=False)
-        po = self.apply_pushoff(stance, pushoff_Ns, direction=pushoff_direction)
+        po = self.apply_pushoff(stance, po_rest, direction=pushoff_direction)
         # energy split at the (unchanged) configuration of the impulse
         mujoco.mj_forward(m, d)
         v0 = po["qvel_before"]
         v1 = v0 + po["dqvel"]
         ke0, ke1 = wm.kinetic_energy(d, v0), wm.kinetic_energy(d, v1)
         leg0, leg1 = wm.leg_kinetic_energy(d, stance, v0), wm.leg_kinetic_energy(d, stance, v1)
-        out.energy_J["pushoff"] = ke1 - ke0
+        out.energy_J["pushoff"] = ke1 - ke0 + (push.work if push is not None else 0.0)
         out.energy_J["pushoff_swing_leg"] = leg1 - leg0
         out.energy_J["pushoff_body"] = (ke1 - ke0) - (leg1 - leg0)
         out.extra["pushoff_point"] = po["point"]
@@ -443,32 +442,6 @@ class GaitController(WalkerSim):
         vl = self.point_velocity(W.foot, np.array([out.heel_contact_x, 0.0, 0.0]))
         out.extra["leading_contact_speed_m_s"] = float(np.hypot(vl[0], vl[2]))
         self._finish(out, record, rec_t, rec_q, rec_v)
-
-    def _collision_only(self, out: StepOutcome, stance: str, sole_xz) -> None:
-        """Heel strike with the push-off spread over time (it acts at the start of the next
-        step): the leading foot's collision alone, the trailing foot's contact left on
-        (double support; the push-off lifts it). Then the usual checks."""
-        wm, m, d, o = self.wm, self.model, self.data, self.options
-        sw = other_leg(stance)
-        W = wm.ids[sw]
-        e0 = self.total_energy()
-        cp = wm.arc_lowest_xz(d.qpos, sw)
-        vz_lead = float(self.point_velocity(W.foot, np.array([cp[0], 0.0, cp[1]]))[2])
-        out.extra["leading_vz_after_pushoff_m_s"] = vz_lead
-        if vz_lead >= 0.0:
-            raise _Fail(Status.HEEL_IMPULSE_TENSILE, f"the leading foot moves up at heel strike ({vz_lead:.3g} m/s)")
-        self.set_foot_contact(sw, arc=True, toe=False)
-        m.geom_solimp[W.arc, :3] = IMPACT_SOLIMP
-        for _ in range(o.settle_steps):
-            mujoco.mj_step(m, d)
-        mujoco.mj_forward(m, d)
-        out.energy_J["heel_strike_loss"] = e0 - wm.total_energy(d)
-        zl = sole_xz(d.qpos.tolist(), W.hip_q, W.knee_q, W.ankle_q)[1]
-        if zl > o.lift_tol_m:
-            raise _Fail(Status.HEEL_IMPULSE_TENSILE,
-                        f"the leading foot left the floor after heel strike ({zl * 1e3:.2f} mm)")
-        if d.qvel[wm.rootx_v] <= 0.0:
-            raise _Fail(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
 
     def _finish(self, out: StepOutcome, record: bool, rec_t: list, rec_q: list, rec_v: list) -> None:
         d = self.data

@@ -83,7 +83,7 @@ class MujocoEngine:
 
     def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
              pushoff_angle_rad: float | None = None, floor_m: float = 0.0, swing_floor_contact: bool = False,
-             pushoff_duration_s: float = 0.0, start_pushoff_s: float | None = None,
+             pushoff_duration_s: float = 0.0,
              start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
         """One step from the reduced section state ``v`` (3,) (rad, rad/s, rad/s).
 
@@ -97,9 +97,8 @@ class MujocoEngine:
         Beyond the paper (:mod:`mjgait.engines.mujoco.perturb`): ``floor_m`` the height (m)
         of the floor the heel strike lands on (as the analytic engine's); ``swing_floor_contact``
         the swing foot collides with the floor (``extra["swing_floor_contacts"]``);
-        ``pushoff_duration_s`` the push-off as a constant force over that time (0: the
-        impulse; it acts at the start of the next step, see ``perturb``; ``start_pushoff_s``
-        the one at the start of this step, default the same); ``start`` a full start state
+        ``pushoff_duration_s`` the push-off as a force of constant magnitude over that time
+        in late stance, ending at heel strike (0: the impulse; see ``perturb``); ``start`` a full start state
         (Q (6,), Qd (6,)) instead of ``v``'s.
         ``extra["state_after_swap"]`` (12,): the full state at the heel-strike instant,
         legs swapped, the new stance contact at (0, 0).
@@ -128,7 +127,7 @@ class MujocoEngine:
         out = ctrl.run_step(qpos, qvel, STANCE, params.pushoff_Ns, record=record,
                             pushoff_direction=direction, floor_m=float(floor_m),
                             swing_floor_contact=bool(swing_floor_contact),
-                            pushoff_duration_s=float(pushoff_duration_s), start_pushoff_s=start_pushoff_s)
+                            pushoff_duration_s=float(pushoff_duration_s))
         self._fill(res, out, wm, qpos, record)
         return res
 

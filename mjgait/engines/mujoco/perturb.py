@@ -19,16 +19,31 @@ Each contact (from the first step with a contact force to the last) is logged:
 ``t_s`` (start, s from the step's start), ``duration_s``, ``impulse_Ns`` (normal
 impulse, the integral of the normal force).
 
-**Push-off with duration** (:func:`pushoff_with_duration`). ``T > 0``: the push-off
-is the constant force ``P / T`` for ``T``, from heel strike on. The heel collision is
-instantaneous (one or two MuJoCo steps), so it comes first: the heel strike takes the
-leading foot's collision alone, with the trailing foot's contact left on (double
-support), and the push-off then acts at the start of the next step on the trailing
-(now swing) foot, whose knee stays locked and whose floor contact stays on while it
-lasts (the floor can push on it but never pull, so it lifts off as the push-off and
-the motion carry it). So the step map keeps the reduced section (both feet on the
-floor just after the collision). ``T -> 0+`` is therefore *not* ``T = 0``: the paper's
-impulse comes before the collision, a push-off with any duration after it.
+**Push-off with duration** (:class:`LateStancePushoff`). ``T > 0``: the push-off is a
+force of magnitude ``P / T`` in late stance, over ``[t_hs* - T, t_hs]``, ending at heel
+strike, as in human gait:
+
+* ``t_hs*``, the predicted heel-strike time, is that of the *impulsive* step (T = 0)
+  from the same start state, run first (:func:`predicted_heel_strike`). So the step
+  map stays a deterministic, smooth function of the section state (a prediction from
+  the previous step would make it depend on the history); the cost is a second run.
+* The force acts on the stance (trailing) foot at its current floor contact point (arc
+  lowest point or toe), toward the hip (or along a fixed direction), recomputed before
+  every MuJoCo step. The stance foot's floor contact stays on (the floor pushes, never
+  pulls), and the stance-lift failure check is off from ``t_hs* - T`` on: the force may
+  lift the foot before heel strike.
+* The window's start lies between MuJoCo steps: the step that contains it carries the
+  force times the covered fraction of the step, so the delivered impulse is a smooth
+  function of ``t_hs*``. The event-localising sub-steps carry the force of their step.
+* At heel strike the undelivered rest ``P - sum(|F| h)`` (all of it when T = 0, none
+  when heel strike comes at or after ``t_hs*``) is applied as the usual impulse before
+  the collision, so the total is always exactly P and T = 0 is the paper's impulse.
+
+Note the physics: a force at the contact point of a foot that rolls without slipping
+does no work (that point is at rest) and the floor's reaction cancels it as long as it
+stays inside the friction cone with a positive normal force. The push-off therefore
+changes the motion only once its normal component exceeds the foot's load and lifts
+the foot (``extra["pushoff_phase"]``: work, lift, delivered and remaining impulse).
 """
 
 from __future__ import annotations
@@ -40,7 +55,7 @@ from mjgait.engines.mujoco.model import other_leg
 from mjgait.walker.results import Status
 from mjgait.walker.sole import heel_strike_allowed
 
-__all__ = ["LIFT_M", "StepFailure", "SwingFloorContact", "pushoff_with_duration"]
+__all__ = ["LIFT_M", "StepFailure", "SwingFloorContact", "LateStancePushoff", "predicted_heel_strike"]
 
 #: the swing sole height (m) above which the swing foot's floor contact is switched on
 LIFT_M = 1e-4
@@ -116,22 +131,112 @@ class SwingFloorContact:
             self.state = "done"
 
 
-def pushoff_with_duration(ctrl, stance: str, impulse_Ns: float, duration_s: float,
-                          direction: np.ndarray | None, rec, record_every: int) -> dict:
-    """The push-off of the previous heel strike spread over ``duration_s``, at the start of a
-    step: trailing (swing) foot's contact and knee lock on, the constant force through
-    :meth:`~mjgait.engines.mujoco.sim.WalkerSim.pushoff_phase`, then contact off and the
-    knee free again (it starts at its extension limit: the controller's knee test decides
-    whether it stays locked). Returns the phase's dict."""
-    sw = other_leg(stance)
-    wm, d = ctrl.wm, ctrl.data
-    phi = wm.foot_angle(d.qpos, sw)
-    on_arc = wm.params.heel_arc_angle_rad <= -phi <= wm.params.toe_arc_angle_rad
-    ctrl.lock_knee(sw)
-    ctrl.set_foot_contact(sw, arc=on_arc, toe=not on_arc)
-    mujoco.mj_forward(ctrl.model, d)
-    po = ctrl.pushoff_phase(sw, impulse_Ns, duration_s, direction=direction, every=rec, every_n=record_every)
-    ctrl.set_foot_contact(sw, arc=False, toe=False)
-    ctrl.unlock_knee(sw)
-    mujoco.mj_forward(ctrl.model, d)
-    return po
+def predicted_heel_strike(ctrl, qpos, qvel, stance: str, pushoff_Ns: float, **step_options) -> float:
+    """The heel-strike time (s from the step's start) of the impulsive step from (qpos, qvel)
+    with the same options; raises :class:`StepFailure` when that step has none."""
+    pred = ctrl.run_step(qpos, qvel, stance, pushoff_Ns, record=False, pushoff_duration_s=0.0, **step_options)
+    if not np.isfinite(pred.t_heel_strike):
+        raise StepFailure(pred.status, f"no predicted heel strike for the push-off with duration: {pred.reason}")
+    return float(pred.t_heel_strike)
+
+
+class LateStancePushoff:
+    """The force ``impulse / duration`` on ``leg``'s foot over ``[t_start, t_start + duration]``
+    (see the module docstring). The controller calls :meth:`before_step` before each
+    ``mj_step`` (before its snapshot) and :meth:`finish` at heel strike.
+    ``momentum``: also read the walker's linear momentum at the first forced step and at
+    heel strike (tests)."""
+
+    def __init__(self, ctrl, leg: str, impulse_Ns: float, duration_s: float, t_start_s: float,
+                 direction: np.ndarray | None = None, momentum: bool = False) -> None:
+        self.ctrl, self.leg = ctrl, leg
+        self.P, self.T = float(impulse_Ns), float(duration_s)
+        self.t_start, self.t_stop = float(t_start_s), float(t_start_s) + float(duration_s)
+        self.direction = None if direction is None else np.asarray(direction, float) / np.linalg.norm(direction)
+        self.body = ctrl.wm.ids[leg].foot
+        self.momentum = momentum
+        self.delivered = 0.0            # sum |F| h (N s)
+        self.applied = np.zeros(3)      # sum F h
+        self.floor = np.zeros(3)        # the floor's impulse on both feet from the first forced step on
+        self.work = 0.0                 # sum F . v h (v: the forced point's mean velocity over the step)
+        self.lift_max = 0.0             # the highest the contact point rose above the floor (m)
+        self.steps = 0
+        self.t_first = None
+        self.p_first = self.p_end = None
+        self._pending = None            # (t0, |F|, F, the point in the foot's frame, its velocity at t0)
+
+    def started(self, t: float) -> bool:
+        return t >= self.t_start
+
+    def _momentum(self) -> np.ndarray:
+        m, d = self.ctrl.model, self.ctrl.data
+        mujoco.mj_forward(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        return float(m.body_mass.sum()) * d.subtree_linvel[0].copy()
+
+    def _settle(self) -> None:
+        """Book the last forced step, whose length is now known (localised or not)."""
+        if self._pending is None:
+            return
+        ctrl = self.ctrl
+        m, d = ctrl.model, ctrl.data
+        t0, fmag, f, local, v0 = self._pending
+        h = float(d.time) - t0
+        self.delivered += fmag * h
+        self.applied += f * h
+        for lg in ("right", "left"):
+            self.floor += ctrl.foot_floor_force(lg) * h
+        if local is None:  # after the window: the floor's impulse only
+            self._pending = None
+            return
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        pw = d.xpos[self.body] + d.xmat[self.body].reshape(3, 3) @ local
+        self.work += float(f @ (0.5 * (v0 + ctrl.point_velocity(self.body, pw)))) * h  # trapezoid in time
+        self._pending = None
+
+    def before_step(self) -> None:
+        ctrl = self.ctrl
+        m, d = ctrl.model, ctrl.data
+        self._settle()
+        t = float(d.time)
+        w = (min(t + ctrl.dt, self.t_stop) - max(t, self.t_start)) / ctrl.dt
+        if w <= 0.0:
+            if self.steps:  # the window is over (heel strike later than predicted)
+                d.qfrc_applied[:] = 0.0
+                self._pending = (t, 0.0, np.zeros(3), None, None)
+            return
+        if self.momentum and self.t_first is None:
+            self.t_first, self.p_first = t, self._momentum()
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        point = ctrl.pushoff_point(self.leg)
+        self.lift_max = max(self.lift_max, float(point[2]))
+        if self.direction is None:
+            u = np.array([d.qpos[ctrl.wm.rootx_q], 0.0, d.qpos[ctrl.wm.rootz_q]]) - point
+            u /= np.linalg.norm(u)
+        else:
+            u = self.direction
+        fmag = self.P / self.T * min(w, 1.0)
+        f = u * fmag
+        d.qfrc_applied[:] = 0.0
+        mujoco.mj_applyFT(m, d, f, np.zeros(3), point, self.body, d.qfrc_applied)
+        local = d.xmat[self.body].reshape(3, 3).T @ (point - d.xpos[self.body])
+        self._pending = (t, fmag, f, local, ctrl.point_velocity(self.body, point))
+        self.steps += 1
+
+    def finish(self) -> float:
+        """At heel strike: book the last step, switch the force off; returns the rest of the
+        impulse (N s, >= 0) to apply impulsively."""
+        self._settle()
+        self.ctrl.data.qfrc_applied[:] = 0.0
+        if self.momentum and self.t_first is not None:
+            self.p_end = self._momentum()
+        return max(self.P - self.delivered, 0.0)
+
+    def summary(self, t_predicted_s: float) -> dict:
+        return {"t_start_s": self.t_start, "t_predicted_heel_strike_s": t_predicted_s, "duration_s": self.T,
+                "delivered_Ns": self.delivered, "remaining_Ns": max(self.P - self.delivered, 0.0),
+                "applied_impulse": self.applied.copy(), "floor_impulse": self.floor.copy(), "work_J": self.work,
+                "stance_lift_max_m": self.lift_max, "steps": self.steps, "t_first_s": self.t_first,
+                "momentum_first": self.p_first, "momentum_end": self.p_end}

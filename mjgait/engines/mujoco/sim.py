@@ -220,56 +220,6 @@ class WalkerSim:
         return {"point": point, "direction": u, "qvel_before": qvel0, "qpos_before": qpos0,
                 "dqvel": dq.copy(), "qvel_after": d.qvel.copy()}
 
-    def pushoff_phase(self, leg: str, impulse_Ns: float, duration_s: float, *,
-                      direction: np.ndarray | None = None, every=None, every_n: int = 0) -> dict:
-        """The push-off spread over ``duration_s``: a constant force ``impulse / duration`` on
-        ``leg``'s foot, along the direction from its contact point to the hip at the start
-        (or ``direction`` (3,)), at the foot point that was the contact point at the start
-        (it moves with the foot), over ``duration_s`` of ``mj_step``s (the last one
-        shortened to the remainder, so the impulse is exact for any duration).
-
-        The caller sets contacts and locks. ``every`` (a callable) runs after each
-        ``every_n``-th step (trajectory records). Returns a dict: ``point`` (3,) at the
-        start, ``direction`` (3,), ``applied_impulse`` (3,) = Σ F h, ``floor_impulse``
-        (3,): the floor's impulse on both feet, ``work_J``: the force's work, ``steps``.
-        """
-        m, d = self.model, self.data
-        mujoco.mj_kinematics(m, d)
-        point = self.pushoff_point(leg)
-        if direction is None:
-            hip = np.array([d.qpos[self.wm.rootx_q], 0.0, d.qpos[self.wm.rootz_q]])
-            u = (hip - point) / np.linalg.norm(hip - point)
-        else:
-            u = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-        body = self.wm.ids[leg].foot
-        local = d.xmat[body].reshape(3, 3).T @ (point - d.xpos[body])
-        force = u * (impulse_Ns / duration_s)
-        n_full = int(np.floor(duration_s / self.dt + 1e-9))
-        frac = duration_s / self.dt - n_full
-        hs = [self.dt] * n_full + ([frac * self.dt] if frac > 1e-9 else [])
-        applied = np.zeros(3)
-        floor = np.zeros(3)
-        work = 0.0
-        for k, h in enumerate(hs):
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            pw = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
-            d.qfrc_applied[:] = 0.0
-            mujoco.mj_applyFT(m, d, force, np.zeros(3), pw, body, d.qfrc_applied)
-            v0 = self.point_velocity(body, pw)
-            m.opt.timestep = h
-            mujoco.mj_step(m, d)
-            m.opt.timestep = self.dt
-            work += float(force @ (0.5 * (v0 + self.point_velocity(body, pw)))) * h
-            applied += force * h
-            for lg in LEGS:
-                floor += self.foot_floor_force(lg) * h
-            if every is not None and every_n and (k + 1) % every_n == 0:
-                every()
-        d.qfrc_applied[:] = 0.0
-        return {"point": point, "direction": u, "applied_impulse": applied, "floor_impulse": floor,
-                "work_J": work, "steps": len(hs)}
-
     def _localise(self, guard, f: float, *, tol: float = 1e-13, max_iter: int = 4) -> float:
         """From the snapshot one step before a crossing of ``guard`` (a function of
         ``qpos.tolist()``, falling through 0), integrate to the crossing: one step of
