@@ -6,8 +6,8 @@
 
 ``--floor-step-mm H``: from the first heel strike on, the floor is H mm lower (negative:
 higher), both engines. ``--floor-contact``: the swing foot collides with the floor (MuJoCo).
-``--pushoff-duration-ms T``: each push-off from the first heel strike on is a constant
-force over T ms (MuJoCo; 0 is the impulse). See :mod:`mjgait.gait.walk`.
+``--pushoff-duration-ms T``: each push-off is a force of constant magnitude P/T over the
+last T ms of stance, ending at heel strike (MuJoCo; 0 is the impulse). See :mod:`mjgait.gait.walk`.
 
 Exit codes: 0 all steps walked; 1 the walk ended early (a fall, a trip, no heel strike)
 or no periodic gait to start from; 2 bad input; 3 an output could not be written; 130
@@ -52,8 +52,8 @@ def build_parser() -> _Parser:
     p.add_argument("--floor-step-mm", type=_finite_float("--floor-step-mm"), default=0.0, metavar="H",
                    help="from the first heel strike on the floor is H mm lower (negative: higher)")
     p.add_argument("--pushoff-duration-ms", type=_finite_float("--pushoff-duration-ms"), default=0.0,
-                   metavar="T", help="push-offs from the first heel strike on as a constant force over T ms "
-                                     "(mujoco only; 0: the impulse)")
+                   metavar="T", help="each push-off as a constant force over the last T ms of stance, ending at "
+                                     "heel strike (mujoco only; 0: the impulse)")
     p.add_argument("--json", metavar="PATH|-", default=None,
                    help="write the walk as one JSON object to PATH, or to stdout with '-'")
     return p

@@ -15,8 +15,9 @@ A walk study's ``[walk]`` table (validated by :func:`mjgait.studies.walk_spec.pa
     the gait sensitivity norm for a floor-height step
     (:func:`mjgait.studies.walks.gait_sensitivity_norm`) beside the largest |Floquet multiplier|.
 ``measure = "pushoff_duration"`` (MuJoCo)
-    periodic gaits with the push-off a constant force over each of ``duration_ms``
-    (:mod:`mjgait.engines.mujoco.perturb`), continued in T from the impulsive gait:
+    periodic gaits with the push-off a constant force over each of ``duration_ms`` of late
+    stance, ending at heel strike (:mod:`mjgait.engines.mujoco.perturb`), continued in T
+    from the impulsive gait:
     ΔKFS, clearance, speed, stability and whether the Floquet estimate saw a smooth map.
 
 Files in ``--out``: ``results.csv`` (one row per point), ``results.json`` (the study as read,
