@@ -82,7 +82,8 @@ def _gsn(st, res) -> list[str]:
 
 
 def _pushoff_duration(st, res) -> list[str]:
-    L = ["Periodic MuJoCo gaits with the push-off a constant force over T (T = 0: the paper's impulse):", "",
+    L = ["Periodic MuJoCo gaits with the push-off a constant force over the last T of stance, ending at heel "
+         "strike (T = 0: the paper's impulse):", "",
          "| crouch (deg) | T (ms) | periodic | stable | max abs Floquet | smooth map | ΔKFS (deg) | "
          "clearance (mm) | speed (m/s) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(res["rows"], key=lambda r: (r["crouch_deg"], r["duration_ms"])):
