@@ -164,3 +164,17 @@ def test_walk_cli(tmp_path):
     assert obj["options"]["floor_step_mm"] == pytest.approx(3.0)
     assert main(["walk", "--engine", "analytic", "--floor-contact"]) == 2
     assert main(["walk", "--steps", "0"]) == 2
+
+
+def test_late_stance_pushoff_gait_at_crouch_22_5():
+    """The pushoff_duration study's finding: at crouch 22.5°, 40 N s over the last 10 ms of
+    stance gives a stable periodic gait (measured: largest |Floquet| 0.62, ΔKFS 1.803° against
+    4.04° with the impulse, speed 0.7886 m/s). The MuJoCo map is deterministic, so the fixed
+    point repeats to the Newton tolerance; 0.01° and 0.1 % leave room for solver paths."""
+    from mjgait.gait.shooting import find_gait
+
+    p = WalkerParams(crouch_deg=22.5)
+    g = find_gait(p, engine="mujoco", pushoff_duration_s=0.01)
+    assert g.periodic and g.stable, g.reason
+    assert g.measures["delta_kfs_deg"] == pytest.approx(1.803, abs=0.01)
+    assert g.measures["speed_m_s"] == pytest.approx(0.7886, rel=1e-3)
