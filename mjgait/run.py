@@ -18,10 +18,8 @@ import math
 import sys
 from typing import Any, Sequence
 
-import numpy as np
-
 from mjgait._version import __version__
-from mjgait.gait.record import gait_record
+from mjgait.gait.record import gait_record, json_safe
 from mjgait.outputs import EXIT_EPILOG, probe_output, same_file, write_text
 from mjgait.params import GAIT_PARAMS, ParamError, WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES
@@ -97,22 +95,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _clean(x: Any) -> Any:
-    """JSON-safe copy: numpy to Python, NaN/inf to None."""
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
 def gait_json(gait) -> dict[str, Any]:
     """The results object of one gait: the outcome measures (README, "The model") plus engine, params,
     status, the fixed point by name (``fixed_point``: section coordinate -> value) and the
@@ -140,7 +122,7 @@ def gait_json(gait) -> dict[str, Any]:
         "solve_time_s": gait.solve_time_s,
         "mjgait_version": __version__,
     })
-    return _clean(out)
+    return json_safe(out)
 
 
 _ROWS = [
@@ -252,7 +234,7 @@ def _run(args: argparse.Namespace, params: WalkerParams) -> int:
     table_out = sys.stderr if args.json == "-" else sys.stdout
     print(format_table(results), file=table_out)
     if args.json is not None:
-        payload = dict(results, difference=_clean(_difference(results["analytic"], results["mujoco"]))) \
+        payload = dict(results, difference=json_safe(_difference(results["analytic"], results["mujoco"]))) \
             if args.compare else results[engines[0]]
         text = json.dumps(payload, indent=None if args.json == "-" else 2)
         if args.json == "-":

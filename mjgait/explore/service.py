@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from mjgait.gait.record import json_safe as _clean
 from mjgait.params import ParamError, WalkerParams
-from mjgait.run import _clean, _difference, gait_json  # the one import of the CLI's schema
+from mjgait.run import _difference, gait_json  # the one import of the CLI's schema
 
 __all__ = [
     "SLIDERS", "slider_specs", "parse_point", "AnalyticService", "gait_payload", "compare_payload",

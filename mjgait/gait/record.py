@@ -15,11 +15,14 @@ Only typed fields are read: ``PeriodicGait`` attributes, its ``measures`` dict
 
 from __future__ import annotations
 
+import math
 from typing import Any
+
+import numpy as np
 
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, Status
 
-__all__ = ["as_float", "gait_record", "failed_record"]
+__all__ = ["as_float", "gait_record", "failed_record", "json_safe"]
 
 
 def as_float(x: Any) -> float:
@@ -83,3 +86,19 @@ def failed_record(status: str, reason: str) -> dict[str, Any]:
         rec[f"energy_J.{k}"] = float("nan")
     rec.update(floquet_abs=[], fixed_point=None, knee_locked_by_impact=False, pushoff_direction_deg=float("nan"))
     return rec
+
+
+def json_safe(x: Any) -> Any:
+    """A JSON-safe copy of ``x``: numpy scalars and arrays to Python, NaN and infinities to None."""
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [json_safe(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x

@@ -29,6 +29,7 @@ import numpy as np
 
 from mjgait.engines.registry import resolve_engine
 from mjgait.gait.measures import compute_measures
+from mjgait.gait.record import json_safe
 from mjgait.params import WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES, Status, StepResult
 
@@ -123,7 +124,7 @@ def walk(params: WalkerParams, *, engine: str = "analytic", steps: int = 20, flo
         if eng.name == "mujoco":
             opts.update(swing_floor_contact=bool(floor_contact), pushoff_duration_s=pushoff_duration_s)
         r = eng.step(v, params, record=True, **opts)
-        for c in r.extra.get("swing_floor_contacts", []) or []:
+        for c in r.swing_floor_contacts:
             # % of the gait cycle; a failed step's is taken on the periodic step's time
             pct = 50.0 + 50.0 * c["t_s"] / (r.step_time_s if r.ok else w.gait.step.step_time_s)
             w.contacts.append({"step": i, **c, "pct_cycle": pct})
@@ -134,25 +135,10 @@ def walk(params: WalkerParams, *, engine: str = "analytic", steps: int = 20, flo
         w.measures.append(compute_measures(r))
         start = None
         if floor != 0.0:
-            st = r.extra["state_after_swap"]
+            st = r.state_after_swap
             start = (st[:6].copy(), st[6:].copy())
         v = r.v_end
     return w
-
-
-def _clean(x: Any) -> Any:
-    """JSON-safe copy: numpy to Python, NaN/inf to None."""
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple, np.ndarray)):
-        return [_clean(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(float(x)) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
 
 
 def walk_json(w: Walk) -> dict[str, Any]:
@@ -186,4 +172,4 @@ def walk_json(w: Walk) -> dict[str, Any]:
         "max_delta_kfs_deviation_deg": w.delta_kfs_deviation_deg() if w.steps else None,
         "steps": per_step,
     }
-    return _clean(out)
+    return json_safe(out)

@@ -118,6 +118,13 @@ class StepResult:
     knee_locked_by_impact: bool = False
     #: direction of the push-off impulse at the end of the step, deg from the vertical, + forward
     pushoff_direction_deg: float = float("nan")
+    #: the full state (12,) = (q, qd) just after the next heel strike, legs swapped, the new stance
+    #: contact at (0, 0): where the next step starts when the reduced section cannot describe it
+    #: (a floor step leaves the trailing foot off the new floor); None when the step failed
+    state_after_swap: np.ndarray | None = None
+    #: the swing foot's floor contacts during the step (MuJoCo with floor contact): one dict each
+    #: (time, % cycle, duration, normal impulse)
+    swing_floor_contacts: list[dict[str, float]] = field(default_factory=list)
     #: engine-specific extras (not relied on by generic code)
     extra: dict[str, Any] = field(default_factory=dict)
 

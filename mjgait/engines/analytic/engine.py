@@ -90,7 +90,7 @@ class AnalyticEngine:
         ``floor_m``: height (m) of the floor that this step's heel strike lands on,
         relative to the stance foot's floor (negative: a step down); the end state is
         shifted so that the new stance contact is at (0, 0) again
-        (``extra["state_after_swap"]``, (12,)). ``start``: a full start state
+        (``StepResult.state_after_swap``, (12,)). ``start``: a full start state
         (Q (6,), Qd (6,)) with the stance contact at (0, 0), instead of ``v``'s (the
         step after a floor change, whose trailing foot is off the stance floor)."""
         v = np.asarray(v, dtype=float).copy()
@@ -237,6 +237,7 @@ class AnalyticEngine:
         }
         for i, k in enumerate(WORK_KEYS):  # the work of each joint torque over the step (0 without)
             res.energy_J[k] = float(y[13 + i]) if model.torque_on else 0.0
+        res.state_after_swap = np.concatenate([Qn, Qdn])
         res.extra = {
             "max_constraint_residual": max_res,
             "heel_normal_impulse_Ns": tr.heel_normal_impulse_Ns,
@@ -246,7 +247,6 @@ class AnalyticEngine:
             "state_before_pushoff": np.concatenate([Q, tr.qd_before]),
             "qd_after_pushoff": tr.qd_after_pushoff,
             "qd_after_heel_strike": tr.qd_after_heel_strike,
-            "state_after_swap": np.concatenate([Qn, Qdn]),
             "energy_total_end_J": float(tr.ke_bodies_before.sum() + potential_energy(Q, model)),
         }
         if record:

@@ -104,11 +104,11 @@ class MujocoEngine:
 
         Beyond the paper (:mod:`mjgait.engines.mujoco.perturb`): ``floor_m`` the height (m)
         of the floor the heel strike lands on (as the analytic engine's); ``swing_floor_contact``
-        the swing foot collides with the floor (``extra["swing_floor_contacts"]``);
+        the swing foot collides with the floor (``StepResult.swing_floor_contacts``);
         ``pushoff_duration_s`` the push-off as a force of constant magnitude over that time
         in late stance, ending at heel strike (0: the impulse; see ``perturb``); ``start`` a full start state
         (Q (6,), Qd (6,)) instead of ``v``'s.
-        ``extra["state_after_swap"]`` (12,): the full state at the heel-strike instant,
+        ``StepResult.state_after_swap`` (12,): the full state at the heel-strike instant,
         legs swapped, the new stance contact at (0, 0).
         """
         v = np.asarray(v, dtype=float).copy()
@@ -166,6 +166,7 @@ class MujocoEngine:
         res.knee_locked_by_impact = out.knee_locked_by_impact
         res.energy_J = dict(out.energy_J)
         res.extra = dict(out.extra)
+        res.swing_floor_contacts = list(out.extra.get("swing_floor_contacts") or [])
         u = out.extra.get("pushoff_direction")  # (x, y, z) unit vector in the walker's plane y = 0
         if u is not None:
             res.pushoff_direction_deg = math.degrees(math.atan2(float(u[0]), float(u[2])))
@@ -199,5 +200,5 @@ class MujocoEngine:
         cx, cz = wm.arc_lowest_xz(out.extra["qpos_hs"], SWING)
         q_hs[0] -= cx
         q_hs[1] -= cz
-        res.extra["state_after_swap"] = np.concatenate([q_hs, cd_end - tau * acc_end])
+        res.state_after_swap = np.concatenate([q_hs, cd_end - tau * acc_end])
         res.extra["t_end_s"] = out.t_end
