@@ -53,7 +53,8 @@ def test_no_import_cycles_lazy_imports_included() -> None:
 
 
 def test_study_modules_are_small() -> None:
-    for f in [PKG / "sweep.py", *sorted((PKG / "studies").glob("*.py")), PKG / "gait" / "record.py"]:
+    """Every module of the package stays readable at once: at most 500 lines."""
+    for f in sorted(PKG.rglob("*.py")):
         assert len(f.read_text().splitlines()) <= 500, f
 
 
