@@ -72,32 +72,21 @@ def same_file(a: str | None, b: str | None) -> bool:
 def write_text(path: str | Path, text: str) -> None:
     """Write ``text`` through a temporary file beside ``path`` renamed over it (fsync'ed)."""
     path = str(path)
-    if _is_special(path):
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        return
-    tmp = _tmp_beside(path)
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
+    with atomic_path(path, make_parent=False) as tmp, open(tmp, "w", encoding="utf-8", newline="") as fh:
+        fh.write(text)
+        fh.flush()
+        if not _is_special(str(tmp)):
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 @contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+def atomic_path(path: str | os.PathLike, *, make_parent: bool = True) -> Iterator[Path]:
     """A temporary path beside ``path`` with the same suffix (writers that pick the format from
     it keep working), renamed over ``path`` when the block ends without an error and removed
-    otherwise; a device or FIFO is written directly. Creates the parent folder."""
+    otherwise; a device or FIFO is written directly. Creates the parent folder (``make_parent``)."""
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    if make_parent:
+        target.parent.mkdir(parents=True, exist_ok=True)
     if _is_special(str(target)):
         yield target
         return
