@@ -42,3 +42,7 @@ class Engine(Protocol):
 
     def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
              pushoff_angle_rad: float | None = None) -> StepResult: ...
+
+    # Optional: ``step_many(vs, params, **step_options) -> list[StepResult]`` maps several states
+    # (no record) and may run them in parallel; the Floquet Jacobian uses it where an engine has it
+    # (see mjgait.gait.shooting.floquet). Results must equal ``[step(v, params, record=False) ...]``.

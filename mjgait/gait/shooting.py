@@ -82,7 +82,8 @@ FLOQUET_SMOOTH_TOL = 2e-3
 
 
 def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: float = 1e-6,
-            base: StepResult | None = None
+            base: StepResult | None = None,
+            step_many: Callable[[list[np.ndarray]], list[StepResult]] | None = None,
             ) -> tuple[np.ndarray | None, np.ndarray | None, float | None]:
     """Floquet multipliers (eigenvalues of dS/dv at v), the Jacobian dS/dv and a smoothness check.
 
@@ -94,6 +95,8 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
     a piecewise-smooth map and neither, nor their mean, gives trustworthy multipliers
     (compare with :data:`FLOQUET_SMOOTH_TOL`). Where one side's step fails, the other
     one-sided difference is used and the third value is None (unchecked).
+    ``step_many``: maps a list of states at once (an engine's ``step_many``, which may run them
+    in parallel); the 2n perturbed maps go through it when given, and give the same results.
     """
     v = np.asarray(v, dtype=float)
     n = v.size
@@ -106,7 +109,7 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
     diff = np.zeros((n, n))
     dvs = [eps * np.eye(n)[j] for j in range(n)]
     vs = [x for dv in dvs for x in (v + dv, v - dv)]
-    rs = [step(x) for x in vs]
+    rs = list(step_many(vs)) if step_many is not None else [step(x) for x in vs]
     for j in range(n):
         rp, rm = rs[2 * j], rs[2 * j + 1]
         if rp.ok and rm.ok:
@@ -147,6 +150,11 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     def step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=False, **opts)
 
+    many = getattr(eng, "step_many", None)  # an engine may map the Floquet perturbations in parallel
+
+    def step_many(vs: list[np.ndarray]) -> list[StepResult]:
+        return many(vs, params, **opts)
+
     # where recording changes neither the map nor its cost, Newton's own maps are recorded and
     # the last one is the gait's step (no extra map)
     rec_free = record and bool(getattr(eng, "record_free", False))
@@ -160,7 +168,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     if with_floquet and tol < floquet_at:
         nr = newton_fixed_point(newton_step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter, strict=strict)
         if nr.status == Status.OK and nr.residual > tol:
-            early = floquet(step, nr.x, base=nr.last.payload)
+            early = floquet(step, nr.x, base=nr.last.payload, step_many=step_many if many else None)
             if early[1] is not None:
                 nr = _final_newton(newton_step, nr, early[1], tol, strict)
             else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
@@ -175,7 +183,9 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
     if gait.periodic:
         if with_floquet:
-            mult, J, mismatch = early if early is not None else floquet(step, nr.x, base=nr.last.payload)
+            if early is None:
+                early = floquet(step, nr.x, base=nr.last.payload, step_many=step_many if many else None)
+            mult, J, mismatch = early
             gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
             if not gait.stable:
