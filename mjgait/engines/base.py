@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Callable, Literal, Protocol, Sequence, TypeVar
 
 import numpy as np
 
 from mjgait.params import WalkerParams
 from mjgait.walker.results import StepResult
 
-__all__ = ["Engine", "EngineName", "ENGINE_NAMES", "EngineOptions"]
+__all__ = ["Engine", "EngineName", "ENGINE_NAMES", "EngineOptions", "map_threads", "parallel_threads"]
 
 #: the engines' names
 EngineName = Literal["analytic", "mujoco"]
@@ -46,3 +50,48 @@ class Engine(Protocol):
     # Optional: ``step_many(vs, params, **step_options) -> list[StepResult]`` maps several states
     # (no record) and may run them in parallel; the Floquet Jacobian uses it where an engine has it
     # (see mjgait.gait.shooting.floquet). Results must equal ``[step(v, params, record=False) ...]``.
+
+
+_T = TypeVar("_T")
+_R = TypeVar("_R")
+_POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
+
+
+def parallel_threads() -> int:
+    """Threads an engine may use for independent step maps (e.g. the Floquet perturbations).
+
+    ``MJGAIT_THREADS`` (an integer) sets it; otherwise the cores this process may run on, at
+    most 2, but 1 inside a worker process (a sweep's local pool or a Dask worker already keeps
+    every core busy with one process each) and 1 on a one-core machine.
+    """
+    env = os.environ.get("MJGAIT_THREADS", "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            return 1
+    if multiprocessing.parent_process() is not None:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(2, cores))
+
+
+def map_threads(fn: Callable[[_T], _R], items: Sequence[_T]) -> list[_R]:
+    """``[fn(x) for x in items]``, on :func:`parallel_threads` threads where that is more than 1.
+
+    ``fn`` must be thread-safe and release the GIL for most of its work (compiled code with
+    ``nogil``) to gain anything; the results are in the order of ``items`` and are the same as
+    the serial ones (each call is independent)."""
+    n = parallel_threads()
+    if n < 2 or len(items) < 2:
+        return [fn(x) for x in items]
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None or _POOL._max_workers != n:  # noqa: SLF001 - the pool's own size
+            _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="mjgait-map")
+        pool = _POOL
+    return list(pool.map(fn, items))

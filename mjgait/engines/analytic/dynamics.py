@@ -21,6 +21,7 @@ geometric ones, as its point table and scalars record.
 
 from __future__ import annotations
 
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -49,7 +50,7 @@ class CompiledModel(NamedTuple):
     discussion experiments switch gravity off on the swing leg). ``work`` is the
     right-hand side's scratch array: the compiled functions are not re-entrant on one
     ``work``, so do not share a CompiledModel between threads (:func:`compiled_model`
-    makes a fresh one).
+    gives each thread its own).
 
     Joint torques (:mod:`mjgait.torques`): ``torque`` (3, 9) their table, ``torque_on`` whether
     any term is non-zero (if not, the compiled code skips them: a zero torque changes nothing),
@@ -74,11 +75,25 @@ class CompiledModel(NamedTuple):
 
 
 def compiled_model(m, g_scale: np.ndarray | None = None) -> CompiledModel:
-    """A :class:`CompiledModel` of the ModelArrays ``m`` with its own scratch array."""
-    g = np.ones(7) if g_scale is None else np.asarray(g_scale, dtype=float)
-    tab = torque_table(m.params)
-    return CompiledModel(m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb, m.scalars, g,
-                         np.empty(WORK_SIZE), tab, bool(np.any(tab[:, [0, 3, 6, 8]] != 0.0)), np.zeros(2))
+    """The :class:`CompiledModel` of the ModelArrays ``m`` for the calling thread.
+
+    Built once per (``m``, ``g_scale``, thread) and kept on ``m`` (ModelArrays are cached per
+    WalkerParams): the torque table and the arrays are the same for every step of one walker, and
+    the scratch arrays (``work``, ``clock``) are only ever used by one thread at a time, inside one
+    compiled call, so a thread may reuse its own.
+    """
+    g = np.ones(7) if g_scale is None else np.ascontiguousarray(g_scale, dtype=float)
+    cache = m.__dict__.setdefault("_compiled", {})
+    key = (threading.get_ident(), g.tobytes())
+    cm = cache.get(key)
+    if cm is None:
+        if len(cache) > 64:  # threads come and go (a thread pool, a server): keep the cache small
+            cache.clear()
+        tab = torque_table(m.params)
+        cm = cache[key] = CompiledModel(m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb,
+                                        m.scalars, g, np.empty(WORK_SIZE), tab,
+                                        bool(np.any(tab[:, [0, 3, 6, 8]] != 0.0)), np.zeros(2))
+    return cm
 
 
 @njit(cache=True)

@@ -32,7 +32,7 @@ from mjgait.engines.analytic.dynamics import (
 )
 from mjgait.engines.analytic.impacts import StepFailure, Transition, double_support, knee_strike
 from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, phase_rhs
-from mjgait.engines.base import EngineOptions
+from mjgait.engines.base import EngineOptions, map_threads
 from mjgait.params import WalkerParams
 from mjgait.torques import WORK_KEYS, torque_breakpoints
 from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, sole_lowest
@@ -103,6 +103,14 @@ class AnalyticEngine:
         except SectionError as e:
             res.status, res.reason, res.v_end = Status.INVALID_STATE, str(e), None
         return res
+
+    def step_many(self, vs: list[np.ndarray], params: WalkerParams, *,
+                  pushoff_angle_rad: float | None = None) -> list[StepResult]:
+        """``[step(v, params, record=False) for v in vs]``, on two threads where two cores are free
+        (:func:`mjgait.engines.base.map_threads`): the phases integrate in compiled code without
+        the GIL, each thread with its own scratch arrays, so the results are bit-identical."""
+        return map_threads(lambda v: self.step(v, params, record=False, pushoff_angle_rad=pushoff_angle_rad),
+                           list(vs))
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:
         """A rough section state for a cold start (see mjgait.gait.shooting.cold_start)."""

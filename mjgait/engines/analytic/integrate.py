@@ -150,7 +150,7 @@ def _record(rec_t, rec_y, n_rec, t, y, dy):
     return n_rec
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
                     rec_t, rec_y, n_rec, y_floor=0.0):
     """Integrate single support from (t0, y0) to the first active event or t_end.
