@@ -1,10 +1,18 @@
-"""Build step: ship the repository's models/ and sweeps/ inside the wheel as mjgait/data/.
+"""Build step: ship the repository's models/ and sweeps/ inside the wheel as mjgait/data/, and
+the compiled code.
 
 Everything else is in pyproject.toml. In a source checkout (and an editable install)
-mjgait finds the top-level folders directly (mjgait/resources.py).
+mjgait finds the top-level folders directly (mjgait/resources.py). Where the build environment
+can import mjgait's dependencies (``pip wheel --no-build-isolation``, as the tests build it),
+``python -m mjgait.precompile`` runs in the build tree, so that the wheel carries numba's cache
+of mjgait's compiled functions (mjgait/jit.py) and its first run does not spend ~15-20 s
+compiling; elsewhere the first run compiles (once) as before.
 """
 
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 from setuptools import setup
@@ -25,6 +33,22 @@ class BuildPyWithData(build_py):
             for pattern in patterns:
                 for src in sorted((ROOT / folder).glob(pattern)):
                     shutil.copy2(src, dest / src.name)
+        self._precompile()
+
+    def _precompile(self) -> None:
+        build = Path(self.build_lib).resolve()
+        env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "NUMBA_DISABLE_JIT")}
+        env["PYTHONPATH"] = str(build)
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+        probe = subprocess.run([sys.executable, "-c", "import numba, numpy, scipy"], env=env,
+                               capture_output=True)
+        if probe.returncode != 0:
+            print("mjgait build: numba not importable here; the wheel ships without compiled code")
+            return
+        r = subprocess.run([sys.executable, "-m", "mjgait.precompile"], cwd=build, env=env,
+                           capture_output=True, text=True)
+        if r.returncode != 0:  # never fail a build for it: the first run compiles instead
+            print("mjgait build: precompiling failed; the wheel ships without compiled code:\n" + r.stderr[-2000:])
 
 
 setup(cmdclass={"build_py": BuildPyWithData})

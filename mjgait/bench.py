@@ -18,8 +18,11 @@ says), with the machine's core count and the library versions:
 * ``analytic_maps_per_point``: step maps (recorded step included) per warm continuation point;
 * ``mujoco_sweep_crouch_s``: the MuJoCo crouch sweep (``sweeps/crouch.toml``, edge bisection
   included) on 2 worker processes (not with ``--quick``);
-* ``first_run_s``: ``python -m mjgait.run --engine analytic --json -`` with an empty numba cache
-  (a fresh ``NUMBA_CACHE_DIR``), as after a fresh install (not with ``--quick``);
+* ``first_run_s``: ``mjgait run --engine analytic --json -`` as the first run after a fresh install
+  (a wheel built, precompiled by its build step, and installed into a fresh environment), with
+  ``first_run_build_install_s`` (that build and install) and ``first_run_cold_cache_s`` (the same
+  run with an empty numba cache: what compiling costs where nothing was precompiled); not with
+  ``--quick``;
 * ``render_fps``: frames per second of ``render_video`` (MuJoCo renderer, 640x480, H.264), from the
   gait to the written file;
 * ``explore_latency_ms``: a warm slider move in the explorer (analytic, 0.5° of crouch)
@@ -178,14 +181,78 @@ def bench_mujoco_sweep() -> dict[str, float]:
     return {"mujoco_sweep_crouch_s": wall, "mujoco_sweep_crouch_edge_deg": edge}
 
 
+#: what a wheel is built from (the rest of a checkout is not shipped)
+WHEEL_SOURCES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "mjgait", "models", "sweeps")
+
+
+def fresh_install(tmp: Path, root: Path | None = None) -> dict[str, Any]:
+    """Build a wheel of the checkout ``root`` and install it into a fresh virtual environment in ``tmp``.
+
+    The wheel is built from a copy of the sources (no build folder or compile cache of the
+    checkout can leak in) without build isolation (no network; the build step precompiles, see
+    setup.py); the fresh environment sees this environment's dependencies through a ``.pth``
+    line, mjgait only from the wheel. Returns ``python`` (the environment's interpreter),
+    ``site`` (its site-packages), ``cwd`` (an empty folder elsewhere), ``env`` (os.environ without
+    PYTHONPATH and NUMBA_CACHE_DIR) and ``build_install_s`` (seconds to build and install).
+    """
+    import shutil
+    import sysconfig
+
+    root = Path(__file__).resolve().parent.parent if root is None else root
+    t0 = time.perf_counter()
+    src = tmp / "src"
+    src.mkdir(parents=True)
+    for name in WHEEL_SOURCES:
+        p = root / name
+        if p.is_dir():
+            shutil.copytree(p, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+        else:
+            shutil.copy2(p, src / name)
+    dist = tmp / "dist"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+                        "-w", str(dist), str(src)], capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise RuntimeError(f"building the wheel failed: {r.stderr[-2000:]}")
+    wheel = next(dist.glob("mjgait-*.whl"))
+    venv = tmp / "env"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    site = next((venv / "lib").glob("python*/site-packages"))
+    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),
+                        str(wheel)], capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise RuntimeError(f"installing the wheel failed: {r.stderr[-2000:]}")
+    work = tmp / "elsewhere"
+    work.mkdir()
+    return {"python": str(venv / "bin" / "python"), "site": site, "cwd": str(work), "env": env,
+            "build_install_s": time.perf_counter() - t0}
+
+
 def bench_first_run() -> dict[str, float]:
-    """``mjgait.run --engine analytic --json -`` in a fresh interpreter with an empty numba cache."""
+    """``mjgait.run --engine analytic --json -``, the first run after a fresh install.
+
+    ``first_run_s``: in a fresh environment with the wheel just built and installed
+    (:func:`fresh_install`: the build step precompiles, so the wheel carries the compiled code);
+    ``first_run_build_install_s``: building and installing that wheel; ``first_run_cold_cache_s``:
+    the same run from this checkout with an empty numba cache (a fresh ``NUMBA_CACHE_DIR``), i.e.
+    the compile time a first run pays where nothing was precompiled."""
+    cmd = ["-m", "mjgait.run", "--engine", "analytic", "--json", "-"]
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as d:
+        inst = fresh_install(Path(d))
+        t0 = time.perf_counter()
+        rc = subprocess.call([inst["python"], *cmd], cwd=inst["cwd"], env=inst["env"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        out["first_run_s"] = time.perf_counter() - t0
+        out["first_run_exit_code"] = rc
+        out["first_run_build_install_s"] = inst["build_install_s"]
     with tempfile.TemporaryDirectory() as d:
         env = {**os.environ, "NUMBA_CACHE_DIR": d}
         t0 = time.perf_counter()
-        rc = subprocess.call([sys.executable, "-m", "mjgait.run", "--engine", "analytic", "--json", "-"],
-                             stdout=subprocess.DEVNULL, env=env)
-        return {"first_run_s": time.perf_counter() - t0, "first_run_exit_code": rc}
+        subprocess.call([sys.executable, *cmd], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        out["first_run_cold_cache_s"] = time.perf_counter() - t0
+    return out
 
 
 def bench_render(quick: bool) -> dict[str, float]:

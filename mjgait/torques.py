@@ -27,8 +27,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from mjgait.jit import njit
 from mjgait.params import TORQUE_JOINTS
 
 __all__ = ["TORQUE_JOINTS", "TorqueTerms", "JointTorques", "joint_torques", "torque_table", "torque_breakpoints",

@@ -9,56 +9,46 @@ downloaded, but mjgait itself comes only from the wheel.
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import subprocess
-import sys
-import sysconfig
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SOURCES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "mjgait", "models", "sweeps")
 
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> dict:
-    tmp = tmp_path_factory.mktemp("install")
-    src = tmp / "src"
-    src.mkdir()
-    for name in SOURCES:
-        p = ROOT / name
-        if p.is_dir():
-            shutil.copytree(p, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
-        else:
-            shutil.copy2(p, src / name)
-    dist = tmp / "dist"
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-                        "-w", str(dist), str(src)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    wheel = next(dist.glob("mjgait-*.whl"))
-    env = tmp / "env"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env)], check=True)
-    site = next((env / "lib").glob("python*/site-packages"))
-    # the dependencies from this environment; mjgait from the wheel only
-    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),
-                        str(wheel)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    work = tmp / "elsewhere"
-    work.mkdir()
-    run_env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
-    run_env["NUMBA_CACHE_DIR"] = str(tmp / "numba_cache")
-    run_env.setdefault("MUJOCO_GL", "egl")
-    return {"python": str(env / "bin" / "python"), "cwd": str(work), "env": run_env, "site": site}
+    from mjgait.bench import fresh_install
+
+    inst = fresh_install(tmp_path_factory.mktemp("install"), ROOT)
+    inst["env"].setdefault("MUJOCO_GL", "egl")
+    # the compile cache the wheel shipped, before anything ran (see test_wheel_ships_compiled_code)
+    inst["cache_before"] = _cache_files(inst["site"])
+    return inst
+
+
+def _cache_files(site: Path) -> dict[str, int]:
+    return {str(p.relative_to(site)): p.stat().st_mtime_ns for p in (site / "mjgait").rglob("*.nb[ic]")}
 
 
 def _mjgait(inst: dict, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([inst["python"], "-m", "mjgait", *args], cwd=inst["cwd"], env=inst["env"],
                           capture_output=True, text=True, timeout=timeout)
+
+
+def test_wheel_ships_compiled_code(installed) -> None:
+    """The build step precompiled (setup.py, mjgait.precompile): the wheel carries numba's cache, and
+    the first run after the install loads it instead of compiling. numba writes (or rewrites) an
+    index and a data file for every function it compiles, so a run that compiled anything would
+    change the set of cache files or their times; the analytic run must leave them as shipped."""
+    before = installed["cache_before"]
+    assert len(before) >= 20, sorted(before)  # ~30 compiled functions, an index and a data file each
+    r = _mjgait(installed, "run", "--engine", "analytic", "--json", "-")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert _cache_files(installed["site"]) == before
 
 
 def test_wheel_carries_the_data_and_imports_from_itself(installed) -> None:
@@ -101,3 +91,4 @@ def test_sweep_by_name_from_the_wheel(installed, tmp_path) -> None:
     assert r.returncode == 0, r.stderr[-2000:]
     rows = (out_dir / "results.csv").read_text().splitlines()
     assert len(rows) > 20 and any(",ok," in row for row in rows)
+

@@ -20,8 +20,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from mjgait.jit import njit
 from mjgait.params import WalkerParams
 from mjgait.walker.sole import SoleGeometry, sole_geometry, sole_lowest_world, sole_points_foot_frame
 

@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from mjgait.jit import njit
 from mjgait.params import WalkerParams
 from mjgait.walker.geometry import (
     IX,

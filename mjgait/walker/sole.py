@@ -24,8 +24,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from mjgait.jit import njit
 from mjgait.params import WalkerParams
 
 __all__ = ["SoleGeometry", "sole_geometry", "sole_lowest_world", "heel_strike_allowed",

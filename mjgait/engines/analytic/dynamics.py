@@ -25,8 +25,8 @@ import threading
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from mjgait.jit import njit
 from mjgait.torques import joint_torque, torque_table
 from mjgait.walker.geometry import CENTRE_ROW, S1, S2, T1, T2, TOE_ROW, point_conv, point_jac, point_pos
 

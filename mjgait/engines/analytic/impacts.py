@@ -18,7 +18,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from mjgait.engines.analytic.dynamics import (
     CONTACT_ARC,
@@ -30,6 +29,7 @@ from mjgait.engines.analytic.dynamics import (
     impulse_solve,
     mass_force,
 )
+from mjgait.jit import njit
 from mjgait.params import WalkerParams
 from mjgait.walker.geometry import (
     CENTRE_ROW,

@@ -14,10 +14,10 @@ interpolant's.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from mjgait.engines.analytic.dynamics import CONTACT_NONE, rhs_into
+from mjgait.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T2, sole_lowest
 
 __all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "integrate_phase_scipy", "phase_rhs",
