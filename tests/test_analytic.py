@@ -49,12 +49,13 @@ def spring_gait():
 
 
 class _Raw:
-    """The integrator's own states of a step (no resampling), in the StepResult's layout."""
+    """A step's recorded states: the integrator's exact states at the phases' starts and events, and
+    samples of its continuous extension between them (7th order, within ~1e-10 of the solution)."""
 
     def __init__(self, step):
-        self.t = step.extra["raw_t"]
-        self.q = step.extra["raw_y"][:, :6]
-        self.qd = step.extra["raw_y"][:, 6:]
+        self.t = step.t
+        self.q = step.q
+        self.qd = step.qd
         self.events = step.events
         self.t_toe_pivot_s = step.t_toe_pivot_s
         self.t_knee_strike_s = step.t_knee_strike_s

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from mjgait.walker.geometry import model_arrays, sole_lowest
+from mjgait.walker.geometry import model_arrays, sole_lowest_heights
 from mjgait.walker.results import StepResult
 
-__all__ = ["compute_measures", "cycle_angles", "swing_clearance", "swing_pct"]
+__all__ = ["compute_measures", "cycle_angles", "swing_clearance", "swing_pct", "window_minimum"]
 
 #: the part of the gait cycle over which foot clearance is taken (paper: mid-swing)
 CLEARANCE_WINDOW_PCT = (60.0, 90.0)
@@ -30,8 +30,35 @@ def swing_pct(step: StepResult, t: np.ndarray | float) -> np.ndarray | float:
 def swing_clearance(step: StepResult) -> tuple[np.ndarray, np.ndarray]:
     """Height (m) of the swing foot's lowest sole point at each trajectory sample, and the % cycle."""
     m = model_arrays(step.params)
-    h = np.array([sole_lowest(q, m.pa, m.pb, m.scalars, 1)[1] for q in step.q])
+    h = sole_lowest_heights(np.ascontiguousarray(step.q, dtype=float), m.pa, m.pb, m.scalars, 1)
     return swing_pct(step, step.t), h
+
+
+def window_minimum(x: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
+    """The minimum of the sampled curve y(x) over lo <= x <= hi, refined between samples.
+
+    Where the smallest sample in the window has a neighbour inside it on each side, the parabola
+    through the three samples gives the minimum (its vertex, when it lies between the outer two:
+    an error of third order in the spacing, so the value does not depend on where the samples
+    fall); at the window's edge, or for a kink (vertex outside), the smallest sample itself.
+    NaN for an empty window."""
+    idx = np.flatnonzero((x >= lo) & (x <= hi))
+    if idx.size == 0:
+        return float("nan")
+    i = int(idx[np.argmin(y[idx])])
+    best = float(y[i])
+    if i - 1 in idx and i + 1 in idx:
+        x0, x1, x2 = float(x[i - 1]), float(x[i]), float(x[i + 1])
+        y0, y1, y2 = float(y[i - 1]), best, float(y[i + 1])
+        if x0 < x1 < x2:
+            # Newton form p(x) = y0 + d01 (x - x0) + a (x - x0)(x - x1); a > 0: a minimum at xv
+            d01, d12 = (y1 - y0) / (x1 - x0), (y2 - y1) / (x2 - x1)
+            a = (d12 - d01) / (x2 - x0)
+            if a > 0.0:
+                xv = 0.5 * (x0 + x1) - d01 / (2.0 * a)
+                if x0 < xv < x2 and lo <= xv <= hi:
+                    best = min(best, y0 + d01 * (xv - x0) + a * (xv - x0) * (xv - x1))
+    return best
 
 
 def compute_measures(step: StepResult) -> dict[str, Any]:
@@ -45,8 +72,7 @@ def compute_measures(step: StepResult) -> dict[str, Any]:
     pkfs = math.degrees(float(knee[i_pk]))
     pct, h = swing_clearance(step)
     lo, hi = CLEARANCE_WINDOW_PCT
-    win = (pct >= lo) & (pct <= hi)
-    clearance = float(np.min(h[win])) if np.any(win) else float("nan")
+    clearance = window_minimum(pct, h, lo, hi)
     out: dict[str, Any] = {
         "speed_m_s": step.step_length_m / T,
         "step_frequency_steps_s": 1.0 / T,

@@ -156,11 +156,16 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
         return many(vs, params, **opts)
 
     # where recording changes neither the map nor its cost, Newton's own maps are recorded and
-    # the last one is the gait's step (no extra map)
+    # the last one is the gait's step (no extra map); where it changes the map by nothing but costs
+    # a little (``record_exact``), only the final Newton phase (after the Floquet maps) records
     rec_free = record and bool(getattr(eng, "record_free", False))
+    rec_final = record and (rec_free or bool(getattr(eng, "record_exact", False)))
 
     def newton_step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=rec_free, **opts)
+
+    def final_step(v: np.ndarray) -> StepResult:
+        return eng.step(v, params, record=rec_final, **opts)
 
     tol = eng.newton_tol if tol is None else tol
     early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= floquet_at
@@ -170,7 +175,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
         if nr.status == Status.OK and nr.residual > tol:
             early = floquet(step, nr.x, base=nr.last.payload, step_many=step_many if many else None)
             if early[1] is not None:
-                nr = _final_newton(newton_step, nr, early[1], tol, strict)
+                nr = _final_newton(final_step, nr, early[1], tol, strict)
             else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
                 early = None
                 nr = newton_fixed_point(newton_step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
@@ -198,7 +203,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
                         f"(one-sided Jacobians differ by {mismatch:.2g} relative)")
                 gait.reason = f"{gait.reason}; {note}" if gait.reason else note
         if record:
-            last = nr.last.payload if rec_free else None
+            last = nr.last.payload if rec_final else None
             gait.step = last if last is not None and last.t.size else eng.step(nr.x, params, record=True, **opts)
             gait.measures = compute_measures(gait.step)
             gait.measures["floquet_abs"] = gait.floquet_abs

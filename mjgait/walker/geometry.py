@@ -215,6 +215,15 @@ def sole_lowest(Q, pa, pb, scalars, leg):
                              s.heel_forward_m, s.heel_up_m)
 
 
+@njit(cache=True)
+def sole_lowest_heights(q, pa, pb, scalars, leg):
+    """Height (m) of the sole's lowest point (:func:`sole_lowest`) at every row of ``q`` (n, 6)."""
+    out = np.empty(q.shape[0])
+    for i in range(q.shape[0]):
+        out[i] = sole_lowest(q[i], pa, pb, scalars, leg)[1]
+    return out
+
+
 # --- constraint rows ----------------------------------------------------------------
 
 def rolling_jac(m, Q: np.ndarray, leg: int) -> np.ndarray:

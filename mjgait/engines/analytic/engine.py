@@ -50,16 +50,15 @@ class StepOptions(EngineOptions):
     """Numerical and model options of the analytic step (the shared ones: :class:`EngineOptions`).
 
     rtol, atol: integration tolerances (rtol 1e-10 keeps fixed points within 1e-8 of rtol 1e-12's).
-    record_dt_s: spacing of the recorded trajectory (cubic Hermite resampling of the
-        integrator's own steps, whose states and event states are kept exactly).
+    record_dt_s: spacing of the recorded trajectory: the samples at k * record_dt_s come from the
+        integrator's 7th-order continuous extension of each step, beside the exact states at the
+        phases' starts and events; recording leaves the integration steps, and so the step map,
+        unchanged (bit for bit).
     """
 
     rtol: float = 1e-10
     atol: float = 1e-12
     record_dt_s: float = 2e-3
-    #: largest integration step while recording (keeps the cubic Hermite resampling
-    #: of the recorded steps within ~1e-10 of the integrated solution)
-    record_hmax_s: float = 0.005
     #: "compiled" (DOP853 in numba, the default) or "scipy" (solve_ivp's DOP853 on the same
     #: compiled right-hand side: the reference driver for checks and the benchmark baseline)
     integrator: str = "compiled"
@@ -77,6 +76,9 @@ class AnalyticEngine:
     name = "analytic"
     #: the exact step map is smooth to round-off: Newton converges to 1e-11
     newton_tol = 1e-11
+    #: a recorded step is the unrecorded one bit for bit (at the cost of 3 right-hand sides per
+    #: integration step), so the solver may record its last Newton map as the gait's step
+    record_exact = True
 
     def __init__(self, options: StepOptions | None = None) -> None:
         self.options = options or StepOptions()
@@ -137,9 +139,9 @@ class AnalyticEngine:
         armed = True
         peak_done = False
         y_fall = o.fall_fraction * p.leg_length_m
-        cap = 4000 if record else 1
+        cap = int(o.t_max_s / o.record_dt_s) + 400 if record else 1
         rec_t = np.empty(cap)
-        rec_y = np.empty((cap, 24))
+        rec_y = np.empty((cap, 12))
         n_rec = 0
         h = 1e-3
         t = 0.0
@@ -156,7 +158,7 @@ class AnalyticEngine:
             res.t_knee_strike_s = 0.0
         active = np.zeros(len(EV_NAMES), dtype=np.int64)
         integrate = integrate_phase if o.integrator == "compiled" else integrate_phase_scipy
-        h_max = o.record_hmax_s if record else 1.0
+        rec_dt = o.record_dt_s if record else 0.0
         while True:
             active[:] = 0
             active[EV["toe"]] = contact == CONTACT_ARC
@@ -172,7 +174,7 @@ class AnalyticEngine:
             t_end = breaks[0] if breaks else o.t_max_s
             t, y, ev, h, n_rec, ok = integrate(
                 y, t, t_end, model, contact, sw_locked, K0, y_fall, active, o.rtol, o.atol,
-                max(h, 1e-6), h_max, rec_t, rec_y, n_rec, floor_m)
+                max(h, 1e-6), 1.0, rec_t, rec_y, n_rec, floor_m, rec_dt)
             if not ok:
                 raise StepFailure(Status.SIM_ERROR, f"integration step size collapsed at t = {t:.4f} s")
             if ev < 0 and t_end < o.t_max_s:
@@ -260,13 +262,9 @@ class AnalyticEngine:
         if record:
             if n_rec >= cap:
                 raise StepFailure(Status.SIM_ERROR, "trajectory record overflowed")
-            t_d, y_d = hermite_resample(rec_t[:n_rec], rec_y[:n_rec], o.record_dt_s)
-            res.t = t_d
-            res.q = y_d[:, :6]
-            res.qd = y_d[:, 6:12]
-            # the integrator's own states (before resampling), for checks of the invariants
-            res.extra["raw_t"] = rec_t[:n_rec].copy()
-            res.extra["raw_y"] = rec_y[:n_rec, :12].copy()
+            res.t = rec_t[:n_rec].copy()
+            res.q = rec_y[:n_rec, :6].copy()
+            res.qd = rec_y[:n_rec, 6:12].copy()
 
     def _heel_guard(self, Q: np.ndarray, m) -> bool:
         """Whether the swing sole's floor crossing at ``Q`` is a heel strike
@@ -296,32 +294,3 @@ class AnalyticEngine:
         y[6:8] -= D @ y[6:12]
         return y
 
-
-def hermite_resample(t: np.ndarray, yd: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Resample integrator records to spacing ``dt`` by cubic Hermite interpolation.
-
-    ``t`` (n,) nondecreasing (an event gives two rows at one time: before and after
-    it); ``yd`` (n, 24) holds the state y (12) and dy/dt (12). Original rows are kept;
-    samples are added inside each step longer than ``dt``. Returns (t', y') with y' (m, 12).
-    """
-    y, d = yd[:, :12], yd[:, 12:24]
-    h = np.diff(t)
-    k = np.where(h > dt, np.ceil(h / dt).astype(int), 1)  # sub-intervals per step
-    # for every output row: the step it lies in and its fraction s in [0, 1)
-    step = np.repeat(np.arange(len(h)), k)
-    first = np.repeat(np.cumsum(k) - k, k)
-    s = (np.arange(step.size) - first) / k[step]
-    s = np.append(s, 1.0)[:, None]
-    step = np.append(step, len(h) - 1)
-    hh = h[step][:, None]
-    i0, i1 = step, step + 1
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
-    out = h00 * y[i0] + h10 * hh * d[i0] + h01 * y[i1] + h11 * hh * d[i1]
-    # exact rows where the fraction is 0 or 1 (keeps event states bit-exact)
-    at0 = s[:, 0] == 0.0
-    out[at0] = y[i0[at0]]
-    out[-1] = y[-1]
-    return t[step] + hh[:, 0] * s[:, 0], out

@@ -1,8 +1,13 @@
 """Event-driven explicit Runge-Kutta integration of one continuous phase, compiled with numba.
 
 The scheme is Dormand and Prince's 8(5,3) pair (DOP853) with the usual step-size
-control; its Butcher tableau is read from SciPy (``scipy.integrate._ivp``) as data.
-Whole phases run in compiled code, so there is no Python work per integration step.
+control; its Butcher tableau and the coefficients of its 7th-order continuous extension
+are read from SciPy (``scipy.integrate._ivp``) as data. Whole phases run in compiled code,
+so there is no Python work per integration step.
+
+A recorded trajectory is sampled on a fixed time grid from the continuous extension of
+each accepted step (three more right-hand sides per step), so recording does not change
+the steps taken: a recorded step map is bit-identical to an unrecorded one.
 
 Events are scalar functions with a direction, in the shape of ``solve_ivp`` events.
 A sign change over an accepted step is located by the Illinois (regula falsi)
@@ -28,6 +33,10 @@ _A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
 _B = np.ascontiguousarray(_dop.B)
 _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
+_NX = _dop.N_STAGES_EXTENDED  # 16: the stages, the end point, and three for the continuous extension
+_AX = np.ascontiguousarray(_dop.A)
+_CX = np.ascontiguousarray(_dop.C)
+_DX = np.ascontiguousarray(_dop.D)  # (4, 16)
 
 #: event names, by index; directions: +1 rising, -1 falling
 EV_NAMES = ("toe", "knee_strike", "heel_crossing", "heel_rearm", "stance_lift", "fall",
@@ -150,9 +159,65 @@ def _record(rec_t, rec_y, n_rec, t, y, dy):
     return n_rec
 
 
+@njit(cache=True)
+def _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy):
+    """The continuous extension of the accepted step y -> y_new (size h) into F (7, n).
+
+    ``K`` (16, n) holds the step's stages in rows 0-11 and f(y_new) in row 12; rows 13-15
+    are filled here (three more right-hand sides). The interpolant is evaluated by :func:`_dense_at`.
+    """
+    n = y.shape[0]
+    for s in range(_NS + 1, _NX):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += _AX[s, j] * K[j, i]
+            yy[i] = y[i] + h * acc
+        K[s] = phase_rhs(yy, model, contact, sw_locked, K0)[0]
+    for i in range(n):
+        dlt = y_new[i] - y[i]
+        F[0, i] = dlt
+        F[1, i] = h * K[0, i] - dlt
+        F[2, i] = 2.0 * dlt - h * (K[_NS, i] + K[0, i])
+        for r in range(4):
+            acc = 0.0
+            for j in range(_NX):
+                acc += _DX[r, j] * K[j, i]
+            F[3 + r, i] = h * acc
+
+
+@njit(cache=True)
+def _dense_at(y, F, x, out):
+    """The continuous extension at the step fraction x in [0, 1] into ``out`` (n,)."""
+    n = y.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for r in range(6, -1, -1):  # nested form, x and (1 - x) alternating from the highest term
+            acc += F[r, i]
+            acc *= x if r % 2 == 0 else 1.0 - x
+        out[i] = y[i] + acc
+
+
+@njit(cache=True)
+def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf):
+    """Append the grid samples k * rec_dt in (t, t_stop) (t_stop <= t + h) of the step from (t, y)
+    with continuous extension F; returns the new count."""
+    k = np.floor(t / rec_dt) + 1.0
+    while n_rec < rec_t.shape[0]:
+        tk = k * rec_dt
+        if tk >= t_stop:
+            break
+        _dense_at(y, F, (tk - t) / h, buf)
+        rec_t[n_rec] = tk
+        rec_y[n_rec, :12] = buf[:12]
+        n_rec += 1
+        k += 1.0
+    return n_rec
+
+
 @njit(cache=True, nogil=True)
 def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
-                    rec_t, rec_y, n_rec, y_floor=0.0):
+                    rec_t, rec_y, n_rec, y_floor=0.0, rec_dt=0.0):
     """Integrate single support from (t0, y0) to the first active event or t_end.
 
     Parameters
@@ -164,6 +229,9 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
         are filled with every accepted step (when the capacity allows); with 24 columns the
         derivative dy/dt is stored beside y (for Hermite interpolation of the trajectory).
     y_floor : height (m) of the floor under the swing foot (0: the stance foot's level).
+    rec_dt : > 0: record instead the phase's start, the samples at the times k * rec_dt inside the
+        phase (from each accepted step's continuous extension, which leaves the steps unchanged)
+        and the state at the event that ends it; dy/dt is then not recorded.
 
     Returns
     -------
@@ -171,15 +239,18 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
     (-1: t_end reached); ok is False when the step size collapsed.
     """
     n = y0.shape[0]
-    K = np.empty((_NS + 1, n))
+    K = np.empty((_NX, n))
     Kt = np.empty((_NS + 1, n))
     yy = np.empty(n)
+    grid = rec_dt > 0.0
+    F = np.empty((7, n))
+    buf = np.empty(n)
     model.clock[1] = t0  # the torque windows' state over this phase (it never straddles an edge)
     t = t0
     y = y0.copy()
     k0, lam0 = phase_rhs(y, model, contact, sw_locked, K0)
     g_old = _event_values(y, lam0, model, contact, y_fall, y_floor)
-    with_dy = rec_y.shape[1] >= 24
+    with_dy = rec_y.shape[1] >= 24 and not grid
     h = min(h0, h_max)
     n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
     while True:
@@ -241,13 +312,20 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
                 best_dy = phase_rhs(yb, model, contact, sw_locked, K0)[0] if with_dy else k0
         if best >= 0:
             t_ev = t + best_h
+            if grid:
+                _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy)
+                n_rec = _record_grid(rec_t, rec_y, n_rec, t, h, t_ev, rec_dt, y, F, buf)
             n_rec = _record(rec_t, rec_y, n_rec, t_ev, best_y, best_dy)
             return t_ev, best_y, best, h, n_rec, True
+        if grid:
+            _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy)
+            n_rec = _record_grid(rec_t, rec_y, n_rec, t, h, t + h, rec_dt, y, F, buf)
         t += h
         y = y_new
         k0 = K[_NS].copy()
         g_old = g_new
-        n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
+        if not grid:
+            n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
         if t >= t_end:
             return t, y, -1, h, n_rec, True
         fac = 10.0 if err == 0.0 else min(10.0, max(0.2, 0.9 * err ** (-1.0 / 8.0)))
@@ -255,7 +333,7 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
 
 
 def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
-                          rec_t, rec_y, n_rec, y_floor=0.0):
+                          rec_t, rec_y, n_rec, y_floor=0.0, rec_dt=0.0):
     """:func:`integrate_phase` on SciPy's ``solve_ivp`` (DOP853, Python stepping loop).
 
     Same arguments and return value. It runs the same compiled right-hand side and
@@ -279,14 +357,24 @@ def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, 
             evs.append(ev)
             idx.append(e)
     sol = solve_ivp(fun, (t0, t_end), y0, method="DOP853", rtol=rtol, atol=atol, events=evs,
-                    first_step=min(h0, t_end - t0), max_step=h_max)
+                    first_step=min(h0, t_end - t0), max_step=h_max, dense_output=rec_dt > 0.0)
     if sol.status < 0:
         return t0, y0, -1, h0, n_rec, False
-    for tt, yy in zip(sol.t, sol.y.T, strict=True):
-        n_rec = _record(rec_t, rec_y, n_rec, tt, yy, fun(tt, yy))
     if sol.status == 1:
         times = [(te[0], e, ye[0]) for te, e, ye in zip(sol.t_events, idx, sol.y_events, strict=True) if len(te)]
-        t_ev, e, y_ev = min(times, key=lambda x: x[0])
+        end = min(times, key=lambda x: x[0])
+    else:
+        end = (sol.t[-1], -1, sol.y[:, -1])
+    if rec_dt > 0.0:  # the start, the grid times inside the phase (dense output), the end
+        n_rec = _record(rec_t, rec_y, n_rec, t0, y0, y0)
+        grid = np.arange(np.floor(t0 / rec_dt) + 1.0, np.ceil(end[0] / rec_dt) + 1.0) * rec_dt
+        for tt in grid[(grid > t0) & (grid < end[0])]:
+            n_rec = _record(rec_t, rec_y, n_rec, tt, sol.sol(tt), y0)
+    else:
+        for tt, yy in zip(sol.t, sol.y.T, strict=True):
+            n_rec = _record(rec_t, rec_y, n_rec, tt, yy, fun(tt, yy))
+    if sol.status == 1:
+        t_ev, e, y_ev = end
         n_rec = _record(rec_t, rec_y, n_rec, t_ev, y_ev, fun(t_ev, y_ev))
         return t_ev, y_ev, e, h0, n_rec, True
     return sol.t[-1], sol.y[:, -1], -1, h0, n_rec, True
