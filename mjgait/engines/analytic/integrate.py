@@ -43,6 +43,7 @@ EV_NAMES = ("toe", "knee_strike", "heel_crossing", "heel_rearm", "stance_lift", 
             "hip_backwards", "knee_peak")
 EV_DIRECTION = np.array([1, -1, -1, 1, -1, -1, -1, -1], dtype=np.int64)
 N_EV = len(EV_NAMES)
+EV_STANCE_LIFT = EV_NAMES.index("stance_lift")
 #: height the swing foot must regain after a skipped floor crossing before heel strike is watched again
 REARM_HEIGHT_M = 1e-9
 
@@ -215,6 +216,113 @@ def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf):
     return n_rec
 
 
+@njit(cache=True)
+def _event_on_extension(e, y, F, x, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam):
+    """Event function ``e`` at the step fraction x of the continuous extension F of the step from y."""
+    _dense_at(y, F, x, buf)
+    if e == EV_STANCE_LIFT:  # the normal force needs the right-hand side there
+        lam = phase_rhs(buf, model, contact, sw_locked, K0)[1]
+    return _event_values(buf, lam, model, contact, y_fall, y_floor)[e]
+
+
+@njit(cache=True)
+def _is_before(g, g0):
+    """Whether an event value g lies on the side of g0 (the step's start): the event is still ahead."""
+    return (g > 0.0) == (g0 > 0.0) and g != 0.0
+
+
+@njit(cache=True)
+def _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy):
+    """A fresh DOP853 step of length hm from y: (the state there, event ``e``'s value there)."""
+    ym, lam_m = _rk_step(y, k0, hm, model, contact, sw_locked, K0, Kt, yy)
+    return ym, _event_values(ym, lam_m, model, contact, y_fall, y_floor)[e]
+
+
+@njit(cache=True)
+def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy, buf):
+    """The step length in (0, h] at which event ``e`` (value g0 at the step's start, g1 at its end,
+    on the other side) is reached, and the state there from a fresh DOP853 step of that length (so
+    an event state has the integrator's full accuracy, not the interpolant's).
+
+    The crossing is found on the step's continuous extension F first (regula falsi, no fresh
+    steps; accurate to the extension's ~1e-10 s), then corrected by Newton steps on fresh steps'
+    event values (slope from the extension; from 1e-10 s away one step leaves ~1e-16 s): the
+    state returned is on or past the event surface, with a correction below 1e-14 s (times the
+    time, beyond 1 s). Where that does not come about in four fresh steps, the Illinois
+    iteration on fresh steps over the bracket left decides, to a bracket of that width.
+    """
+    lam = np.zeros(2)
+    tol = 1e-14 * max(1.0, abs(t))
+    # 1. Illinois on the extension over the step fraction x in [0, 1]
+    xa, ga, xb, gb = 0.0, g0, 1.0, g1
+    side = 0
+    for _it in range(100):
+        xm = (xa * gb - xb * ga) / (gb - ga)
+        if not (xa < xm < xb):
+            xm = 0.5 * (xa + xb)
+        gm = _event_on_extension(e, y, F, xm, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam)
+        if _is_before(gm, g0):
+            xa, ga = xm, gm
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        else:
+            xb, gb = xm, gm
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        if (xb - xa) * h <= 0.1 * tol or gm == 0.0:
+            break
+    # dg/dh there, from the extension (central difference over 1e-6 of the step)
+    xl, xr = max(0.0, xb - 1e-6), min(1.0, xb + 1e-6)
+    slope = (_event_on_extension(e, y, F, xr, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam)
+             - _event_on_extension(e, y, F, xl, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam)) \
+        / ((xr - xl) * h)
+    # 2. fresh steps: at the estimate, then Newton corrections; from before the surface they aim
+    # just past it, and a point past it whose correction is below tol ends the search
+    a_h, b_h, yb = 0.0, h, y_new
+    ga_h, gb_h = g0, g1
+    hm = xb * h
+    if slope != 0.0 and np.isfinite(slope):
+        for _k in range(4):
+            if not (a_h < hm <= b_h):
+                break
+            ym, gm = _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy)
+            before = _is_before(gm, g0)
+            if before:
+                a_h, ga_h = hm, gm
+            else:
+                b_h, gb_h, yb = hm, gm, ym
+            d = -gm / slope
+            if (not before and abs(d) <= tol) or b_h - a_h <= tol:
+                return b_h, yb
+            hm = hm + d + (0.5 * tol * (1.0 if d >= 0.0 else -1.0) if before else 0.0)
+    # 3. Illinois on fresh steps over the bracket [a_h, b_h]
+    ga, gb = ga_h, gb_h
+    side = 0
+    for _it in range(80):
+        hm = (a_h * gb - b_h * ga) / (gb - ga)
+        if not (a_h < hm < b_h):
+            hm = 0.5 * (a_h + b_h)
+        ym, gm = _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy)
+        if _is_before(gm, g0):
+            a_h = hm
+            ga = gm
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        else:
+            b_h = hm
+            gb = gm
+            yb = ym
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        if b_h - a_h <= tol or gm == 0.0:
+            break
+    return b_h, yb
+
+
 @njit(cache=True, nogil=True)
 def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
                     rec_t, rec_y, n_rec, y_floor=0.0, rec_dt=0.0):
@@ -265,6 +373,7 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
                 return t, y, -1, h, n_rec, False
             continue
         g_new = _event_values(y_new, lam_new, model, contact, y_fall, y_floor)
+        dense = False  # the continuous extension of this step, formed when first needed
         # earliest event crossing in this step
         best = -1
         best_h = h
@@ -277,34 +386,11 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
             if not ((d < 0 and g_old[e] > 0.0 and g_new[e] <= 0.0) or
                     (d > 0 and g_old[e] < 0.0 and g_new[e] >= 0.0)):
                 continue
-            # Illinois method on the step length
-            a_h = 0.0
-            ga = g_old[e]
-            b_h = h
-            gb = g_new[e]
-            yb = y_new
-            side = 0
-            for _it in range(80):
-                hm = (a_h * gb - b_h * ga) / (gb - ga)
-                if not (a_h < hm < b_h):
-                    hm = 0.5 * (a_h + b_h)
-                ym, lam_m = _rk_step(y, k0, hm, model, contact, sw_locked, K0, Kt, yy)
-                gm = _event_values(ym, lam_m, model, contact, y_fall, y_floor)[e]
-                if (gm > 0.0) == (ga > 0.0) and gm != 0.0:
-                    a_h = hm
-                    ga = gm
-                    if side == -1:
-                        gb *= 0.5
-                    side = -1
-                else:
-                    b_h = hm
-                    gb = gm
-                    yb = ym
-                    if side == 1:
-                        ga *= 0.5
-                    side = 1
-                if b_h - a_h <= 1e-14 * max(1.0, abs(t)) or gm == 0.0:
-                    break
+            if not dense:
+                _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy)
+                dense = True
+            b_h, yb = _locate_event(e, y, k0, h, g_old[e], g_new[e], y_new, F, t, model, contact, sw_locked,
+                                    K0, y_fall, y_floor, Kt, yy, buf)
             if b_h < best_h or best < 0:
                 best = e
                 best_h = b_h
@@ -313,7 +399,6 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
         if best >= 0:
             t_ev = t + best_h
             if grid:
-                _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy)
                 n_rec = _record_grid(rec_t, rec_y, n_rec, t, h, t_ev, rec_dt, y, F, buf)
             n_rec = _record(rec_t, rec_y, n_rec, t_ev, best_y, best_dy)
             return t_ev, best_y, best, h, n_rec, True
