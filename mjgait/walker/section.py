@@ -17,6 +17,7 @@ import numpy as np
 from mjgait.jit import njit
 from mjgait.params import WalkerParams
 from mjgait.walker.geometry import (
+    CENTRE_ROW,
     IX,
     IY,
     S1,
@@ -54,32 +55,52 @@ def section_to_full(v: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, np.ndar
     if v.shape != (3,) or not np.all(np.isfinite(v)):
         raise SectionError(f"section state must be 3 finite numbers, got {v!r}")
     m = model_arrays(p)
-    c = p.crouch_rad
     th = float(v[0])
     if not (p.heel_arc_angle_rad <= -th <= p.toe_arc_angle_rad):
         raise SectionError(f"stance shank angle {th:.4f} rad puts the contact off the arc")
+    Q, Qd, x, y, kind = _section_state(v, m.pa, m.pb, m.scalars)
+    if kind < 0:
+        raise SectionError(f"no trailing-leg angle puts its foot on the floor (stance shank {th:.4f} rad)")
+    return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
+
+
+@njit(cache=True)
+def _section_state(v, pa, pb, scalars):
+    """section_to_full's state in one compiled call: (Q, Qd, trailing sole x, y, kind); kind -1 where
+    no trailing-leg angle puts its foot on the floor."""
+    sc = scalars[0]
+    c = sc.crouch_rad
+    R = sc.radius_m
+    th = v[0]
     Q = np.zeros(6)
     Q[T1] = th + c
     Q[S1] = th
     # place the hip so that the stance arc centre is at (0, R)
-    rc = m.row("centre", 0)
-    cen = point_pos(Q, m.pa[rc], m.pb[rc])
+    cen = point_pos(Q, pa[CENTRE_ROW], pb[CENTRE_ROW])
     Q[IX] = -cen[0]
-    Q[IY] = p.foot_radius_m - cen[1]
-
+    Q[IY] = R - cen[1]
     lo, hi = -math.pi / 2 + c, min(Q[T1], 0.0) + 1e-9
-    h_lo = _trailing_height(Q, m.pa, m.pb, m.scalars, lo)
-    h_hi = _trailing_height(Q, m.pa, m.pb, m.scalars, hi)
-    if not (h_lo > 0.0 > h_hi):
-        raise SectionError(f"no trailing-leg angle puts its foot on the floor (stance shank {th:.4f} rad)")
-    _trailing_height(Q, m.pa, m.pb, m.scalars, _trailing_root(Q, m.pa, m.pb, m.scalars, lo, hi, h_lo, h_hi))
-    x, y, kind = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
+    h_lo = _trailing_height(Q, pa, pb, scalars, lo)
+    h_hi = _trailing_height(Q, pa, pb, scalars, hi)
     Qd = np.zeros(6)
-    Qd[T1] = Qd[S1] = v[1]
-    Qd[T2] = Qd[S2] = v[2]
-    D = rolling_jac(m, Q, 0)
-    Qd[0:2] = -D[:, 2:] @ Qd[2:]
-    return Q, Qd, {"trailing_on_toe": kind == 1, "trailing_contact": np.array([x, y])}
+    if not (h_lo > 0.0 > h_hi):
+        return Q, Qd, 0.0, 0.0, -1
+    _trailing_height(Q, pa, pb, scalars, _trailing_root(Q, pa, pb, scalars, lo, hi, h_lo, h_hi))
+    x, y, kind = sole_lowest(Q, pa, pb, scalars, 1)
+    Qd[T1] = v[1]
+    Qd[S1] = v[1]
+    Qd[T2] = v[2]
+    Qd[S2] = v[2]
+    # rolling: the stance arc centre moves by -R d(shank)/dt horizontally and not vertically
+    J = point_jac(Q, pa[CENTRE_ROW], pb[CENTRE_ROW])
+    for r in range(2):
+        acc = 0.0
+        for k in range(2, 6):
+            acc += J[r, k] * Qd[k]
+        if r == 0:
+            acc += R * Qd[S1]
+        Qd[r] = -acc
+    return Q, Qd, x, y, kind
 
 
 def knee_unlock(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams) -> tuple[np.ndarray, float]:
