@@ -32,13 +32,14 @@ from mjgait.engines.analytic.dynamics import (
 from mjgait.jit import njit
 from mjgait.params import WalkerParams
 from mjgait.walker.geometry import (
+    ANKLE_ROW,
     CENTRE_ROW,
     IX,
     IY,
     N_POINT_PER_LEG,
     S1,
     S2,
-    T1,
+    TOE_ROW,
     model_arrays,
     point_jac,
     point_pos,
@@ -95,23 +96,53 @@ def push_off(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, model: CompiledMode
     (+ forward). Neither foot is constrained, both knees stay locked. Returns
     ``(Qd+, u, point (2,), point Jacobian (2, 6))``.
     """
+    angle = math.nan if pushoff_angle_rad is None else float(pushoff_angle_rad)
+    return _push_off(Q, Qd, model, contact, float(p.pushoff_Ns), angle)
+
+
+@njit(cache=True)
+def _push_off(Q, Qd, model, contact, impulse_Ns, angle):
+    """:func:`push_off` compiled; ``angle`` NaN: towards the hip."""
+    sc = model.scalars[0]
     if contact == CONTACT_ARC:
-        fwd, up = p.arc_point_foot_frame(-Q[S1])
-        a = np.zeros(6)
-        b = np.zeros(6)
-        a[T1] = p.thigh_length_m
-        a[S1] = p.shank_length_m - up
-        b[S1] = fwd
+        # the sole point under the arc centre: the ankle's chain plus the arc point in the foot frame
+        phi = -Q[S1]
+        fwd = sc.centre_forward_m + sc.radius_m * np.sin(phi)
+        up = sc.centre_up_m - sc.radius_m * np.cos(phi)
+        a = model.pa[ANKLE_ROW].copy()
+        b = model.pb[ANKLE_ROW].copy()
+        a[S1] -= up
+        b[S1] += fwd
     else:
-        a, b = model_arrays(p).point("toe", 0)
+        a = model.pa[TOE_ROW].copy()
+        b = model.pb[TOE_ROW].copy()
     cp = point_pos(Q, a, b)
-    if pushoff_angle_rad is None:
-        u = Q[IX:IY + 1] - cp
-        u = u / np.linalg.norm(u)
+    u = np.empty(2)
+    if np.isnan(angle):
+        u[0] = Q[IX] - cp[0]
+        u[1] = Q[IY] - cp[1]
+        nu = np.sqrt(u[0] * u[0] + u[1] * u[1])
+        u[0] /= nu
+        u[1] /= nu
     else:
-        u = np.array([math.sin(pushoff_angle_rad), math.cos(pushoff_angle_rad)])
-    qd = _pushoff_impulse(Q, Qd, model, a, b, p.pushoff_Ns * u)
+        u[0] = np.sin(angle)
+        u[1] = np.cos(angle)
+    qd = _pushoff_impulse(Q, Qd, model, a, b, impulse_Ns * u)
     return qd, u, cp, point_jac(Q, a, b)
+
+
+@njit(cache=True)
+def _double_support(Q, Qd, model, contact, impulse_Ns, angle):
+    """The numbers of :func:`double_support` in one compiled call: (Qd after push-off, u, push-off
+    point, its Jacobian, Qd after heel strike, heel impulses rho, the leading sole's (x, kind),
+    body kinetic energies before, after push-off and after heel strike)."""
+    ke0 = body_kinetic_energies(Q, Qd, model)
+    qd1, u, cp, Jp = _push_off(Q, Qd, model, contact, impulse_Ns, angle)
+    ke1 = body_kinetic_energies(Q, qd1, model)
+    xl, _, kind = sole_lowest(Q, model.pa, model.pb, model.scalars, 1)
+    qd2, rho = heel_strike(Q, qd1, model)
+    ke2 = body_kinetic_energies(Q, qd2, model)
+    return qd1, u, cp, Jp, qd2, rho, xl, kind, ke0, ke1, ke2
 
 
 @njit(cache=True)
@@ -163,17 +194,15 @@ def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
     m = model_arrays(p)
     if model is None:
         model = compiled_model(m)
-    ke_bodies0 = body_kinetic_energies(Q, Qd, model)
-    Qd1, u, cp, Jp = push_off(Q, Qd, p, model, contact, pushoff_angle_rad)
-    ke_bodies1 = body_kinetic_energies(Q, Qd1, model)
+    angle = math.nan if pushoff_angle_rad is None else float(pushoff_angle_rad)
+    Qd1, u, cp, Jp, Qd2, rho, xl, kind, ke_bodies0, ke_bodies1, ke_bodies2 = _double_support(
+        Q, Qd, model, contact, float(p.pushoff_Ns), angle)
     dke = ke_bodies1 - ke_bodies0
     if Qd1[IX] <= 0.0:
         raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
-    xl, _, kind = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
     if kind != 0:
         raise StepFailure(Status.CONTACT_OFF_ARC,
                           f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
-    Qd2, rho = heel_strike(Q, Qd1, model)
     normal_impulse = float(-rho[1])
     if normal_impulse <= 0.0:
         raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
@@ -187,6 +216,6 @@ def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
     return Transition(
         qd_before=Qd, qd_after_pushoff=Qd1, qd_after_heel_strike=Qd2, pushoff_J=float(dke.sum()),
         pushoff_swing_leg_J=float(dke[m.leg_of_body == 0].sum()),
-        heel_strike_loss_J=float(ke_bodies1.sum() - body_kinetic_energies(Q, Qd2, model).sum()),
+        heel_strike_loss_J=float(ke_bodies1.sum() - ke_bodies2.sum()),
         heel_normal_impulse_Ns=normal_impulse, trailing_contact_vy_m_s=vy_trailing, pushoff_direction=u,
         pushoff_point=cp, lead_contact_x=float(xl), ke_bodies_before=ke_bodies0)
