@@ -28,7 +28,9 @@ says), with the machine's core count and the library versions:
 * ``explore_latency_ms``: a warm slider move in the explorer (analytic, 0.5° of crouch)
   through its HTTP API;
 * with ``--paper``: ``paper_total_s`` (``python -m mjgait.paper``, analytic, every
-  study) and ``grid_peak_rss_mib`` (peak resident memory of a full 2-D grid sweep).
+  study, the walk studies of "Beyond the paper" included), ``paper_studies_s`` (the same with
+  ``--no-beyond``: the paper's own studies) and ``grid_peak_rss_mib`` (peak resident memory of a
+  full 2-D grid sweep).
 """
 
 from __future__ import annotations
@@ -290,6 +292,10 @@ def bench_paper() -> dict[str, float]:
         wall, _, rc = _run_child([sys.executable, "-m", "mjgait.paper", "--out", d, "--no-progress"])
         out["paper_total_s"] = wall
         out["paper_exit_code"] = rc
+    with tempfile.TemporaryDirectory() as d:  # the paper's own studies (no walk studies)
+        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.paper", "--out", d, "--no-progress",
+                                  "--no-beyond"])
+        out["paper_studies_s"] = wall
     grid = root / "sweeps" / "pushoff_x_crouch.toml"
     if grid.exists():
         with tempfile.TemporaryDirectory() as d:
