@@ -33,6 +33,7 @@ from mjgait.engines.analytic.dynamics import (
 from mjgait.engines.analytic.impacts import StepFailure, Transition, double_support, knee_strike
 from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, phase_rhs
 from mjgait.engines.base import EngineOptions, map_threads
+from mjgait.jit import njit
 from mjgait.params import WalkerParams
 from mjgait.torques import WORK_KEYS, torque_breakpoints
 from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, sole_lowest
@@ -275,22 +276,32 @@ class AnalyticEngine:
 
     @staticmethod
     def _project(y: np.ndarray, m, contact: int, sw_locked: bool, K0: float) -> np.ndarray:
-        """Remove integration drift from the constraints at a phase start.
+        """Remove integration drift from the constraints at a phase start (:func:`_project_drift`)."""
+        return _project_drift(y, m.pa, m.pb, m.scalars, contact, sw_locked, K0)
 
-        Knee locks fix the shank angles from the thighs; the contact rows carry the
-        identity in the hip columns, so the hip position and velocity absorb the
-        contact residuals (drift is O(1e-12), so one pass suffices).
-        """
-        y = y.copy()
-        crouch = m.params.crouch_rad
-        y[S1] = y[T1] - crouch
-        y[6 + S1] = y[6 + T1]
-        if sw_locked:
-            y[S2] = y[T2] - crouch
-            y[6 + S2] = y[6 + T2]
-        D, _, r = constraints(y[:6], y[6:12], m.pa, m.pb, m.scalars, contact, False, False, K0)
-        y[0:2] -= r
-        # D depends on the angles only (the hip columns are the identity), so it holds after the shift
-        y[6:8] -= D @ y[6:12]
-        return y
 
+@njit(cache=True)
+def _project_drift(y, pa, pb, scalars, contact, sw_locked, K0):
+    """A copy of y with the integration drift removed from the constraints at a phase start.
+
+    Knee locks fix the shank angles from the thighs; the contact rows carry the
+    identity in the hip columns, so the hip position and velocity absorb the
+    contact residuals (drift is O(1e-12), so one pass suffices).
+    """
+    y = y.copy()
+    crouch = scalars[0].crouch_rad
+    y[S1] = y[T1] - crouch
+    y[6 + S1] = y[6 + T1]
+    if sw_locked:
+        y[S2] = y[T2] - crouch
+        y[6 + S2] = y[6 + T2]
+    D, _, r = constraints(y[:6], y[6:12], pa, pb, scalars, contact, False, False, K0)
+    for i in range(r.shape[0]):
+        y[i] -= r[i]
+    # D depends on the angles only (the hip columns are the identity), so it holds after the shift
+    for i in range(D.shape[0]):
+        acc = 0.0
+        for k in range(6):
+            acc += D[i, k] * y[6 + k]
+        y[6 + i] -= acc
+    return y
