@@ -55,6 +55,7 @@ class Engine(Protocol):
 _T = TypeVar("_T")
 _R = TypeVar("_R")
 _POOL: ThreadPoolExecutor | None = None
+_POOL_PID = 0  # the process that made _POOL (a forked child has its object but not its threads)
 _POOL_LOCK = threading.Lock()
 
 
@@ -89,9 +90,10 @@ def map_threads(fn: Callable[[_T], _R], items: Sequence[_T]) -> list[_R]:
     n = parallel_threads()
     if n < 2 or len(items) < 2:
         return [fn(x) for x in items]
-    global _POOL
+    global _POOL, _POOL_PID
     with _POOL_LOCK:
-        if _POOL is None or _POOL._max_workers != n:  # noqa: SLF001 - the pool's own size
+        if _POOL is None or _POOL_PID != os.getpid() or _POOL._max_workers != n:  # noqa: SLF001
             _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="mjgait-map")
+            _POOL_PID = os.getpid()
         pool = _POOL
     return list(pool.map(fn, items))
