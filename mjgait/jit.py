@@ -27,22 +27,27 @@ from pathlib import Path
 from numba import njit
 from numba.core import caching, config
 
-__all__ = ["njit", "package_stamp", "PackageCacheLocator"]
+__all__ = ["njit", "package_stamp", "source_stamp", "PackageCacheLocator"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 
-@functools.lru_cache(maxsize=1)
-def package_stamp() -> str:
-    """SHA-256 over mjgait's compiled sources (every module mentioning ``njit``) and params.py."""
+def source_stamp(package_dir: Path) -> str:
+    """SHA-256 over a package's compiled sources: every module mentioning ``njit``, and params.py."""
     h = hashlib.sha256()
-    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+    for path in sorted(Path(package_dir).rglob("*.py")):
         data = path.read_bytes()
         if b"njit" in data or path.name == "params.py":
-            h.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
+            h.update(path.relative_to(package_dir).as_posix().encode())
             h.update(b"\0")
             h.update(data)
     return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def package_stamp() -> str:
+    """:func:`source_stamp` of mjgait itself (once per process)."""
+    return source_stamp(PACKAGE_DIR)
 
 
 class PackageCacheLocator(caching.InTreeCacheLocator):
