@@ -80,7 +80,8 @@ def test_recording_leaves_the_map_unchanged(nominal, extra) -> None:
 
 def test_recorded_samples_match_a_tighter_integration(nominal) -> None:
     """Samples on the grid k * record_dt_s from rtol 1e-10 against rtol 1e-13: the continuous
-    extension is 7th order, so the samples carry the integration's accuracy (~1e-9 here)."""
+    extension is 7th order, so the samples carry the integration's accuracy: measured 8e-11 rad/m, 1e-9 allowed
+    (a cubic Hermite sampling of the same steps was off by ~1e-6)."""
     v = nominal.fixed_point
     a = ENGINE.step(v, nominal.params)
     b = AnalyticEngine(StepOptions(rtol=1e-13, atol=1e-15)).step(v, nominal.params)
@@ -89,7 +90,7 @@ def test_recorded_samples_match_a_tighter_integration(nominal) -> None:
     inside = (common > 0.01) & (common < a.step_time_s - 0.01)
     assert inside.sum() > 300
     err = np.max(np.abs(a.q[ia[inside]] - b.q[ib[inside]]))
-    assert err < 1e-7, err
+    assert err < 1e-9, err
 
 
 def test_window_minimum_between_samples() -> None:
