@@ -80,8 +80,8 @@ def test_recording_leaves_the_map_unchanged(nominal, extra) -> None:
 
 def test_recorded_samples_match_a_tighter_integration(nominal) -> None:
     """Samples on the grid k * record_dt_s from rtol 1e-10 against rtol 1e-13: the continuous
-    extension is 7th order, so the samples carry the integration's accuracy: measured 8e-11 rad/m, 1e-9 allowed
-    (a cubic Hermite sampling of the same steps was off by ~1e-6)."""
+    extension is 7th order, so the samples carry the integration's accuracy: measured 8e-11 (rad, m),
+    1e-9 allowed."""
     v = nominal.fixed_point
     a = ENGINE.step(v, nominal.params)
     b = AnalyticEngine(StepOptions(rtol=1e-13, atol=1e-15)).step(v, nominal.params)
