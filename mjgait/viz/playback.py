@@ -131,10 +131,8 @@ def _legend_items(engine: str, ghost_engine: str | None) -> list[tuple[str, tupl
     return items
 
 
-def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]],
-                  flash: str | None = None) -> np.ndarray:
-    """Draw the caption (top), the colour legend (second line) and an event flash (top right,
-    when ``flash``) on an (H, W, 3) uint8 frame."""
+def _draw_caption_pil(img: np.ndarray, text: str, legend, flash: str | None) -> np.ndarray:
+    """:func:`_draw_caption` drawn with PIL on a copy of the whole frame."""
     from PIL import Image, ImageDraw
 
     H, W = img.shape[:2]
@@ -159,3 +157,38 @@ def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]],
         dr.rectangle([x0 - pad, y - pad // 2, x0 + w + pad, y + px + pad // 2], fill=(40, 40, 40, 230))
         dr.text((x0, y), flash, fill=(255, 255, 255), font=font)
     return np.asarray(im)
+
+
+@functools.lru_cache(maxsize=16)
+def _caption_layer(H: int, W: int, text: str, legend: tuple, flash: str | None):
+    """The caption as a per-pixel affine map of the frame, ``out = off + img * gain / 255``, on
+    the rows it touches (``r0:r1``): every step of the drawing (translucent boxes, anti-aliased
+    text) blends a fixed colour into the pixel, so the whole is affine in the pixel's value;
+    ``off`` is the caption drawn on black and ``off + gain`` the caption drawn on white."""
+    black = _draw_caption_pil(np.zeros((H, W, 3), np.uint8), text, legend, flash).astype(np.int16)
+    white = _draw_caption_pil(np.full((H, W, 3), 255, np.uint8), text, legend, flash).astype(np.int16)
+    gain = white - black
+    rows = np.nonzero((black != 0).any(axis=(1, 2)) | (gain != 255).any(axis=(1, 2)))[0]
+    r0, r1 = (int(rows[0]), int(rows[-1]) + 1) if len(rows) else (0, 0)
+    return r0, r1, black[r0:r1].astype(np.uint16), np.clip(gain[r0:r1], 0, 255).astype(np.uint16)
+
+
+def _draw_caption(img: np.ndarray, text: str, legend: list[tuple[str, tuple]],
+                  flash: str | None = None) -> np.ndarray:
+    """Draw the caption (top), the colour legend (second line) and an event flash (top right,
+    when ``flash``) on an (H, W, 3) uint8 frame; returns a new frame, ``img`` is unchanged.
+
+    The drawing is made once per frame size, text and flash (:func:`_caption_layer`) and
+    applied to each frame's top rows with integer arithmetic: within 2 levels of drawing it
+    with PIL on every frame, at a tenth of the cost (about 0.1 against 1.3 ms at 640x480)."""
+    H, W = img.shape[:2]
+    r0, r1, off, gain = _caption_layer(H, W, text, tuple(legend), flash)
+    out = np.array(img, dtype=np.uint8, order="C")
+    band = out[r0:r1].astype(np.uint16)
+    band *= gain
+    band += 127
+    band //= 255
+    band += off
+    np.minimum(band, 255, out=band)
+    out[r0:r1] = band
+    return out
