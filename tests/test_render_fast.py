@@ -1,4 +1,5 @@
-"""The fast path of the videos: the caption drawn once and applied as a cached layer.
+"""The fast path of the videos: the caption as a cached layer, the floor drawn as a box, the
+quality option.
 
 Speed itself is measured by the benchmark (``mjgait.bench.bench_render``), not here: these
 tests check that each shortcut draws what the slow way drew.
@@ -6,8 +7,28 @@ tests check that each shortcut draws what the slow way drew.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
+from test_render import _walker_pixels
+
+
+@pytest.fixture(scope="module")
+def gl():
+    code = "import mujoco; m = mujoco.MjModel.from_xml_string('<mujoco/>'); mujoco.Renderer(m, 8, 8)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
+    if r.returncode != 0:
+        pytest.skip(f"no off-screen OpenGL context: {(r.stderr.strip().splitlines() or ['?'])[-1]}")
+
+
+@pytest.fixture(scope="module")
+def gait(synthetic_gait):
+    return synthetic_gait(0.0)
+
 
 # --- caption -------------------------------------------------------------------------------
 
@@ -32,3 +53,71 @@ def test_cached_caption_equals_drawing_it_with_pil(flash):
     before = img.copy()
     _draw_caption(img, text, legend, flash)
     assert (img == before).all()  # a new frame: the input is left as it was
+
+
+# --- the floor as a box --------------------------------------------------------------------
+
+
+def test_floor_box_draws_what_the_infinite_plane_drew(gl, gait):
+    """The same frames with MuJoCo's infinite floor plane and with the box that replaces it:
+    the checker stays on the ground, with its horizon, whichever whole number of texture
+    periods the box moved by (hip x 0, 0.73, 1.4 and -2.6 m: the box moves by 0, 1, 1, -3 m).
+    The two are drawn as different triangles, so a pixel on a square's edge may round the
+    other way (measured: 1 grey level at most away from the walker); a checker shifted by half
+    a period or a lower horizon changes a third of the frame by 40 levels or more."""
+    from mjgait.viz.render import playback
+    from mjgait.viz.scene import _MujocoRenderer
+
+    pb = playback(gait, steps=1, fps=4)
+    box = _MujocoRenderer(gait.params, (320, 240))
+    plane = _MujocoRenderer(gait.params, (320, 240), floor_as_box=False)
+    try:
+        for i, dx in zip((0, 1, 2, 3), (0.0, 0.73, 1.4, -2.6), strict=True):
+            q = pb.q[i % len(pb.t)].copy()
+            q[0] += dx
+            a = box.render(q, 0, None).astype(int)
+            b = plane.render(q, 0, None).astype(int)
+            d = np.abs(a - b).max(axis=2)
+            assert d.mean() < 0.5, (dx, d.mean())
+            assert (d > 2).mean() < 0.005, (dx, (d > 2).mean())
+    finally:
+        box.close()
+        plane.close()
+
+
+def test_iter_frames_yields_a_new_array_each_frame(gl, gait):
+    from mjgait.viz.render import frames, iter_frames
+
+    kw = dict(steps=1, fps=4, size=(96, 72), progress=False)
+    kept = list(iter_frames(gait, **kw))
+    assert len({id(f) for f in kept}) == len(kept)
+    assert (np.stack(kept) == frames(gait, **kw)).all()
+
+
+# --- quality -------------------------------------------------------------------------------
+
+
+def test_unknown_quality_is_refused(gait):
+    from mjgait.viz.render import frames
+
+    with pytest.raises(ValueError, match="quality"):
+        frames(gait, steps=1, fps=4, size=(64, 48), quality="best", progress=False)
+
+
+def test_high_quality_draws_the_same_walker_with_smoother_edges(gl, gait):
+    """``quality="high"`` (4x multisampling, finer tessellation) shows the same walker, its edges
+    blended with the grey background: pixels of a leg colour washed out by grey (saturation 15
+    to 60), which a frame without multisampling has none of (measured: 0 against about 10 % of
+    the walker's pixels at 160x120)."""
+    from mjgait.viz.render import frames
+
+    def blended(img):
+        f = img.astype(int)
+        s = f.max(axis=2) - f.min(axis=2)
+        return int(((s > 15) & (s <= 60)).sum())
+
+    kw = dict(steps=1, fps=2, size=(160, 120), progress=False)
+    fast, high = frames(gait, **kw)[0], frames(gait, quality="high", **kw)[0]
+    mf, mh = _walker_pixels(fast), _walker_pixels(high)
+    assert (mf & mh).sum() > 0.8 * mf.sum()
+    assert blended(fast) <= 0.01 * mf.sum() < 0.05 * mf.sum() < blended(high), (blended(fast), blended(high))

@@ -51,28 +51,32 @@ from mjgait.viz.playback import (  # noqa: E402,F401  (re-exported: the public A
     playback,
 )
 from mjgait.viz.scene import (  # noqa: E402,F401
+    QUALITIES,
     GLUnavailableError,
     _MujocoRenderer,
     _scn_decorate,
     _side_camera,
     _WalkerView,
+    check_quality,
     probe_gl,
 )
 from mjgait.viz.stick import _StickRenderer  # noqa: E402
+from mjgait.walker.geometry import segment_points  # noqa: E402
 
 __all__ = [
     "frames", "iter_frames", "render_video", "write_video", "caption", "caption_values", "playback",
     "Playback", "GLUnavailableError", "probe_gl", "view", "STANCE_RGBA", "SWING_RGBA", "GHOST_RGBA",
-    "RENDERERS",
+    "RENDERERS", "QUALITIES",
 ]
 
 
 # --- frames and video ----------------------------------------------------------------------
 
 
-def _check(steps, fps, speed, size, renderer) -> tuple[int, int]:
+def _check(steps, fps, speed, size, renderer, quality="fast") -> tuple[int, int]:
     if renderer not in RENDERERS:
         raise ValueError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
+    check_quality(quality)
     if int(steps) != steps or steps < 1:
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
     if not (fps > 0 and speed > 0):
@@ -85,9 +89,10 @@ def _check(steps, fps, speed, size, renderer) -> tuple[int, int]:
 
 def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),
                 speed: float = 1.0, ghost: Any | None = None, renderer: str = "mujoco",
-                progress: bool = True) -> Iterator[np.ndarray]:
-    """The frames of :func:`frames` one at a time ((H, W, 3) uint8 each), as they are rendered."""
-    W, H = _check(steps, fps, speed, size, renderer)
+                progress: bool = True, quality: str = "fast") -> Iterator[np.ndarray]:
+    """The frames of :func:`frames` one at a time ((H, W, 3) uint8 each, a new array each), as
+    they are rendered."""
+    W, H = _check(steps, fps, speed, size, renderer, quality)
     pb = playback(gait, steps=int(steps), fps=fps, speed=speed)
     gq = aligned(ghost, pb) if ghost is not None else None
     ghost_params = ghost.params if ghost is not None else None
@@ -96,8 +101,15 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
         r = _StickRenderer(gait.params, (W, H), (float(x_all.min()), float(x_all.max())), ghost_params)
         draw = lambda i: r.render(pb.q[i], None if gq is None else gq[i])  # noqa: E731
     else:
-        r = _MujocoRenderer(gait.params, (W, H), ghost_params)
-        draw = lambda i: r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i])  # noqa: E731
+        r = _MujocoRenderer(gait.params, (W, H), ghost_params, quality=quality)
+        # the points of every frame in one vectorised call (per frame it was 0.7 ms of 50)
+        pts = segment_points(pb.q, gait.params)
+        gpts = segment_points(gq, ghost_params) if gq is not None else None
+
+        def draw(i: int) -> np.ndarray:
+            return r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i],
+                            pts={k: v[i] for k, v in pts.items()},
+                            ghost_pts=None if gpts is None else {k: v[i] for k, v in gpts.items()})
     text = caption(gait)
     legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
     flashes = frame_events(gait, pb, fps=fps, speed=speed)
@@ -113,7 +125,7 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
 
 def frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),
            speed: float = 1.0, ghost: Any | None = None, renderer: str = "mujoco",
-           progress: bool = True) -> np.ndarray:
+           progress: bool = True, quality: str = "fast") -> np.ndarray:
     """Video frames of ``steps`` steps of a periodic gait, for ``mediapy.show_video(frames, fps=fps)``.
 
     Parameters
@@ -128,16 +140,19 @@ def frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] 
     renderer : ``"mujoco"`` (off-screen OpenGL; raises :class:`GLUnavailableError` naming the
         fix when no context can be made) or ``"stick"`` (matplotlib, no GL).
     progress : show a tqdm progress bar on stderr.
+    quality : ``"fast"`` or ``"high"`` (``renderer="mujoco"`` only): ``"high"`` adds 4x
+        anti-aliasing and the model's finer tessellation, about twice as slow on a software
+        renderer (:data:`mjgait.viz.scene.QUALITIES`).
 
     Returns
     -------
     (N, H, W, 3) uint8 array, N = round(steps * step_time * fps / speed).
     """
-    W, H = _check(steps, fps, speed, size, renderer)
+    W, H = _check(steps, fps, speed, size, renderer, quality)
     n = n_frames(gait, steps=int(steps), fps=fps, speed=speed)
     out = np.empty((n, H, W, 3), dtype=np.uint8)
     for i, fr in enumerate(iter_frames(gait, steps=steps, fps=fps, size=size, speed=speed, ghost=ghost,
-                                       renderer=renderer, progress=progress)):
+                                       renderer=renderer, progress=progress, quality=quality)):
         out[i] = fr
     return out
 
@@ -187,7 +202,7 @@ def render_video(path: str | os.PathLike, gait: Any, *, fps: float = 30, **kw: A
         write_video(path, fr, fps=fps)
         return len(fr)
     W, H = _check(kw.get("steps", 4), fps, kw.get("speed", 1.0), kw.get("size", (640, 480)),
-                  kw.get("renderer", "mujoco"))
+                  kw.get("renderer", "mujoco"), kw.get("quality", "fast"))
     n = 0
     with atomic_path(path) as tmp:  # an interrupted render leaves no broken video behind
         with mediapy.VideoWriter(str(tmp), (H + H % 2, W + W % 2), fps=fps, codec="h264") as w:

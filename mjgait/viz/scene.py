@@ -43,6 +43,9 @@ def _gl_fix_message(err: BaseException) -> str:
 THIGH_R, SHANK_R, SOLE_R, HIP_R = 0.04, 0.03, 0.012, 0.06  # visual radii, m (as walker.xml)
 
 
+_EYE3 = np.eye(3).ravel()
+
+
 def _scn_add(scn, gtype: int, size, pos, rgba, mat=None):
     """Append one decor geom to an MjvScene (None when the scene is full)."""
     import mujoco
@@ -51,8 +54,7 @@ def _scn_add(scn, gtype: int, size, pos, rgba, mat=None):
         return None
     g = scn.geoms[scn.ngeom]
     mujoco.mjv_initGeom(g, gtype, np.asarray(size, float), np.asarray(pos, float),
-                        np.eye(3).ravel() if mat is None else np.asarray(mat, float),
-                        np.asarray(rgba, np.float32))
+                        _EYE3 if mat is None else np.asarray(mat, float), np.asarray(rgba, np.float32))
     g.category = mujoco.mjtCatBit.mjCAT_DECOR
     scn.ngeom += 1
     return g
@@ -96,17 +98,19 @@ def _scn_ghost_outline(scn, gp: dict, eye: np.ndarray) -> None:
 
 
 def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params, *,
-                  y_st: float = 0.0, y_sw: float = 0.0, eye: np.ndarray | None = None) -> None:
+                  y_st: float = 0.0, y_sw: float = 0.0, eye: np.ndarray | None = None,
+                  pts: dict | None = None, ghost_pts: dict | None = None) -> None:
     """Add the soles, the stance marker, the floor markers, a backdrop and the ghost to ``scn``.
 
     ``y_st``, ``y_sw``: depth (m, + away from the camera) at which the stance and swing
-    legs are drawn.
+    legs are drawn. ``pts``, ``ghost_pts``: ``segment_points`` of ``q`` and ``ghost_q`` when
+    the caller has them already (a video computes them for all its frames in one call).
     """
     import mujoco
 
     G = mujoco.mjtGeom
     # the sole of each leg in its role colour, at its leg's depth
-    pts = segment_points(q, params)
+    pts = segment_points(q, params) if pts is None else pts
     _scn_sole(scn, pts, "st", STANCE_RGBA, y_st)
     _scn_sole(scn, pts, "sw", SWING_RGBA, y_sw)
     # stance marker: a flat disc of the stance colour on the floor under the contact point
@@ -121,7 +125,7 @@ def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_
         _scn_add(scn, G.mjGEOM_BOX, (0.01 if major else 0.004, 0.3, 0.0008), (xm, 0.0, 0.0008),
                  (0.1, 0.1, 0.1, 1.0) if major else (0.35, 0.35, 0.35, 1.0))
     if ghost_q is not None:
-        gp = segment_points(ghost_q, ghost_params)
+        gp = segment_points(ghost_q, ghost_params) if ghost_pts is None else ghost_pts
         y = 0.25  # behind the walker (seen from the camera), so it never hides it
         for role in ("sw", "st"):
             _scn_capsule(scn, gp["hip"], gp[f"knee_{role}"], THIGH_R, GHOST_RGBA, y)
@@ -153,9 +157,6 @@ class _WalkerView:
         if offscreen_size is not None:
             m.vis.global_.offwidth = max(offscreen_size[0], int(m.vis.global_.offwidth))
             m.vis.global_.offheight = max(offscreen_size[1], int(m.vis.global_.offheight))
-            # no multisampling: 4x MSAA more than doubled the CPU time of a frame on Mesa's
-            # software renderer (93 against 41 ms at 640x480); H.264 hides most of the aliasing
-            m.vis.quality.offsamples = 0
         self.legs = LEGS  # physical leg 0, 1 -> MuJoCo leg name
         self.geom_leg = np.full(m.ngeom, -1)
         for k, leg in enumerate(LEGS):
@@ -203,39 +204,118 @@ def _side_camera(cam) -> None:
     cam.distance = 2.3
 
 
-class _MujocoRenderer:
-    """Off-screen MuJoCo rendering of the walker model, with an optional ghost and markers."""
+#: off-screen render qualities (:class:`_MujocoRenderer`). ``"fast"``: no multisampling,
+#: spheres and capsules of 16 slices by 8 stacks instead of the model's 28 by 16 (the same look
+#: at video sizes); on Mesa's software renderer (llvmpipe, 640x480) 4x multisampling more than
+#: doubled the time of a frame, and the finer tessellation took 7.0 against 4.6 ms once the
+#: floor was drawn as a box. ``"high"``: the model's tessellation with 4x multisampling
+#: (smooth edges on the thin soles and floor markers). Neither draws shadows: they cost about
+#: 60 % of a frame there, and the sun's shadow map, spread over the whole floor, is blocky.
+QUALITIES = ("fast", "high")
+_QUALITY = {"fast": {"offsamples": 0, "numslices": 16, "numstacks": 8, "shadowsize": 0, "shadow": False},
+            "high": {"offsamples": 4, "shadowsize": 0, "shadow": False}}
+#: scene capacity: the model's geoms and the decorations (soles, markers, ghost) are < 300
+MAX_SCENE_GEOMS = 1000
+#: half extent (m) of the box drawn for the floor plane: wider and deeper than the view,
+#: the backdrop of :func:`_scn_decorate` at y = 8 m hides its far edge
+FLOOR_HALF_X, FLOOR_HALF_Y, FLOOR_HALF_Z = 40.0, 9.0, 0.0005
 
-    def __init__(self, params, size: tuple[int, int], ghost_params=None) -> None:
+
+def check_quality(quality: str) -> str:
+    if quality not in QUALITIES:
+        raise ValueError(f"quality must be one of {QUALITIES}, got {quality!r}")
+    return quality
+
+
+def _infinite_planes(model) -> frozenset[int]:
+    import mujoco
+
+    return frozenset(int(i) for i in np.nonzero((model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE)
+                                                & (model.geom_size[:, 0] <= 0))[0])
+
+
+def _floor_as_box(scn, model, data, x: float, planes: frozenset[int] | None = None) -> None:
+    """Draw the infinite floor plane(s) in ``scn`` as a thin box under the walker, top face at
+    the plane, same material: MuJoCo draws an infinite plane as a fine grid of quads out to the
+    far clip distance, which cost Mesa's software renderer about 5 of the 15 ms of a 640x480
+    frame, while a box is a few dozen triangles. The box follows the walker by whole periods of
+    the floor's texture, so the checker stays fixed on the ground: with ``texuniform`` MuJoCo
+    maps one texture image onto ``2 / texrepeat`` m of a plane or a box face. A plane with a
+    texture stretched over its size (no ``texuniform``) is left as it is. ``planes``: the model's
+    infinite planes (:func:`_infinite_planes`), to stop looking once they are all found."""
+    import mujoco
+
+    left = set(_infinite_planes(model) if planes is None else planes)
+    for i in range(scn.ngeom):
+        if not left:
+            break
+        g = scn.geoms[i]
+        if g.objtype != mujoco.mjtObj.mjOBJ_GEOM or g.objid not in left or g.type != mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        left.discard(g.objid)
+        mat = int(model.geom_matid[g.objid])
+        periods = (1.0, 1.0)
+        if mat >= 0 and (np.asarray(model.mat_texid[mat]) >= 0).any():
+            if not model.mat_texuniform[mat] or (model.mat_texrepeat[mat] <= 0).any():
+                continue
+            periods = tuple(2.0 / float(r) for r in model.mat_texrepeat[mat])
+        # half extents in whole periods: the checker lines up whether the box's texture
+        # coordinates start at its centre or at its corner
+        hx, hy = (math.ceil(h / T) * T for h, T in zip((FLOOR_HALF_X, FLOOR_HALF_Y), periods, strict=True))
+        # the scene has the plane where MuJoCo centres its drawing (it follows the camera):
+        # start from the geom's own place
+        rot = data.geom_xmat[g.objid].reshape(3, 3)
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.size[:] = (hx, hy, FLOOR_HALF_Z)
+        g.pos[:] = data.geom_xpos[g.objid] + rot[:, 0] * (round(x / periods[0]) * periods[0]) - FLOOR_HALF_Z * rot[:, 2]
+        g.mat[:] = rot
+
+
+class _MujocoRenderer:
+    """Off-screen MuJoCo rendering of the walker model, with an optional ghost and markers.
+
+    :meth:`render` returns one buffer reused by every frame: copy it to keep it.
+    ``floor_as_box=False`` draws the floor as MuJoCo's infinite plane (:func:`_floor_as_box`).
+    """
+
+    def __init__(self, params, size: tuple[int, int], ghost_params=None, quality: str = "fast", *,
+                 floor_as_box: bool = True) -> None:
         try:
             import mujoco
         except Exception as err:  # an invalid MUJOCO_GL makes the import itself fail
             raise GLUnavailableError(_gl_fix_message(err)) from err
         W, H = size
+        q = _QUALITY[check_quality(quality)]
         self.ghost_params = ghost_params
         self.view = _WalkerView(params, (W, H))
+        vq = self.view.model.vis.quality
+        for k in ("offsamples", "numslices", "numstacks", "shadowsize"):
+            if k in q:
+                setattr(vq, k, q[k])
         try:
-            self.renderer = mujoco.Renderer(self.view.model, height=H, width=W)
+            self.renderer = mujoco.Renderer(self.view.model, height=H, width=W, max_geom=MAX_SCENE_GEOMS)
         except Exception as err:
             raise GLUnavailableError(_gl_fix_message(err)) from err
         self.cam = mujoco.MjvCamera()
         _side_camera(self.cam)
         self.opt = mujoco.MjvOption()
-        # shadows cost about 60 % of the frame time on Mesa's software renderer (80 of
-        # 140 ms at 640x480); the stance disc and the floor markers ground the walker instead
-        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(q["shadow"])
+        self._buf = np.empty((H, W, 3), np.uint8)
+        self._planes = _infinite_planes(self.view.model) if floor_as_box else frozenset()
 
-    def render(self, q: np.ndarray, stance_leg: int, ghost_q: np.ndarray | None) -> np.ndarray:
+    def render(self, q: np.ndarray, stance_leg: int, ghost_q: np.ndarray | None, *,
+               pts: dict | None = None, ghost_pts: dict | None = None) -> np.ndarray:
         self.view.pose(q, stance_leg)
         self.cam.lookat[:] = (q[0] + 0.1, 0.0, 0.6)
         self.renderer.update_scene(self.view.data, camera=self.cam, scene_option=self.opt)
         scn = self.renderer.scene
         self.view.recolor_scene(scn, stance_leg, separate_legs=True)
+        _floor_as_box(scn, self.view.model, self.view.data, float(q[0]), self._planes)
         ly = self.view.LEG_Y
-        eye = np.mean([np.array(scn.camera[i].pos) for i in range(2)], axis=0)
+        eye = 0.5 * (np.array(scn.camera[0].pos) + np.array(scn.camera[1].pos))
         _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params,
-                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg], eye=eye)
-        return self.renderer.render().copy()
+                      y_st=ly[stance_leg], y_sw=ly[1 - stance_leg], eye=eye, pts=pts, ghost_pts=ghost_pts)
+        return self.renderer.render(out=self._buf)
 
     def close(self) -> None:
         self.renderer.close()
