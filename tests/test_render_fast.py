@@ -1,5 +1,5 @@
-"""The fast path of the videos: the caption as a cached layer, the floor drawn as a box, the
-quality option.
+"""The fast path of the videos: the caption as a cached layer, the floor drawn as a box,
+renderers kept between videos, the quality option.
 
 Speed itself is measured by the benchmark (``mjgait.bench.bench_render``), not here: these
 tests check that each shortcut draws what the slow way drew.
@@ -83,6 +83,58 @@ def test_floor_box_draws_what_the_infinite_plane_drew(gl, gait):
     finally:
         box.close()
         plane.close()
+
+
+# --- renderers kept between videos ---------------------------------------------------------
+
+
+def test_kept_renderer_draws_the_same_frames(gl, gait, synthetic_gait):
+    """A second video of the same walker takes the renderer the first one left, and draws the
+    same frames bit for bit, also after a video with a ghost and one of another size."""
+    from mjgait.viz import scene
+    from mjgait.viz.render import close_renderers, frames
+
+    close_renderers()
+    kw = dict(steps=1, fps=4, size=(96, 72), progress=False)
+    first = frames(gait, **kw)
+    assert len(scene._POOL) == 1
+    kept = scene._POOL[0][1]
+    frames(gait, ghost=synthetic_gait(22.5), **kw)
+    frames(gait, **{**kw, "size": (64, 48)})
+    assert any(r is kept for _, r in scene._POOL)
+    again = frames(gait, **kw)
+    assert (again == first).all()
+    close_renderers()
+    assert scene._POOL == []
+    assert (frames(gait, **kw) == first).all()  # a new renderer, the same frames
+
+
+def test_a_renderer_in_use_is_not_handed_out_and_other_threads_keep_none(gl, gait):
+    """Two videos at once get two renderers. A video rendered in another thread closes its
+    renderer there: its GL context stays current in that thread, where no other thread could
+    use or close it (EGL_BAD_ACCESS)."""
+    import threading
+
+    from mjgait.viz import scene
+    from mjgait.viz.render import frames
+
+    scene.close_renderers()
+    a = scene.acquire_renderer(gait.params, (64, 48))
+    b = scene.acquire_renderer(gait.params, (64, 48))
+    assert a is not b
+    scene.release_renderer(a)
+    scene.release_renderer(b)
+    c = scene.acquire_renderer(gait.params, (64, 48))
+    assert c is b  # the most recently used
+    scene.release_renderer(c)
+    scene.close_renderers()
+    out = []
+    th = threading.Thread(target=lambda: out.append(frames(gait, steps=1, fps=4, size=(64, 48), progress=False)))
+    th.start()
+    th.join()
+    assert len(out) == 1 and scene._POOL == []
+    assert (out[0] == frames(gait, steps=1, fps=4, size=(64, 48), progress=False)).all()
+    scene.close_renderers()
 
 
 def test_iter_frames_yields_a_new_array_each_frame(gl, gait):

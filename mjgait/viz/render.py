@@ -57,8 +57,11 @@ from mjgait.viz.scene import (  # noqa: E402,F401
     _scn_decorate,
     _side_camera,
     _WalkerView,
+    acquire_renderer,
     check_quality,
+    close_renderers,
     probe_gl,
+    release_renderer,
 )
 from mjgait.viz.stick import _StickRenderer  # noqa: E402
 from mjgait.walker.geometry import segment_points  # noqa: E402
@@ -66,7 +69,7 @@ from mjgait.walker.geometry import segment_points  # noqa: E402
 __all__ = [
     "frames", "iter_frames", "render_video", "write_video", "caption", "caption_values", "playback",
     "Playback", "GLUnavailableError", "probe_gl", "view", "STANCE_RGBA", "SWING_RGBA", "GHOST_RGBA",
-    "RENDERERS", "QUALITIES",
+    "RENDERERS", "QUALITIES", "close_renderers",
 ]
 
 
@@ -101,7 +104,7 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
         r = _StickRenderer(gait.params, (W, H), (float(x_all.min()), float(x_all.max())), ghost_params)
         draw = lambda i: r.render(pb.q[i], None if gq is None else gq[i])  # noqa: E731
     else:
-        r = _MujocoRenderer(gait.params, (W, H), ghost_params, quality=quality)
+        r = acquire_renderer(gait.params, (W, H), ghost_params, quality=quality)
         # the points of every frame in one vectorised call (per frame it was 0.7 ms of 50)
         pts = segment_points(pb.q, gait.params)
         gpts = segment_points(gq, ghost_params) if gq is not None else None
@@ -120,7 +123,10 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
                       disable=not progress, leave=False):
             yield _draw_caption(draw(i), text, legend, flashes[i])
     finally:
-        r.close()
+        if renderer == "stick":
+            r.close()
+        else:
+            release_renderer(r)
 
 
 def frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),

@@ -6,8 +6,10 @@ MuJoCo picks its GL backend from ``MUJOCO_GL`` when ``mujoco`` is first imported
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
+import threading
 
 import numpy as np
 
@@ -319,6 +321,71 @@ class _MujocoRenderer:
 
     def close(self) -> None:
         self.renderer.close()
+
+
+# --- renderers kept for the next video ------------------------------------------------------
+
+#: idle renderers kept, most recently used last: making one costs about 0.1 s on Mesa's software
+#: renderer (the GL context, and in it uploading the floor texture), 10 % of a 2-step video
+_POOL: list[tuple[tuple, _MujocoRenderer]] = []
+POOL_SIZE = 2
+_POOL_LOCK = threading.Lock()
+_POOL_ATEXIT = False
+
+
+def _own_pool() -> None:
+    """Forget the entries a forked child inherited: their GL state is the parent's (only the
+    parent may close them, and the child has none of their rendering threads)."""
+    _POOL[:] = [(k, r) for k, r in _POOL if k[-1] == os.getpid()]
+
+
+def acquire_renderer(params, size: tuple[int, int], ghost_params=None, quality: str = "fast") -> _MujocoRenderer:
+    """A :class:`_MujocoRenderer` for ``params`` at ``size``: an idle one of an earlier video of
+    the same walker, size and quality when there is one, else a new one. Hand it back with
+    :func:`release_renderer`. Only the main thread keeps renderers: a GL context stays current
+    in the thread that used it, where no other thread can use or close it."""
+    key = (params, tuple(int(s) for s in size), check_quality(quality), os.getpid())
+    main = threading.current_thread() is threading.main_thread()
+    with _POOL_LOCK:
+        _own_pool()
+        for i in range(len(_POOL) - 1, -1, -1):
+            if main and _POOL[i][0] == key:
+                r = _POOL.pop(i)[1]
+                r.ghost_params = ghost_params
+                return r
+    r = _MujocoRenderer(params, size, ghost_params, quality=quality)
+    r.pool_key = key if main else None
+    return r
+
+
+def release_renderer(r: _MujocoRenderer) -> None:
+    """Keep ``r`` for the next video (closing the least recently used beyond :data:`POOL_SIZE`),
+    or close it when it was not made to be kept (another thread, ``POOL_SIZE`` 0)."""
+    global _POOL_ATEXIT
+
+    key = getattr(r, "pool_key", None)
+    if key is None or POOL_SIZE <= 0 or threading.current_thread() is not threading.main_thread():
+        r.close()
+        return
+    with _POOL_LOCK:
+        _own_pool()
+        _POOL.append((key, r))
+        evicted = [_POOL.pop(0)[1] for _ in range(max(0, len(_POOL) - POOL_SIZE))]
+        if not _POOL_ATEXIT:  # registered after mujoco's EGL clean-up, so it runs before it
+            atexit.register(close_renderers)
+            _POOL_ATEXIT = True
+    for e in evicted:
+        e.close()
+
+
+def close_renderers() -> None:
+    """Close the idle renderers kept by :func:`release_renderer` (call it in the main thread)."""
+    with _POOL_LOCK:
+        _own_pool()
+        mine = [r for _, r in _POOL]
+        _POOL.clear()
+    for r in mine:
+        r.close()
 
 
 def probe_gl() -> str | None:
