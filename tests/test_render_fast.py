@@ -1,5 +1,5 @@
-"""The fast path of the videos: the caption as a cached layer, the floor drawn as a box,
-renderers kept between videos, the quality option.
+"""The fast path of the MuJoCo videos: the floor drawn as a box, the caption as a cached layer,
+renderers kept between videos, the writer thread of render_video and the quality option.
 
 Speed itself is measured by the benchmark (``mjgait.bench.bench_render``), not here: these
 tests check that each shortcut draws what the slow way drew.
@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 import pytest
-from test_render import _walker_pixels
+from test_render import _walker_pixels, read_mp4
 
 
 @pytest.fixture(scope="module")
@@ -144,6 +144,47 @@ def test_iter_frames_yields_a_new_array_each_frame(gl, gait):
     kept = list(iter_frames(gait, **kw))
     assert len({id(f) for f in kept}) == len(kept)
     assert (np.stack(kept) == frames(gait, **kw)).all()
+
+
+# --- render_video: the writer thread -------------------------------------------------------
+
+
+def test_render_video_writes_every_frame_in_order(gl, tmp_path, gait):
+    """The MP4 of render_video holds the frames of frames(), in order: each decoded frame is
+    nearest its own source frame (H.264 at qp 20 is lossy, but by far less than the change
+    from one frame to the next), with the mean error below 8 grey levels as for write_video."""
+    from mjgait.viz.render import frames, render_video
+
+    kw = dict(steps=1, fps=8, size=(160, 120), progress=False)
+    src = frames(gait, **kw).astype(int)
+    n = render_video(tmp_path / "v.mp4", gait, **kw)
+    back, fps, _ = read_mp4(tmp_path / "v.mp4")
+    assert n == len(src) == len(back) and fps == pytest.approx(8)
+    err = np.array([[np.abs(b.astype(int) - s).mean() for s in src] for b in back])
+    assert (err.argmin(axis=1) == np.arange(n)).all()
+    assert err.diagonal().mean() < 8
+
+
+def test_writer_error_is_raised_and_leaves_no_file(tmp_path, gait, monkeypatch):
+    """An encoder that fails part way (here on the third frame, in the writer thread) fails
+    render_video with its error, and no partial video is left behind."""
+    import mediapy
+
+    from mjgait.viz import render
+
+    calls = []
+
+    def add_image(self, image):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("encoder died")
+
+    monkeypatch.setattr(mediapy.VideoWriter, "add_image", add_image)
+    with pytest.raises(RuntimeError, match="encoder died"):
+        render.render_video(tmp_path / "v.mp4", gait, steps=1, fps=8, size=(64, 48), renderer="stick",
+                            progress=False)
+    assert list(tmp_path.iterdir()) == []
+    assert len(calls) == 3  # nothing more was written after the error
 
 
 # --- quality -------------------------------------------------------------------------------
