@@ -51,28 +51,35 @@ from mjgait.viz.playback import (  # noqa: E402,F401  (re-exported: the public A
     playback,
 )
 from mjgait.viz.scene import (  # noqa: E402,F401
+    QUALITIES,
     GLUnavailableError,
     _MujocoRenderer,
     _scn_decorate,
     _side_camera,
     _WalkerView,
+    acquire_renderer,
+    check_quality,
+    close_renderers,
     probe_gl,
+    release_renderer,
 )
 from mjgait.viz.stick import _StickRenderer  # noqa: E402
+from mjgait.walker.geometry import segment_points  # noqa: E402
 
 __all__ = [
     "frames", "iter_frames", "render_video", "write_video", "caption", "caption_values", "playback",
     "Playback", "GLUnavailableError", "probe_gl", "view", "STANCE_RGBA", "SWING_RGBA", "GHOST_RGBA",
-    "RENDERERS",
+    "RENDERERS", "QUALITIES", "close_renderers",
 ]
 
 
 # --- frames and video ----------------------------------------------------------------------
 
 
-def _check(steps, fps, speed, size, renderer) -> tuple[int, int]:
+def _check(steps, fps, speed, size, renderer, quality="fast") -> tuple[int, int]:
     if renderer not in RENDERERS:
         raise ValueError(f"renderer must be one of {RENDERERS}, got {renderer!r}")
+    check_quality(quality)
     if int(steps) != steps or steps < 1:
         raise ValueError(f"steps must be a positive integer, got {steps!r}")
     if not (fps > 0 and speed > 0):
@@ -85,9 +92,10 @@ def _check(steps, fps, speed, size, renderer) -> tuple[int, int]:
 
 def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),
                 speed: float = 1.0, ghost: Any | None = None, renderer: str = "mujoco",
-                progress: bool = True) -> Iterator[np.ndarray]:
-    """The frames of :func:`frames` one at a time ((H, W, 3) uint8 each), as they are rendered."""
-    W, H = _check(steps, fps, speed, size, renderer)
+                progress: bool = True, quality: str = "fast") -> Iterator[np.ndarray]:
+    """The frames of :func:`frames` one at a time ((H, W, 3) uint8 each, a new array each), as
+    they are rendered."""
+    W, H = _check(steps, fps, speed, size, renderer, quality)
     pb = playback(gait, steps=int(steps), fps=fps, speed=speed)
     gq = aligned(ghost, pb) if ghost is not None else None
     ghost_params = ghost.params if ghost is not None else None
@@ -96,8 +104,15 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
         r = _StickRenderer(gait.params, (W, H), (float(x_all.min()), float(x_all.max())), ghost_params)
         draw = lambda i: r.render(pb.q[i], None if gq is None else gq[i])  # noqa: E731
     else:
-        r = _MujocoRenderer(gait.params, (W, H), ghost_params)
-        draw = lambda i: r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i])  # noqa: E731
+        r = acquire_renderer(gait.params, (W, H), ghost_params, quality=quality)
+        # the points of every frame in one vectorised call (per frame it was 0.7 ms of 50)
+        pts = segment_points(pb.q, gait.params)
+        gpts = segment_points(gq, ghost_params) if gq is not None else None
+
+        def draw(i: int) -> np.ndarray:
+            return r.render(pb.q[i], int(pb.stance_leg[i]), None if gq is None else gq[i],
+                            pts={k: v[i] for k, v in pts.items()},
+                            ghost_pts=None if gpts is None else {k: v[i] for k, v in gpts.items()})
     text = caption(gait)
     legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
     flashes = frame_events(gait, pb, fps=fps, speed=speed)
@@ -108,12 +123,15 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
                       disable=not progress, leave=False):
             yield _draw_caption(draw(i), text, legend, flashes[i])
     finally:
-        r.close()
+        if renderer == "stick":
+            r.close()
+        else:
+            release_renderer(r)
 
 
 def frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] = (640, 480),
            speed: float = 1.0, ghost: Any | None = None, renderer: str = "mujoco",
-           progress: bool = True) -> np.ndarray:
+           progress: bool = True, quality: str = "fast") -> np.ndarray:
     """Video frames of ``steps`` steps of a periodic gait, for ``mediapy.show_video(frames, fps=fps)``.
 
     Parameters
@@ -128,16 +146,19 @@ def frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, int] 
     renderer : ``"mujoco"`` (off-screen OpenGL; raises :class:`GLUnavailableError` naming the
         fix when no context can be made) or ``"stick"`` (matplotlib, no GL).
     progress : show a tqdm progress bar on stderr.
+    quality : ``"fast"`` or ``"high"`` (``renderer="mujoco"`` only): ``"high"`` adds 4x
+        anti-aliasing and the model's finer tessellation, about twice as slow on a software
+        renderer (:data:`mjgait.viz.scene.QUALITIES`).
 
     Returns
     -------
     (N, H, W, 3) uint8 array, N = round(steps * step_time * fps / speed).
     """
-    W, H = _check(steps, fps, speed, size, renderer)
+    W, H = _check(steps, fps, speed, size, renderer, quality)
     n = n_frames(gait, steps=int(steps), fps=fps, speed=speed)
     out = np.empty((n, H, W, 3), dtype=np.uint8)
     for i, fr in enumerate(iter_frames(gait, steps=steps, fps=fps, size=size, speed=speed, ghost=ghost,
-                                       renderer=renderer, progress=progress)):
+                                       renderer=renderer, progress=progress, quality=quality)):
         out[i] = fr
     return out
 
@@ -161,6 +182,18 @@ def _even(fr: np.ndarray) -> np.ndarray:
     return np.pad(fr, pad, mode="edge")
 
 
+#: x264 preset of the MP4 videos (see :func:`_h264_options`)
+H264_PRESET = "veryfast"
+
+
+def _h264_options(shape: tuple[int, int]) -> dict[str, Any]:
+    """Encoder options of mediapy's writer for an H.264 video of ``shape`` (H, W): mediapy's own
+    quantiser (qp 20 up to 640x480, 28 above) at x264's ``veryfast`` preset, which encoded the
+    walker's frames in half the CPU time of the default ``medium`` (5.4 against 10 ms a frame
+    at 640x480) for a file 3 % larger; a fixed qp keeps the picture quality the same."""
+    return {"qp": 20 if shape[0] * shape[1] <= 640 * 480 else 28, "ffmpeg_args": ["-preset", H264_PRESET]}
+
+
 def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> Path:
     """Write (N, H, W, 3) uint8 frames as an H.264 MP4 (or a GIF, by the suffix) with mediapy."""
     import mediapy
@@ -171,8 +204,55 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, *, fps: float) -> P
         if path.suffix.lower() == ".gif":
             mediapy.write_video(str(tmp), fr, fps=fps, codec="gif")
         else:
-            mediapy.write_video(str(tmp), _even(fr), fps=fps, codec="h264")
+            fr = _even(fr)
+            mediapy.write_video(str(tmp), fr, fps=fps, codec="h264", **_h264_options(fr.shape[1:3]))
     return path
+
+
+#: frames waiting for the writer thread of :func:`render_video` (0: write in the rendering thread)
+WRITE_AHEAD = 2
+
+
+def _write_all(writer: Any, frames: Iterator[np.ndarray], ahead: int) -> int:
+    """``writer.add_image`` every frame of ``frames``, in a second thread when ``ahead`` > 0:
+    a frame of 640x480 is 0.9 MB through a 64 kB pipe, so writing it waits for ffmpeg to read
+    it, and the thread lets the next frame render meanwhile. An error on either side stops
+    both and is raised here. Returns the number of frames written."""
+    if ahead <= 0:
+        n = 0
+        for fr in frames:
+            writer.add_image(_even(fr))
+            n += 1
+        return n
+    import queue
+    import threading
+
+    todo: queue.Queue = queue.Queue(maxsize=ahead)
+    failed: list[BaseException] = []
+    written = [0]
+
+    def run() -> None:
+        while (fr := todo.get()) is not None:
+            if not failed:
+                try:
+                    writer.add_image(fr)
+                    written[0] += 1
+                except BaseException as err:  # handed to the rendering thread, raised there
+                    failed.append(err)
+
+    th = threading.Thread(target=run, name="mjgait-video-writer", daemon=True)
+    th.start()
+    try:
+        for fr in frames:
+            if failed:
+                break
+            todo.put(_even(fr))
+    finally:
+        todo.put(None)  # the writer takes everything before it, so this never blocks for long
+        th.join()
+    if failed:
+        raise failed[0]
+    return written[0]
 
 
 def render_video(path: str | os.PathLike, gait: Any, *, fps: float = 30, **kw: Any) -> int:
@@ -187,14 +267,11 @@ def render_video(path: str | os.PathLike, gait: Any, *, fps: float = 30, **kw: A
         write_video(path, fr, fps=fps)
         return len(fr)
     W, H = _check(kw.get("steps", 4), fps, kw.get("speed", 1.0), kw.get("size", (640, 480)),
-                  kw.get("renderer", "mujoco"))
-    n = 0
+                  kw.get("renderer", "mujoco"), kw.get("quality", "fast"))
     with atomic_path(path) as tmp:  # an interrupted render leaves no broken video behind
-        with mediapy.VideoWriter(str(tmp), (H + H % 2, W + W % 2), fps=fps, codec="h264") as w:
-            for fr in iter_frames(gait, fps=fps, **kw):
-                w.add_image(_even(fr))
-                n += 1
-    return n
+        shape = (H + H % 2, W + W % 2)
+        with mediapy.VideoWriter(str(tmp), shape, fps=fps, codec="h264", **_h264_options(shape)) as w:
+            return _write_all(w, iter_frames(gait, fps=fps, **kw), WRITE_AHEAD)
 
 
 def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
