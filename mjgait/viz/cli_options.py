@@ -60,6 +60,9 @@ def add_render_args(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--renderer", choices=("mujoco", "stick"), default="mujoco",
                    help="mujoco: MuJoCo off-screen through OpenGL (EGL, honours MUJOCO_GL); "
                         "stick: matplotlib stick figures, no OpenGL needed (default mujoco)")
+    g.add_argument("--quality", choices=("fast", "high"), default="fast",
+                   help="MuJoCo video look: fast (default; no anti-aliasing, coarser tessellation, "
+                        "~80 frames/s at 640x480 on 2 CPU cores) or high (4x anti-aliasing, ~40 frames/s)")
     g.add_argument("--stick", metavar="FILE.png|.svg|.pdf", default=None,
                    help="stick figures through one step, like the paper's Fig. 2d/e")
     g.add_argument("--plot", metavar="FILE.png|.svg|.pdf", default=None,
@@ -180,7 +183,8 @@ def handle_render_args(args: argparse.Namespace, gait: Any, *, compare_gait: Any
             t0 = time.perf_counter()
             size = parse_size(args.size)
             n = render.render_video(args.render, gait, steps=args.steps, fps=args.fps, size=size,
-                                    speed=args.speed, ghost=ghost, renderer=args.renderer)
+                                    speed=args.speed, ghost=ghost, renderer=args.renderer,
+                                    quality=getattr(args, "quality", "fast"))
             _say(f"wrote {args.render} ({n} frames, {n / args.fps:.2f} s, {size[0]}x{size[1]}, "
                  f"{args.renderer}{', ghost ' + ghost.engine if ghost is not None else ''}) "
                  f"in {time.perf_counter() - t0:.1f} s")
