@@ -260,8 +260,12 @@ def cold_start(params: WalkerParams, *, engine: EngineName | Engine = "analytic"
 
 #: largest first continuation step in (crouch deg, push-off N s, stiffness N m/rad)
 CONTINUATION_STEP = np.array([1.0, 4.0, 0.25])
-#: halvings of the step when Newton from a neighbour fails and the walk is retried in smaller steps
-DIRECT_RETRY_HALVINGS = 3
+#: halvings of the step when Newton from a neighbour fails and the walk is retried in smaller steps.
+#: 1: over the whole paper (analytic, 2 grids and 12 sweeps) 1 of ~130 such retries found a gait,
+#: after one halving; with 3 the same points succeed with bit-identical values and the same range
+#: edges, and the other ~130 retries took ~40 s of CPU to fail (they now fail in about half the
+#: time; 4 failed points end with another failure status)
+DIRECT_RETRY_HALVINGS = 1
 
 #: the joint torques' amplitudes and the toe-off knee velocity: zero at the root of every
 #: continuation and walked like the gait parameters (in steps of at most DRIVE_STEP N m, N m/rad,
