@@ -29,7 +29,6 @@ __all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "integrate_pha
            "event_values"]
 
 _NS = _dop.N_STAGES  # 12
-_A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
 _B = np.ascontiguousarray(_dop.B)
 _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
@@ -103,6 +102,19 @@ def _event_values(y, lam, model, contact, y_fall, y_floor):
 
 
 @njit(cache=True)
+def _stages(y, h, K, s_from, s_to, model, contact, sw_locked, K0, yy):
+    """Stages s_from..s_to-1 of DOP853 (its extended tableau) into K, from the stages before them."""
+    n = y.shape[0]
+    for s in range(s_from, s_to):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += _AX[s, j] * K[j, i]
+            yy[i] = y[i] + h * acc
+        K[s] = phase_rhs(yy, model, contact, sw_locked, K0)[0]
+
+
+@njit(cache=True)
 def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
     """One DOP853 step of size h from y (with k0 = f(y)); fills K (13, 12), uses the buffer yy (12,).
 
@@ -111,13 +123,7 @@ def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
     """
     n = y.shape[0]
     K[0] = k0
-    for s in range(1, _NS):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += _A[s, j] * K[j, i]
-            yy[i] = y[i] + h * acc
-        K[s] = phase_rhs(yy, model, contact, sw_locked, K0)[0]
+    _stages(y, h, K, 1, _NS, model, contact, sw_locked, K0, yy)
     y_new = np.empty(n)
     for i in range(n):
         acc = 0.0
@@ -168,13 +174,7 @@ def _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy):
     are filled here (three more right-hand sides). The interpolant is evaluated by :func:`_dense_at`.
     """
     n = y.shape[0]
-    for s in range(_NS + 1, _NX):
-        for i in range(n):
-            acc = 0.0
-            for j in range(s):
-                acc += _AX[s, j] * K[j, i]
-            yy[i] = y[i] + h * acc
-        K[s] = phase_rhs(yy, model, contact, sw_locked, K0)[0]
+    _stages(y, h, K, _NS + 1, _NX, model, contact, sw_locked, K0, yy)
     for i in range(n):
         dlt = y_new[i] - y[i]
         F[0, i] = dlt
