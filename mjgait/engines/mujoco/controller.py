@@ -19,7 +19,8 @@ step (stance leg ``st``, swing leg ``sw``):
   late-stance force of :mod:`~mjgait.engines.mujoco.perturb` comes first; this impulse is its rest.)
 
 Events are tested after every ``mj_step`` on fresh coordinates: the guards are
-functions of ``qpos`` alone, evaluated in floats (no ``mj_kinematics``). Each event
+functions of ``qpos`` alone, evaluated in floats (no ``mj_kinematics``), in the compiled
+loop of :mod:`~mjgait.engines.mujoco.kernel`, which hands each event to Python. Each event
 time is then localised by sub-stepping: the state one step before the crossing is
 kept as a snapshot (taken only when a guard's linear prediction says a crossing is
 at most two steps away), restored, and integrated by one step of length
@@ -39,9 +40,11 @@ import mujoco
 import numpy as np
 
 from mjgait.engines.base import EngineOptions
+from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.model import WalkerModel, other_leg
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.engines.mujoco.perturb import (
+    LIFT_M,
     LateStancePushoff,
     StepFailure,
     SwingFloorContact,
@@ -51,7 +54,7 @@ from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG, WalkerSim
 from mjgait.engines.mujoco.torques import TorqueDriver
 from mjgait.torques import WORK_KEYS
 from mjgait.walker.results import Status
-from mjgait.walker.sole import heel_strike_allowed, sole_lowest_world
+from mjgait.walker.sole import sole_lowest_world
 
 __all__ = ["ControllerOptions", "StepOutcome", "GaitController"]
 
@@ -88,6 +91,43 @@ class GaitController(WalkerSim):
     def __init__(self, wm: WalkerModel, options: ControllerOptions | None = None) -> None:
         super().__init__(wm)
         self.options = options or ControllerOptions()
+        p = wm.params
+        # the compiled loop's constants (kernel.CI_* and CF_* order)
+        self._ci = {}
+        for stance in ("right", "left"):
+            S, W = wm.ids[stance], wm.ids[other_leg(stance)]
+            self._ci[stance] = [S.hip_q, S.knee_q, S.ankle_q, W.hip_q, W.knee_q, W.ankle_q,
+                                wm.rootx_q, wm.rootz_q, wm.rootx_v]
+        self._cf = [wm._Lt, wm._Ls, *wm.sole, wm.toe_shank_angle_rad, p.crouch_rad, self.options.heel_margin_m]
+
+    def sole_xz(self, ql: list, h: int, k: int, a: int) -> tuple[float, float]:
+        """The sole's lowest point (x, z) of the leg with qpos addresses (h, k, a) of its hip,
+        knee and ankle, from ``ql`` (qpos as a list): the ankle from qpos in floats, then the one
+        sole geometry (walker.sole); the same expressions as the compiled loop's."""
+        wm = self.wm
+        th = ql[h]
+        shk = th + ql[k]
+        ax = ql[wm.rootx_q] + wm._Lt * math.sin(th) + wm._Ls * math.sin(shk)
+        az = ql[wm.rootz_q] - wm._Lt * math.cos(th) - wm._Ls * math.cos(shk)
+        x, z, _ = sole_lowest_world(ax, az, shk + ql[a], *wm.sole)
+        return x, z
+
+    def _fail(self, code: int, fst: np.ndarray, o: ControllerOptions, y_fall: float) -> None:
+        """Raise the StepFailure of the compiled loop's failure ``code``."""
+        t = self.data.time
+        if code == kn.C_FALL:
+            raise StepFailure(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {t:.4f} s")
+        if code == kn.C_BACK:
+            raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards at t = {t:.4f} s")
+        if code == kn.C_LIFT:
+            raise StepFailure(Status.STANCE_FOOT_LIFT,
+                              f"stance foot lifted {fst[kn.F_Z_ST] * 1e3:.2f} mm at t = {t:.4f} s")
+        if code == kn.C_NO_HS:
+            raise StepFailure(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
+        if code == kn.C_TRIPPED:
+            raise StepFailure(Status.TRIPPED, f"the swing foot is on the floor when heel strike becomes "
+                                              f"possible (t = {t:.3f} s): tripped")
+        raise RuntimeError(f"unknown code {code} from the compiled step loop")  # pragma: no cover
 
     # ------------------------------------------------------------ the step
     def run_step(self, qpos: np.ndarray, qvel: np.ndarray, stance: str, pushoff_Ns: float, *,
@@ -129,15 +169,10 @@ class GaitController(WalkerSim):
         S, W = wm.ids[stance], wm.ids[sw]
         dt = self.dt
         step = mujoco.mj_step
-        getstate = mujoco.mj_getState
-        sig = SNAPSHOT_SIG
         snapbuf = self._snapbuf
-
-        # constants of the float guards
         sh, sk, sa = S.hip_q, S.knee_q, S.ankle_q
         wh, wk, wa = W.hip_q, W.knee_q, W.ankle_q
-        ix, iz = wm.rootx_q, wm.rootz_q
-        Lt, Ls, R = wm._Lt, wm._Ls, wm._R
+        R = wm._R
         a_toe, a_heel = p.toe_arc_angle_rad, p.heel_arc_angle_rad
         toe_phi = wm.toe_shank_angle_rad
         crouch = p.crouch_rad
@@ -145,18 +180,7 @@ class GaitController(WalkerSim):
         z_touch = 0.5 * self.margin  # the sole height at which heel strike is localised
         y_fall = o.fall_fraction * p.leg_length_m
         n_max = int(math.ceil(o.t_max_s / dt))
-        cos, sin = math.cos, math.sin
-
-        sole = wm.sole
-
-        def sole_xz(ql: list, h: int, k: int, a: int) -> tuple[float, float]:
-            # the leg's ankle from qpos in floats, then the one sole geometry (walker.sole)
-            th = ql[h]
-            shk = th + ql[k]
-            ax = ql[ix] + Lt * sin(th) + Ls * sin(shk)
-            az = ql[iz] - Lt * cos(th) - Ls * cos(shk)
-            x, z, _ = sole_lowest_world(ax, az, shk + ql[a], *sole)
-            return x, z
+        sole_xz = self.sole_xz
 
         rec_t: list[float] = []
         rec_q: list[np.ndarray] = []
@@ -191,156 +215,114 @@ class GaitController(WalkerSim):
             sw_locked = True
             out.events.append(("knee_strike", 0.0))
             out.t_knee_strike = 0.0
-        knee_armed = False
-        ks_pending = -1
-        e_before_ks = 0.0
-        e_ks = 0.0
-        g_toe_prev = ql[sh] + ql[sk] + ql[sa] - toe_phi
-        g_knee_prev = 0.0
-        z_prev = 1.0       # swing sole height at the previous test (>0: above the floor)
-        heel_watch = False  # the swing thigh is forward: the heel guard is evaluated
         if record:
             rec()
-        k = 0
-        snap_k = -10
-        take_snap = False
-        check_every = o.check_every
-        record_every = o.record_every if record else 0
 
+        # the compiled loop (kernel.advance) runs the steps and their guards; Python handles
+        # what it returns: events, knee-strike losses, trajectory rows, scuffs, failures and
+        # the swing foot near the floor (SwingFloorContact), and, with joint torques or a
+        # push-off with duration, their hooks around every step
+        ist = np.zeros(kn.N_IST, dtype=np.int64)
+        fst = np.zeros(kn.N_FST)
+        ist[kn.I_SNAP_K] = -10
+        ist[kn.I_SW_LOCKED] = sw_locked
+        ist[kn.I_KS_PENDING] = -1
+        ist[kn.I_SWING] = kn.SW_OFF if swing is None else kn.SWING_STATES[swing.state]
+        fst[kn.F_G_TOE] = ql[sh] + ql[sk] + ql[sa] - toe_phi
+        fst[kn.F_Z_PREV] = 1.0  # swing sole height at the previous test (>0: above the floor)
+        ci = np.array(self._ci[stance] + [n_max, o.check_every, o.record_every if record else 0,
+                                          W.arc, W.toe, SNAPSHOT_SIG], dtype=np.int64)
+        cf = np.array(self._cf + [z_touch_hs, y_fall, o.lift_tol_m,
+                                  math.inf if push is None else push.t_start, dt, LIFT_M, self.margin, kn.NEAR_M])
+        qpos, qvel, contype = d.qpos, d.qvel, m.geom_contype
+        args = (m._address, d._address, snapbuf.ctypes.data, qpos, qvel, contype, ist, fst, ci, cf)
+        per_step = 1 if (tq is not None or push is not None) else 1 << 40
+        advance = kn.advance
+        e_before_ks = 0.0
+        e_ks = 0.0
         while True:
             if tq is not None:
                 tq.apply(d, dt)
             if push is not None:
                 push.before_step()
-            if take_snap:
-                getstate(m, d, snapbuf, sig)
-                snap_k = k
-                if tq is not None:
-                    tq.snapshot()
-            step(m, d)
+            fst[kn.F_TIME] = d.time
+            code = advance(*args, per_step, False)
             if tq is not None:
+                if ist[kn.I_SNAPPED]:
+                    tq.snapshot()
                 tq.after_step(d)
-            k += 1
-            ql = d.qpos.tolist()
-            take_snap = False
-            f_event = 2.0
-            ev = ""
-            # --- toe: the rolling contact reaches the toe end (stance shank angle falls to toe_phi)
-            if not on_toe:
-                g = ql[sh] + ql[sk] + ql[sa] - toe_phi
-                if g <= 0.0:
-                    f = g_toe_prev / (g_toe_prev - g)
-                    if f < f_event:
-                        f_event, ev = f, "toe"
-                elif 3.0 * g - 2.0 * g_toe_prev <= 0.0:
-                    take_snap = True
-                g_toe_prev = g
-            # --- knee strike: swing flexion (= -knee qpos) falls back to the crouch angle.
-            # Armed once the knee has flexed: it starts exactly at the limit.
-            if not sw_locked:
-                g = -ql[wk] - crouch
-                if knee_armed:
-                    if g <= 0.0:
-                        f = g_knee_prev / (g_knee_prev - g)
-                        if f < f_event:
-                            f_event, ev = f, "knee_strike"
-                    elif 3.0 * g - 2.0 * g_knee_prev <= 0.0:
-                        take_snap = True
-                elif g > 1e-9:
-                    knee_armed = True
-                g_knee_prev = g
-            # --- heel strike: the swing sole crosses the floor downward inside the window.
-            # Only tested while the swing thigh points forward: with the thigh behind the
-            # vertical the sole is at most C_x = 0.05 m ahead of the hip, outside the window.
+            while code == kn.C_SWING:  # the swing foot near the floor: its contact step in Python
+                swing.after_step(qpos.tolist())
+                ist[kn.I_SWING] = kn.SWING_STATES[swing.state]
+                ist[kn.I_SWING_OPEN] = swing.is_open
+                code = advance(*args, per_step, True)
             if swing is not None:
-                swing.after_step(ql)
-            if ql[wh] > 0.0:
-                xs, zs = sole_xz(ql, wh, wk, wa)
-                zs -= z_touch_hs
-                if not heel_watch:
-                    heel_watch = True
-                    z_prev = zs
-                else:
-                    if zs <= 0.0 < z_prev:
-                        xst = sole_xz(ql, sh, sk, sa)[0]
-                        if heel_strike_allowed(xs, ql[ix], xst, margin):
-                            f = z_prev / (z_prev - zs)
-                            if f < f_event:
-                                f_event, ev = f, "heel_strike"
-                        else:
-                            # scuffing in mid-swing is no collision (the paper lets the
-                            # foot pass through the floor); watch for the next downward
-                            # crossing once the foot is above the floor again
-                            out.events.append(("scuff", d.time))
-                    elif zs > 0.0 and 3.0 * zs - 2.0 * z_prev <= 0.0:
-                        take_snap = True
-                    z_prev = zs
-            # --- failures
-            if ql[iz] < y_fall:
-                raise StepFailure(Status.FALL, f"hip fell below {y_fall:.3f} m at t = {d.time:.4f} s")
-            if k % check_every == 0:
-                if d.qvel[wm.rootx_v] < 0.0:
-                    raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards at t = {d.time:.4f} s")
-                zst = sole_xz(ql, sh, sk, sa)[1]
-                if zst > o.lift_tol_m and (push is None or not push.started(d.time)):
-                    raise StepFailure(Status.STANCE_FOOT_LIFT,
-                                f"stance foot lifted {zst * 1e3:.2f} mm at t = {d.time:.4f} s")
-                if k >= n_max:
-                    raise StepFailure(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
-            if k == ks_pending:
+                swing.state = kn.SWING_NAMES[int(ist[kn.I_SWING])]
+            if ist[kn.I_SCUFF]:
+                # scuffing in mid-swing is no collision (the paper lets the foot pass through
+                # the floor); the guard watches for the next downward crossing
+                out.events.append(("scuff", d.time))
+            if code != kn.C_DONE:
+                if code == kn.C_LIMIT:
+                    continue
+                self._fail(code, fst, o, y_fall)
+            k = int(ist[kn.I_K])
+            if ist[kn.I_KS_DUE]:
                 e_ks += e_before_ks - self.total_energy()
-                ks_pending = -1
-            if record_every and k % record_every == 0:
+                ist[kn.I_KS_PENDING] = -1
+            if ist[kn.I_REC_DUE]:
                 rec()
-            if not ev:
+            ev = int(ist[kn.I_EV])
+            if ev == kn.EV_NONE:
                 continue
 
             # --- an event crossed during the last step: localise it by sub-stepping
-            if snap_k == k - 1:
-                if ev == "toe":
+            if ist[kn.I_SNAP_K] == k - 1:
+                if ev == kn.EV_TOE:
                     def guard(q: list) -> float:
                         return q[sh] + q[sk] + q[sa] - toe_phi
-                elif ev == "knee_strike":
+                elif ev == kn.EV_KNEE:
                     def guard(q: list) -> float:
                         return -q[wk] - crouch
                 else:
                     def guard(q: list) -> float:
                         return sole_xz(q, wh, wk, wa)[1] - z_touch_hs
-                self._localise(guard, f_event)
+                self._localise(guard, float(fst[kn.F_EVENT]))
                 if tq is not None:
                     tq.after_localise(d)
                 if record:
-                    if record_every and k % record_every == 0:
+                    if ist[kn.I_REC_DUE]:
                         rec_t.pop(), rec_q.pop(), rec_v.pop()
                     rec()
             else:
                 out.n_unlocalised += 1
             ql = d.qpos.tolist()
             t = d.time
-            if ev == "toe":
-                on_toe = True
+            if ev == kn.EV_TOE:
+                ist[kn.I_ON_TOE] = on_toe = True
                 self.set_foot_contact(stance, arc=False, toe=True)
                 out.events.append(("toe", t))
                 out.t_toe = t
                 slip += abs(wm.arc_centre_xz(d.qpos, stance)[0] + R * wm.foot_angle(d.qpos, stance)
                             - K_start)
                 toe_x0 = wm.toe_xz(d.qpos, stance)[0]
-            elif ev == "knee_strike":
+            elif ev == kn.EV_KNEE:
                 e_before_ks = self.total_energy()
                 self.lock_knee(sw)
-                sw_locked = True
-                ks_pending = k + o.knee_settle_steps
+                ist[kn.I_SW_LOCKED] = sw_locked = True
+                ist[kn.I_KS_PENDING] = k + o.knee_settle_steps
                 out.events.append(("knee_strike", t))
                 out.t_knee_strike = t
             else:
                 out.events.append(("heel_strike", t))
                 break
             # the guards restart from the event state
-            g_toe_prev = ql[sh] + ql[sk] + ql[sa] - toe_phi
-            g_knee_prev = -ql[wk] - crouch
-            if heel_watch:
-                z_prev = sole_xz(ql, wh, wk, wa)[1] - z_touch_hs
-            take_snap = False
+            fst[kn.F_G_TOE] = ql[sh] + ql[sk] + ql[sa] - toe_phi
+            fst[kn.F_G_KNEE] = -ql[wk] - crouch
+            if ist[kn.I_HEEL_WATCH]:
+                fst[kn.F_Z_PREV] = sole_xz(ql, wh, wk, wa)[1] - z_touch_hs
+            ist[kn.I_TAKE_SNAP] = 0
+        ks_pending = int(ist[kn.I_KS_PENDING])
 
         # ------------------------------------------------ heel strike
         po_rest = pushoff_Ns if push is None else push.finish()

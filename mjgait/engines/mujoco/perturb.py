@@ -90,6 +90,11 @@ class SwingFloorContact:
         self._a_toe = wm.params.toe_arc_angle_rad
         self._a_heel = wm.params.heel_arc_angle_rad
 
+    @property
+    def is_open(self) -> bool:
+        """A contact is being logged (the last step had a floor force on the swing foot)."""
+        return self._current is not None
+
     def _set(self, ql: list) -> None:
         phi = ql[self._w[0]] + ql[self._w[1]] + ql[self._w[2]]  # the swing foot's angle
         on_arc = self._a_heel <= -phi <= self._a_toe

@@ -1,0 +1,247 @@
+"""The gait controller's inner loop, compiled: ``mj_step`` and the per-step guards in one numba function.
+
+:func:`advance` runs MuJoCo steps of single support and, after each, the tests that
+:mod:`mjgait.engines.mujoco.controller` makes on every step: the toe, knee-strike and
+heel-strike guards with their linear crossing predictions (which decide the snapshots),
+the swing-floor contact's state machine (:class:`~mjgait.engines.mujoco.perturb.SwingFloorContact`)
+while its foot is far from the floor, and the failure checks. It calls MuJoCo's C
+``mj_step`` and ``mj_getState`` directly (by symbol, from the ``libmujoco`` that the
+``mujoco`` package ships), with the GIL released, and returns to the controller only
+when Python has work to do (see the ``C_*`` codes): an event to localise, a knee-strike
+loss or a trajectory row to read, a scuff to log, a failure, the swing foot near the
+floor, or ``max_steps`` steps done (1 while joint torques or a push-off with duration act:
+their Python hooks run around every step).
+
+The guards are the same float expressions as before (and :func:`sole_lowest_world`, the
+one sole geometry), evaluated in the same order, so the step map is unchanged bit for bit;
+``tests/test_mujoco_kernel.py`` holds it to the results of the former pure-Python loop.
+
+The controller's state that persists between calls lives in the arrays ``ist`` (int64,
+indices ``I_*``) and ``fst`` (float64, ``F_*``); constants in ``ci`` (``CI_*``) and ``cf``
+(``CF_*``).
+
+Caveat: a MuJoCo *error* (not a warning) inside these calls is not turned into a Python
+exception (MuJoCo's default handler ends the process); the walker's small fixed model
+raises none (its arena holds every contact it can make).
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+import os
+
+import llvmlite.binding as llvm
+import mujoco
+from numba import njit, types
+
+from mjgait.walker.sole import sole_lowest_world
+
+__all__ = ["advance", "library_path"]
+
+
+def library_path() -> str:
+    """The MuJoCo shared library of the ``mujoco`` package (the one its bindings use)."""
+    here = os.path.dirname(mujoco.__file__)
+    for pat in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        hits = sorted(glob.glob(os.path.join(here, pat)))
+        if hits:
+            return hits[0]
+    raise ImportError(f"no MuJoCo shared library next to {mujoco.__file__}")
+
+
+llvm.load_library_permanently(library_path())
+# by symbol (not a ctypes pointer): the compiled code can be cached on disk
+_mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
+_mj_getState = types.ExternalFunction("mj_getState", types.void(types.intp, types.intp, types.intp, types.int32))
+
+# --- return codes
+C_LIMIT, C_DONE, C_SWING, C_FALL, C_BACK, C_LIFT, C_NO_HS, C_TRIPPED = range(8)
+# --- integer state
+(I_K, I_SNAP_K, I_TAKE_SNAP, I_SNAPPED, I_ON_TOE, I_SW_LOCKED, I_KNEE_ARMED, I_HEEL_WATCH, I_KS_PENDING,
+ I_SWING, I_SWING_OPEN, I_EV, I_SCUFF, I_KS_DUE, I_REC_DUE, N_IST) = range(16)
+# --- float state
+F_TIME, F_G_TOE, F_G_KNEE, F_Z_PREV, F_EVENT, F_Z_ST, N_FST = range(7)
+# --- integer constants
+(CI_SH, CI_SK, CI_SA, CI_WH, CI_WK, CI_WA, CI_IX, CI_IZ, CI_VX, CI_N_MAX, CI_CHECK_EVERY, CI_RECORD_EVERY,
+ CI_ARC_W, CI_TOE_W, CI_SIG, N_CI) = range(16)
+# --- float constants
+(CF_LT, CF_LS, CF_R, CF_CX, CF_CY, CF_A_TOE, CF_A_HEEL, CF_TOE_F, CF_TOE_U, CF_HEEL_F, CF_HEEL_U, CF_TOE_PHI,
+ CF_CROUCH, CF_HS_MARGIN, CF_Z_TOUCH, CF_Y_FALL, CF_LIFT_TOL, CF_T_LIFT_OFF, CF_DT, CF_LIFT_M, CF_CONTACT_MARGIN,
+ CF_NEAR_M, N_CF) = range(23)
+# --- events (I_EV) and swing-contact states (I_SWING)
+EV_NONE, EV_TOE, EV_KNEE, EV_HEEL = range(4)
+SW_OFF, SW_WAITING, SW_ARMED, SW_DONE = range(4)
+SWING_STATES = {"waiting": SW_WAITING, "armed": SW_ARMED, "done": SW_DONE}
+SWING_NAMES = {v: k for k, v in SWING_STATES.items()}
+#: the swing foot's contact capsule lower than this (m) at a step's start: that step may have
+#: a floor contact (MuJoCo's contact margin is 1e-6 m), so Python's SwingFloorContact reads the
+#: contact forces; higher, there is none and the compiled loop runs its state machine
+NEAR_M = 1e-3
+
+
+@njit(cache=True, nogil=True)
+def _sole(q, h, k, a, ix, iz, cf):
+    """The leg's sole lowest point (x, z) from qpos (the controller's ``sole_xz``)."""
+    th = q[h]
+    shk = th + q[k]
+    ax = q[ix] + cf[CF_LT] * math.sin(th) + cf[CF_LS] * math.sin(shk)
+    az = q[iz] - cf[CF_LT] * math.cos(th) - cf[CF_LS] * math.cos(shk)
+    x, z, _ = sole_lowest_world(ax, az, shk + q[a], cf[CF_R], cf[CF_CX], cf[CF_CY], cf[CF_A_TOE], cf[CF_A_HEEL],
+                                cf[CF_TOE_F], cf[CF_TOE_U], cf[CF_HEEL_F], cf[CF_HEEL_U])
+    return x, z
+
+
+@njit(cache=True, nogil=True)
+def _circle_low(q, h, k, a, iz, cf):
+    """Lowest z of the foot's whole arc circle (its contact capsule): no floor contact of
+    the foot's geoms is possible above ``CF_NEAR_M`` (the toe sphere lies inside the circle)."""
+    th = q[h]
+    shk = th + q[k]
+    az = q[iz] - cf[CF_LT] * math.cos(th) - cf[CF_LS] * math.cos(shk)
+    phi = shk + q[a]
+    return az + cf[CF_CX] * math.sin(phi) + cf[CF_CY] * math.cos(phi) - cf[CF_R]
+
+
+@njit(cache=True, nogil=True)
+def _swing_contacts(q, contype, ci, cf):
+    """SwingFloorContact._set: the swing toe on, its arc on while the lowest point is on the arc."""
+    phi = q[ci[CI_WH]] + q[ci[CI_WK]] + q[ci[CI_WA]]
+    contype[ci[CI_ARC_W]] = 1 if cf[CF_A_HEEL] <= -phi <= cf[CF_A_TOE] else 0
+    contype[ci[CI_TOE_W]] = 1
+
+
+@njit(cache=True, nogil=True)
+def advance(mp, dp, snap_ptr, qpos, qvel, contype, ist, fst, ci, cf, max_steps, post):
+    """Run steps until Python has work (returns a ``C_*`` code); ``post``: finish the current
+    step from the heel guard on (after Python's swing-contact step, ``C_SWING``)."""
+    sh, sk, sa = ci[CI_SH], ci[CI_SK], ci[CI_SA]
+    wh, wk, wa = ci[CI_WH], ci[CI_WK], ci[CI_WA]
+    ix, iz = ci[CI_IX], ci[CI_IZ]
+    toe_phi, crouch, z_touch = cf[CF_TOE_PHI], cf[CF_CROUCH], cf[CF_Z_TOUCH]
+    margin, dt = cf[CF_HS_MARGIN], cf[CF_DT]
+    check_every, record_every = ci[CI_CHECK_EVERY], ci[CI_RECORD_EVERY]
+    k = ist[I_K]
+    t = fst[F_TIME]
+    n = 0
+    while True:
+        if not post:
+            swing = ist[I_SWING]
+            low_prev = _circle_low(qpos, wh, wk, wa, iz, cf) if swing == SW_ARMED else 1.0
+            if ist[I_TAKE_SNAP]:
+                _mj_getState(mp, dp, snap_ptr, ci[CI_SIG])
+                ist[I_SNAP_K] = k
+                ist[I_SNAPPED] = 1
+            else:
+                ist[I_SNAPPED] = 0
+            _mj_step(mp, dp)
+            t += dt
+            k += 1
+            n += 1
+            ist[I_TAKE_SNAP] = 0
+            ist[I_EV] = EV_NONE
+            ist[I_SCUFF] = 0
+            ist[I_KS_DUE] = 0
+            ist[I_REC_DUE] = 0
+            f_event = 2.0
+            ev = EV_NONE
+            # --- toe: the rolling contact reaches the toe end
+            if not ist[I_ON_TOE]:
+                g = qpos[sh] + qpos[sk] + qpos[sa] - toe_phi
+                gp = fst[F_G_TOE]
+                if g <= 0.0:
+                    f = gp / (gp - g)
+                    if f < f_event:
+                        f_event, ev = f, EV_TOE
+                elif 3.0 * g - 2.0 * gp <= 0.0:
+                    ist[I_TAKE_SNAP] = 1
+                fst[F_G_TOE] = g
+            # --- knee strike: swing flexion falls back to the crouch angle (armed once flexed)
+            if not ist[I_SW_LOCKED]:
+                g = -qpos[wk] - crouch
+                gp = fst[F_G_KNEE]
+                if ist[I_KNEE_ARMED]:
+                    if g <= 0.0:
+                        f = gp / (gp - g)
+                        if f < f_event:
+                            f_event, ev = f, EV_KNEE
+                    elif 3.0 * g - 2.0 * gp <= 0.0:
+                        ist[I_TAKE_SNAP] = 1
+                elif g > 1e-9:
+                    ist[I_KNEE_ARMED] = 1
+                fst[F_G_KNEE] = g
+            # --- the swing foot's floor contact (perturb.SwingFloorContact.after_step)
+            if swing == SW_WAITING:
+                if _sole(qpos, wh, wk, wa, ix, iz, cf)[1] > cf[CF_LIFT_M]:
+                    ist[I_SWING] = SW_ARMED
+                    _swing_contacts(qpos, contype, ci, cf)
+            elif swing == SW_ARMED:
+                if ist[I_SWING_OPEN] or low_prev < cf[CF_NEAR_M]:
+                    # a floor force is possible: Python reads it (then calls back with post)
+                    fst[F_EVENT] = f_event
+                    ist[I_EV] = ev
+                    ist[I_K] = k
+                    fst[F_TIME] = t
+                    return C_SWING
+                # far from the floor: no contact in the last step, no force
+                xs, zs = _sole(qpos, wh, wk, wa, ix, iz, cf)
+                xst = _sole(qpos, sh, sk, sa, ix, iz, cf)[0]
+                if qpos[wh] > 0.0 and xs > qpos[ix] + margin and xs > xst:  # heel_strike_allowed
+                    if zs <= cf[CF_CONTACT_MARGIN]:
+                        ist[I_K] = k
+                        fst[F_TIME] = t
+                        return C_TRIPPED
+                    contype[ci[CI_ARC_W]] = 0
+                    contype[ci[CI_TOE_W]] = 0
+                    ist[I_SWING] = SW_DONE
+                else:
+                    _swing_contacts(qpos, contype, ci, cf)
+        else:  # the step Python's swing-contact test interrupted: it counts as this call's
+            f_event = fst[F_EVENT]
+            ev = ist[I_EV]
+            post = False
+            n = 1
+        # --- heel strike: the swing sole crosses the floor downward inside the window
+        if qpos[wh] > 0.0:
+            xs, zs = _sole(qpos, wh, wk, wa, ix, iz, cf)
+            zs -= z_touch
+            if not ist[I_HEEL_WATCH]:
+                ist[I_HEEL_WATCH] = 1
+                fst[F_Z_PREV] = zs
+            else:
+                zp = fst[F_Z_PREV]
+                if zs <= 0.0 < zp:
+                    xst = _sole(qpos, sh, sk, sa, ix, iz, cf)[0]
+                    if xs > qpos[ix] + margin and xs > xst:  # heel_strike_allowed
+                        f = zp / (zp - zs)
+                        if f < f_event:
+                            f_event, ev = f, EV_HEEL
+                    else:
+                        ist[I_SCUFF] = 1  # scuffing in mid-swing (Python logs it)
+                elif zs > 0.0 and 3.0 * zs - 2.0 * zp <= 0.0:
+                    ist[I_TAKE_SNAP] = 1
+                fst[F_Z_PREV] = zs
+        ist[I_K] = k
+        fst[F_TIME] = t
+        fst[F_EVENT] = f_event
+        ist[I_EV] = ev
+        # --- failures
+        if qpos[iz] < cf[CF_Y_FALL]:
+            return C_FALL
+        if k % check_every == 0:
+            if qvel[ci[CI_VX]] < 0.0:
+                return C_BACK
+            zst = _sole(qpos, sh, sk, sa, ix, iz, cf)[1]
+            if zst > cf[CF_LIFT_TOL] and t < cf[CF_T_LIFT_OFF]:
+                fst[F_Z_ST] = zst
+                return C_LIFT
+            if k >= ci[CI_N_MAX]:
+                return C_NO_HS
+        if k == ist[I_KS_PENDING]:
+            ist[I_KS_DUE] = 1
+        if record_every and k % record_every == 0:
+            ist[I_REC_DUE] = 1
+        if ev != EV_NONE or ist[I_SCUFF] or ist[I_KS_DUE] or ist[I_REC_DUE]:
+            return C_DONE
+        if n >= max_steps:
+            return C_LIMIT
