@@ -1,4 +1,4 @@
-"""The MuJoCo step's compiled loop (engines/mujoco/kernel.py).
+"""The MuJoCo step's compiled loop (engines/mujoco/kernel.py) and the parallel Floquet maps (step_many).
 
 The compiled loop replaced a per-step Python loop doing the same float tests; the step map
 must not have changed. REFERENCE holds results of that former loop (commit c7a4812): each
@@ -10,12 +10,15 @@ more than 1e-7 (and event times by more than 1e-10 s).
 
 from __future__ import annotations
 
+import multiprocessing
+
 import mujoco
 import numpy as np
 import pytest
 
 from mjgait.engines.mujoco import kernel as kn
-from mjgait.engines.mujoco.engine import MujocoEngine
+from mjgait.engines.mujoco.engine import MujocoEngine, default_threads
+from mjgait.gait.shooting import solve_gait
 from mjgait.params import WalkerParams
 from mjgait.walker.results import Status
 
@@ -52,7 +55,7 @@ REFERENCE = {
 
 @pytest.fixture(scope="module")
 def engine() -> MujocoEngine:
-    return MujocoEngine()
+    return MujocoEngine(threads=1)
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCE))
@@ -96,3 +99,37 @@ def test_compiled_loop_equals_its_python_source(engine, monkeypatch):
     assert interpreted.swing_floor_contacts == compiled.swing_floor_contacts
     np.testing.assert_array_equal(interpreted.q, compiled.q)
     assert interpreted.extra["n_steps"] == compiled.extra["n_steps"]
+
+
+def _same(a, b) -> bool:
+    return (a.status == b.status and a.events == b.events and a.energy_J == b.energy_J
+            and ((a.v_end is None and b.v_end is None) or np.array_equal(a.v_end, b.v_end)))
+
+
+def test_step_many_on_threads_equals_the_serial_maps():
+    p = WalkerParams(crouch_deg=10.0)
+    v = np.array([0.23747072, -1.43737361, -0.82961768])
+    vs = [v + s * 1e-3 * np.eye(3)[j] for j in range(3) for s in (1.0, -1.0)] + [v + np.array([0.0, 0.6, 3.0])]
+    serial = [MujocoEngine(threads=1).step(x, p, record=False) for x in vs]
+    threaded = MujocoEngine(threads=3).step_many(vs, p)
+    assert serial[-1].status != Status.OK  # a failing map among them
+    assert len(threaded) == len(vs) and all(_same(a, b) for a, b in zip(serial, threaded, strict=True))
+
+
+def test_parallel_floquet_multipliers_equal_the_serial_ones():
+    p = WalkerParams()
+    v = np.array(V_NOMINAL)
+    a = solve_gait(p, v, engine=MujocoEngine(threads=1), record=False)
+    b = solve_gait(p, v, engine=MujocoEngine(threads=2), record=False)
+    assert a.stable and b.stable
+    np.testing.assert_array_equal(a.fixed_point, b.fixed_point)
+    np.testing.assert_array_equal(a.jacobian, b.jacobian)
+    np.testing.assert_array_equal(a.floquet, b.floquet)
+
+
+def test_worker_processes_map_serially():
+    # a sweep's worker process (a forked pool) already has its core busy: no threads there
+    assert default_threads() >= 1
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as pool:
+        assert pool.apply(default_threads) == 1

@@ -20,6 +20,10 @@ first-order correction of the gravity-driven change during the few settle steps)
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
@@ -31,10 +35,23 @@ from mjgait.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import SectionError, heuristic_guess, knee_unlock, section_to_full
 
-__all__ = ["MujocoEngine"]
+__all__ = ["MujocoEngine", "default_threads"]
 
 STANCE = "right"
 SWING = "left"
+
+
+def default_threads() -> int:
+    """Threads for :meth:`MujocoEngine.step_many`: the cores this process may use, but 1 in a
+    worker process (a sweep's local pool or a Dask worker already runs one solve per core,
+    see :mod:`mjgait.studies.executors`) and where only one core is available."""
+    if multiprocessing.parent_process() is not None:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, cores)
 
 
 class MujocoEngine:
@@ -60,12 +77,17 @@ class MujocoEngine:
     record_free = True
 
     def __init__(self, options: ControllerOptions | None = None, *, timestep_s: float | None = None,
-                 cache_size: int = 8) -> None:
+                 cache_size: int = 8, threads: int | None = None) -> None:
         self.options = options or ControllerOptions()
         #: MuJoCo timestep (s); None: the XML's (1e-4 s)
         self.timestep_s = timestep_s
         self._cache: dict[WalkerParams, GaitController] = {}
         self._cache_size = cache_size
+        #: threads of :meth:`step_many` (None: see :func:`default_threads`)
+        self.threads = threads
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_key: tuple[int, int] = (0, 0)
+        self._local = threading.local()
 
     # ------------------------------------------------------------------ API
     def controller(self, params: WalkerParams) -> GaitController:
@@ -140,6 +162,28 @@ class MujocoEngine:
         self._fill(res, out, wm, qpos, record)
         res.energy_J["knee_unlock"] = e_unlock
         return res
+
+    def step_many(self, vs: list[np.ndarray], params: WalkerParams, **step_options) -> list[StepResult]:
+        """``[self.step(v, params, record=False, **step_options) for v in vs]``, the maps run on
+        threads (each with its own compiled model and data; the compiled step loop releases the
+        GIL) where :attr:`threads` or :func:`default_threads` allows more than one. The results
+        are those of the serial maps, bit for bit (each map is a pure function of its input)."""
+        n = min(len(vs), default_threads() if self.threads is None else max(1, int(self.threads)))
+        if n <= 1:
+            return [self.step(v, params, record=False, **step_options) for v in vs]
+        key = (os.getpid(), n)
+        if self._pool is None or self._pool_key != key:  # a forked child has none of the parent's threads
+            self._pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="mjgait-mujoco")
+            self._pool_key = key
+        futures = [self._pool.submit(self._thread_step, v, params, step_options) for v in vs]
+        return [f.result() for f in futures]
+
+    def _thread_step(self, v: np.ndarray, params: WalkerParams, step_options: dict) -> StepResult:
+        eng = getattr(self._local, "engine", None)
+        if eng is None:  # this thread's own engine: its own controllers (models and data)
+            eng = self._local.engine = MujocoEngine(self.options, timestep_s=self.timestep_s,
+                                                    cache_size=self._cache_size, threads=1)
+        return eng.step(v, params, record=False, **step_options)
 
     def bare_step_loop(self, params: WalkerParams, sim_time_s: float, v: np.ndarray | None = None) -> int:
         """The benchmark's reference: a bare Python loop of ``mj_step`` over ``sim_time_s``
