@@ -182,14 +182,18 @@ class GaitController(WalkerSim):
         n_max = int(math.ceil(o.t_max_s / dt))
         sole_xz = self.sole_xz
 
-        rec_t: list[float] = []
-        rec_q: list[np.ndarray] = []
-        rec_v: list[np.ndarray] = []
+        # trajectory rows (time, qpos, qvel): the compiled loop writes them every record_every
+        # steps, Python at the start and at each event
+        rbuf = self._rec_buffer(n_max + o.check_every, o.record_every)
+        ist = np.zeros(kn.N_IST, dtype=np.int64)
+        nq = m.nq
 
         def rec() -> None:
-            rec_t.append(d.time)
-            rec_q.append(d.qpos.copy())
-            rec_v.append(d.qvel.copy())
+            row = rbuf[ist[kn.I_NREC]]
+            row[0] = d.time
+            row[1:1 + nq] = d.qpos
+            row[1 + nq:] = d.qvel
+            ist[kn.I_NREC] += 1
 
         floor_m, sw_contact_on = self._perturb
         z_touch_hs = z_touch + floor_m  # the heel strike lands on the floor at floor_m
@@ -222,7 +226,6 @@ class GaitController(WalkerSim):
         # what it returns: events, knee-strike losses, trajectory rows, scuffs, failures and
         # the swing foot near the floor (SwingFloorContact), and, with joint torques or a
         # push-off with duration, their hooks around every step
-        ist = np.zeros(kn.N_IST, dtype=np.int64)
         fst = np.zeros(kn.N_FST)
         ist[kn.I_SNAP_K] = -10
         ist[kn.I_SW_LOCKED] = sw_locked
@@ -235,7 +238,7 @@ class GaitController(WalkerSim):
         cf = np.array(self._cf + [z_touch_hs, y_fall, o.lift_tol_m,
                                   math.inf if push is None else push.t_start, dt, LIFT_M, self.margin, kn.NEAR_M])
         qpos, qvel, contype = d.qpos, d.qvel, m.geom_contype
-        args = (m._address, d._address, snapbuf.ctypes.data, qpos, qvel, contype, ist, fst, ci, cf)
+        args = (m._address, d._address, snapbuf.ctypes.data, qpos, qvel, contype, rbuf, ist, fst, ci, cf)
         per_step = 1 if (tq is not None or push is not None) else 1 << 40
         advance = kn.advance
         e_before_ks = 0.0
@@ -270,8 +273,6 @@ class GaitController(WalkerSim):
             if ist[kn.I_KS_DUE]:
                 e_ks += e_before_ks - self.total_energy()
                 ist[kn.I_KS_PENDING] = -1
-            if ist[kn.I_REC_DUE]:
-                rec()
             ev = int(ist[kn.I_EV])
             if ev == kn.EV_NONE:
                 continue
@@ -291,8 +292,8 @@ class GaitController(WalkerSim):
                 if tq is not None:
                     tq.after_localise(d)
                 if record:
-                    if ist[kn.I_REC_DUE]:
-                        rec_t.pop(), rec_q.pop(), rec_v.pop()
+                    if ist[kn.I_REC_DUE]:  # the row of the crossing step: replaced by the event's
+                        ist[kn.I_NREC] -= 1
                     rec()
             else:
                 out.n_unlocalised += 1
@@ -414,15 +415,24 @@ class GaitController(WalkerSim):
             raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after heel strike")
         vl = self.point_velocity(W.foot, np.array([out.heel_contact_x, 0.0, 0.0]))
         out.extra["leading_contact_speed_m_s"] = float(np.hypot(vl[0], vl[2]))
-        self._finish(out, record, rec_t, rec_q, rec_v)
+        self._finish(out, record, rbuf[:ist[kn.I_NREC]])
 
-    def _finish(self, out: StepOutcome, record: bool, rec_t: list, rec_q: list, rec_v: list) -> None:
+    def _rec_buffer(self, max_steps: int, every: int) -> np.ndarray:
+        """The (reused) buffer of trajectory rows for a step of at most ``max_steps`` steps."""
+        rows = max_steps // every + 64  # + the start, the events and their sub-steps
+        buf = getattr(self, "_rbuf", None)
+        if buf is None or buf.shape[0] < rows:
+            buf = self._rbuf = np.zeros((rows, 1 + self.model.nq + self.model.nv))
+        return buf
+
+    def _finish(self, out: StepOutcome, record: bool, rows: np.ndarray) -> None:
         d = self.data
         out.t_end = d.time
         out.qpos_end = d.qpos.copy()
         out.qvel_end = d.qvel.copy()
         out.qacc_end = d.qacc.copy()
         if record:
-            out.rec_t = np.array(rec_t)
-            out.rec_qpos = np.array(rec_q)
-            out.rec_qvel = np.array(rec_v)
+            nq = self.model.nq
+            out.rec_t = rows[:, 0].copy()
+            out.rec_qpos = rows[:, 1:1 + nq].copy()
+            out.rec_qvel = rows[:, 1 + nq:].copy()

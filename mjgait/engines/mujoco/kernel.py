@@ -8,7 +8,7 @@ while its foot is far from the floor, and the failure checks. It calls MuJoCo's 
 ``mj_step`` and ``mj_getState`` directly (by symbol, from the ``libmujoco`` that the
 ``mujoco`` package ships), with the GIL released, and returns to the controller only
 when Python has work to do (see the ``C_*`` codes): an event to localise, a knee-strike
-loss or a trajectory row to read, a scuff to log, a failure, the swing foot near the
+loss to read, a scuff to log, a failure, the swing foot near the
 floor, or ``max_steps`` steps done (1 while joint torques or a push-off with duration act:
 their Python hooks run around every step).
 
@@ -59,7 +59,7 @@ _mj_getState = types.ExternalFunction("mj_getState", types.void(types.intp, type
 C_LIMIT, C_DONE, C_SWING, C_FALL, C_BACK, C_LIFT, C_NO_HS, C_TRIPPED = range(8)
 # --- integer state
 (I_K, I_SNAP_K, I_TAKE_SNAP, I_SNAPPED, I_ON_TOE, I_SW_LOCKED, I_KNEE_ARMED, I_HEEL_WATCH, I_KS_PENDING,
- I_SWING, I_SWING_OPEN, I_EV, I_SCUFF, I_KS_DUE, I_REC_DUE, N_IST) = range(16)
+ I_SWING, I_SWING_OPEN, I_EV, I_SCUFF, I_KS_DUE, I_REC_DUE, I_NREC, N_IST) = range(17)
 # --- float state
 F_TIME, F_G_TOE, F_G_KNEE, F_Z_PREV, F_EVENT, F_Z_ST, N_FST = range(7)
 # --- integer constants
@@ -112,9 +112,10 @@ def _swing_contacts(q, contype, ci, cf):
 
 
 @njit(cache=True, nogil=True)
-def advance(mp, dp, snap_ptr, qpos, qvel, contype, ist, fst, ci, cf, max_steps, post):
+def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_steps, post):
     """Run steps until Python has work (returns a ``C_*`` code); ``post``: finish the current
-    step from the heel guard on (after Python's swing-contact step, ``C_SWING``)."""
+    step from the heel guard on (after Python's swing-contact step, ``C_SWING``). Every
+    ``record_every`` steps a row (time, qpos, qvel) goes into ``rbuf[ist[I_NREC]]``."""
     sh, sk, sa = ci[CI_SH], ci[CI_SK], ci[CI_SA]
     wh, wk, wa = ci[CI_WH], ci[CI_WK], ci[CI_WA]
     ix, iz = ci[CI_IX], ci[CI_IZ]
@@ -241,7 +242,15 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, ist, fst, ci, cf, max_steps, 
             ist[I_KS_DUE] = 1
         if record_every and k % record_every == 0:
             ist[I_REC_DUE] = 1
-        if ev != EV_NONE or ist[I_SCUFF] or ist[I_KS_DUE] or ist[I_REC_DUE]:
+            row = rbuf[ist[I_NREC]]
+            row[0] = t
+            nq = qpos.shape[0]
+            for i in range(nq):
+                row[1 + i] = qpos[i]
+            for i in range(qvel.shape[0]):
+                row[1 + nq + i] = qvel[i]
+            ist[I_NREC] += 1
+        if ev != EV_NONE or ist[I_SCUFF] or ist[I_KS_DUE]:
             return C_DONE
         if n >= max_steps:
             return C_LIMIT
