@@ -8,6 +8,7 @@ never the end of a sweep).
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import inspect
 import time
@@ -19,7 +20,8 @@ from mjgait.params import ParamError, WalkerParams
 from mjgait.studies.targets import solve_targets
 from mjgait.walker.results import Status
 
-__all__ = ["DEFAULT_SOLVER", "PUSHOFF_OPTION", "SOLVER_DEFAULTS", "call_solver", "resolve_solver", "solve_point"]
+__all__ = ["DEFAULT_SOLVER", "PUSHOFF_OPTION", "SOLVER_DEFAULTS", "call_solver", "resolve_solver", "shared_step_maps",
+           "shares_step_maps", "solve_point"]
 
 #: the periodic-gait solver, as "module:function"; called as f(params, engine=..., guess=...).
 DEFAULT_SOLVER = "mjgait.gait.shooting:find_gait"
@@ -93,25 +95,49 @@ def call_solver(solver: str, engine: str, params: dict[str, float], guess: list[
     return rec
 
 
+def shares_step_maps(engine: str) -> bool:
+    """Whether the engine can share its step maps between the processes of a sweep."""
+    from mjgait.engines.registry import get_engine
+
+    try:
+        eng = get_engine(engine)
+    except (ValueError, ImportError):  # an unknown engine fails in the points, as before
+        return False
+    return callable(getattr(eng, "share_step_maps", None))
+
+
+def shared_step_maps(engine: str, folder: str | None) -> contextlib.AbstractContextManager:
+    """The engine's step maps come from and go to the sweep's memo ``folder`` (None: not)
+    (see :mod:`mjgait.engines.mujoco.memo`: a step map is a pure function of its input, and the
+    points past a stability edge repeat each other's)."""
+    if not folder or not shares_step_maps(engine):
+        return contextlib.nullcontext()
+    from mjgait.engines.registry import get_engine
+
+    return get_engine(engine).share_step_maps(folder)
+
+
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     """Solve one point (runs in a worker process or on a Dask worker).
 
     ``task``: ``solver`` ("module:function"), ``engine``, ``params`` (WalkerParams
     overrides), ``carry`` (None or ``{"fixed_point": [3 floats], ...}`` from the
-    previous point), ``targets`` (None or the held-measure spec). Returns the
+    previous point), ``targets`` (None or the held-measure spec), ``step_memo`` (None or the
+    sweep's folder of shared step maps, :func:`shared_step_maps`). Returns the
     record fields (plain JSON types) plus ``solve_time_s``.
     """
     t0 = time.perf_counter()
     carry = task.get("carry") or {}
     kwargs = task.get("kwargs")
-    if task.get("targets"):
-        def call(pv: dict[str, float], guess: list[float] | None, gparams: dict[str, float] | None) -> dict:
-            return call_solver(task["solver"], task["engine"], pv, guess, gparams, kwargs)
+    with shared_step_maps(task["engine"], task.get("step_memo")):
+        if task.get("targets"):
+            def call(pv: dict[str, float], guess: list[float] | None, gparams: dict[str, float] | None) -> dict:
+                return call_solver(task["solver"], task["engine"], pv, guess, gparams, kwargs)
 
-        rec = solve_targets(call, task["params"], carry, task["targets"])
-    else:
-        rec = call_solver(task["solver"], task["engine"], task["params"], carry.get("fixed_point"),
-                          carry.get("params"), kwargs, carry)
+            rec = solve_targets(call, task["params"], carry, task["targets"])
+        else:
+            rec = call_solver(task["solver"], task["engine"], task["params"], carry.get("fixed_point"),
+                              carry.get("params"), kwargs, carry)
     rec.pop("_params", None)
     rec["solve_time_s"] = time.perf_counter() - t0
     return rec

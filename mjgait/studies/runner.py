@@ -22,6 +22,7 @@ import math
 import os
 import platform
 import queue
+import tempfile
 import time
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
@@ -34,7 +35,7 @@ from mjgait.studies.branches import Ctx, Emit, Point, Spawn, study_root
 from mjgait.studies.executors import PARENT_ONLY_FDS, InfrastructureError, make_backend
 from mjgait.studies.files import Study, StudyError
 from mjgait.studies.journal import Journal, journal_header
-from mjgait.studies.points import DEFAULT_SOLVER, SOLVER_DEFAULTS, solve_point
+from mjgait.studies.points import DEFAULT_SOLVER, SOLVER_DEFAULTS, shares_step_maps, solve_point
 from mjgait.studies.tables import csv_columns, csv_text, sort_key
 from mjgait.walker.results import Status
 
@@ -81,8 +82,9 @@ def package_versions() -> dict[str, str]:
 
 
 def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine: str,
-           on_record: Callable[[dict[str, Any]], None]) -> tuple[list[dict], int, int]:
-    """Run the branch generators to completion; returns (summaries, n_solved, n_resumed)."""
+           on_record: Callable[[dict[str, Any]], None], step_memo: str | None = None) -> tuple[list[dict], int, int]:
+    """Run the branch generators to completion; returns (summaries, n_solved, n_resumed).
+    ``step_memo``: the folder of step maps the points share (see points.shared_step_maps)."""
     done_q: queue.Queue = queue.Queue()
     active: dict[Any, tuple[Generator, Point]] = {}
     summaries: list[dict[str, Any]] = []
@@ -130,7 +132,7 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
                                           "push-off direction (StepResult.pushoff_direction_deg)"))
                         continue
                     task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
-                            "targets": item.targets, "kwargs": item.kwargs or None}
+                            "targets": item.targets, "kwargs": item.kwargs or None, "step_memo": step_memo}
                     try:
                         fut = backend.submit(solve_point, task)
                     except (RuntimeError, OSError) as e:  # a broken pool, a closed client
@@ -249,12 +251,15 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
     summaries: list[dict] = []
     n_solved = n_resumed = 0
     journal = None
+    # the points' step maps, shared by the workers of this run (points.shared_step_maps): the points
+    # past a stability edge repeat each other's maps; the folder lives as long as the run
+    memo = tempfile.TemporaryDirectory(prefix="mjgait-steps-") if shares_step_maps(engine) else None
     try:
         if own_backend:
             backend = make_backend(workers=workers, dask=dask)
         journal = Journal(jpath, header, resume=resume)  # after the executor is reached: nothing lost before
         summaries, n_solved, n_resumed = _drive(study_root(ctx, reference), backend, journal, solver, engine,
-                                                on_record)
+                                                on_record, memo.name if memo is not None else None)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -266,6 +271,8 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
                 backend.close()
             except Exception:
                 pass
+        if memo is not None:
+            memo.cleanup()
     wall = time.perf_counter() - t0
     done = journal.records if journal is not None else {}
     records = sorted(done.values(), key=lambda r: sort_key(r, study))

@@ -19,16 +19,19 @@ first-order correction of the gravity-driven change during the few settle steps)
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing
 import os
 import threading
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
 
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
+from mjgait.engines.mujoco.memo import StepMemo
 from mjgait.engines.mujoco.model import WalkerModel
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.params import WalkerParams
@@ -88,6 +91,8 @@ class MujocoEngine:
         self._pool: ThreadPoolExecutor | None = None
         self._pool_key: tuple[int, int] = (0, 0)
         self._local = threading.local()
+        #: step maps shared with the other processes of a sweep (see :meth:`share_step_maps`)
+        self.memo: StepMemo | None = None
 
     # ------------------------------------------------------------------ API
     def controller(self, params: WalkerParams) -> GaitController:
@@ -111,10 +116,36 @@ class MujocoEngine:
         wm = self.controller(params).wm
         return wm.coords_to_qpos(q, STANCE), wm.coords_to_qvel(qd, STANCE), info
 
-    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
-             pushoff_angle_rad: float | None = None, floor_m: float = 0.0, swing_floor_contact: bool = False,
-             pushoff_duration_s: float = 0.0,
-             start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
+    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True, **step_options) -> StepResult:
+        """One step from the reduced section state ``v`` (3,); see :meth:`_step` (the options and
+        the result). With a :attr:`memo` (a sweep's shared step maps, :meth:`share_step_maps`) a
+        step computed before is returned from it."""
+        memo = self.memo
+        if memo is None:
+            return self._step(v, params, record=record, **step_options)
+        key = memo.key((repr(self.options), self.timestep_s), v, params, step_options)
+        res = memo.get(key, record)
+        if res is None:
+            res = self._step(v, params, record=record, **step_options)
+            memo.put(key, record, res)
+        return res
+
+    @contextlib.contextmanager
+    def share_step_maps(self, folder: str | None) -> Iterator[None]:
+        """Within the block, steps come from and go to the memo folder ``folder``
+        (:mod:`~mjgait.engines.mujoco.memo`; a folder that does not exist here, e.g. a sweep's on
+        another machine, or None: no memo)."""
+        old = self.memo
+        self.memo = StepMemo(folder) if folder and os.path.isdir(folder) else None
+        try:
+            yield
+        finally:
+            self.memo = old
+
+    def _step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
+              pushoff_angle_rad: float | None = None, floor_m: float = 0.0, swing_floor_contact: bool = False,
+              pushoff_duration_s: float = 0.0,
+              start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
         """One step from the reduced section state ``v`` (3,) (rad, rad/s, rad/s).
 
         Returns a :class:`StepResult` with ``v_end`` (3,) the section state after the
@@ -183,6 +214,7 @@ class MujocoEngine:
         if eng is None:  # this thread's own engine: its own controllers (models and data)
             eng = self._local.engine = MujocoEngine(self.options, timestep_s=self.timestep_s,
                                                     cache_size=self._cache_size, threads=1)
+        eng.memo = self.memo
         return eng.step(v, params, record=False, **step_options)
 
     def bare_step_loop(self, params: WalkerParams, sim_time_s: float, v: np.ndarray | None = None) -> int:

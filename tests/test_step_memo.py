@@ -1,0 +1,90 @@
+"""A sweep's shared step maps (engines/mujoco/memo.py): a map from the memo is the computed one."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+from sweep_doubles import SYN
+
+from mjgait.engines.mujoco.engine import MujocoEngine
+from mjgait.params import WalkerParams
+from mjgait.studies import points, runner
+from mjgait.studies.files import parse_study
+
+V = np.array([0.35808861, -1.45058503, -0.82325462])
+
+
+def _fields(r) -> dict:
+    return {f.name: getattr(r, f.name) for f in dataclasses.fields(r)}
+
+
+def _assert_same(a, b) -> None:
+    fa, fb = _fields(a), _fields(b)
+    assert fa.keys() == fb.keys()
+    for k in fa:
+        x, y = fa[k], fb[k]
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=k)
+        elif k == "extra":
+            assert x.keys() == y.keys()
+            for e in x:
+                if isinstance(x[e], np.ndarray):
+                    np.testing.assert_array_equal(x[e], y[e], err_msg=e)
+                else:
+                    assert repr(x[e]) == repr(y[e]), e
+        else:
+            assert repr(x) == repr(y), k
+
+
+def test_memo_returns_the_computed_step(tmp_path):
+    p = WalkerParams()
+    plain = MujocoEngine(threads=1)
+    eng = MujocoEngine(threads=1)
+    with eng.share_step_maps(str(tmp_path)):
+        first = eng.step(V, p, record=True)
+        again = eng.step(V, p, record=True)      # from the recorded entry
+        unrec = eng.step(V, p, record=False)     # from it too, trajectory dropped
+        other = eng.step(V, p.replace(crouch_deg=1.0), record=False)  # another input: computed
+        assert (eng.memo.hits, eng.memo.misses) == (2, 2)
+    assert eng.memo is None and len(list(tmp_path.glob("*.pkl"))) == 2
+    assert first.t.size > 100 and unrec.t.size == 0
+    _assert_same(again, first)
+    _assert_same(first, plain.step(V, p, record=True))
+    _assert_same(unrec, plain.step(V, p, record=False))
+    _assert_same(other, plain.step(V, p.replace(crouch_deg=1.0), record=False))
+
+
+def test_step_options_are_part_of_the_key(tmp_path):
+    p = WalkerParams()
+    eng = MujocoEngine(threads=1)
+    with eng.share_step_maps(str(tmp_path)):
+        a = eng.step(V, p, record=False)
+        b = eng.step(V, p, record=False, pushoff_angle_rad=0.3)
+        assert eng.memo.hits == 0
+    assert not np.array_equal(a.v_end, b.v_end)
+
+
+def test_no_memo_without_its_folder(tmp_path):
+    eng = MujocoEngine(threads=1)
+    with eng.share_step_maps(str(tmp_path / "elsewhere")):  # e.g. a sweep's folder on another machine
+        assert eng.memo is None
+        assert eng.step(V, WalkerParams(), record=False).ok
+
+
+def test_sweep_points_get_a_memo_folder_for_the_run_only(tmp_path, monkeypatch):
+    seen = []
+
+    def spy(engine, folder):
+        seen.append(folder)
+        assert folder and os.path.isdir(folder)
+        return points.contextlib.nullcontext()
+
+    monkeypatch.setattr(runner, "shares_step_maps", lambda engine: True)
+    monkeypatch.setattr(points, "shared_step_maps", spy)
+    study = parse_study({"study": {"name": "memo", "kind": "sweep"}, "base": {},
+                             "axis": {"param": "crouch_deg", "start": 0.0, "min": 0.0, "max": 2.0, "step": 1.0}})
+    runner.run_study(study, engine="synthetic", out_dir=tmp_path / "out", workers=1, solver=SYN, progress=False)
+    assert len(seen) >= 3 and len(set(seen)) == 1
+    assert not os.path.exists(seen[0])
