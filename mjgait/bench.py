@@ -15,6 +15,10 @@ says), with the machine's core count and the library versions:
   step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
   ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point and Jacobian (as
   ``find_gait(engine="mujoco")`` starts; MuJoCo's own Floquet multipliers included);
+* ``mujoco_walk_20_s``: a 20-step MuJoCo walk with the swing foot's floor contact (as
+  ``mjgait walk --engine mujoco --floor-contact``), from the analytic fixed point and Jacobian to
+  the 20th step (the MuJoCo periodic gait solved as ``find_gait(engine="mujoco")`` does, then the
+  walk; no video; not with ``--quick``), and ``mujoco_walk_20_steps_completed``;
 * ``analytic_maps_per_point``: step maps (recorded step included) per warm continuation point;
 * ``mujoco_sweep_crouch_s``: the MuJoCo crouch sweep (``sweeps/crouch.toml``, edge bisection
   included) on 2 worker processes (not with ``--quick``);
@@ -160,8 +164,25 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     out["mujoco_cycle_s"] = statistics.median(cyc)
     out["mujoco_cycle_periodic"] = bool(g.periodic)
     if not quick:
+        out.update(bench_mujoco_walk(p, ga))
         out.update(bench_mujoco_sweep())
     return out
+
+
+def bench_mujoco_walk(p: Any, ga: Any, steps: int = 20, repeats: int = 3) -> dict[str, float]:
+    """A MuJoCo walk of ``steps`` steps with the swing foot's floor contact, from the analytic gait
+    ``ga`` at ``p``: the MuJoCo periodic gait from its fixed point and Jacobian, then the walk."""
+    from mjgait.gait import shooting as cycle
+    from mjgait.gait.walk import walk
+
+    times, done = [], 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        g = cycle.solve_gait(p, ga.fixed_point, engine="mujoco", jacobian=ga.jacobian)
+        w = walk(p, engine="mujoco", steps=steps, floor_contact=True, gait=g)
+        times.append(time.perf_counter() - t0)
+        done = w.steps_completed
+    return {f"mujoco_walk_{steps}_s": statistics.median(times), f"mujoco_walk_{steps}_steps_completed": done}
 
 
 def bench_mujoco_sweep() -> dict[str, float]:

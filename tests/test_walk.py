@@ -178,3 +178,11 @@ def test_late_stance_pushoff_gait_at_crouch_22_5():
     assert g.periodic and g.stable, g.reason
     assert g.measures["delta_kfs_deg"] == pytest.approx(1.803, abs=0.01)
     assert g.measures["speed_m_s"] == pytest.approx(0.7886, rel=1e-3)
+
+
+def test_walk_benchmark_runs_the_walk_with_floor_contact(gaits):
+    from mjgait.bench import bench_mujoco_walk
+
+    out = bench_mujoco_walk(WalkerParams(), gaits["analytic"], steps=2, repeats=1)
+    assert set(out) == {"mujoco_walk_2_s", "mujoco_walk_2_steps_completed"}
+    assert out["mujoco_walk_2_steps_completed"] == 2 and out["mujoco_walk_2_s"] > 0.0
