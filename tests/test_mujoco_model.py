@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjgait.engines.mujoco.model import LEGS, WalkerModel, build_model, walker_model
+from mjgait.engines.mujoco.model import LEGS, WalkerModel, build_model, unused_features, walker_model
 from mjgait.params import WalkerParams
 
 #: a parameter set away from the defaults, so that a number copied into the XML by
@@ -159,3 +159,16 @@ def test_timestep_option_rescales_locks_and_contacts() -> None:
     np.testing.assert_allclose(m.geom_solref[g], [-0.01 / 5e-5**2, -1 / 5e-5])
     assert walker_model(WalkerParams()) is walker_model(WalkerParams())  # cached
     assert math.isclose(walker_model(WalkerParams()).model.opt.timestep, 1e-4)
+
+
+def test_only_features_the_model_lacks_are_switched_off():
+    D = mujoco.mjtDisableBit
+    walker = build_model(WalkerParams())
+    every = (D.mjDSBL_ACTUATION | D.mjDSBL_SENSOR | D.mjDSBL_LIMIT | D.mjDSBL_EULERDAMP | D.mjDSBL_MIDPHASE
+             | D.mjDSBL_ISLAND)
+    assert walker.opt.disableflags & every == every
+    other = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><joint name='a' range='-1 1' damping='0.1'/><geom size='.1'/></body>"
+        "<body><freejoint/><geom size='.1'/></body></worldbody>"
+        "<actuator><motor joint='a'/></actuator><sensor><jointpos joint='a'/></sensor></mujoco>")
+    assert unused_features(other) == D.mjDSBL_MIDPHASE  # limits, damping, actuator, sensor, two trees
