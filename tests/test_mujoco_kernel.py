@@ -133,3 +133,21 @@ def test_worker_processes_map_serially():
     ctx = multiprocessing.get_context("fork")
     with ctx.Pool(1) as pool:
         assert pool.apply(default_threads) == 1
+
+
+def test_mujoco_timers_are_off_during_a_step_only(engine):
+    # the bindings' timer callback (a clock read per timer, 17 % of the step) is off while a step
+    # runs and put back afterwards, also when steps run on several threads at once
+    before = kn._TIME_CALLBACK.value
+    seen = []
+    with kn.timers_off():
+        seen.append(kn._TIME_CALLBACK.value)
+        with kn.timers_off():
+            seen.append(kn._TIME_CALLBACK.value)
+        seen.append(kn._TIME_CALLBACK.value)
+    assert seen == [None, None, None] and kn._TIME_CALLBACK.value == before
+    MujocoEngine(threads=2).step_many([np.array(V_NOMINAL)] * 2, WalkerParams())
+    assert kn._TIME_CALLBACK.value == before
+    ctrl = engine.controller(WalkerParams())
+    assert engine.step(np.array(V_NOMINAL), WalkerParams(), record=False).ok
+    assert ctrl.data.timer[int(mujoco.mjtTimer.mjTIMER_STEP)].duration == 0.0

@@ -142,16 +142,18 @@ class GaitController(WalkerSim):
         out = StepOutcome()
         self._push = None
         try:
-            if pushoff_duration_s > 0.0:
-                t_pred = predicted_heel_strike(self, qpos, qvel, stance, pushoff_Ns, floor_m=floor_m,
-                                               pushoff_direction=pushoff_direction,
-                                               swing_floor_contact=swing_floor_contact)
-                self._push = LateStancePushoff(self, stance, pushoff_Ns, pushoff_duration_s,
-                                               max(t_pred - pushoff_duration_s, 0.0), pushoff_direction, momentum)
-                out.extra["pushoff_phase"] = {"t_predicted_heel_strike_s": t_pred}
-            self.reset_to(qpos, qvel, stance)
-            self._perturb = (float(floor_m), bool(swing_floor_contact))
-            self._run(out, stance, pushoff_Ns, record, pushoff_direction)
+            with kn.timers_off():  # MuJoCo's profiling timers would cost 17 % of the step
+                if pushoff_duration_s > 0.0:
+                    t_pred = predicted_heel_strike(self, qpos, qvel, stance, pushoff_Ns, floor_m=floor_m,
+                                                   pushoff_direction=pushoff_direction,
+                                                   swing_floor_contact=swing_floor_contact)
+                    self._push = LateStancePushoff(self, stance, pushoff_Ns, pushoff_duration_s,
+                                                   max(t_pred - pushoff_duration_s, 0.0), pushoff_direction,
+                                                   momentum)
+                    out.extra["pushoff_phase"] = {"t_predicted_heel_strike_s": t_pred}
+                self.reset_to(qpos, qvel, stance)
+                self._perturb = (float(floor_m), bool(swing_floor_contact))
+                self._run(out, stance, pushoff_Ns, record, pushoff_direction)
         except StepFailure as f:
             out.status, out.reason = f.status, f.reason
         if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
+from mjgait.engines.mujoco.kernel import timers_off
 from mjgait.engines.mujoco.memo import StepMemo
 from mjgait.engines.mujoco.model import WalkerModel
 from mjgait.engines.mujoco.outcome import StepOutcome
@@ -219,8 +220,9 @@ class MujocoEngine:
 
     def bare_step_loop(self, params: WalkerParams, sim_time_s: float, v: np.ndarray | None = None) -> int:
         """The benchmark's reference: a bare Python loop of ``mj_step`` over ``sim_time_s``
-        of single support on the same model (no events, no readouts), from the section
-        state ``v`` (default: the analytic initial guess). Returns the number of steps."""
+        of single support on the same model (no events, no readouts; MuJoCo's profiling timers off,
+        as in the step map), from the section state ``v`` (default: the analytic initial guess).
+        Returns the number of steps."""
         ctrl = self.controller(params)
         v = self.initial_guess(params) if v is None else v
         qpos, qvel, _ = self.full_state(v, params)
@@ -228,8 +230,9 @@ class MujocoEngine:
         m, d = ctrl.model, ctrl.data
         n = int(round(sim_time_s / ctrl.dt))
         step = mujoco.mj_step
-        for _ in range(n):
-            step(m, d)
+        with timers_off():  # as in the step map
+            for _ in range(n):
+                step(m, d)
         return n
 
     # ------------------------------------------------------------------ internals

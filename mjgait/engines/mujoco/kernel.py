@@ -27,9 +27,13 @@ raises none (its arena holds every contact it can make).
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import glob
 import math
 import os
+import threading
+from collections.abc import Iterator
 
 import llvmlite.binding as llvm
 import mujoco
@@ -37,7 +41,7 @@ from numba import njit, types
 
 from mjgait.walker.sole import sole_lowest_world
 
-__all__ = ["advance", "library_path"]
+__all__ = ["advance", "library_path", "timers_off"]
 
 
 def library_path() -> str:
@@ -51,6 +55,29 @@ def library_path() -> str:
 
 
 llvm.load_library_permanently(library_path())
+#: MuJoCo's timer callback: the Python bindings install one (reading a clock about 16 times per
+#: mj_step, 17 % of the walker's step); NULL switches MuJoCo's profiling timers (``MjData.timer``) off
+_TIME_CALLBACK = ctypes.c_void_p.in_dll(ctypes.CDLL(library_path()), "mjcb_time")
+_timers = {"lock": threading.Lock(), "depth": 0, "saved": None}
+
+
+@contextlib.contextmanager
+def timers_off() -> Iterator[None]:
+    """MuJoCo's profiling timers off in this process while the block runs (nested and concurrent
+    blocks: off from the first entry to the last exit, then the callback is put back). They are
+    diagnostics only (``MjData.timer``); no result depends on them."""
+    with _timers["lock"]:
+        if _timers["depth"] == 0:
+            _timers["saved"] = _TIME_CALLBACK.value
+            _TIME_CALLBACK.value = None
+        _timers["depth"] += 1
+    try:
+        yield
+    finally:
+        with _timers["lock"]:
+            _timers["depth"] -= 1
+            if _timers["depth"] == 0:
+                _TIME_CALLBACK.value = _timers["saved"]
 # by symbol (not a ctypes pointer): the compiled code can be cached on disk
 _mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
 _mj_getState = types.ExternalFunction("mj_getState", types.void(types.intp, types.intp, types.intp, types.int32))
