@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
-from mjgait.engines.mujoco.kernel import timers_off
+from mjgait.engines.mujoco.kernel import timers_off, warm
 from mjgait.engines.mujoco.memo import StepMemo
 from mjgait.engines.mujoco.model import WalkerModel
 from mjgait.engines.mujoco.outcome import StepOutcome
@@ -94,6 +94,7 @@ class MujocoEngine:
         self._local = threading.local()
         #: step maps shared with the other processes of a sweep (see :meth:`share_step_maps`)
         self.memo: StepMemo | None = None
+        warm()  # the compiled step loop: loaded here, so that workers forked later have it
 
     # ------------------------------------------------------------------ API
     def controller(self, params: WalkerParams) -> GaitController:

@@ -37,11 +37,12 @@ from collections.abc import Iterator
 
 import llvmlite.binding as llvm
 import mujoco
+import numpy as np
 from numba import njit, types
 
 from mjgait.walker.sole import sole_lowest_world
 
-__all__ = ["advance", "library_path", "timers_off"]
+__all__ = ["advance", "library_path", "timers_off", "warm"]
 
 
 def library_path() -> str:
@@ -142,7 +143,10 @@ def _swing_contacts(q, contype, ci, cf):
 def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_steps, post):
     """Run steps until Python has work (returns a ``C_*`` code); ``post``: finish the current
     step from the heel guard on (after Python's swing-contact step, ``C_SWING``). Every
-    ``record_every`` steps a row (time, qpos, qvel) goes into ``rbuf[ist[I_NREC]]``."""
+    ``record_every`` steps a row (time, qpos, qvel) goes into ``rbuf[ist[I_NREC]]``.
+    ``max_steps`` 0: nothing (:func:`warm`)."""
+    if max_steps <= 0:
+        return C_LIMIT
     sh, sk, sa = ci[CI_SH], ci[CI_SK], ci[CI_SA]
     wh, wk, wa = ci[CI_WH], ci[CI_WK], ci[CI_WA]
     ix, iz = ci[CI_IX], ci[CI_IZ]
@@ -281,3 +285,11 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
             return C_DONE
         if n >= max_steps:
             return C_LIMIT
+
+
+def warm() -> None:
+    """Load the compiled loop now (from numba's cache, or compile it), with the argument types of
+    the controller's calls: a process that then forks workers (a sweep's pool) hands it on to them."""
+    f, i = np.zeros(1), np.zeros(1, dtype=np.int64)
+    advance(0, 0, 0, f, f, np.zeros(1, dtype=np.int32), np.zeros((1, 1)), i, f, i, f, 0, False)
+    sole_lowest_world(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.1, -0.1, 0.0, 0.0, 0.0, 0.0)
