@@ -43,17 +43,19 @@ def test_memo_returns_the_computed_step(tmp_path):
     plain = MujocoEngine(threads=1)
     eng = MujocoEngine(threads=1)
     with eng.share_step_maps(str(tmp_path)):
-        first = eng.step(V, p, record=True)
-        again = eng.step(V, p, record=True)      # from the recorded entry
-        unrec = eng.step(V, p, record=False)     # from it too, trajectory dropped
+        first = eng.step(V, p, record=True)      # computed, stored without its trajectory
+        again = eng.step(V, p, record=True)      # recorded: computed again
+        unrec = eng.step(V, p, record=False)     # from the entry
         other = eng.step(V, p.replace(crouch_deg=1.0), record=False)  # another input: computed
-        assert (eng.memo.hits, eng.memo.misses) == (2, 2)
+        other2 = eng.step(V, p.replace(crouch_deg=1.0), record=False)  # from its entry
+        assert (eng.memo.hits, eng.memo.misses) == (2, 3)
     assert eng.memo is None and len(list(tmp_path.glob("*.pkl"))) == 2
-    assert first.t.size > 100 and unrec.t.size == 0
-    _assert_same(again, first)
+    assert first.t.size > 100 and again.t.size == first.t.size and unrec.t.size == 0
     _assert_same(first, plain.step(V, p, record=True))
+    _assert_same(again, first)
     _assert_same(unrec, plain.step(V, p, record=False))
     _assert_same(other, plain.step(V, p.replace(crouch_deg=1.0), record=False))
+    _assert_same(other2, other)
 
 
 def test_step_options_are_part_of_the_key(tmp_path):

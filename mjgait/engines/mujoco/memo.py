@@ -9,17 +9,20 @@ repeats, nearly all of them in the four failed points). The memo returns those m
 folder that every worker of the sweep shares, instead of rerunning them; a returned map is
 the stored result itself (a fresh unpickled copy), so nothing downstream can change.
 
-Entries are files ``<key>-r.pkl`` (recorded: with the trajectory) or ``<key>-n.pkl`` (not
-recorded), written atomically; the key is a SHA-256 of the step's input (section state,
-parameters, step options, start state), the engine's options and timestep and the MuJoCo
-version. An unrecorded request is answered from a recorded entry too, with its trajectory
-dropped (exactly what an unrecorded step returns). The folder belongs to one run of one
-sweep (:func:`mjgait.studies.runner.run_study` creates and deletes it): an entry never
-outlives the code that computed it.
+Entries are files ``<key>.pkl``, written atomically; the key is a SHA-256 of the step's input
+(section state, parameters, step options, start state), the engine's options and timestep and
+the MuJoCo version. They hold the step without its trajectory (3 kB instead of 100 kB) and
+answer unrecorded requests only (what an unrecorded step returns); a recorded request is always
+computed (and stored). In the crouch sweep 421 of the 481 repeats were unrecorded requests
+(the continuations' Newton maps); the other 60 were recorded requests for maps first computed
+unrecorded, which only storing every trajectory would serve (80 MB for that sweep). The folder belongs to one run of one sweep
+(:func:`mjgait.studies.runner.run_study` creates and deletes it): an entry never outlives the
+code that computed it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import pickle
@@ -54,21 +57,23 @@ class StepMemo:
         return hashlib.sha256(blob).hexdigest()
 
     def get(self, key: str, record: bool) -> StepResult | None:
-        for suffix in ("r",) if record else ("n", "r"):
-            try:
-                with open(os.path.join(self.folder, f"{key}-{suffix}.pkl"), "rb") as fh:
-                    res = pickle.load(fh)
-            except (OSError, EOFError, pickle.UnpicklingError):
-                continue
-            if not record and suffix == "r":  # what the unrecorded step returns
-                res.t, res.q, res.qd = np.zeros(0), np.zeros((0, 6)), np.zeros((0, 6))
-            self.hits += 1
-            return res
-        self.misses += 1
-        return None
+        """The unrecorded step of ``key``, or None (not there, or ``record``: always computed)."""
+        if record:
+            self.misses += 1
+            return None
+        try:
+            with open(os.path.join(self.folder, f"{key}.pkl"), "rb") as fh:
+                res = pickle.load(fh)
+        except (OSError, EOFError, pickle.UnpicklingError):
+            self.misses += 1
+            return None
+        self.hits += 1
+        return res
 
     def put(self, key: str, record: bool, res: StepResult) -> None:
-        path = os.path.join(self.folder, f"{key}-{'r' if record else 'n'}.pkl")
+        """Store ``res`` (a step computed for ``key``), without its trajectory."""
+        if record:
+            res = dataclasses.replace(res, t=np.zeros(0), q=np.zeros((0, 6)), qd=np.zeros((0, 6)))
         try:
             fd, tmp = tempfile.mkstemp(dir=self.folder, suffix=".tmp")
         except OSError:  # the folder is gone (the sweep ended) or not on this machine
@@ -76,7 +81,7 @@ class StepMemo:
         try:
             with os.fdopen(fd, "wb") as fh:
                 pickle.dump(res, fh, protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(tmp, path)
+            os.replace(tmp, os.path.join(self.folder, f"{key}.pkl"))
         except OSError:
             try:
                 os.unlink(tmp)
