@@ -201,8 +201,8 @@ class MujocoEngine:
         threads (each with its own compiled model and data; the compiled step loop releases the
         GIL) where :attr:`threads` or :func:`default_threads` allows more than one. The results
         are those of the serial maps, bit for bit (each map is a pure function of its input)."""
-        n = min(len(vs), default_threads() if self.threads is None else max(1, int(self.threads)))
-        if n <= 1:
+        n = default_threads() if self.threads is None else max(1, int(self.threads))
+        if n <= 1 or len(vs) <= 1:
             return [self.step(v, params, record=False, **step_options) for v in vs]
         key = (os.getpid(), n)
         if self._pool is None or self._pool_key != key:  # a forked child has none of the parent's threads

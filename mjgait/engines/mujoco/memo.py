@@ -15,9 +15,9 @@ the MuJoCo version. They hold the step without its trajectory (3 kB instead of 1
 answer unrecorded requests only (what an unrecorded step returns); a recorded request is always
 computed (and stored). In the crouch sweep 421 of the 481 repeats were unrecorded requests
 (the continuations' Newton maps); the other 60 were recorded requests for maps first computed
-unrecorded, which only storing every trajectory would serve (80 MB for that sweep). The folder belongs to one run of one sweep
-(:func:`mjgait.studies.runner.run_study` creates and deletes it): an entry never outlives the
-code that computed it.
+unrecorded, which only storing every trajectory would serve (80 MB for that sweep). The folder
+belongs to one run of one sweep (:func:`mjgait.studies.runner.run_study` creates and deletes it):
+an entry never outlives the code that computed it.
 """
 
 from __future__ import annotations
