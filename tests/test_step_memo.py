@@ -39,23 +39,27 @@ def _assert_same(a, b) -> None:
 
 
 def test_memo_returns_the_computed_step(tmp_path):
-    p = WalkerParams()
+    p, q = WalkerParams(), WalkerParams(crouch_deg=1.0)
     plain = MujocoEngine(threads=1)
     eng = MujocoEngine(threads=1)
     with eng.share_step_maps(str(tmp_path)):
-        first = eng.step(V, p, record=True)      # computed, stored without its trajectory
-        again = eng.step(V, p, record=True)      # recorded: computed again
-        unrec = eng.step(V, p, record=False)     # from the entry
-        other = eng.step(V, p.replace(crouch_deg=1.0), record=False)  # another input: computed
-        other2 = eng.step(V, p.replace(crouch_deg=1.0), record=False)  # from its entry
-        assert (eng.memo.hits, eng.memo.misses) == (2, 3)
-    assert eng.memo is None and len(list(tmp_path.glob("*.pkl"))) == 2
-    assert first.t.size > 100 and again.t.size == first.t.size and unrec.t.size == 0
-    _assert_same(first, plain.step(V, p, record=True))
-    _assert_same(again, first)
-    _assert_same(unrec, plain.step(V, p, record=False))
-    _assert_same(other, plain.step(V, p.replace(crouch_deg=1.0), record=False))
-    _assert_same(other2, other)
+        first = eng.step(V, p, record=False)     # computed (recorded) and stored
+        rec = eng.step(V, p, record=True)        # from the entry, with its trajectory
+        unrec = eng.step(V, p, record=False)     # from the entry, without it
+        other = eng.step(V, q, record=True)      # another input: computed
+        assert (eng.memo.hits, eng.memo.misses) == (2, 2)
+        eng.memo.max_bytes = 0                   # full: the next entries hold no trajectory
+        small = eng.step(V, p.replace(crouch_deg=2.0), record=True)
+        assert eng.step(V, p.replace(crouch_deg=2.0), record=True).t.size == small.t.size  # computed again
+        assert eng.step(V, p.replace(crouch_deg=2.0), record=False).t.size == 0           # from the entry
+        assert (eng.memo.hits, eng.memo.misses) == (3, 4)
+    assert eng.memo is None and len(list(tmp_path.glob("*.pkl"))) == 3
+    assert rec.t.size > 100 and first.t.size == 0 and unrec.t.size == 0
+    _assert_same(first, plain.step(V, p, record=False))
+    _assert_same(unrec, first)
+    _assert_same(rec, plain.step(V, p, record=True))
+    _assert_same(other, plain.step(V, q, record=True))
+    _assert_same(small, plain.step(V, p.replace(crouch_deg=2.0), record=True))
 
 
 def test_step_options_are_part_of_the_key(tmp_path):

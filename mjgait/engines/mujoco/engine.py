@@ -32,7 +32,7 @@ import numpy as np
 
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
 from mjgait.engines.mujoco.kernel import timers_off, warm
-from mjgait.engines.mujoco.memo import StepMemo
+from mjgait.engines.mujoco.memo import StepMemo, unrecorded
 from mjgait.engines.mujoco.model import WalkerModel
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.params import WalkerParams
@@ -127,9 +127,11 @@ class MujocoEngine:
             return self._step(v, params, record=record, **step_options)
         key = memo.key((repr(self.options), self.timestep_s), v, params, step_options)
         res = memo.get(key, record)
-        if res is None:
-            res = self._step(v, params, record=record, **step_options)
-            memo.put(key, record, res)
+        if res is None:  # computed recorded (at no cost), so that the entry answers both requests
+            res = self._step(v, params, record=True, **step_options)
+            memo.put(key, res)
+            if not record:
+                res = unrecorded(res)
         return res
 
     @contextlib.contextmanager

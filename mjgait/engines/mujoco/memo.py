@@ -11,13 +11,15 @@ the stored result itself (a fresh unpickled copy), so nothing downstream can cha
 
 Entries are files ``<key>.pkl``, written atomically; the key is a SHA-256 of the step's input
 (section state, parameters, step options, start state), the engine's options and timestep and
-the MuJoCo version. They hold the step without its trajectory (3 kB instead of 100 kB) and
-answer unrecorded requests only (what an unrecorded step returns); a recorded request is always
-computed (and stored). In the crouch sweep 421 of the 481 repeats were unrecorded requests
-(the continuations' Newton maps); the other 60 were recorded requests for maps first computed
-unrecorded, which only storing every trajectory would serve (80 MB for that sweep). The folder
-belongs to one run of one sweep (:func:`mjgait.studies.runner.run_study` creates and deletes it):
-an entry never outlives the code that computed it.
+the MuJoCo version. A missing map is computed recorded (recording costs nothing) and stored
+with its trajectory (about 100 kB), so that it answers both kinds of request: an unrecorded one
+gets it without the trajectory (exactly what an unrecorded step returns). In the crouch sweep
+421 of the 481 repeats were unrecorded requests (the continuations' Newton maps), the other 60
+recorded requests (the plain solves' Newton maps) for maps that a continuation had computed
+unrecorded. Past ``max_bytes`` written by one process (default 128 MB) entries are stored
+without their trajectories and answer unrecorded requests only. The folder belongs to one run
+of one sweep (:func:`mjgait.studies.runner.run_study` creates and deletes it): an entry never
+outlives the code that computed it.
 """
 
 from __future__ import annotations
@@ -33,14 +35,16 @@ import numpy as np
 
 from mjgait.walker.results import StepResult
 
-__all__ = ["StepMemo"]
+__all__ = ["StepMemo", "unrecorded"]
 
 
 class StepMemo:
     """A folder of step maps (see the module docstring)."""
 
-    def __init__(self, folder: str) -> None:
+    def __init__(self, folder: str, max_bytes: int = 128 << 20) -> None:
         self.folder = str(folder)
+        self.max_bytes = int(max_bytes)
+        self.written = 0
         self.hits = 0
         self.misses = 0
 
@@ -57,23 +61,23 @@ class StepMemo:
         return hashlib.sha256(blob).hexdigest()
 
     def get(self, key: str, record: bool) -> StepResult | None:
-        """The unrecorded step of ``key``, or None (not there, or ``record``: always computed)."""
-        if record:
-            self.misses += 1
-            return None
+        """The step of ``key`` (without its trajectory unless ``record``), or None: not there, or a
+        recorded request and the entry has no trajectory."""
         try:
             with open(os.path.join(self.folder, f"{key}.pkl"), "rb") as fh:
                 res = pickle.load(fh)
         except (OSError, EOFError, pickle.UnpicklingError):
+            res = None
+        if res is None or (record and res.t.size == 0):
             self.misses += 1
             return None
         self.hits += 1
-        return res
+        return res if record else unrecorded(res)
 
-    def put(self, key: str, record: bool, res: StepResult) -> None:
-        """Store ``res`` (a step computed for ``key``), without its trajectory."""
-        if record:
-            res = dataclasses.replace(res, t=np.zeros(0), q=np.zeros((0, 6)), qd=np.zeros((0, 6)))
+    def put(self, key: str, res: StepResult) -> None:
+        """Store ``res``, the recorded step of ``key`` (its trajectory dropped past ``max_bytes``)."""
+        if self.written >= self.max_bytes:
+            res = unrecorded(res)
         try:
             fd, tmp = tempfile.mkstemp(dir=self.folder, suffix=".tmp")
         except OSError:  # the folder is gone (the sweep ended) or not on this machine
@@ -81,9 +85,15 @@ class StepMemo:
         try:
             with os.fdopen(fd, "wb") as fh:
                 pickle.dump(res, fh, protocol=pickle.HIGHEST_PROTOCOL)
+                self.written += fh.tell()
             os.replace(tmp, os.path.join(self.folder, f"{key}.pkl"))
         except OSError:
             try:
                 os.unlink(tmp)
             except OSError:
                 pass
+
+
+def unrecorded(res: StepResult) -> StepResult:
+    """``res`` without its trajectory: what the same step returns unrecorded."""
+    return dataclasses.replace(res, t=np.zeros(0), q=np.zeros((0, 6)), qd=np.zeros((0, 6)))
