@@ -158,9 +158,11 @@ class GaitController(WalkerSim):
             out.status, out.reason = f.status, f.reason
         if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
             out.status, out.reason = Status.SIM_ERROR, "non-finite MuJoCo state"
-        for w in self.data.warning:
-            if w.number > 0 and out.status == Status.OK:
-                out.status, out.reason = Status.SIM_ERROR, f"MuJoCo warning raised {w.number} times"
+        if out.status == Status.OK:
+            for n in self.data.warning.number:  # one array read (iterating the warnings costs 80 us)
+                if n > 0:
+                    out.status, out.reason = Status.SIM_ERROR, f"MuJoCo warning raised {n} times"
+                    break
         return out
 
     def _run(self, out: StepOutcome, stance: str, pushoff_Ns: float, record: bool,

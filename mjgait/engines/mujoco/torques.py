@@ -14,6 +14,8 @@ joint angle's change over the step (exact for the semi-implicit Euler position u
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from mjgait.torques import joint_torque, torque_table
@@ -33,7 +35,9 @@ class TorqueDriver:
         self._snap = (self.work.copy(), self._tau.copy(), self._ang.copy())
 
     @staticmethod
+    @functools.lru_cache(maxsize=64)
     def active(params) -> bool:
+        """Whether ``params`` (a WalkerParams, hashable) has any joint torque (cached: asked every step)."""
         tab = torque_table(params)
         return bool(np.any(tab[:, [0, 3, 6, 8]] != 0.0))
 
