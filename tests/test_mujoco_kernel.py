@@ -151,3 +151,17 @@ def test_mujoco_timers_are_off_during_a_step_only(engine):
     ctrl = engine.controller(WalkerParams())
     assert engine.step(np.array(V_NOMINAL), WalkerParams(), record=False).ok
     assert ctrl.data.timer[int(mujoco.mjtTimer.mjTIMER_STEP)].duration == 0.0
+
+
+def test_a_child_forked_during_a_step_gets_the_timers_back():
+    before = kn._TIME_CALLBACK.value
+    ctx = multiprocessing.get_context("fork")
+    with kn.timers_off(), ctx.Pool(1) as pool:  # as if another thread were in a step at the fork
+        assert pool.apply(_timer_callback) == before
+    assert kn._TIME_CALLBACK.value == before
+
+
+def _timer_callback():
+    with kn.timers_off():
+        pass
+    return kn._TIME_CALLBACK.value

@@ -62,6 +62,17 @@ _TIME_CALLBACK = ctypes.c_void_p.in_dll(ctypes.CDLL(library_path()), "mjcb_time"
 _timers = {"lock": threading.Lock(), "depth": 0, "saved": None}
 
 
+def _after_fork_in_child() -> None:
+    # a child forked while another thread ran a step: no step runs here, the timers come back
+    if _timers["depth"]:
+        _TIME_CALLBACK.value = _timers["saved"]
+    _timers.update(lock=threading.Lock(), depth=0, saved=None)
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 @contextlib.contextmanager
 def timers_off() -> Iterator[None]:
     """MuJoCo's profiling timers off in this process while the block runs (nested and concurrent
