@@ -19,22 +19,43 @@ first-order correction of the gravity-driven change during the few settle steps)
 
 from __future__ import annotations
 
+import contextlib
 import math
+import multiprocessing
+import os
+import threading
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
 
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
+from mjgait.engines.mujoco.kernel import timers_off, warm
+from mjgait.engines.mujoco.memo import StepMemo, unrecorded
 from mjgait.engines.mujoco.model import WalkerModel
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import SectionError, heuristic_guess, knee_unlock, section_to_full
 
-__all__ = ["MujocoEngine"]
+__all__ = ["MujocoEngine", "default_threads"]
 
 STANCE = "right"
 SWING = "left"
+
+
+def default_threads() -> int:
+    """Threads for :meth:`MujocoEngine.step_many`: the cores this process may use, but 1 in a
+    worker process (a sweep's local pool or a Dask worker already runs one solve per core,
+    see :mod:`mjgait.studies.executors`) and where only one core is available."""
+    if multiprocessing.parent_process() is not None:
+        return 1
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, cores)
 
 
 class MujocoEngine:
@@ -60,12 +81,20 @@ class MujocoEngine:
     record_free = True
 
     def __init__(self, options: ControllerOptions | None = None, *, timestep_s: float | None = None,
-                 cache_size: int = 8) -> None:
+                 cache_size: int = 8, threads: int | None = None) -> None:
         self.options = options or ControllerOptions()
         #: MuJoCo timestep (s); None: the XML's (1e-4 s)
         self.timestep_s = timestep_s
         self._cache: dict[WalkerParams, GaitController] = {}
         self._cache_size = cache_size
+        #: threads of :meth:`step_many` (None: see :func:`default_threads`)
+        self.threads = threads
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_key: tuple[int, int] = (0, 0)
+        self._local = threading.local()
+        #: step maps shared with the other processes of a sweep (see :meth:`share_step_maps`)
+        self.memo: StepMemo | None = None
+        warm()  # the compiled step loop: loaded here, so that workers forked later have it
 
     # ------------------------------------------------------------------ API
     def controller(self, params: WalkerParams) -> GaitController:
@@ -89,10 +118,38 @@ class MujocoEngine:
         wm = self.controller(params).wm
         return wm.coords_to_qpos(q, STANCE), wm.coords_to_qvel(qd, STANCE), info
 
-    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
-             pushoff_angle_rad: float | None = None, floor_m: float = 0.0, swing_floor_contact: bool = False,
-             pushoff_duration_s: float = 0.0,
-             start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
+    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True, **step_options) -> StepResult:
+        """One step from the reduced section state ``v`` (3,); see :meth:`_step` (the options and
+        the result). With a :attr:`memo` (a sweep's shared step maps, :meth:`share_step_maps`) a
+        step computed before is returned from it."""
+        memo = self.memo
+        if memo is None:
+            return self._step(v, params, record=record, **step_options)
+        key = memo.key((repr(self.options), self.timestep_s), v, params, step_options)
+        res = memo.get(key, record)
+        if res is None:  # computed recorded (at no cost), so that the entry answers both requests
+            res = self._step(v, params, record=True, **step_options)
+            memo.put(key, res)
+            if not record:
+                res = unrecorded(res)
+        return res
+
+    @contextlib.contextmanager
+    def share_step_maps(self, folder: str | None) -> Iterator[None]:
+        """Within the block, steps come from and go to the memo folder ``folder``
+        (:mod:`~mjgait.engines.mujoco.memo`; a folder that does not exist here, e.g. a sweep's on
+        another machine, or None: no memo)."""
+        old = self.memo
+        self.memo = StepMemo(folder) if folder and os.path.isdir(folder) else None
+        try:
+            yield
+        finally:
+            self.memo = old
+
+    def _step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
+              pushoff_angle_rad: float | None = None, floor_m: float = 0.0, swing_floor_contact: bool = False,
+              pushoff_duration_s: float = 0.0,
+              start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
         """One step from the reduced section state ``v`` (3,) (rad, rad/s, rad/s).
 
         Returns a :class:`StepResult` with ``v_end`` (3,) the section state after the
@@ -141,10 +198,34 @@ class MujocoEngine:
         res.energy_J["knee_unlock"] = e_unlock
         return res
 
+    def step_many(self, vs: list[np.ndarray], params: WalkerParams, **step_options) -> list[StepResult]:
+        """``[self.step(v, params, record=False, **step_options) for v in vs]``, the maps run on
+        threads (each with its own compiled model and data; the compiled step loop releases the
+        GIL) where :attr:`threads` or :func:`default_threads` allows more than one. The results
+        are those of the serial maps, bit for bit (each map is a pure function of its input)."""
+        n = default_threads() if self.threads is None else max(1, int(self.threads))
+        if n <= 1 or len(vs) <= 1:
+            return [self.step(v, params, record=False, **step_options) for v in vs]
+        key = (os.getpid(), n)
+        if self._pool is None or self._pool_key != key:  # a forked child has none of the parent's threads
+            self._pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="mjgait-mujoco")
+            self._pool_key = key
+        futures = [self._pool.submit(self._thread_step, v, params, step_options) for v in vs]
+        return [f.result() for f in futures]
+
+    def _thread_step(self, v: np.ndarray, params: WalkerParams, step_options: dict) -> StepResult:
+        eng = getattr(self._local, "engine", None)
+        if eng is None:  # this thread's own engine: its own controllers (models and data)
+            eng = self._local.engine = MujocoEngine(self.options, timestep_s=self.timestep_s,
+                                                    cache_size=self._cache_size, threads=1)
+        eng.memo = self.memo
+        return eng.step(v, params, record=False, **step_options)
+
     def bare_step_loop(self, params: WalkerParams, sim_time_s: float, v: np.ndarray | None = None) -> int:
         """The benchmark's reference: a bare Python loop of ``mj_step`` over ``sim_time_s``
-        of single support on the same model (no events, no readouts), from the section
-        state ``v`` (default: the analytic initial guess). Returns the number of steps."""
+        of single support on the same model (no events, no readouts; MuJoCo's profiling timers off,
+        as in the step map), from the section state ``v`` (default: the analytic initial guess).
+        Returns the number of steps."""
         ctrl = self.controller(params)
         v = self.initial_guess(params) if v is None else v
         qpos, qvel, _ = self.full_state(v, params)
@@ -152,8 +233,9 @@ class MujocoEngine:
         m, d = ctrl.model, ctrl.data
         n = int(round(sim_time_s / ctrl.dt))
         step = mujoco.mj_step
-        for _ in range(n):
-            step(m, d)
+        with timers_off():  # as in the step map
+            for _ in range(n):
+                step(m, d)
         return n
 
     # ------------------------------------------------------------------ internals
