@@ -3,8 +3,9 @@
 The first run after an install otherwise spends ~15-20 s compiling (2 cores). This runs the
 paths a run takes, so that numba's cache (see :mod:`mjgait.jit`: next to the sources, or under
 ``NUMBA_CACHE_DIR``) holds them: the nominal gait from a cold start (Newton, Floquet
-multipliers, the recorded step and its measures) and a step with joint torques (their longer
-state). ``make`` runs it after installing; the wheel's build step runs it in the build tree.
+multipliers, the recorded step and its measures), a step with joint torques (their longer
+state) and the MuJoCo engine's compiled step loop. ``make`` runs it after installing; the
+wheel's build step runs it in the build tree.
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ def warm_up() -> float:
     r = get_engine("analytic").step(g.fixed_point, p.replace(knee_const_Nm=0.5, knee_k_Nm_per_rad=0.1))
     if not r.ok:
         raise RuntimeError(f"the step with joint torques failed while compiling: {r.reason}")
+    try:  # the MuJoCo engine's compiled step loop (made when the engine is)
+        from mjgait.engines.mujoco.engine import MujocoEngine
+    except ImportError:
+        pass
+    else:
+        MujocoEngine()
     return time.perf_counter() - t0
 
 

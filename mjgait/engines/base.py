@@ -81,13 +81,14 @@ def parallel_threads() -> int:
     return max(1, min(2, cores))
 
 
-def map_threads(fn: Callable[[_T], _R], items: Sequence[_T]) -> list[_R]:
-    """``[fn(x) for x in items]``, on :func:`parallel_threads` threads where that is more than 1.
+def map_threads(fn: Callable[[_T], _R], items: Sequence[_T], threads: int | None = None) -> list[_R]:
+    """``[fn(x) for x in items]``, on ``threads`` threads (default :func:`parallel_threads`) where that
+    is more than 1.
 
     ``fn`` must be thread-safe and release the GIL for most of its work (compiled code with
     ``nogil``) to gain anything; the results are in the order of ``items`` and are the same as
     the serial ones (each call is independent)."""
-    n = parallel_threads()
+    n = parallel_threads() if threads is None else max(1, int(threads))
     if n < 2 or len(items) < 2:
         return [fn(x) for x in items]
     global _POOL, _POOL_PID

@@ -21,15 +21,14 @@ from __future__ import annotations
 
 import contextlib
 import math
-import multiprocessing
 import os
 import threading
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
 
+from mjgait.engines.base import map_threads, parallel_threads
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
 from mjgait.engines.mujoco.kernel import timers_off, warm
 from mjgait.engines.mujoco.memo import StepMemo, unrecorded
@@ -46,16 +45,9 @@ SWING = "left"
 
 
 def default_threads() -> int:
-    """Threads for :meth:`MujocoEngine.step_many`: the cores this process may use, but 1 in a
-    worker process (a sweep's local pool or a Dask worker already runs one solve per core,
-    see :mod:`mjgait.studies.executors`) and where only one core is available."""
-    if multiprocessing.parent_process() is not None:
-        return 1
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return max(1, cores)
+    """Threads for :meth:`MujocoEngine.step_many`: :func:`mjgait.engines.base.parallel_threads`
+    (1 in a worker process and on one core; ``MJGAIT_THREADS`` sets it)."""
+    return parallel_threads()
 
 
 class MujocoEngine:
@@ -89,8 +81,6 @@ class MujocoEngine:
         self._cache_size = cache_size
         #: threads of :meth:`step_many` (None: see :func:`default_threads`)
         self.threads = threads
-        self._pool: ThreadPoolExecutor | None = None
-        self._pool_key: tuple[int, int] = (0, 0)
         self._local = threading.local()
         #: step maps shared with the other processes of a sweep (see :meth:`share_step_maps`)
         self.memo: StepMemo | None = None
@@ -206,12 +196,7 @@ class MujocoEngine:
         n = default_threads() if self.threads is None else max(1, int(self.threads))
         if n <= 1 or len(vs) <= 1:
             return [self.step(v, params, record=False, **step_options) for v in vs]
-        key = (os.getpid(), n)
-        if self._pool is None or self._pool_key != key:  # a forked child has none of the parent's threads
-            self._pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="mjgait-mujoco")
-            self._pool_key = key
-        futures = [self._pool.submit(self._thread_step, v, params, step_options) for v in vs]
-        return [f.result() for f in futures]
+        return map_threads(lambda v: self._thread_step(v, params, step_options), list(vs), threads=n)
 
     def _thread_step(self, v: np.ndarray, params: WalkerParams, step_options: dict) -> StepResult:
         eng = getattr(self._local, "engine", None)

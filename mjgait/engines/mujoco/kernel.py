@@ -38,8 +38,9 @@ from collections.abc import Iterator
 import llvmlite.binding as llvm
 import mujoco
 import numpy as np
-from numba import njit, types
+from numba import types
 
+from mjgait.jit import njit
 from mjgait.walker.sole import sole_lowest_world
 
 __all__ = ["advance", "library_path", "timers_off", "warm"]
