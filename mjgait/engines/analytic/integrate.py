@@ -155,13 +155,11 @@ def _err_norm(y, y_new, K, h, rtol, atol):
 
 
 @njit(cache=True)
-def _record(rec_t, rec_y, n_rec, t, y, dy):
-    """Append (t, y[, dy]) to the record arrays if there is room; returns the new count."""
+def _record(rec_t, rec_y, n_rec, t, y):
+    """Append (t, y) to the record arrays if there is room; returns the new count."""
     if n_rec < rec_t.shape[0]:
         rec_t[n_rec] = t
         rec_y[n_rec, :12] = y[:12]
-        if rec_y.shape[1] >= 24:
-            rec_y[n_rec, 12:24] = dy[:12]
         n_rec += 1
     return n_rec
 
@@ -333,13 +331,12 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
     y0 : (12,) state (Q, Qd), or (16,) (Q, Qd, t, W) with joint torques (see phase_rhs).
     active : (N_EV,) int, 1 where the event is watched.
     h0 : first step size to try (s); h_max : largest step (s; record spacing).
-    rec_t, rec_y : preallocated record arrays (cap,), (cap, 12) or (cap, 24); rows from n_rec on
-        are filled with every accepted step (when the capacity allows); with 24 columns the
-        derivative dy/dt is stored beside y (for Hermite interpolation of the trajectory).
+    rec_t, rec_y : preallocated record arrays (cap,), (cap, 12); rows from n_rec on are filled
+        with every accepted step (when the capacity allows).
     y_floor : height (m) of the floor under the swing foot (0: the stance foot's level).
     rec_dt : > 0: record instead the phase's start, the samples at the times k * rec_dt inside the
         phase (from each accepted step's continuous extension, which leaves the steps unchanged)
-        and the state at the event that ends it; dy/dt is then not recorded.
+        and the state at the event that ends it.
 
     Returns
     -------
@@ -358,9 +355,8 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
     y = y0.copy()
     k0, lam0 = phase_rhs(y, model, contact, sw_locked, K0)
     g_old = _event_values(y, lam0, model, contact, y_fall, y_floor)
-    with_dy = rec_y.shape[1] >= 24 and not grid
     h = min(h0, h_max)
-    n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
+    n_rec = _record(rec_t, rec_y, n_rec, t, y)
     while True:
         if t + h >= t_end:
             h = t_end - t
@@ -378,7 +374,6 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
         best = -1
         best_h = h
         best_y = y_new
-        best_dy = k0
         for e in range(N_EV):
             if active[e] == 0:
                 continue
@@ -395,12 +390,11 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
                 best = e
                 best_h = b_h
                 best_y = yb
-                best_dy = phase_rhs(yb, model, contact, sw_locked, K0)[0] if with_dy else k0
         if best >= 0:
             t_ev = t + best_h
             if grid:
                 n_rec = _record_grid(rec_t, rec_y, n_rec, t, h, t_ev, rec_dt, y, F, buf)
-            n_rec = _record(rec_t, rec_y, n_rec, t_ev, best_y, best_dy)
+            n_rec = _record(rec_t, rec_y, n_rec, t_ev, best_y)
             return t_ev, best_y, best, h, n_rec, True
         if grid:
             _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy)
@@ -410,7 +404,7 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
         k0 = K[_NS].copy()
         g_old = g_new
         if not grid:
-            n_rec = _record(rec_t, rec_y, n_rec, t, y, k0)
+            n_rec = _record(rec_t, rec_y, n_rec, t, y)
         if t >= t_end:
             return t, y, -1, h, n_rec, True
         fac = 10.0 if err == 0.0 else min(10.0, max(0.2, 0.9 * err ** (-1.0 / 8.0)))
@@ -451,15 +445,15 @@ def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, 
     else:
         end = (sol.t[-1], -1, sol.y[:, -1])
     if rec_dt > 0.0:  # the start, the grid times inside the phase (dense output), the end
-        n_rec = _record(rec_t, rec_y, n_rec, t0, y0, y0)
+        n_rec = _record(rec_t, rec_y, n_rec, t0, y0)
         grid = np.arange(np.floor(t0 / rec_dt) + 1.0, np.ceil(end[0] / rec_dt) + 1.0) * rec_dt
         for tt in grid[(grid > t0) & (grid < end[0])]:
-            n_rec = _record(rec_t, rec_y, n_rec, tt, sol.sol(tt), y0)
+            n_rec = _record(rec_t, rec_y, n_rec, tt, sol.sol(tt))
     else:
         for tt, yy in zip(sol.t, sol.y.T, strict=True):
-            n_rec = _record(rec_t, rec_y, n_rec, tt, yy, fun(tt, yy))
+            n_rec = _record(rec_t, rec_y, n_rec, tt, yy)
     if sol.status == 1:
         t_ev, e, y_ev = end
-        n_rec = _record(rec_t, rec_y, n_rec, t_ev, y_ev, fun(t_ev, y_ev))
+        n_rec = _record(rec_t, rec_y, n_rec, t_ev, y_ev)
         return t_ev, y_ev, e, h0, n_rec, True
     return sol.t[-1], sol.y[:, -1], -1, h0, n_rec, True
