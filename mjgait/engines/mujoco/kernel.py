@@ -152,6 +152,20 @@ def _swing_contacts(q, contype, ci, cf):
 
 
 @njit(cache=True, nogil=True)
+def _guard(g, gp, f_event, ev, code, ist):
+    """One falling event guard after a step: g now, gp a step ago. A crossing (g <= 0) at the step
+    fraction gp / (gp - g) earlier than ``f_event`` becomes the event ``code``; otherwise, if the
+    linear prediction says the next step will cross, ask for a snapshot. Returns (f_event, ev)."""
+    if g <= 0.0:
+        f = gp / (gp - g)
+        if f < f_event:
+            return f, code
+    elif 3.0 * g - 2.0 * gp <= 0.0:
+        ist[I_TAKE_SNAP] = 1
+    return f_event, ev
+
+
+@njit(cache=True, nogil=True)
 def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_steps, post):
     """Run steps until Python has work (returns a ``C_*`` code); ``post``: finish the current
     step from the heel guard on (after Python's swing-contact step, ``C_SWING``). Every
@@ -192,25 +206,13 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
             # --- toe: the rolling contact reaches the toe end
             if not ist[I_ON_TOE]:
                 g = qpos[sh] + qpos[sk] + qpos[sa] - toe_phi
-                gp = fst[F_G_TOE]
-                if g <= 0.0:
-                    f = gp / (gp - g)
-                    if f < f_event:
-                        f_event, ev = f, EV_TOE
-                elif 3.0 * g - 2.0 * gp <= 0.0:
-                    ist[I_TAKE_SNAP] = 1
+                f_event, ev = _guard(g, fst[F_G_TOE], f_event, ev, EV_TOE, ist)
                 fst[F_G_TOE] = g
             # --- knee strike: swing flexion falls back to the crouch angle (armed once flexed)
             if not ist[I_SW_LOCKED]:
                 g = -qpos[wk] - crouch
-                gp = fst[F_G_KNEE]
                 if ist[I_KNEE_ARMED]:
-                    if g <= 0.0:
-                        f = gp / (gp - g)
-                        if f < f_event:
-                            f_event, ev = f, EV_KNEE
-                    elif 3.0 * g - 2.0 * gp <= 0.0:
-                        ist[I_TAKE_SNAP] = 1
+                    f_event, ev = _guard(g, fst[F_G_KNEE], f_event, ev, EV_KNEE, ist)
                 elif g > 1e-9:
                     ist[I_KNEE_ARMED] = 1
                 fst[F_G_KNEE] = g
