@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["EXIT_CODES", "EXIT_EPILOG", "atomic_path", "probe_output", "same_file", "write_text"]
+__all__ = ["EXIT_CODES", "EXIT_EPILOG", "atomic_path", "probe_output", "same_file", "write_json", "write_text"]
 
 EXIT_CODES = {0: "done", 1: "no periodic gait / no stable start gait", 2: "bad input (one line, before any "
               "simulation)", 3: "infrastructure or I/O failure (one line)", 130: "interrupted"}
@@ -77,6 +77,19 @@ def write_text(path: str | Path, text: str) -> None:
         fh.flush()
         if not _is_special(str(tmp)):
             os.fsync(fh.fileno())
+
+
+def write_json(dest: str, obj: object) -> None:
+    """A command's ``--json`` output: one line on stdout for ``-``, else an indented file (write_text)."""
+    import json
+    import sys
+
+    text = json.dumps(obj, indent=None if dest == "-" else 2)
+    if dest == "-":
+        sys.stdout.write(text + "\n")
+        sys.stdout.flush()
+    else:
+        write_text(dest, text + "\n")
 
 
 @contextmanager

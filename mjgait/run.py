@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from typing import Any, Sequence
 
 from mjgait._version import __version__
 from mjgait.gait.record import gait_record, json_safe
-from mjgait.outputs import EXIT_EPILOG, probe_output, same_file, write_text
+from mjgait.outputs import EXIT_EPILOG, probe_output, same_file, write_json
 from mjgait.params import GAIT_PARAMS, ParamError, WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES
 
@@ -236,12 +235,7 @@ def _run(args: argparse.Namespace, params: WalkerParams) -> int:
     if args.json is not None:
         payload = dict(results, difference=json_safe(_difference(results["analytic"], results["mujoco"]))) \
             if args.compare else results[engines[0]]
-        text = json.dumps(payload, indent=None if args.json == "-" else 2)
-        if args.json == "-":
-            sys.stdout.write(text + "\n")
-            sys.stdout.flush()
-        else:
-            write_text(args.json, text + "\n")
+        write_json(args.json, payload)
     handle = getattr(sys.modules.get("mjgait.viz.cli_options"), "handle_render_args", None)
     main_gait = gaits[engines[-1]] if not args.compare else gaits["mujoco"]
     if handle is not None and main_gait.periodic:

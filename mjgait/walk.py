@@ -16,11 +16,10 @@ interrupted.
 
 from __future__ import annotations
 
-import json
 import sys
 from typing import Sequence
 
-from mjgait.outputs import EXIT_EPILOG, probe_output, write_text
+from mjgait.outputs import EXIT_EPILOG, probe_output, write_json
 from mjgait.params import ParamError, WalkerParams
 from mjgait.run import (
     _DEFAULTS,
@@ -106,12 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         obj = walk_json(w)
         print(format_walk(obj), file=sys.stderr if args.json == "-" else sys.stdout)
         if args.json is not None:
-            text = json.dumps(obj, indent=None if args.json == "-" else 2)
-            if args.json == "-":
-                sys.stdout.write(text + "\n")
-                sys.stdout.flush()
-            else:
-                write_text(args.json, text + "\n")
+            write_json(args.json, obj)
         return 0 if not obj["fell"] and obj["steps_completed"] == obj["steps_requested"] else 1
     except OSError as e:
         return _error(3, f"cannot write output: {e}")
