@@ -18,40 +18,11 @@ if _sys.platform.startswith("linux") and "mujoco" not in _sys.modules:
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def _wire_ffmpeg() -> None:
-    """Make imageio-ffmpeg's bundled ffmpeg the ``ffmpeg`` on PATH when the system has none, so
-    that ``mediapy.show_video``/``write_video`` work without a system ffmpeg.
+# mediapy is pointed at imageio-ffmpeg's binary by full path when the system has no ffmpeg;
+# PATH is left alone (mjgait.viz.ffmpeg says why).
+from mjgait.viz.ffmpeg import wire_mediapy as _wire_mediapy  # noqa: E402
 
-    The binary is linked as ``ffmpeg`` into a private folder that is appended to PATH
-    (cheaper than importing mediapy here); where no link can be made, mediapy is told directly.
-    """
-    import shutil
-
-    if shutil.which("ffmpeg") is not None:
-        return
-    try:
-        import imageio_ffmpeg
-    except ImportError:  # video extras missing: nothing to wire
-        return
-    exe = imageio_ffmpeg.get_ffmpeg_exe()
-    try:
-        import hashlib
-        import tempfile
-        from pathlib import Path
-
-        tag = hashlib.sha1(exe.encode()).hexdigest()[:12]  # one folder per binary (per environment)
-        link = Path(tempfile.gettempdir()) / f"mjgait-ffmpeg-{_os.getuid()}-{tag}" / "ffmpeg"
-        link.parent.mkdir(parents=True, exist_ok=True)
-        if not link.exists():
-            link.symlink_to(exe)
-        _os.environ["PATH"] = _os.environ.get("PATH", "") + _os.pathsep + str(link.parent)
-    except OSError:
-        import mediapy
-
-        mediapy.set_ffmpeg(exe)
-
-
-_wire_ffmpeg()
+_wire_mediapy()
 
 from mjgait.gait.periodic import PeriodicGait  # noqa: E402
 from mjgait.gait.shooting import find_gait  # noqa: E402
