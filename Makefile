@@ -4,13 +4,13 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench paper renders clean
+.PHONY: demo test docs bench paper renders clean
 
 # OpenSim wheels exist for some Python versions and platforms only; without one, tests/test_opensim.py skips
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -e '.[test,docs]'
 	$(BIN)/python -m pip install -q -e '.[opensim]' || echo 'make: no opensim wheel for this Python; OpenSim tests will skip'
 	$(BIN)/python -m mjgait.precompile
 	touch $(STAMP)
@@ -18,8 +18,14 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m mjgait.run --crouch 22.5 --render renders/demo.mp4
 
+# the strict docs build first: a broken link, figure or API target fails the test run
 test: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
+
+# the documentation site (docs/, mkdocs.yml) into site/
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 bench: $(STAMP)
 	$(BIN)/python -m mjgait.bench --json -
