@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test,docs]'
 	$(BIN)/python -m pip install -q -e '.[opensim]' || echo 'make: no opensim wheel for this Python; OpenSim tests will skip'
-	$(BIN)/python -m mjgait.precompile
+	$(BIN)/python -m mjgait.cli.precompile
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -28,10 +28,10 @@ docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 bench: $(STAMP)
-	$(BIN)/python -m mjgait.bench --json -
+	$(BIN)/python -m mjgait bench --json -
 
 paper: $(STAMP)
-	$(BIN)/python -m mjgait.paper --out paper_out
+	$(BIN)/python -m mjgait paper --out paper_out
 
 renders: $(STAMP)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m mjgait.viz.assets renders

@@ -2,10 +2,10 @@
 the compiled code.
 
 Everything else is in pyproject.toml. In a source checkout (and an editable install)
-mjgait finds the top-level folders directly (mjgait/resources.py). Where the build environment
+mjgait finds the top-level folders directly (mjgait/infra/resources.py). Where the build environment
 can import mjgait's dependencies (``pip wheel --no-build-isolation``, as the tests build it),
-``python -m mjgait.precompile`` runs in the build tree, so that the wheel carries numba's cache
-of mjgait's compiled functions (mjgait/jit.py) and its first run does not spend ~15-20 s
+``python -m mjgait.cli.precompile`` runs in the build tree, so that the wheel carries numba's cache
+of mjgait's compiled functions (mjgait/infra/jit.py) and its first run does not spend ~15-20 s
 compiling; elsewhere the first run compiles (once) as before.
 """
 
@@ -45,7 +45,7 @@ class BuildPyWithData(build_py):
         if probe.returncode != 0:
             print("mjgait build: numba not importable here; the wheel ships without compiled code")
             return
-        r = subprocess.run([sys.executable, "-m", "mjgait.precompile"], cwd=build, env=env,
+        r = subprocess.run([sys.executable, "-m", "mjgait.cli.precompile"], cwd=build, env=env,
                            capture_output=True, text=True)
         if r.returncode != 0:  # never fail a build for it: the first run compiles instead
             print("mjgait build: precompiling failed; the wheel ships without compiled code:\n" + r.stderr[-2000:])

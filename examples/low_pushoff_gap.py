@@ -15,8 +15,8 @@ import sys
 import numpy as np
 
 from mjgait.engines.mujoco.engine import MujocoEngine
-from mjgait.gait.shooting import find_gait
-from mjgait.params import WalkerParams
+from mjgait.gait.continuation import find_gait
+from mjgait.walker.params import WalkerParams
 
 
 def main(pushoffs: list[float]) -> None:

@@ -25,8 +25,8 @@ from mjgait.viz.ffmpeg import wire_mediapy as _wire_mediapy  # noqa: E402
 _wire_mediapy()
 
 from mjgait.gait.periodic import PeriodicGait  # noqa: E402
-from mjgait.gait.shooting import find_gait  # noqa: E402
-from mjgait.params import ParamError, WalkerParams  # noqa: E402
+from mjgait.gait.continuation import find_gait  # noqa: E402
+from mjgait.walker.params import ParamError, WalkerParams  # noqa: E402
 
 __all__ = ["WalkerParams", "ParamError", "find_gait", "PeriodicGait", "__version__"]
 from mjgait._version import __version__  # noqa: E402

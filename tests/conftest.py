@@ -12,8 +12,8 @@ from types import SimpleNamespace  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from mjgait.params import WalkerParams  # noqa: E402
 from mjgait.walker.geometry import segment_points  # noqa: E402
+from mjgait.walker.params import WalkerParams  # noqa: E402
 from mjgait.walker.results import Status, StepResult  # noqa: E402
 
 

@@ -2,7 +2,7 @@
 
 Used by the tests as the solver spec :data:`SYN` ("module:function"); the tests put
 this folder on ``sys.path`` / ``PYTHONPATH`` so local workers (forked) and
-subprocesses (``python -m mjgait.sweep``) import it too.
+subprocesses (``python -m mjgait.cli.sweep``) import it too.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status
 
 #: the solver spec of :func:`synthetic_find_gait`
@@ -36,7 +36,7 @@ class _SyntheticGait:
 
 def synthetic_find_gait(params: WalkerParams, *, engine: str = "synthetic",
                         guess: Any = None) -> _SyntheticGait:
-    """A deterministic stand-in for :func:`mjgait.gait.shooting.find_gait`, for testing the sweep machinery.
+    """A deterministic stand-in for :func:`mjgait.gait.continuation.find_gait`, for testing the sweep machinery.
 
     No physics: smooth made-up measures of (crouch c deg, push-off P N s, hip k N m/rad).
     Stable for c < 27.35 + 0.02 (P - 40) - 0.3 k, 17.3 < P < 97.7 and k < 4.83, except an

@@ -27,9 +27,10 @@ from mjgait.engines.analytic.dynamics import (
 )
 from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
 from mjgait.engines.analytic.integrate import phase_rhs
-from mjgait.gait.shooting import find_gait, solve_gait
-from mjgait.params import WalkerParams
+from mjgait.gait.continuation import find_gait
+from mjgait.gait.solve import solve_gait
 from mjgait.walker.geometry import S1, S2, T1, T2, model_arrays, point_jac, point_pos, sole_lowest
+from mjgait.walker.params import WalkerParams
 
 ENGINE = AnalyticEngine()
 

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from mjgait import run
+from mjgait.cli import run as run
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
 
 
@@ -17,9 +17,9 @@ from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS
 ])
 def test_bad_input_one_line_exit_2(argv, capsys, monkeypatch):
     # any simulation would be a bug: make the solver explode if it is reached
-    import mjgait.gait.shooting
+    import mjgait.gait.continuation
 
-    monkeypatch.setattr(mjgait.gait.shooting, "find_gait", lambda *a, **k: pytest.fail("simulated on bad input"))
+    monkeypatch.setattr(mjgait.gait.continuation, "find_gait", lambda *a, **k: pytest.fail("simulated on bad input"))
     rc = run.main(["--engine", "analytic", *argv])
     err = capsys.readouterr().err
     assert rc == 2
@@ -36,7 +36,7 @@ def test_unwritable_json_path(tmp_path, capsys):
 
 
 def test_json_stdout_is_one_object():
-    out = subprocess.run([sys.executable, "-m", "mjgait.run", "--engine", "analytic", "--json", "-"],
+    out = subprocess.run([sys.executable, "-m", "mjgait.cli.run", "--engine", "analytic", "--json", "-"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     obj = json.loads(out.stdout)  # exactly one JSON document on stdout

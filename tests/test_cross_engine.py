@@ -13,9 +13,9 @@ moves these by degrees or tens of percent).
 import numpy as np
 import pytest
 
+from mjgait.gait.continuation import find_gait
 from mjgait.gait.measures import cycle_angles
-from mjgait.gait.shooting import find_gait
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import ENERGY_KEYS
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from mjgait.engines.registry import resolve_engine
-from mjgait.gait.shooting import find_gait
-from mjgait.params import WalkerParams
+from mjgait.gait.continuation import find_gait
+from mjgait.walker.params import WalkerParams
 
 
 @pytest.fixture(scope="module")

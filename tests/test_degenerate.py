@@ -22,7 +22,7 @@ import pytest
 
 from mjgait.engines.analytic.dynamics import CONTACT_ARC
 from mjgait.engines.analytic.engine import double_support
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 
 TINY_KG = 1e-7  # leg segment masses
 TINY_M = 1e-9  # foot radius and arc offsets

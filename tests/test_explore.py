@@ -25,7 +25,7 @@ pytest.importorskip("starlette", reason="the explorer's server needs starlette (
 pytest.importorskip("uvicorn", reason="the explorer's server needs uvicorn (pip install 'mjgait[explore]')")
 
 from mjgait import ParamError, WalkerParams, find_gait  # noqa: E402
-from mjgait.explore.bench import get_json  # noqa: E402
+from mjgait.explore.latency import get_json  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 #: the analytic gait at crouch 22.5 has ΔKFS 4.04° (README); the page shows it to 2 decimals
@@ -68,7 +68,7 @@ PATH_KEYS = ("solve_time_s", "residual")
 def test_api_equals_cli_json(base_url):
     status, body = get_json(f"{base_url}/api/gait?crouch=22.5&pushoff=40&hip_k=0&engine=analytic")
     assert status == 200
-    cli = subprocess.run([sys.executable, "-m", "mjgait.run", "--engine", "analytic", "--crouch", "22.5",
+    cli = subprocess.run([sys.executable, "-m", "mjgait.cli.run", "--engine", "analytic", "--crouch", "22.5",
                           "--json", "-"], capture_output=True, text=True, cwd=REPO, timeout=120,
                          env=dict(os.environ, PYTHONPATH=str(REPO)))
     assert cli.returncode == 0, cli.stderr

@@ -12,8 +12,9 @@ from types import SimpleNamespace
 import numpy as np
 
 from mjgait.engines.mujoco.engine import MujocoEngine
-from mjgait.gait.shooting import FLOQUET_SMOOTH_TOL, find_gait, floquet, solve_gait
-from mjgait.params import WalkerParams
+from mjgait.gait.continuation import find_gait
+from mjgait.gait.solve import FLOQUET_SMOOTH_TOL, floquet, solve_gait
+from mjgait.walker.params import WalkerParams
 
 LOW_PUSHOFF = WalkerParams(pushoff_Ns=15.4)
 

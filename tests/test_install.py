@@ -21,7 +21,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> dict:
-    from mjgait.bench import fresh_install
+    from mjgait.cli.bench import fresh_install
 
     inst = fresh_install(tmp_path_factory.mktemp("install"), ROOT)
     inst["env"].setdefault("MUJOCO_GL", "egl")
@@ -40,7 +40,7 @@ def _mjgait(inst: dict, *args: str, timeout: float = 300) -> subprocess.Complete
 
 
 def test_wheel_ships_compiled_code(installed) -> None:
-    """The build step precompiled (setup.py, mjgait.precompile): the wheel carries numba's cache, and
+    """The build step precompiled (setup.py, mjgait.cli.precompile): the wheel carries numba's cache, and
     the first run after the install loads it instead of compiling. numba writes (or rewrites) an
     index and a data file for every function it compiles, so a run that compiled anything would
     change the set of cache files or their times; the analytic run must leave them as shipped."""
@@ -52,7 +52,7 @@ def test_wheel_ships_compiled_code(installed) -> None:
 
 
 def test_wheel_carries_the_data_and_imports_from_itself(installed) -> None:
-    r = subprocess.run([installed["python"], "-c", "import mjgait, mjgait.resources as r; "
+    r = subprocess.run([installed["python"], "-c", "import mjgait, mjgait.infra.resources as r; "
                         "print(mjgait.__file__); print(r.models_dir()); print(r.sweeps_dir())"],
                        cwd=installed["cwd"], env=installed["env"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

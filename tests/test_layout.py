@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mjgait.gait.periodic import PeriodicGait
-from mjgait.params import ParamError, WalkerParams
+from mjgait.walker.params import ParamError, WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, StepResult
 
 PKG = Path(__file__).resolve().parent.parent / "mjgait"
@@ -70,9 +70,9 @@ def _gait(periodic: bool = True, stable: bool = True) -> PeriodicGait:
 
 
 def test_one_record_for_cli_sweep_and_paper() -> None:
+    from mjgait.studies.report.paper import _flat
+    from mjgait.cli.run import gait_json
     from mjgait.gait.record import gait_record
-    from mjgait.paper import _flat
-    from mjgait.run import gait_json
 
     g = _gait()
     rec = gait_record(g)
@@ -95,9 +95,9 @@ def test_one_record_for_cli_sweep_and_paper() -> None:
 def test_floquet_columns_and_read_back(tmp_path: Path) -> None:
     from sweep_doubles import SYN
 
-    from mjgait.studies.files import parse_study
-    from mjgait.studies.runner import run_study
-    from mjgait.studies.tables import read_results
+    from mjgait.studies.machinery.files import parse_study
+    from mjgait.studies.machinery.runner import run_study
+    from mjgait.studies.machinery.tables import read_results
 
     st = parse_study({"study": {"name": "f", "kind": "sweep"},
                       "axis": {"param": "crouch_deg", "min": 0.0, "max": 1.0, "step": 1.0}})
@@ -109,7 +109,7 @@ def test_floquet_columns_and_read_back(tmp_path: Path) -> None:
 
 
 def test_paper_unknown_study_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from mjgait.paper import main
+    from mjgait.cli.paper import main
 
     assert main(["--out", str(tmp_path / "p"), "--only", "crouch", "nosuch"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -118,7 +118,7 @@ def test_paper_unknown_study_exit_2(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 
 def test_trend_flat_zero_row_is_not_a_failure() -> None:
-    from mjgait.paper import _trend
+    from mjgait.studies.report.paper import _trend
 
     rows = [{"status": "ok", "p": 1.0, "crouch_deg": c, "delta_kfs_deg": d}
             for c, d in ((0, 10.0), (1, 4.0), (2, 0.0), (3, 0.0), (4, 1e-9))]
@@ -128,7 +128,7 @@ def test_trend_flat_zero_row_is_not_a_failure() -> None:
 
 
 def test_cli_ranges_from_param_metadata() -> None:
-    from mjgait.run import build_parser
+    from mjgait.cli.run import build_parser
 
     text = build_parser().format_help()
     assert "0 <= DEG < 60 deg" in text and "0 < NS <= 400 N s" in text and "0 <= NM_PER_RAD <= 100" in text
@@ -143,7 +143,7 @@ def test_params_numbers_only_and_exact_out_of_range_value() -> None:
 
 
 def test_find_gait_rejects_nan_pushoff_angle() -> None:
-    from mjgait.gait.shooting import find_gait
+    from mjgait.gait.continuation import find_gait
 
     with pytest.raises(ValueError, match="pushoff_angle_rad"):
         find_gait(WalkerParams(), pushoff_angle_rad=math.nan)
@@ -153,7 +153,7 @@ def test_contour_levels_are_round_and_cover_the_data() -> None:
     """Contour levels at round values (a multiple of 1, 2, 2.5 or 5 x 10^k), not 35.14 or 29.28."""
     import numpy as np
 
-    from mjgait.studies.figures import contour_levels
+    from mjgait.studies.machinery.figures import contour_levels
 
     for values, symmetric in ((np.array([0.0, 38.38]), False), (np.array([-0.96, 2.40]), True),
                               (np.array([1.19, 22.04, 4.04]), False), (np.array([5.0, 5.0]), False)):

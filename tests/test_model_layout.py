@@ -15,7 +15,6 @@ import pytest
 
 from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE, compiled_model, constraints
 from mjgait.engines.analytic.integrate import EV_NAMES, event_values
-from mjgait.params import WalkerParams
 from mjgait.walker.geometry import (
     POINT_NAMES,
     POINT_ROW,
@@ -28,6 +27,7 @@ from mjgait.walker.geometry import (
     segment_points,
     sole_lowest,
 )
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.sole import sole_geometry, sole_lowest_world
 
 Q = np.array([0.1, 0.9, 0.2, -0.1, -0.3, -0.5])

@@ -9,8 +9,8 @@ import pytest
 from mjgait.engines.analytic.engine import AnalyticEngine
 from mjgait.engines.mujoco.engine import MujocoEngine
 from mjgait.gait.measures import compute_measures
-from mjgait.gait.shooting import newton_fixed_point
-from mjgait.params import WalkerParams
+from mjgait.gait.solve import newton_fixed_point
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, Status
 
 P0 = WalkerParams()

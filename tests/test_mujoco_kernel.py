@@ -18,8 +18,8 @@ import pytest
 
 from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.engine import MujocoEngine, default_threads
-from mjgait.gait.shooting import solve_gait
-from mjgait.params import WalkerParams
+from mjgait.gait.solve import solve_gait
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status
 
 V_NOMINAL = [0.35808861, -1.45058503, -0.82325462]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mjgait.engines.mujoco.model import LEGS, WalkerModel, build_model, unused_features, walker_model
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 
 #: a parameter set away from the defaults, so that a number copied into the XML by
 #: hand instead of derived from WalkerParams shows up

@@ -11,8 +11,8 @@ import math
 
 import pytest
 
-from mjgait.gait.shooting import find_gait
-from mjgait.params import WalkerParams
+from mjgait.gait.continuation import find_gait
+from mjgait.walker.params import WalkerParams
 
 
 @pytest.fixture(scope="module")

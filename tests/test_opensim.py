@@ -22,7 +22,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 
 #: see the module docstring: 10 x the export's rounding, far below 1 mm
 POS_TOL_M = 1e-6

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjgait.outputs import atomic_path
+from mjgait.infra.outputs import atomic_path
 
 
 def test_atomic_path_renames_on_success_and_cleans_up_on_error(tmp_path: Path) -> None:

@@ -17,7 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -238,7 +238,7 @@ def test_frame_count_and_duration_in_mujoco_mp4(gl, tmp_path, gait):
 def _args(*argv: str):
     import argparse
 
-    from mjgait.viz.cli_options import add_render_args
+    from mjgait.cli.render_options import add_render_args
 
     p = argparse.ArgumentParser()
     add_render_args(p)
@@ -260,14 +260,14 @@ def _args(*argv: str):
     (("--stick", "/no/such/dir/s.png"), "does not exist"),
 ])
 def test_validate_rejects_bad_values(argv, fragment):
-    from mjgait.viz.cli_options import validate_render_args
+    from mjgait.cli.render_options import validate_render_args
 
     msg = validate_render_args(_args(*argv))
     assert msg is not None and fragment in msg and "\n" not in msg
 
 
 def test_validate_rejects_unwritable_path(tmp_path):
-    from mjgait.viz.cli_options import validate_render_args
+    from mjgait.cli.render_options import validate_render_args
 
     if os.geteuid() == 0:
         pytest.skip("root can write anywhere")
@@ -281,7 +281,7 @@ def test_validate_rejects_unwritable_path(tmp_path):
 
 
 def test_validate_accepts_defaults_and_good_paths(tmp_path):
-    from mjgait.viz.cli_options import validate_render_args
+    from mjgait.cli.render_options import validate_render_args
 
     assert validate_render_args(_args()) is None
     assert validate_render_args(_args("--render", str(tmp_path / "a.mp4"), "--renderer", "stick",
@@ -289,7 +289,7 @@ def test_validate_accepts_defaults_and_good_paths(tmp_path):
 
 
 def test_view_without_display_fails_clearly(monkeypatch):
-    from mjgait.viz.cli_options import validate_render_args
+    from mjgait.cli.render_options import validate_render_args
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -298,7 +298,7 @@ def test_view_without_display_fails_clearly(monkeypatch):
 
 
 def test_handle_writes_every_output_with_stick_renderer(tmp_path, gait, crouch_gait):
-    from mjgait.viz.cli_options import handle_render_args
+    from mjgait.cli.render_options import handle_render_args
 
     args = _args("--render", str(tmp_path / "v.mp4"), "--renderer", "stick", "--steps", "2", "--fps", "10",
                  "--size", "120x90", "--ghost", "--stick", str(tmp_path / "s.png"),
@@ -332,8 +332,8 @@ def test_view_plays_under_xvfb():
 
 def test_caption_numbers_equal_json_measures_of_a_real_gait():
     """On a solved analytic gait, the caption prints the numbers of ``run``'s results JSON."""
-    from mjgait.gait.shooting import find_gait
-    from mjgait.run import gait_json
+    from mjgait.cli.run import gait_json
+    from mjgait.gait.continuation import find_gait
     from mjgait.viz.render import caption
 
     g = find_gait(WalkerParams(crouch_deg=10.0), engine="analytic")
@@ -438,7 +438,7 @@ def test_viewer_keys_change_the_playback():
 
 
 def test_view_help_documents_the_keys():
-    from mjgait.run import build_parser
+    from mjgait.cli.run import build_parser
 
     text = " ".join(build_parser().format_help().split())
     for key in ("space", "right arrow", "up/down arrow", "enter"):

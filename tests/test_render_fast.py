@@ -1,7 +1,7 @@
 """The fast path of the MuJoCo videos: the floor drawn as a box, the caption as a cached layer,
 renderers kept between videos, the writer thread of render_video and the quality option.
 
-Speed itself is measured by the benchmark (``mjgait.bench.bench_render``), not here: these
+Speed itself is measured by the benchmark (``mjgait.cli.bench.bench_render``), not here: these
 tests check that each shortcut draws what the slow way drew.
 """
 

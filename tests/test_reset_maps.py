@@ -24,8 +24,8 @@ import pytest
 from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE, compiled_model
 from mjgait.engines.analytic.engine import AnalyticEngine
 from mjgait.engines.analytic.impacts import double_support, heel_strike, knee_strike, push_off
-from mjgait.params import WalkerParams
 from mjgait.walker.geometry import model_arrays
+from mjgait.walker.params import WalkerParams
 
 SEEDS = range(4)
 CROUCH_DEG = (0.0, 22.5)
@@ -385,7 +385,7 @@ def test_double_support_matches_a_direct_momentum_balance(seed, crouch):
 def _gait_state(crouch):
     """The state just before push-off of one step from a periodic gait's fixed point, and the
     trailing foot's contact then."""
-    from mjgait.gait.shooting import find_gait
+    from mjgait.gait.continuation import find_gait
 
     p = _params(crouch)
     r = AnalyticEngine().step(find_gait(p, engine="analytic").fixed_point, p, record=False)

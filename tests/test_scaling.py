@@ -13,8 +13,8 @@ import math
 
 import pytest
 
-from mjgait.gait.shooting import find_gait
-from mjgait.params import LEG_PER_HEIGHT, ParamError, WalkerParams
+from mjgait.gait.continuation import find_gait
+from mjgait.walker.params import LEG_PER_HEIGHT, ParamError, WalkerParams
 
 CHILD = dict(height_m=1.28, mass_kg=26.0)  # an 8-year-old
 

@@ -18,10 +18,10 @@ import pytest
 
 from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
 from mjgait.engines.base import map_threads, parallel_threads
+from mjgait.gait.continuation import find_gait
 from mjgait.gait.measures import window_minimum
-from mjgait.gait.shooting import find_gait
-from mjgait.jit import PACKAGE_DIR, source_stamp
-from mjgait.params import WalkerParams
+from mjgait.infra.jit import PACKAGE_DIR, source_stamp
+from mjgait.walker.params import WalkerParams
 
 ENGINE = AnalyticEngine()
 

@@ -9,9 +9,9 @@ import numpy as np
 from sweep_doubles import SYN
 
 from mjgait.engines.mujoco.engine import MujocoEngine
-from mjgait.params import WalkerParams
-from mjgait.studies import points, runner
-from mjgait.studies.files import parse_study
+from mjgait.studies.machinery import points, runner
+from mjgait.studies.machinery.files import parse_study
+from mjgait.walker.params import WalkerParams
 
 V = np.array([0.35808861, -1.45058503, -0.82325462])
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from mjgait.studies.files import SWEEPS_DIR, StudyError, load_study
-from mjgait.sweep import main
+from mjgait.cli.sweep import main
+from mjgait.studies.machinery.files import SWEEPS_DIR, StudyError, load_study
 
 GOOD = """
 [study]
@@ -96,7 +96,7 @@ def test_values_hit_both_ends_without_float_noise() -> None:
     vals = ax.values()
     assert vals[0] == 0.0 and vals[1] == 0.25 and vals[-1] == ax.max
     with pytest.raises(StudyError):
-        from mjgait.studies.files import parse_study
+        from mjgait.studies.machinery.files import parse_study
 
         parse_study({"study": {"name": "x", "kind": "grid"}, "axis": {"param": "crouch_deg", "min": 0,
                                                                      "max": 1, "step": 1}})

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 from sweep_doubles import SYN
 
-from mjgait.studies.files import load_study
-from mjgait.sweep import main, read_results, run_study
+from mjgait.cli.sweep import main, read_results, run_study
+from mjgait.studies.machinery.files import load_study
 
 REPO = Path(__file__).resolve().parent.parent
 #: for subprocesses: the synthetic solver's module (tests/) and this worktree's package
@@ -109,7 +109,7 @@ def test_kill9_then_resume_gives_the_same_csv(tmp_path: Path) -> None:
     ref = run_study(st, solver=SYN, out_dir=tmp_path / "ref", workers=1, progress=False)
     n_total = len(ref.records)
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "mjgait.sweep", str(f), "--solver", SYN, "--out", str(out), "--workers", "2",
+    cmd = [sys.executable, "-m", "mjgait.cli.sweep", str(f), "--solver", SYN, "--out", str(out), "--workers", "2",
            "--no-progress"]
     env = dict(SUB_ENV, MJGAIT_SYNTHETIC_DELAY_S="0.03")
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
@@ -158,7 +158,7 @@ def test_dask_local_cluster_equals_local_run(tmp_path: Path) -> None:
 
 
 def test_real_analytic_sweep_knee_flexion_falls_with_crouch(tmp_path: Path) -> None:
-    pytest.importorskip("mjgait.gait.shooting")
+    pytest.importorskip("mjgait.gait.continuation")
     text = SWEEP.replace("start = 6.0", "start = 0.0").replace("max = 40.0", "max = 2.0")
     text = text.replace("step = 0.5", "step = 1.0")
     _, st = _study(tmp_path, text)
@@ -174,7 +174,7 @@ def test_real_analytic_sweep_knee_flexion_falls_with_crouch(tmp_path: Path) -> N
 
 
 def test_figures_are_written(tmp_path: Path) -> None:
-    from mjgait.studies.figures import plot_study
+    from mjgait.studies.machinery.figures import plot_study
 
     _, grid = _study(tmp_path, GRID, "g.toml")
     _, sweep = _study(tmp_path, SWEEP, "s.toml")
@@ -185,10 +185,10 @@ def test_figures_are_written(tmp_path: Path) -> None:
 
 
 def test_swing_experiments_from_the_nominal_gait() -> None:
-    pytest.importorskip("mjgait.gait.shooting")
-    from mjgait.gait.shooting import find_gait
-    from mjgait.params import WalkerParams
-    from mjgait.studies.swing import swing_from_gait
+    pytest.importorskip("mjgait.gait.continuation")
+    from mjgait.gait.continuation import find_gait
+    from mjgait.studies.experiments.swing import swing_from_gait
+    from mjgait.walker.params import WalkerParams
 
     g = find_gait(WalkerParams())
     assert g.status == "ok"

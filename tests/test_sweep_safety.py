@@ -1,4 +1,4 @@
-"""Sweeps and commands that never lose, mix or misreport data (issue 11), with the synthetic solver."""
+"""Sweeps and commands that never lose, mix or misreport data, with the synthetic solver."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 from sweep_doubles import SYN
 
-from mjgait import run
-from mjgait.studies.files import load_study
-from mjgait.studies.runner import run_study
-from mjgait.sweep import main
+from mjgait.cli import run as run
+from mjgait.cli.sweep import main
+from mjgait.studies.machinery.files import load_study
+from mjgait.studies.machinery.runner import run_study
 
 REPO = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "tests"), str(REPO), os.environ.get("PYTHONPATH", "")]))
@@ -66,7 +66,7 @@ def test_resume_refuses_another_study(tmp_path: Path, capsys: pytest.CaptureFixt
 
 def test_journal_folder_needs_resume_or_overwrite(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    from mjgait.studies import executors
+    from mjgait.studies.machinery import executors as executors
 
     monkeypatch.setattr(executors, "DASK_CONNECT_TIMEOUT_S", 2.0)  # s: fail fast
     f, out = _file(tmp_path), tmp_path / "o"
@@ -85,7 +85,7 @@ def test_journal_folder_needs_resume_or_overwrite(tmp_path: Path, capsys: pytest
 
 
 def test_lock_refuses_a_second_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from mjgait.studies.runner import lock_folder
+    from mjgait.studies.machinery.runner import lock_folder
 
     out = tmp_path / "o"
     held = lock_folder(out)
@@ -101,7 +101,7 @@ def test_infrastructure_failure_is_exit_3_not_a_record(tmp_path: Path, capsys: p
                                                        monkeypatch: pytest.MonkeyPatch) -> None:
     import concurrent.futures as cf
 
-    from mjgait.studies import executors
+    from mjgait.studies.machinery import executors as executors
 
     calls = [0]
 
@@ -147,7 +147,7 @@ def test_journal_recovery_skips_bad_lines(tmp_path: Path, capsys: pytest.Capture
     (["--workers", "two"], 2), (["--dask", "tcp://127.0.0.1:1"], 3),
 ])
 def test_bad_sweep_input_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch, argv, code):
-    from mjgait.studies import executors
+    from mjgait.studies.machinery import executors as executors
 
     monkeypatch.setattr(executors, "DASK_CONNECT_TIMEOUT_S", 2.0)  # fail fast (s); a refused port never answers
     pytest.importorskip("distributed") if "tcp://127.0.0.1:1" in argv else None
@@ -173,7 +173,7 @@ def test_non_utf8_and_huge_studies_one_line(tmp_path: Path, capsys: pytest.Captu
 
 
 def test_swing_study_refuses_options_that_do_not_apply(capsys: pytest.CaptureFixture[str]) -> None:
-    from mjgait.studies.files import SWEEPS_DIR
+    from mjgait.studies.machinery.files import SWEEPS_DIR
 
     assert main([str(SWEEPS_DIR / "swing_no_gravity.toml"), "--engine", "mujoco", "--workers", "2"]) == 2
     assert "--engine mujoco" in _one_line(capsys)
@@ -186,9 +186,9 @@ def test_swing_study_refuses_options_that_do_not_apply(capsys: pytest.CaptureFix
                                    "--steps", "200", "--fps", "240"],
 ])
 def test_run_bad_outputs_exit_2_before_solving(tmp_path, capsys, monkeypatch, argv):
-    import mjgait.gait.shooting
+    import mjgait.gait.continuation
 
-    monkeypatch.setattr(mjgait.gait.shooting, "find_gait", lambda *a, **k: pytest.fail("simulated on bad input"))
+    monkeypatch.setattr(mjgait.gait.continuation, "find_gait", lambda *a, **k: pytest.fail("simulated on bad input"))
     argv = [a.replace("{d}", str(tmp_path)) for a in argv]
     assert run.main(argv) == 2
     line = _one_line(capsys)
@@ -197,18 +197,18 @@ def test_run_bad_outputs_exit_2_before_solving(tmp_path, capsys, monkeypatch, ar
 
 
 def test_run_write_failure_exit_3(capsys, monkeypatch):
-    import mjgait.gait.shooting
+    import mjgait.gait.continuation
     from mjgait.gait.periodic import PeriodicGait
-    from mjgait.params import WalkerParams
+    from mjgait.walker.params import WalkerParams
 
     g = PeriodicGait(WalkerParams(), "analytic", "ok", True, True, None, 0.0, 0, solve_time_s=0.1)
-    monkeypatch.setattr(mjgait.gait.shooting, "find_gait", lambda *a, **k: g)
+    monkeypatch.setattr(mjgait.gait.continuation, "find_gait", lambda *a, **k: g)
     assert run.main(["--engine", "analytic", "--json", "/dev/full"]) == 3  # ENOSPC on write
     assert "cannot write" in _one_line(capsys)
 
 
 def test_bench_json_probed_first(capsys):
-    from mjgait import bench
+    from mjgait.cli import bench as bench
 
     assert bench.main(["--json", "nodir/x.json"]) == 2
     _one_line(capsys)
@@ -235,7 +235,7 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux-only")
 def test_workers_die_with_their_parent(tmp_path: Path) -> None:
-    cmd = [sys.executable, "-m", "mjgait.sweep", str(_file(tmp_path)), "--solver", SYN, "--out",
+    cmd = [sys.executable, "-m", "mjgait.cli.sweep", str(_file(tmp_path)), "--solver", SYN, "--out",
            str(tmp_path / "o"), "--workers", "2", "--no-progress"]
     proc = subprocess.Popen(cmd, env=dict(ENV, MJGAIT_SYNTHETIC_DELAY_S="0.2"), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
@@ -253,7 +253,7 @@ def test_workers_die_with_their_parent(tmp_path: Path) -> None:
 
 def _kill_and_resume(tmp_path: Path, f: Path, ref: bytes, workers: int, delay_s: float, i: int) -> bool:
     out = tmp_path / f"k{workers}_{i}"
-    cmd = [sys.executable, "-m", "mjgait.sweep", str(f), "--solver", SYN, "--out", str(out), "--workers",
+    cmd = [sys.executable, "-m", "mjgait.cli.sweep", str(f), "--solver", SYN, "--out", str(out), "--workers",
            str(workers), "--no-progress"]
     # 0.08 s per point: the 54-point sweep solves for ~4.3 s serially, ~2.2 s on two workers, so
     # every kill moment below (0.4-2.0 s, start-up included) falls inside a running sweep however

@@ -1,4 +1,4 @@
-"""Joint torques and the toe-off knee velocity (mjgait.torques, WalkerParams.knee_omega0_rad_s).
+"""Joint torques and the toe-off knee velocity (mjgait.walker.torques, WalkerParams.knee_omega0_rad_s).
 
 Tolerances and why:
 * zero torques: bit for bit (the compiled code skips them, the state keeps its 12 entries);
@@ -18,11 +18,11 @@ import pytest
 from mjgait.engines.analytic.dynamics import body_kinetic_energies, compiled_model, potential_energy
 from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
 from mjgait.engines.mujoco.engine import MujocoEngine
-from mjgait.gait.shooting import find_gait
-from mjgait.params import ParamError, WalkerParams
-from mjgait.torques import WORK_KEYS, joint_torque, joint_torques, torque_breakpoints, torque_table
+from mjgait.gait.continuation import find_gait
 from mjgait.walker.geometry import model_arrays
+from mjgait.walker.params import ParamError, WalkerParams
 from mjgait.walker.section import knee_unlock, section_to_full
+from mjgait.walker.torques import WORK_KEYS, joint_torque, joint_torques, torque_breakpoints, torque_table
 
 V_NOM = np.array([0.35808861, -1.45058503, -0.82325462])  # near the nominal fixed point
 #: one gait per shape and joint (small enough for the walker to stay on its branch)
@@ -170,7 +170,7 @@ def test_swing_hip_spring_is_the_hip_spring(engine):
 
 
 def test_whatif_report_lines():
-    from mjgait.studies.whatif import whatif_lines
+    from mjgait.studies.report.whatif import whatif_lines
 
     rows = [{"crouch_deg": 0.0, "status": "ok", "role": "grid", "swing_hip_k_Nm_per_rad": 0.0},
             {"crouch_deg": 12.0, "status": "ok", "role": "grid", "swing_hip_k_Nm_per_rad": -0.1},

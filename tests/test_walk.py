@@ -1,5 +1,5 @@
-"""Walks (mjgait.gait.walk, mjgait walk): N steps from the periodic gait, with floor contact,
-floor steps and a push-off with duration (issue 13)."""
+"""Walks (mjgait.gait.walking, mjgait walk): N steps from the periodic gait, with floor contact,
+floor steps and a push-off with duration."""
 
 import json
 
@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from mjgait import WalkerParams, find_gait
-from mjgait.gait.walk import walk, walk_json
+from mjgait.gait.walking import walk, walk_json
 from mjgait.walker.results import Status
 
-#: cross-engine tolerances of the whole-region check (issue 13)
+#: cross-engine tolerances of the whole-region check
 TOL = {"delta_kfs_deg": 0.05, "peak_knee_flexion_deg": 0.05, "foot_clearance_mm": 0.05}
 SPEED_REL = 2e-3
 
@@ -171,7 +171,7 @@ def test_late_stance_pushoff_gait_at_crouch_22_5():
     stance gives a stable periodic gait (measured: largest |Floquet| 0.62, ΔKFS 1.803° against
     4.04° with the impulse, speed 0.7886 m/s). The MuJoCo map is deterministic, so the fixed
     point repeats to the Newton tolerance; 0.01° and 0.1 % leave room for solver paths."""
-    from mjgait.gait.shooting import find_gait
+    from mjgait.gait.continuation import find_gait
 
     p = WalkerParams(crouch_deg=22.5)
     g = find_gait(p, engine="mujoco", pushoff_duration_s=0.01)
@@ -181,7 +181,7 @@ def test_late_stance_pushoff_gait_at_crouch_22_5():
 
 
 def test_walk_benchmark_runs_the_walk_with_floor_contact(gaits):
-    from mjgait.bench import bench_mujoco_walk
+    from mjgait.cli.bench import bench_mujoco_walk
 
     out = bench_mujoco_walk(WalkerParams(), gaits["analytic"], steps=2, repeats=1)
     assert set(out) == {"mujoco_walk_2_s", "mujoco_walk_2_steps_completed"}

@@ -1,5 +1,5 @@
 """Walk studies (kind "walk", mjgait sweep NAME), the report's "Beyond the paper" section and the
-engines' cross-check (issue 13)."""
+engines' cross-check."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from mjgait.studies.files import SWEEPS_DIR, StudyError, parse_study
-from mjgait.sweep import main as sweep_main
+from mjgait.cli.sweep import main as sweep_main
+from mjgait.studies.machinery.files import SWEEPS_DIR, StudyError, parse_study
 
 WALK = """
 [study]
@@ -80,7 +80,7 @@ def test_floor_step_study_bisects_to_its_tolerance(tmp_path):
     """The study's answer h is survived for `steps` steps and h + tol is not (the bisection's
     invariant), and the files are written."""
     from mjgait import WalkerParams, find_gait
-    from mjgait.gait.walk import walk
+    from mjgait.gait.walking import walk
 
     f = tmp_path / "w.toml"
     f.write_text(WALK)
@@ -104,12 +104,12 @@ def test_beyond_section_tables():
     """The report section turns each study's rows into its table (synthetic results)."""
     import tomllib
 
-    from mjgait.studies.beyond import beyond_section
+    from mjgait.studies.report.beyond import beyond_section
 
     trip = parse_study(tomllib.loads((SWEEPS_DIR / "trip_crouch.toml").read_text()), source="t")
     rows = [{"crouch_deg": c, "pushoff_Ns": P, "steps_completed": 20 if c < 12 else 3, "n_contacts": int(c),
              "tripped": c >= 12} for c in trip.walk.crouch_deg for P in trip.walk.pushoff_Ns]
-    from mjgait.studies.walk_studies import summarize
+    from mjgait.studies.experiments.walks import summarize
 
     res = {"rows": rows, "summary": summarize(trip.walk, rows)}
     text = "\n".join(beyond_section({"trip_crouch": trip}, {"trip_crouch": res}, Path(".")))
@@ -118,7 +118,7 @@ def test_beyond_section_tables():
 
 
 def test_crosscheck_limits_flag_a_disagreement():
-    from mjgait.studies.crosscheck import agreement_tables, compare_rows
+    from mjgait.studies.experiments.crosscheck import agreement_tables, compare_rows
 
     base = {"crouch_deg": 0.0, "pushoff_Ns": 40.0, "hip_k_Nm_per_rad": 0.0, "status": "ok", "delta_kfs_deg": 38.0,
             "peak_knee_flexion_deg": 38.0, "foot_clearance_mm": 2.4, "speed_m_s": 0.857, "floquet_abs_1": 0.25,
@@ -136,7 +136,7 @@ def test_crosscheck_limits_flag_a_disagreement():
 
 def test_crosscheck_two_points_agree(tmp_path):
     """Crouch 0 and 2° in both engines: within every limit of the whole-region check."""
-    from mjgait.studies.crosscheck import compare_rows, run_pair
+    from mjgait.studies.experiments.crosscheck import compare_rows, run_pair
 
     st = parse_study({"study": {"name": "cc", "kind": "sweep"}, "base": {"pushoff_Ns": 40.0},
                       "axis": {"param": "crouch_deg", "start": 0.0, "min": 0.0, "max": 2.0, "step": 2.0}})

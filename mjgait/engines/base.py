@@ -11,7 +11,7 @@ from typing import Callable, Literal, Protocol, Sequence, TypeVar
 
 import numpy as np
 
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import StepResult
 
 __all__ = ["Engine", "EngineName", "ENGINE_NAMES", "EngineOptions", "map_threads", "parallel_threads"]
@@ -49,7 +49,7 @@ class Engine(Protocol):
 
     # Optional: ``step_many(vs, params, **step_options) -> list[StepResult]`` maps several states
     # (no record) and may run them in parallel; the Floquet Jacobian uses it where an engine has it
-    # (see mjgait.gait.shooting.floquet). Results must equal ``[step(v, params, record=False) ...]``.
+    # (see mjgait.gait.solve.floquet). Results must equal ``[step(v, params, record=False) ...]``.
 
 
 _T = TypeVar("_T")

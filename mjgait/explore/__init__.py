@@ -13,8 +13,8 @@ __all__ = ["main", "bench_explore"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Serve the explorer (see :mod:`mjgait.explore.cli`); returns the exit status."""
-    from mjgait.explore.cli import main as _main
+    """Serve the explorer (see :mod:`mjgait.cli.explore`); returns the exit status."""
+    from mjgait.cli.explore import main as _main
 
     return _main(argv)
 
@@ -27,6 +27,6 @@ def bench_explore(*, moves: int = 20) -> dict[str, float]:
         import uvicorn  # noqa: F401
     except ImportError:
         return {}
-    from mjgait.explore.bench import bench_explore as _bench
+    from mjgait.explore.latency import bench_explore as _bench
 
     return _bench(moves=moves)

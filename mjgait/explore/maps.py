@@ -25,8 +25,8 @@ HIP_K_NM_PER_RAD = np.arange(0.0, 5.01, 0.5)
 
 def _grid(other: str, values: np.ndarray) -> list[list[float | None]]:
     """ΔKFS (deg) rows over ``values`` of ``other``, columns over CROUCH_DEG (row-wise continuation)."""
-    from mjgait.gait.shooting import find_gait
-    from mjgait.params import WalkerParams
+    from mjgait.gait.continuation import find_gait
+    from mjgait.walker.params import WalkerParams
 
     rows = []
     for x in values:

@@ -42,8 +42,8 @@ def plotly_js_path() -> Path:
 def _warm_worker() -> bool:
     """First job of a worker process: load the compiled analytic code and the MuJoCo model."""
     from mjgait.engines.registry import get_engine
-    from mjgait.gait.shooting import find_gait
-    from mjgait.params import WalkerParams
+    from mjgait.gait.continuation import find_gait
+    from mjgait.walker.params import WalkerParams
 
     find_gait(WalkerParams(), engine="analytic")
     try:

@@ -2,7 +2,7 @@
 
 Everything the HTTP layer answers is built here, so it can be tested and timed
 without a server. This is the one module of :mod:`mjgait.explore` that imports the
-CLI's JSON schema (:func:`mjgait.run.gait_json`) and its engine difference.
+CLI's JSON schema (:func:`mjgait.cli.run.gait_json`) and its engine difference.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from mjgait.cli.run import _difference, gait_json  # the one import of the CLI's schema
 from mjgait.gait.record import json_safe as _clean
-from mjgait.params import ParamError, WalkerParams
-from mjgait.run import _difference, gait_json  # the one import of the CLI's schema
+from mjgait.walker.params import ParamError, WalkerParams
 
 __all__ = [
     "SLIDERS", "slider_specs", "parse_point", "AnalyticService", "gait_payload", "compare_payload",
@@ -76,7 +76,7 @@ def _key(p: WalkerParams) -> tuple[float, float, float]:
 
 
 def _scaled_distance(a: WalkerParams, b: WalkerParams) -> float:
-    from mjgait.gait.shooting import CONTINUATION_STEP
+    from mjgait.gait.continuation import CONTINUATION_STEP
 
     return float(np.max(np.abs(np.subtract(_key(a), _key(b))) / CONTINUATION_STEP))
 
@@ -106,7 +106,7 @@ class AnalyticService:
 
     def gait(self, p: WalkerParams):
         """The analytic PeriodicGait at ``p`` (continued from the nearest solved one)."""
-        from mjgait.gait.shooting import find_gait
+        from mjgait.gait.continuation import find_gait
 
         with self._lock:
             hit = self._gaits.get(_key(p))
@@ -172,7 +172,7 @@ def gait_payload(gait, *, with_trajectory: bool = True) -> dict[str, Any]:
 
 
 def compare_payload(analytic: dict[str, Any], mujoco: dict[str, Any]) -> dict[str, Any]:
-    """``{"analytic", "mujoco", "difference"}`` as ``python -m mjgait.run --compare --json -`` gives."""
+    """``{"analytic", "mujoco", "difference"}`` as ``python -m mjgait.cli.run --compare --json -`` gives."""
     return {"analytic": analytic, "mujoco": mujoco, "difference": _clean(_difference(analytic, mujoco))}
 
 
@@ -181,7 +181,7 @@ def compare_payload(analytic: dict[str, Any], mujoco: dict[str, Any]) -> dict[st
 
 def mujoco_gait_json(crouch_deg: float, pushoff_Ns: float, hip_k_Nm_per_rad: float) -> dict[str, Any]:
     """The MuJoCo gait's payload at one point (the worker process's job; as the CLI finds it)."""
-    from mjgait.gait.shooting import find_gait
+    from mjgait.gait.continuation import find_gait
 
     p = WalkerParams(crouch_deg=crouch_deg, pushoff_Ns=pushoff_Ns, hip_k_Nm_per_rad=hip_k_Nm_per_rad)
     return gait_payload(find_gait(p, engine="mujoco"))
@@ -199,7 +199,7 @@ def crouch_edge(pushoff_Ns: float, hip_k_Nm_per_rad: float, *, step_deg: float =
     then bisects the first failing interval to ``tol_deg``. Returns ``edge_deg`` (None
     when not even crouch 0 walks), the status beyond the edge and the time taken.
     """
-    from mjgait.gait.shooting import find_gait
+    from mjgait.gait.continuation import find_gait
 
     t0 = time.perf_counter()
     hi_field = dataclasses.fields(WalkerParams)[0].metadata["range"][1]

@@ -1,9 +1,9 @@
 """One Newton solver for square nonlinear systems ``F(x) = 0`` whose evaluations can fail.
 
 It serves both the periodic-gait search (``F(v) = S(v) - v`` on the step map, see
-:mod:`mjgait.gait.shooting`) and the held-target studies (``F(x)`` = relative error
+:mod:`mjgait.gait.solve`) and the held-target studies (``F(x)`` = relative error
 of the held measures as a function of the adjusted parameters, see
-:mod:`mjgait.studies.targets`). The Jacobian ``dF/dx`` is a given estimate or
+:mod:`mjgait.studies.machinery.targets`). The Jacobian ``dF/dx`` is a given estimate or
 finite differences (forward; backward where the forward point fails, at a
 boundary of the domain), then Broyden rank-one updates; a backtracking line
 search and a stagnation test are options.

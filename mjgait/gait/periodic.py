@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, StepResult
 
 __all__ = ["PeriodicGait", "nan_measures"]

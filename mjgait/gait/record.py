@@ -1,8 +1,8 @@
 """The one flattening of a periodic gait into a flat, JSON-able record.
 
-:func:`gait_record` is used by the CLI's JSON (:func:`mjgait.run.gait_json`, which
+:func:`gait_record` is used by the CLI's JSON (:func:`mjgait.cli.run.gait_json`, which
 nests ``energy_J`` again), by every sweep row (:mod:`mjgait.studies`) and by the
-paper's tables (:mod:`mjgait.paper`). Keys::
+paper's tables (:mod:`mjgait.cli.paper`). Keys::
 
     status, reason, periodic, stable,
     <MEASURE_KEYS>, energy_J.<ENERGY_KEYS>, floquet_abs (list, largest first),

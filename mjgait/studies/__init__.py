@@ -1,1 +1,2 @@
-"""Studies: study files, continuation sweeps and grids, the discussion's swing experiments, figures."""
+"""Studies: ``machinery`` (study files, sweeps, grids, runner, journal, tables, figures),
+``experiments`` (swing experiments, walk studies, the engine cross-check) and ``report`` (the paper report)."""

@@ -45,10 +45,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     import mediapy
 
-    from mjgait.gait.shooting import find_gait
-    from mjgait.params import WalkerParams
+    from mjgait.gait.continuation import find_gait
     from mjgait.viz import render
     from mjgait.viz.plots import angle_plot, stick_figure
+    from mjgait.walker.params import WalkerParams
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

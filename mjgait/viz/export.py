@@ -39,10 +39,10 @@ from typing import Any
 import numpy as np
 
 from mjgait.gait.measures import cycle_angles
-from mjgait.outputs import atomic_path
-from mjgait.params import WalkerParams
+from mjgait.infra.outputs import atomic_path
 from mjgait.viz.common import require_step
 from mjgait.walker.geometry import model_arrays
+from mjgait.walker.params import WalkerParams
 
 __all__ = ["cycle_table", "cycle_frame", "export_cycle", "read_mot", "whole_body_com", "csv_header", "UNITS",
            "EXPORT_SUFFIXES", "N_POINTS"]

@@ -1,13 +1,13 @@
 """The walker as an OpenSim model (``.osim``), written with the standard library only.
 
 :func:`write_osim` writes an OpenSim 4.x model document (``Version="40000"``) built
-from a :class:`~mjgait.params.WalkerParams`, so that the ``.mot`` of
+from a :class:`~mjgait.walker.params.WalkerParams`, so that the ``.mot`` of
 :mod:`mjgait.viz.export` plays on it in the OpenSim GUI or drives it from the
 ``opensim`` Python package. Nothing here imports ``opensim``.
 
 Frames and conventions (OpenSim's: X forward, Y up, Z out of the plane, a rotation
 about +Z counter-clockwise seen from +Z; the walker's own conventions are those of
-:mod:`mjgait.params`):
+:mod:`mjgait.walker.params`):
 
 * ``pelvis``: the upper body, a point mass (zero inertia) at the hip. Its joint
   ``ground_pelvis`` (a ``CustomJoint``) only translates: ``pelvis_tx`` along X and
@@ -23,7 +23,7 @@ about +Z counter-clockwise seen from +Z; the walker's own conventions are those 
   exported (the Rajagopal model's sign).
 * ``foot_r``/``foot_l``: origin at the ankle, welded to the shank (the walker's ankle
   is locked at 0): its X is forward and Y up when the shank is vertical, like the
-  foot frame of :mod:`mjgait.params`.
+  foot frame of :mod:`mjgait.walker.params`.
 
 Mass properties are Table A1's: each segment's mass, its CoM (thigh and shank on the
 segment axis, foot ahead of and below the ankle) and its inertia about Z through the
@@ -50,8 +50,8 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from mjgait.outputs import atomic_path
-from mjgait.params import WalkerParams
+from mjgait.infra.outputs import atomic_path
+from mjgait.walker.params import WalkerParams
 
 __all__ = ["osim_tree", "write_osim", "COORDINATES", "BODIES", "OSIM_VERSION",
            "N_SOLE_SPHERES", "SOLE_SPHERE_RADIUS_M"]

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from mjgait.gait.measures import cycle_angles
-from mjgait.outputs import atomic_path
+from mjgait.infra.outputs import atomic_path
 from mjgait.viz.common import require_step
 from mjgait.walker.geometry import segment_points
 

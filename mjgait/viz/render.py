@@ -31,7 +31,7 @@ if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
 
 from collections.abc import Iterator  # noqa: E402
 
-from mjgait.outputs import atomic_path  # noqa: E402
+from mjgait.infra.outputs import atomic_path  # noqa: E402
 from mjgait.viz.overlay import ViewerControls, frame_events, view_texts, viewer_eye  # noqa: E402
 from mjgait.viz.playback import (  # noqa: E402,F401  (re-exported: the public API of videos)
     GHOST_OUTLINE_RGBA,
@@ -289,7 +289,7 @@ def view(gait: Any, *, ghost: Any | None = None, speed: float = 1.0,
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise GLUnavailableError(
             "--view needs a display (DISPLAY or WAYLAND_DISPLAY is unset): run it in a desktop "
-            "session, under a virtual X server (xvfb-run -a python -m mjgait.run ... --view), or "
+            "session, under a virtual X server (xvfb-run -a python -m mjgait.cli.run ... --view), or "
             "write a video instead with --render OUT.mp4")
     import mujoco
     import mujoco.viewer

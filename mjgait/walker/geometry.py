@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
-from mjgait.jit import njit
-from mjgait.params import WalkerParams
+from mjgait.infra.jit import njit
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.sole import SoleGeometry, sole_geometry, sole_lowest_world, sole_points_foot_frame
 
 __all__ = [

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 
 __all__ = [
     "COORD_NAMES", "SECTION_NAMES", "ENERGY_KEYS", "MEASURE_KEYS", "StepResult", "Status",
@@ -44,7 +44,7 @@ __all__ = [
 COORD_NAMES = ("hip_x", "hip_y", "thigh_st", "shank_st", "thigh_sw", "shank_sw")
 SECTION_NAMES = ("shank_st_rad", "shank_st_rad_s", "thigh_sw_rad_s")
 #: energy terms of a step (J); the work of the joint torques and the knee's toe-off impulse
-#: (mjgait.torques, WalkerParams.knee_omega0_rad_s) are 0 without them. On a periodic gait
+#: (mjgait.walker.torques, WalkerParams.knee_omega0_rad_s) are 0 without them. On a periodic gait
 #: pushoff + knee_unlock + the torque works = heel_strike_loss + knee_strike_loss.
 ENERGY_KEYS = ("pushoff", "pushoff_swing_leg", "pushoff_body", "heel_strike_loss", "knee_strike_loss",
                "knee_unlock", "knee_torque_work", "swing_hip_torque_work", "stance_hip_torque_work")

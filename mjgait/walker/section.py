@@ -14,8 +14,7 @@ import math
 
 import numpy as np
 
-from mjgait.jit import njit
-from mjgait.params import WalkerParams
+from mjgait.infra.jit import njit
 from mjgait.walker.geometry import (
     CENTRE_ROW,
     IX,
@@ -30,6 +29,7 @@ from mjgait.walker.geometry import (
     rolling_jac,
     sole_lowest,
 )
+from mjgait.walker.params import WalkerParams
 
 __all__ = ["SectionError", "section_to_full", "heuristic_guess", "knee_unlock"]
 
@@ -190,7 +190,7 @@ def heuristic_guess(params: WalkerParams) -> np.ndarray:
     leading shank at ``asin(0.4)`` just after heel strike; the stance leg then turns
     at about ``-sqrt(g/L)`` times a Froude-like factor, and the trailing thigh
     swings backward at a similar rate right after push-off. Only a starting point
-    for Newton (see :func:`mjgait.gait.shooting.cold_start`).
+    for Newton (see :func:`mjgait.gait.solve.cold_start`).
     """
     L = params.leg_length_m
     w0 = math.sqrt(params.gravity_m_s2 / L)

@@ -25,8 +25,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mjgait.jit import njit
-from mjgait.params import WalkerParams
+from mjgait.infra.jit import njit
+from mjgait.walker.params import WalkerParams
 
 __all__ = ["SoleGeometry", "sole_geometry", "sole_lowest_world", "heel_strike_allowed",
            "SOLE_ON_ARC", "SOLE_TOE", "SOLE_HEEL"]

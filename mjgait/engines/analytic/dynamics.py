@@ -26,9 +26,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mjgait.jit import njit
-from mjgait.torques import joint_torque, torque_table
+from mjgait.infra.jit import njit
 from mjgait.walker.geometry import CENTRE_ROW, S1, S2, T1, T2, TOE_ROW, point_conv, point_jac, point_pos
+from mjgait.walker.torques import joint_torque, torque_table
 
 __all__ = [
     "CONTACT_ARC", "CONTACT_TOE", "CONTACT_NONE", "CompiledModel", "compiled_model", "mass_force", "constraints",
@@ -52,7 +52,7 @@ class CompiledModel(NamedTuple):
     ``work``, so do not share a CompiledModel between threads (:func:`compiled_model`
     gives each thread its own).
 
-    Joint torques (:mod:`mjgait.torques`): ``torque`` (3, 9) their table, ``torque_on`` whether
+    Joint torques (:mod:`mjgait.walker.torques`): ``torque`` (3, 9) their table, ``torque_on`` whether
     any term is non-zero (if not, the compiled code skips them: a zero torque changes nothing),
     ``clock`` (2,) the time of the evaluation (set by ``phase_rhs`` from the state's time entry)
     and the start of the integration segment (set by ``integrate_phase``); the joint powers of
@@ -175,7 +175,7 @@ def _mass_force_into(Q, Qd, model, work):
 
 @njit(cache=True)
 def _add_joint_torques(Q, Qd, model, work):
-    """Add the joint torques (mjgait.torques) to f (work[36:42]); their powers into work[140:143]."""
+    """Add the joint torques (mjgait.walker.torques) to f (work[36:42]); their powers into work[140:143]."""
     tab = model.torque
     t = model.clock[0]
     ts = model.clock[1]

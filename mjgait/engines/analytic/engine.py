@@ -33,13 +33,13 @@ from mjgait.engines.analytic.dynamics import (
 from mjgait.engines.analytic.impacts import StepFailure, Transition, double_support, knee_strike
 from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, integrate_phase_scipy, phase_rhs
 from mjgait.engines.base import EngineOptions, map_threads
-from mjgait.jit import njit
-from mjgait.params import WalkerParams
-from mjgait.torques import WORK_KEYS, torque_breakpoints
+from mjgait.infra.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, sole_lowest
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import SectionError, heuristic_guess, knee_unlock, section_to_full
 from mjgait.walker.sole import heel_strike_allowed
+from mjgait.walker.torques import WORK_KEYS, torque_breakpoints
 
 __all__ = ["AnalyticEngine", "StepOptions", "Transition", "double_support"]
 
@@ -116,7 +116,7 @@ class AnalyticEngine:
                            list(vs))
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:
-        """A rough section state for a cold start (see mjgait.gait.shooting.cold_start)."""
+        """A rough section state for a cold start (see mjgait.gait.solve.cold_start)."""
         return heuristic_guess(params)
 
     # -- internals ----------------------------------------------------------------

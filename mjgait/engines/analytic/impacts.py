@@ -29,8 +29,7 @@ from mjgait.engines.analytic.dynamics import (
     impulse_solve,
     mass_force,
 )
-from mjgait.jit import njit
-from mjgait.params import WalkerParams
+from mjgait.infra.jit import njit
 from mjgait.walker.geometry import (
     ANKLE_ROW,
     CENTRE_ROW,
@@ -45,6 +44,7 @@ from mjgait.walker.geometry import (
     point_pos,
     sole_lowest,
 )
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status
 
 __all__ = ["StepFailure", "Transition", "knee_strike", "push_off", "heel_strike", "double_support"]

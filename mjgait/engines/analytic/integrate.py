@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from mjgait.engines.analytic.dynamics import CONTACT_NONE, rhs_into
-from mjgait.jit import njit
+from mjgait.infra.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T2, sole_lowest
 
 __all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "integrate_phase_scipy", "phase_rhs",
@@ -53,7 +53,7 @@ def phase_rhs(y, model, contact, sw_locked, K0):
 
     ``model``: a :class:`mjgait.engines.analytic.dynamics.CompiledModel` (its scratch array is used).
     With joint torques the state is y = (Q, Qd, t, W) (16,): the time since the step's start and
-    the work done by each joint's torque (mjgait.torques), whose rates are 1 and the joint powers.
+    the work done by each joint's torque (mjgait.walker.torques), whose rates are 1 and the joint powers.
     """
     n = y.shape[0]
     if n > 12:

@@ -51,10 +51,10 @@ from mjgait.engines.mujoco.perturb import (
     predicted_heel_strike,
 )
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG, WalkerSim
-from mjgait.engines.mujoco.torques import TorqueDriver
-from mjgait.torques import WORK_KEYS
+from mjgait.engines.mujoco.torque_driver import TorqueDriver
 from mjgait.walker.results import Status
 from mjgait.walker.sole import sole_lowest_world
+from mjgait.walker.torques import WORK_KEYS
 
 __all__ = ["ControllerOptions", "StepOutcome", "GaitController"]
 
@@ -209,7 +209,7 @@ class GaitController(WalkerSim):
         slip = 0.0
         toe_x0 = 0.0
         on_toe = False
-        # --- joint torques (mjgait.torques): qfrc_applied before every step
+        # --- joint torques (mjgait.walker.torques): qfrc_applied before every step
         tq = TorqueDriver(p, S, W) if TorqueDriver.active(p) else None
         if tq is not None:
             tq.apply(d, dt)

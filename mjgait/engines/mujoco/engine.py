@@ -34,7 +34,7 @@ from mjgait.engines.mujoco.kernel import timers_off, warm
 from mjgait.engines.mujoco.memo import StepMemo, unrecorded
 from mjgait.engines.mujoco.model import WalkerModel
 from mjgait.engines.mujoco.outcome import StepOutcome
-from mjgait.params import WalkerParams
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import SectionError, heuristic_guess, knee_unlock, section_to_full
 

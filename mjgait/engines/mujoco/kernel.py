@@ -40,7 +40,7 @@ import mujoco
 import numpy as np
 from numba import types
 
-from mjgait.jit import njit
+from mjgait.infra.jit import njit
 from mjgait.walker.sole import sole_lowest_world
 
 __all__ = ["advance", "library_path", "timers_off", "warm"]

@@ -18,7 +18,7 @@ gets it without the trajectory (exactly what an unrecorded step returns). In the
 recorded requests (the plain solves' Newton maps) for maps that a continuation had computed
 unrecorded. Past ``max_bytes`` written by one process (default 128 MB) entries are stored
 without their trajectories and answer unrecorded requests only. The folder belongs to one run
-of one sweep (:func:`mjgait.studies.runner.run_study` creates and deletes it): an entry never
+of one sweep (:func:`mjgait.studies.machinery.runner.run_study` creates and deletes it): an entry never
 outlives the code that computed it.
 """
 

@@ -3,7 +3,7 @@
 The XML holds the structure, the names and the solver settings; every physical
 number (masses, inertias, centres of mass, segment lengths, the foot arc, the
 toe, the knee lock angle, the hip stiffness, gravity) is written into the
-``MjSpec`` here from :class:`~mjgait.params.WalkerParams`, then compiled.
+``MjSpec`` here from :class:`~mjgait.walker.params.WalkerParams`, then compiled.
 
 MuJoCo coordinates (8 dofs): ``rootx``, ``rootz`` (the hip's x and height above
 the floor, m), then ``hip``, ``knee``, ``ankle`` per leg (rad; hip = thigh angle,
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjgait.params import WalkerParams
-from mjgait.resources import models_dir
+from mjgait.infra.resources import models_dir
+from mjgait.walker.params import WalkerParams
 from mjgait.walker.sole import sole_geometry, sole_lowest_world
 
 __all__ = [

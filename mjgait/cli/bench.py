@@ -1,0 +1,376 @@
+"""Benchmarks: ``python -m mjgait.cli.bench [--json PATH|-] [--paper] [--quick]``.
+
+Writes one JSON object of medians (wall-clock seconds or milliseconds, as the key
+says), with the machine's core count and the library versions:
+
+* ``analytic_step_map_ms``: one analytic step map (rtol 1e-10) at the nominal fixed point;
+* ``analytic_step_map_scipy_ms``: the same map driven by SciPy's ``solve_ivp`` on the
+  same compiled right-hand side (the baseline of a straightforward SciPy driver),
+  and ``analytic_speedup_vs_scipy``;
+* ``analytic_cycle_warm_s``: one continuation step of a study's branch (1 deg of crouch or 4 N s
+  of push-off) from the last gait, its Jacobian and the gait before it, as a branch carries them
+  (Floquet multipliers and measures included);
+* ``analytic_cycle_cold_s``: a periodic gait from the built-in initial guess;
+* ``mujoco_step_map_ms``, ``mujoco_bare_step_ms``, ``mujoco_overhead_ratio``: the MuJoCo
+  step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
+  ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point and Jacobian (as
+  ``find_gait(engine="mujoco")`` starts; MuJoCo's own Floquet multipliers included);
+* ``mujoco_walk_20_s``: a 20-step MuJoCo walk with the swing foot's floor contact (as
+  ``mjgait walk --engine mujoco --floor-contact``), from the analytic fixed point and Jacobian to
+  the 20th step (the MuJoCo periodic gait solved as ``find_gait(engine="mujoco")`` does, then the
+  walk; no video; not with ``--quick``), and ``mujoco_walk_20_steps_completed``;
+* ``analytic_maps_per_point``: step maps (recorded step included) per warm continuation point;
+* ``mujoco_sweep_crouch_s``: the MuJoCo crouch sweep (``sweeps/crouch.toml``, edge bisection
+  included) on 2 worker processes (not with ``--quick``);
+* ``first_run_s``: ``mjgait run --engine analytic --json -`` as the first run after a fresh install
+  (a wheel built, precompiled by its build step, and installed into a fresh environment), with
+  ``first_run_build_install_s`` (that build and install) and ``first_run_cold_cache_s`` (the same
+  run with an empty numba cache: what compiling costs where nothing was precompiled); not with
+  ``--quick``;
+* ``render_fps``: frames per second of ``render_video`` (MuJoCo renderer, 640x480, H.264), from the
+  gait to the written file;
+* ``explore_latency_ms``: a warm slider move in the explorer (analytic, 0.5° of crouch)
+  through its HTTP API;
+* with ``--paper``: ``paper_total_s`` (``python -m mjgait.cli.paper``, analytic, every
+  study, the walk studies of "Beyond the paper" included), ``paper_studies_s`` (the same with
+  ``--no-beyond``: the paper's own studies) and ``grid_peak_rss_mib`` (peak resident memory of a
+  full 2-D grid sweep).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from mjgait.infra.outputs import EXIT_EPILOG, probe_output, write_text
+
+if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
+    os.environ.setdefault("MUJOCO_GL", "egl")  # the render benchmark needs head-less GL
+
+__all__ = ["main", "run_benchmarks"]
+
+
+def _median_time(fn: Callable[[], Any], n: int) -> float:
+    ts = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for mod in ("numpy", "scipy", "numba", "mujoco", "matplotlib", "dask", "distributed"):
+        try:
+            out[mod] = __import__(mod).__version__
+        except Exception:  # noqa: BLE001 - a missing optional library is just not reported
+            pass
+    return out
+
+
+def bench_analytic(quick: bool) -> dict[str, float]:
+    from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
+    from mjgait.engines.registry import get_engine
+    from mjgait.gait.continuation import find_gait
+    from mjgait.gait.solve import cold_start
+    from mjgait.walker.params import WalkerParams
+
+    p = WalkerParams()
+    nominal = find_gait(p, engine="analytic")  # also compiles / loads the numba cache
+    v = nominal.fixed_point
+    eng = get_engine("analytic")
+    out: dict[str, float] = {}
+    out["analytic_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 15 if quick else 50)
+    scipy_eng = AnalyticEngine(StepOptions(integrator="scipy"))
+    out["analytic_step_map_scipy_ms"] = 1e3 * _median_time(lambda: scipy_eng.step(v, p, record=False),
+                                                           1 if quick else 3)
+    out["analytic_speedup_vs_scipy"] = out["analytic_step_map_scipy_ms"] / out["analytic_step_map_ms"]
+    # continuation steps as a study's branch takes them: 1 deg of crouch or 4 N s of push-off,
+    # from the last point, its Jacobian and the point before it (secant predictor)
+    paths = [[p.replace(crouch_deg=float(c)) for c in range(0, 8)],
+             [p.replace(pushoff_Ns=40.0 + 4.0 * k) for k in range(0, 8)],
+             [p.replace(crouch_deg=10.0 + c) for c in range(0, 8)]]
+    chains = []
+    for path in paths:
+        gs = [find_gait(path[0], engine="analytic")]
+        for q in path[1:]:
+            gs.append(find_gait(q, engine="analytic", guess=gs[-1].fixed_point, guess_params=gs[-1].params))
+        chains.append(gs)
+    warm, maps = [], []
+    real_step = eng.step
+    counter = [0]
+
+    def counting_step(*a: Any, **k: Any) -> Any:
+        counter[0] += 1
+        return real_step(*a, **k)
+
+    eng.step = counting_step  # type: ignore[method-assign]
+    try:
+        for _ in range(1 if quick else 2):
+            for gs in chains:
+                for k in range(2, len(gs)):
+                    g1, g0 = gs[k - 1], gs[k - 2]
+                    counter[0] = 0
+                    t0 = time.perf_counter()
+                    g = find_gait(gs[k].params, engine="analytic", guess=g1.fixed_point,
+                                        guess_params=g1.params, guess_jacobian=g1.jacobian,
+                                        guess_prev=(g0.fixed_point, g0.params, g0.jacobian))
+                    warm.append(time.perf_counter() - t0)
+                    maps.append(counter[0])
+                    assert g.periodic, g.reason
+    finally:
+        del eng.step
+    out["analytic_cycle_warm_s"] = statistics.median(warm)
+    out["analytic_maps_per_point"] = statistics.median(maps)
+
+    def cold() -> None:
+        g = cold_start(p, engine="analytic")
+        assert g.periodic, g.reason
+
+    out["analytic_cycle_cold_s"] = _median_time(cold, 1 if quick else 3)
+    return out
+
+
+def bench_mujoco(quick: bool) -> dict[str, float]:
+    try:
+        from mjgait.engines.mujoco.engine import MujocoEngine  # noqa: F401
+    except ImportError:
+        return {}
+    from mjgait.engines.registry import get_engine
+    from mjgait.gait.continuation import find_gait
+    from mjgait.gait.solve import solve_gait
+    from mjgait.walker.params import WalkerParams
+
+    p = WalkerParams()
+    ga = find_gait(p, engine="analytic")
+    v = ga.fixed_point
+    eng = get_engine("mujoco")
+    r = eng.step(v, p, record=False)
+    out: dict[str, float] = {}
+    out["mujoco_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 3 if quick else 9)
+    bare = getattr(eng, "bare_step_loop", None)
+    if bare is not None and r.ok:
+        out["mujoco_bare_step_ms"] = 1e3 * _median_time(lambda: bare(p, r.step_time_s), 3 if quick else 9)
+        out["mujoco_overhead_ratio"] = out["mujoco_step_map_ms"] / out["mujoco_bare_step_ms"]
+    cyc = []
+    for _ in range(1 if quick else 3):
+        t0 = time.perf_counter()
+        g = solve_gait(p, v, engine=eng, jacobian=ga.jacobian)  # as find_gait(engine="mujoco") starts
+        cyc.append(time.perf_counter() - t0)
+    out["mujoco_cycle_s"] = statistics.median(cyc)
+    out["mujoco_cycle_periodic"] = bool(g.periodic)
+    if not quick:
+        out.update(bench_mujoco_walk(p, ga))
+        out.update(bench_mujoco_sweep())
+    return out
+
+
+def bench_mujoco_walk(p: Any, ga: Any, steps: int = 20, repeats: int = 3) -> dict[str, float]:
+    """A MuJoCo walk of ``steps`` steps with the swing foot's floor contact, from the analytic gait
+    ``ga`` at ``p``: the MuJoCo periodic gait from its fixed point and Jacobian, then the walk."""
+    from mjgait.gait.solve import solve_gait
+    from mjgait.gait.walking import walk
+
+    times, done = [], 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        g = solve_gait(p, ga.fixed_point, engine="mujoco", jacobian=ga.jacobian)
+        w = walk(p, engine="mujoco", steps=steps, floor_contact=True, gait=g)
+        times.append(time.perf_counter() - t0)
+        done = w.steps_completed
+    return {f"mujoco_walk_{steps}_s": statistics.median(times), f"mujoco_walk_{steps}_steps_completed": done}
+
+
+def bench_mujoco_sweep() -> dict[str, float]:
+    """The MuJoCo crouch sweep (edge bisection included) on 2 local worker processes."""
+    from mjgait.studies.machinery.files import SWEEPS_DIR, load_study
+    from mjgait.studies.machinery.runner import run_study
+
+    study = load_study(SWEEPS_DIR / "crouch.toml")
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        oc = run_study(study, engine="mujoco", out_dir=d, workers=2, progress=False)
+        wall = time.perf_counter() - t0
+    edge = next((e.get("edge") for e in oc.edges if e.get("edge") is not None), None)
+    return {"mujoco_sweep_crouch_s": wall, "mujoco_sweep_crouch_edge_deg": edge}
+
+
+#: what a wheel is built from (the rest of a checkout is not shipped)
+WHEEL_SOURCES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "mjgait", "models", "sweeps")
+
+
+def fresh_install(tmp: Path, root: Path | None = None) -> dict[str, Any]:
+    """Build a wheel of the checkout ``root`` and install it into a fresh virtual environment in ``tmp``.
+
+    The wheel is built from a copy of the sources (no build folder or compile cache of the
+    checkout can leak in) without build isolation (no network; the build step precompiles, see
+    setup.py); the fresh environment sees this environment's dependencies through a ``.pth``
+    line, mjgait only from the wheel. Returns ``python`` (the environment's interpreter),
+    ``site`` (its site-packages), ``cwd`` (an empty folder elsewhere), ``env`` (os.environ without
+    PYTHONPATH and NUMBA_CACHE_DIR) and ``build_install_s`` (seconds to build and install).
+    """
+    import shutil
+    import sysconfig
+
+    root = Path(__file__).resolve().parents[2] if root is None else root
+    t0 = time.perf_counter()
+    src = tmp / "src"
+    src.mkdir(parents=True)
+    for name in WHEEL_SOURCES:
+        p = root / name
+        if p.is_dir():
+            shutil.copytree(p, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+        else:
+            shutil.copy2(p, src / name)
+    dist = tmp / "dist"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+                        "-w", str(dist), str(src)], capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise RuntimeError(f"building the wheel failed: {r.stderr[-2000:]}")
+    wheel = next(dist.glob("mjgait-*.whl"))
+    venv = tmp / "env"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    site = next((venv / "lib").glob("python*/site-packages"))
+    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),
+                        str(wheel)], capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise RuntimeError(f"installing the wheel failed: {r.stderr[-2000:]}")
+    work = tmp / "elsewhere"
+    work.mkdir()
+    return {"python": str(venv / "bin" / "python"), "site": site, "cwd": str(work), "env": env,
+            "build_install_s": time.perf_counter() - t0}
+
+
+def bench_first_run() -> dict[str, float]:
+    """``mjgait.cli.run --engine analytic --json -``, the first run after a fresh install.
+
+    ``first_run_s``: in a fresh environment with the wheel just built and installed
+    (:func:`fresh_install`: the build step precompiles, so the wheel carries the compiled code);
+    ``first_run_build_install_s``: building and installing that wheel; ``first_run_cold_cache_s``:
+    the same run from this checkout with an empty numba cache (a fresh ``NUMBA_CACHE_DIR``), i.e.
+    the compile time a first run pays where nothing was precompiled."""
+    cmd = ["-m", "mjgait.cli.run", "--engine", "analytic", "--json", "-"]
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as d:
+        inst = fresh_install(Path(d))
+        t0 = time.perf_counter()
+        rc = subprocess.call([inst["python"], *cmd], cwd=inst["cwd"], env=inst["env"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        out["first_run_s"] = time.perf_counter() - t0
+        out["first_run_exit_code"] = rc
+        out["first_run_build_install_s"] = inst["build_install_s"]
+    with tempfile.TemporaryDirectory() as d:
+        env = {**os.environ, "NUMBA_CACHE_DIR": d}
+        t0 = time.perf_counter()
+        subprocess.call([sys.executable, *cmd], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        out["first_run_cold_cache_s"] = time.perf_counter() - t0
+    return out
+
+
+def bench_render(quick: bool) -> dict[str, float]:
+    """Frames per second of ``render_video`` (MuJoCo renderer, 640x480) of the nominal gait."""
+    from mjgait.gait.continuation import find_gait
+    from mjgait.viz.render import probe_gl, render_video
+    from mjgait.walker.params import WalkerParams
+
+    if probe_gl() is not None:
+        return {}
+    g = find_gait(WalkerParams(), engine="analytic")
+    fps = []
+    with tempfile.TemporaryDirectory() as d:
+        for _ in range(1 if quick else 3):
+            t0 = time.perf_counter()
+            n = render_video(Path(d) / "bench.mp4", g, fps=30, steps=2, size=(640, 480), progress=False)
+            fps.append(n / (time.perf_counter() - t0))
+    return {"render_fps": statistics.median(fps)}
+
+
+def _run_child(cmd: list[str]) -> tuple[float, float, int]:
+    """Wall time (s), peak RSS (MiB) and exit code of a child process and its descendants."""
+    t0 = time.perf_counter()
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    rc = subprocess.call(cmd, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return wall, max(peak, before) / 1024.0, rc
+
+
+def bench_paper() -> dict[str, float]:
+    out: dict[str, float] = {}
+    root = Path(__file__).resolve().parents[2]
+    with tempfile.TemporaryDirectory() as d:
+        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.cli.paper", "--out", d, "--no-progress"])
+        out["paper_total_s"] = wall
+        out["paper_exit_code"] = rc
+    with tempfile.TemporaryDirectory() as d:  # the paper's own studies (no walk studies)
+        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.cli.paper", "--out", d, "--no-progress",
+                                  "--no-beyond"])
+        out["paper_studies_s"] = wall
+    grid = root / "sweeps" / "pushoff_x_crouch.toml"
+    if grid.exists():
+        with tempfile.TemporaryDirectory() as d:
+            # a fresh interpreter per measurement: ru_maxrss of RUSAGE_CHILDREN is a running maximum
+            code = ("import resource,subprocess,sys; subprocess.call([sys.executable,'-m','mjgait.cli.sweep',"
+                    f"{str(grid)!r},'--out',{d!r},'--no-progress'],stdout=subprocess.DEVNULL); "
+                    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+            res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+            try:
+                out["grid_peak_rss_mib"] = int(res.stdout.strip().splitlines()[-1]) / 1024.0
+            except (ValueError, IndexError):
+                pass
+    return out
+
+
+def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any]:
+    res: dict[str, Any] = {"cores": os.cpu_count(), "versions": _versions(), "machine": platform.machine()}
+    res.update(bench_analytic(quick))
+    res.update(bench_mujoco(quick))
+    res.update(bench_render(quick))
+    if not quick:
+        res.update(bench_first_run())
+    from mjgait.explore import bench_explore  # warm slider move through the explorer's HTTP API
+    res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
+    if paper:
+        res.update(bench_paper())
+    return res
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m mjgait.cli.bench", description=__doc__.split("\n")[0],
+                                 epilog=EXIT_EPILOG)
+    ap.add_argument("--json", metavar="PATH|-", default="-", help="where to write the JSON (default stdout)")
+    ap.add_argument("--paper", action="store_true", help="also time the whole paper and a grid's peak memory")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions (for smoke tests)")
+    args = ap.parse_args(argv)
+    msg = probe_output(args.json, "--json")
+    if msg:  # before any benchmark
+        print(f"mjgait.cli.bench: error: {msg}", file=sys.stderr)
+        return 2
+    res = run_benchmarks(paper=args.paper, quick=args.quick)
+    text = json.dumps(res, indent=2)
+    try:
+        if args.json == "-":
+            print(text)
+        else:
+            write_text(args.json, text + "\n")
+    except OSError as e:
+        print(f"mjgait.cli.bench: error: cannot write output: {e}", file=sys.stderr)
+        return 3
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

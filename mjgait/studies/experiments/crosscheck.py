@@ -1,0 +1,182 @@
+"""Whole-region cross-check of the two engines: the crouch, push-off and hip sweeps
+(and optionally both grids at every second row and column) with the analytic and the MuJoCo
+engine, compared at every point both solved to a periodic gait.
+
+Limits (:data:`LIMITS`): ΔKFS and PKFS within 0.05°, clearance within 0.05 mm, speed within
+0.2 %, the largest |Floquet multiplier| within 0.02; range edges (:data:`EDGE_LIMITS`) within
+0.2° of crouch, 1 N s of push-off and 0.1 N m/rad of stiffness (each study's bisection
+tolerance is below these: 0.1°, 0.5 N s, 0.05 N m/rad).
+
+:func:`compare_rows` and :func:`compare_edges` work on the rows and edges the studies write
+(:func:`mjgait.studies.machinery.tables.read_results`, ``results.json``); :func:`agreement_tables`
+makes the Markdown and CSV of the worst point per measure.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+__all__ = ["SWEEPS", "GRIDS", "LIMITS", "EDGE_LIMITS", "thinned", "run_pair", "compare_rows", "compare_edges",
+           "agreement_tables", "points_csv"]
+
+SWEEPS = ("crouch", "pushoff", "hip")
+GRIDS = ("pushoff_x_crouch", "hip_x_crouch")
+PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
+
+#: measure -> (limit, "abs" or "rel", unit)
+LIMITS: dict[str, tuple[float, str, str]] = {
+    "delta_kfs_deg": (0.05, "abs", "deg"),
+    "peak_knee_flexion_deg": (0.05, "abs", "deg"),
+    "foot_clearance_mm": (0.05, "abs", "mm"),
+    "speed_m_s": (2e-3, "rel", "relative"),
+    "floquet_max": (0.02, "abs", "-"),
+}
+EDGE_LIMITS = {"crouch_deg": 0.2, "pushoff_Ns": 1.0, "hip_k_Nm_per_rad": 0.1}
+_PERIODIC = ("ok", "unstable")
+
+
+def thinned(study):
+    """The grid study at every second row and column (steps doubled, the same start values)."""
+    ax = dataclasses.replace(study.axis, step=2 * study.axis.step)
+    rows = dataclasses.replace(study.rows, step=2 * study.rows.step)
+    return dataclasses.replace(study, axis=ax, rows=rows, name=f"{study.name}_every2")
+
+
+def run_pair(study, out: Path, *, workers: int = 1, resume: bool = True, progress: bool = False
+             ) -> dict[str, tuple[list[dict], list[dict]]]:
+    """Run ``study`` with both engines into ``out/<name>_<engine>``; {engine: (rows, edges)}.
+    A finished or interrupted run of the same study there is resumed, not repeated."""
+    from mjgait.studies.machinery.runner import run_study
+    from mjgait.studies.machinery.tables import read_results
+
+    res = {}
+    for eng in ("analytic", "mujoco"):
+        d = out / f"{study.name}_{eng}"
+        oc = run_study(study, engine=eng, out_dir=d, workers=workers, resume=resume and (d / "points.jsonl").exists(),
+                       progress=progress, overwrite=not resume)
+        if oc.interrupted:
+            raise KeyboardInterrupt
+        res[eng] = (list(read_results(oc.csv_path)), oc.edges)
+    return res
+
+
+def _num(r: dict, k: str) -> float:
+    if k == "floquet_max":  # read_results gives a list "floquet_abs"; the raw CSV floquet_abs_1..3
+        raw = r.get("floquet_abs")
+        if not isinstance(raw, (list, tuple)):
+            raw = [r.get(f"floquet_abs_{i}") for i in (1, 2, 3)]
+        vals = [float(v) for v in raw if v not in (None, "") and not math.isnan(float(v))]
+        return max(vals) if vals else math.nan
+    v = r.get(k)
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _key(r: dict) -> tuple[float, ...]:
+    return tuple(round(float(r[p]), 9) for p in PARAMS)
+
+
+def compare_rows(rows_a: list[dict], rows_m: list[dict], study_name: str) -> list[dict[str, Any]]:
+    """One record per point periodic in both engines (grid points and bisection points alike):
+    the parameters, each measure's difference (MuJoCo − analytic; speed relative) and ``pass``."""
+    by_m = {_key(r): r for r in rows_m if r.get("status") in _PERIODIC}
+    out = []
+    for ra in rows_a:
+        if ra.get("status") not in _PERIODIC or _key(ra) not in by_m:
+            continue
+        rm = by_m[_key(ra)]
+        rec: dict[str, Any] = {"study": study_name, **{p: float(ra[p]) for p in PARAMS},
+                               "status_analytic": ra["status"], "status_mujoco": rm["status"]}
+        ok = True
+        for k, (lim, mode, _) in LIMITS.items():
+            a, m = _num(ra, k), _num(rm, k)
+            d = (m / a - 1.0) if mode == "rel" else (m - a)
+            rec[f"{k}.analytic"], rec[f"{k}.mujoco"], rec[f"{k}.diff"] = a, m, d
+            ok &= abs(d) <= lim
+        rec["pass"] = bool(ok)
+        out.append(rec)
+    return out
+
+
+def compare_edges(edges_a: list[dict], edges_m: list[dict], study_name: str, row_param: str | None = None
+                  ) -> list[dict[str, Any]]:
+    """Range edges found by both engines, matched by branch; difference and ``pass``."""
+    by_m = {e["branch"]: e for e in edges_m}
+    out = []
+    for ea in edges_a:
+        em = by_m.get(ea["branch"])
+        a = ea.get("edge")
+        m = None if em is None else em.get("edge")
+        lim = EDGE_LIMITS[ea["param"]]
+        d = None if a is None or m is None else m - a
+        out.append({"study": study_name, "branch": ea["branch"], "param": ea["param"], "edge.analytic": a,
+                    "edge.mujoco": m, "diff": d, "limit": lim,
+                    "pass": (a is None and m is None) or (d is not None and abs(d) <= lim)})
+    return out
+
+
+def _pt(r: dict) -> str:
+    return f"crouch {r['crouch_deg']:g}°, push-off {r['pushoff_Ns']:g} N s, k {r['hip_k_Nm_per_rad']:g} N m/rad"
+
+
+def agreement_tables(points: list[dict], edges: list[dict]) -> tuple[str, str]:
+    """(Markdown, CSV) of the agreement: per study and measure the number of common points, the
+    worst |difference|, where, the limit and whether every point is within it; then the edges."""
+    rows = []
+    for st in dict.fromkeys(p["study"] for p in points):
+        pts = [p for p in points if p["study"] == st]
+        for k, (lim, _mode, unit) in LIMITS.items():
+            valid = [p for p in pts if not math.isnan(p[f"{k}.diff"])]
+            if not valid:
+                continue
+            w = max(valid, key=lambda p: abs(p[f"{k}.diff"]))
+            n_bad = sum(abs(p[f"{k}.diff"]) > lim for p in valid)
+            rows.append({"study": st, "measure": k, "n": len(valid), "worst_diff": w[f"{k}.diff"],
+                         "limit": lim, "unit": unit, "worst_at": _pt(w), "analytic": w[f"{k}.analytic"],
+                         "mujoco": w[f"{k}.mujoco"], "n_outside": n_bad, "pass": n_bad == 0})
+    md = ["| study | measure | common points | worst MuJoCo − analytic | at | analytic | MuJoCo | limit | "
+          "outside | within |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        wd = f"{100 * r['worst_diff']:+.3f} %" if r["unit"] == "relative" else f"{r['worst_diff']:+.4f} {r['unit']}"
+        lim = f"{100 * r['limit']:g} %" if r["unit"] == "relative" else f"{r['limit']:g} {r['unit']}"
+        md.append(f"| {r['study']} | `{r['measure']}` | {r['n']} | {wd} | {r['worst_at']} | {r['analytic']:.5g} | "
+                  f"{r['mujoco']:.5g} | {lim} | {r['n_outside']} | {'yes' if r['pass'] else '**no**'} |")
+    md += ["", "| study | branch | analytic edge | MuJoCo edge | difference | limit | within |",
+           "|---|---|---|---|---|---|---|"]
+    def f(x: float | None) -> str:
+        return "—" if x is None else f"{x:.4g}"
+
+    for e in edges:
+        md.append(f"| {e['study']} | {e['branch']} | {f(e['edge.analytic'])} | {f(e['edge.mujoco'])} | "
+                  f"{f(e['diff'])} | {e['limit']:g} | {'yes' if e['pass'] else '**no**'} |")
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    cols = ["study", "measure", "n", "worst_diff", "limit", "unit", "worst_at", "analytic", "mujoco", "n_outside",
+            "pass"]
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([r[c] for c in cols])
+    for e in edges:
+        w.writerow([e["study"], f"edge {e['branch']}", 1, e["diff"], e["limit"], e["param"], "",
+                    e["edge.analytic"], e["edge.mujoco"], 0 if e["pass"] else 1, e["pass"]])
+    return "\n".join(md) + "\n", buf.getvalue()
+
+
+def points_csv(points: list[dict]) -> str:
+    """Every compared point, one row each."""
+    if not points:
+        return ""
+    cols = list(points[0])
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for p in points:
+        w.writerow([f"{p[c]:.9g}" if isinstance(p[c], float) else p[c] for c in cols])
+    return buf.getvalue()

@@ -1,0 +1,207 @@
+"""Walk studies (``kind = "walk"``, "Beyond the paper"): perturbed walks and
+robustness measures over crouch, run by ``mjgait sweep NAME`` like the other studies.
+
+A walk study's ``[walk]`` table (validated by :func:`mjgait.studies.experiments.walk_spec.parse_walk`, one-line
+:class:`~mjgait.studies.machinery.files.StudyError` s) names a ``measure`` and its grid:
+
+``measure = "trip"`` (MuJoCo)
+    walks of ``steps`` steps with the swing foot's floor contact on, from the periodic
+    gait at every ``crouch_deg`` × ``pushoff_Ns``: steps completed and swing-floor contacts;
+    the trip onset per push-off is the smallest crouch whose walk ends early.
+``measure = "floor_step"`` (``engines``)
+    the largest step down and step up (mm) survived for ``steps`` steps, by bisection to
+    ``tol_mm`` within [0, ``max_mm``] (``max_mm`` when even that is survived).
+``measure = "gsn"`` (``engines``)
+    the gait sensitivity norm for a floor-height step
+    (:func:`mjgait.gait.robustness.gait_sensitivity_norm`) beside the largest |Floquet multiplier|.
+``measure = "pushoff_duration"`` (MuJoCo)
+    periodic gaits with the push-off a constant force over each of ``duration_ms`` of late
+    stance, ending at heel strike (:mod:`mjgait.engines.mujoco.perturb`), continued in T
+    from the impulsive gait:
+    ΔKFS, clearance, speed, stability and whether the Floquet estimate saw a smooth map.
+
+Files in ``--out``: ``results.csv`` (one row per point), ``results.json`` (the study as read,
+the rows, the summary, wall time, package versions) and the figure ``<name>.png``
+(:mod:`mjgait.studies.experiments.walk_figures`). Points run in ``workers`` forked processes.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from mjgait.studies.experiments.walk_spec import WalkSpec
+from mjgait.walker.params import WalkerParams
+
+__all__ = ["walk_tasks", "run_walk_study", "summarize"]
+
+# ---- points -------------------------------------------------------------------------------
+
+def _gait_row(g) -> dict[str, Any]:
+    ok = g.periodic and g.fixed_point is not None
+    m = g.measures if ok else {}
+    return {"periodic": bool(g.periodic), "stable": bool(g.stable) if ok else False,
+            "floquet_max": max(g.floquet_abs, default=math.nan) if ok else math.nan,
+            "floquet_smooth": m.get("floquet_smooth"),
+            "delta_kfs_deg": m.get("delta_kfs_deg", math.nan), "foot_clearance_mm": m.get("foot_clearance_mm",
+                                                                                         math.nan),
+            "speed_m_s": m.get("speed_m_s", math.nan), "gait_status": str(g.status), "reason": g.reason or ""}
+
+
+def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
+    """One task: the rows of one (engine, push-off, crouch), or one crouch's duration series."""
+    from mjgait.gait.continuation import find_gait
+    from mjgait.gait.robustness import gait_sensitivity_norm, largest_floor_step
+    from mjgait.gait.walking import walk
+
+    m, e = task["measure"], task["engine"]
+    p = WalkerParams(**{**task["base"], "crouch_deg": task["crouch_deg"], "pushoff_Ns": task["pushoff_Ns"]})
+    key = {"engine": e, "crouch_deg": p.crouch_deg, "pushoff_Ns": p.pushoff_Ns}
+    if m == "pushoff_duration":
+        rows, prev = [], None
+        for T in task["duration_ms"]:
+            t0 = time.perf_counter()
+            g = find_gait(p, engine=e, pushoff_duration_s=T * 1e-3,
+                          guess=None if prev is None else prev.fixed_point, guess_params=None if prev is None else p)
+            if not g.periodic and prev is not None:  # the continuation in T lost it: try from the impulse
+                g = find_gait(p, engine=e, pushoff_duration_s=T * 1e-3)
+            if g.periodic:
+                prev = g
+            rows.append({**key, "duration_ms": T, **_gait_row(g), "wall_s": time.perf_counter() - t0})
+        return rows
+    t0 = time.perf_counter()
+    g = find_gait(p, engine=e)
+    row = {**key, **_gait_row(g)}
+    if not g.periodic:
+        return [{**row, "wall_s": time.perf_counter() - t0}]
+    if m == "trip":
+        w = walk(p, engine=e, steps=task["steps"], gait=g, floor_contact=True)
+        row.update(steps_completed=w.steps_completed, tripped=w.fell, walk_status=str(w.status),
+                   n_contacts=len(w.contacts), contact_impulse_Ns=sum(c["impulse_Ns"] for c in w.contacts),
+                   first_contact_pct=w.contacts[0]["pct_cycle"] if w.contacts else math.nan,
+                   reason=w.reason)
+    elif m == "floor_step":
+        kw = {"gait": g, "steps": task["steps"], "tol_m": task["tol_mm"] * 1e-3, "max_m": task["max_mm"] * 1e-3}
+        row.update(step_down_mm=1e3 * largest_floor_step(p, e, down=True, **kw),
+                   step_up_mm=1e3 * largest_floor_step(p, e, down=False, **kw))
+    elif m == "gsn":
+        r = gait_sensitivity_norm(g, e) if g.jacobian is not None else {}
+        row.update(gsn=r.get("gsn", math.nan), gsn_direct=r.get("gsn_direct", math.nan))
+    row["wall_s"] = time.perf_counter() - t0
+    return [row]
+
+
+def walk_tasks(study) -> list[dict[str, Any]]:
+    """The study's independent tasks (see :func:`_run_task`)."""
+    sp: WalkSpec = study.walk
+    base = {k: v for k, v in study.base.items() if k not in ("crouch_deg", "pushoff_Ns")}
+    common = {"measure": sp.measure, "base": base, "steps": sp.steps, "tol_mm": sp.tol_mm, "max_mm": sp.max_mm,
+              "duration_ms": list(sp.duration_ms)}
+    return [{**common, "engine": e, "pushoff_Ns": P, "crouch_deg": c}
+            for e in sp.engines for P in sp.pushoff_Ns for c in sp.crouch_deg]
+
+
+def summarize(spec: WalkSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The study's headline numbers (what the paper's report tables show)."""
+    if spec.measure == "trip":
+        onset = {}
+        for P in spec.pushoff_Ns:
+            trips = sorted(r["crouch_deg"] for r in rows if r["pushoff_Ns"] == P and r.get("tripped"))
+            onset[f"{P:g}"] = trips[0] if trips else None
+        return {"trip_onset_crouch_deg": onset, "steps": spec.steps}
+    if spec.measure == "floor_step":
+        return {"largest_step_mm": [{k: r.get(k) for k in ("engine", "crouch_deg", "pushoff_Ns", "step_down_mm",
+                                                            "step_up_mm")} for r in rows],
+                "tol_mm": spec.tol_mm, "max_mm": spec.max_mm, "steps": spec.steps}
+    if spec.measure == "pushoff_duration":
+        out = {}
+        for c in spec.crouch_deg:
+            st = [r["duration_ms"] for r in rows if r["crouch_deg"] == c and r["stable"]]
+            per = [r["duration_ms"] for r in rows if r["crouch_deg"] == c and r["periodic"]]
+            out[f"{c:g}"] = {"periodic_ms": per, "stable_ms": st}
+        return {"by_crouch": out}
+    return {}
+
+
+# ---- files --------------------------------------------------------------------------------
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow(["" if r.get(k) is None or (isinstance(r.get(k), float) and math.isnan(r[k]))
+                    else (f"{r[k]:.12g}" if isinstance(r.get(k), float) else r[k]) for k in cols])
+    return buf.getvalue()
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if hasattr(x, "item"):
+        return _json_safe(x.item())
+    return x
+
+
+def run_walk_study(study, *, out_dir: str | Path | None = None, workers: int = 1, reuse: bool = False,
+                   fmt: str = "png", progress: bool = False) -> dict[str, Any]:
+    """Run a ``kind = "walk"`` study and write its files; returns the results object.
+
+    ``reuse``: return the ``results.json`` already in ``out_dir`` when it holds this very
+    study (the same parsed tables) from this package version, without running anything.
+    """
+    from mjgait._version import __version__
+    from mjgait.infra.outputs import write_text
+    from mjgait.studies.experiments.walk_figures import plot_walk_study
+    from mjgait.studies.machinery.files import StudyError
+
+    if study.kind != "walk" or study.walk is None:
+        raise StudyError(f"{study.source}: not a walk study")
+    out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
+    out.mkdir(parents=True, exist_ok=True)
+    res_path = out / "results.json"
+    definition = _json_safe(study.to_dict())
+    if reuse and res_path.is_file():
+        try:
+            old = json.loads(res_path.read_text())
+        except (OSError, ValueError):
+            old = None
+        if old and old.get("study") == definition and old.get("version") == __version__:
+            return old
+    t0 = time.perf_counter()
+    tasks = walk_tasks(study)
+    if workers > 1 and len(tasks) > 1:
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("fork")) as ex:
+            parts = list(ex.map(_run_task, tasks))
+    else:
+        parts = []
+        for i, t in enumerate(tasks):
+            parts.append(_run_task(t))
+            if progress:
+                print(f"  {study.name}: {i + 1}/{len(tasks)}", flush=True)
+    rows = [r for part in parts for r in part]
+    from mjgait.studies.machinery.runner import package_versions
+
+    res = {"study": definition, "name": study.name, "measure": study.walk.measure, "version": __version__,
+           "rows": rows, "summary": summarize(study.walk, rows), "wall_s": time.perf_counter() - t0,
+           "workers": workers, "versions": package_versions()}
+    res = _json_safe(res)
+    write_text(out / "results.csv", _csv(rows))
+    fig = plot_walk_study(study, rows, out / f"{study.name}.{fmt}")
+    res["figure"] = str(fig)
+    write_text(res_path, json.dumps(res, indent=2) + "\n")
+    return res

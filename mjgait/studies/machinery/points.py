@@ -1,0 +1,143 @@
+"""Solving one study point: calling the periodic-gait solver, and the records of failed points.
+
+A point's record is :func:`mjgait.gait.record.gait_record` of the solver's gait, or
+:func:`~mjgait.gait.record.failed_record` when the parameters are invalid, the
+solver lacks an option the study needs, or the solver raised (one failed point,
+never the end of a sweep).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import inspect
+import time
+from collections.abc import Callable
+from typing import Any
+
+from mjgait.gait.record import failed_record, gait_record
+from mjgait.studies.machinery.targets import solve_targets
+from mjgait.walker.params import ParamError, WalkerParams
+from mjgait.walker.results import Status
+
+__all__ = ["DEFAULT_SOLVER", "PUSHOFF_OPTION", "SOLVER_DEFAULTS", "call_solver", "resolve_solver", "shared_step_maps",
+           "shares_step_maps", "solve_point"]
+
+#: the periodic-gait solver, as "module:function"; called as f(params, engine=..., guess=...).
+DEFAULT_SOLVER = "mjgait.gait.continuation:find_gait"
+#: solver option giving an absolute push-off direction (rad from the vertical, + forward),
+#: used by ``[pushoff] direction = "constant"``.
+PUSHOFF_OPTION = "pushoff_angle_rad"
+#: options given to the solver when it accepts them (none by default). E.g.
+#: ``{"max_halvings": 3}`` makes failed points far cheaper (a failed point cost ~5 s
+#: with find_gait's default of 8 halvings, 10x a stable one) but moved the crouch
+#: edge from 27.5 to 27.19 deg in one test, so the solver's defaults are kept.
+SOLVER_DEFAULTS: dict[str, Any] = {}
+
+_SOLVERS: dict[str, tuple[Callable[..., Any], set[str]]] = {}
+
+
+def resolve_solver(spec: str) -> tuple[Callable[..., Any], set[str]]:
+    """Import "module:function" once per process; also return its keyword parameter names."""
+    hit = _SOLVERS.get(spec)
+    if hit is None:
+        mod, _, name = spec.partition(":")
+        if not mod or not name:
+            raise ValueError(f"solver must be 'module:function', got {spec!r}")
+        fn = getattr(importlib.import_module(mod), name)
+        hit = (fn, set(inspect.signature(fn).parameters))
+        _SOLVERS[spec] = hit
+    return hit
+
+
+def call_solver(solver: str, engine: str, params: dict[str, float], guess: list[float] | None,
+                guess_params: dict[str, float] | None = None, kwargs: dict[str, Any] | None = None,
+                carry: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One periodic-gait solve; ``guess`` (3,) is a fixed point at ``guess_params``. From a
+    branch's ``carry``, the guess's Jacobian (``jacobian``, 3x3) and the fixed point before it
+    (``prev``: ``fixed_point``, ``params``, ``jacobian``) go to a solver that takes ``guess_jacobian`` and
+    ``guess_prev``. The record gets the gait's Jacobian (``jacobian``) for the next point."""
+    fn, accepted = resolve_solver(solver)
+    try:
+        p = WalkerParams(**params)
+    except (ParamError, TypeError) as e:
+        return failed_record(Status.INVALID_STATE, f"invalid parameters: {e}")
+    import numpy as np
+
+    kw: dict[str, Any] = {}
+    if guess is not None:
+        kw["guess"] = np.asarray(guess, dtype=float)
+        if guess_params is not None and "guess_params" in accepted:
+            kw["guess_params"] = WalkerParams(**guess_params)
+    c = carry or {}
+    if guess is not None and c.get("jacobian") is not None and "guess_jacobian" in accepted:
+        kw["guess_jacobian"] = np.asarray(c["jacobian"], dtype=float)
+    prev = c.get("prev")
+    if guess is not None and prev and prev.get("fixed_point") is not None and prev.get("params") is not None \
+            and "guess_prev" in accepted:
+        kw["guess_prev"] = (np.asarray(prev["fixed_point"], dtype=float), WalkerParams(**prev["params"]),
+                            None if prev.get("jacobian") is None else np.asarray(prev["jacobian"], dtype=float))
+    for k, v in SOLVER_DEFAULTS.items():
+        if k in accepted:
+            kw[k] = v
+    for k, v in (kwargs or {}).items():
+        if k not in accepted:
+            return failed_record(Status.ERROR, f"solver {solver} has no option {k!r} (needed by this study)")
+        kw[k] = v
+    try:
+        gait = fn(p, engine=engine, **kw)
+    except Exception as e:  # a solver crash is one failed point, never the end of the sweep
+        return failed_record(Status.ERROR, f"{type(e).__name__}: {e}")
+    rec = gait_record(gait)
+    jac = getattr(gait, "jacobian", None)
+    if rec.get("fixed_point") is not None and jac is not None and np.all(np.isfinite(jac)):
+        rec["jacobian"] = np.asarray(jac, dtype=float).tolist()
+    return rec
+
+
+def shares_step_maps(engine: str) -> bool:
+    """Whether the engine can share its step maps between the processes of a sweep."""
+    from mjgait.engines.registry import get_engine
+
+    try:
+        eng = get_engine(engine)
+    except (ValueError, ImportError):  # an unknown engine fails in the points, as before
+        return False
+    return callable(getattr(eng, "share_step_maps", None))
+
+
+def shared_step_maps(engine: str, folder: str | None) -> contextlib.AbstractContextManager:
+    """The engine's step maps come from and go to the sweep's memo ``folder`` (None: not)
+    (see :mod:`mjgait.engines.mujoco.memo`: a step map is a pure function of its input, and the
+    points past a stability edge repeat each other's)."""
+    if not folder or not shares_step_maps(engine):
+        return contextlib.nullcontext()
+    from mjgait.engines.registry import get_engine
+
+    return get_engine(engine).share_step_maps(folder)
+
+
+def solve_point(task: dict[str, Any]) -> dict[str, Any]:
+    """Solve one point (runs in a worker process or on a Dask worker).
+
+    ``task``: ``solver`` ("module:function"), ``engine``, ``params`` (WalkerParams
+    overrides), ``carry`` (None or ``{"fixed_point": [3 floats], ...}`` from the
+    previous point), ``targets`` (None or the held-measure spec), ``step_memo`` (None or the
+    sweep's folder of shared step maps, :func:`shared_step_maps`). Returns the
+    record fields (plain JSON types) plus ``solve_time_s``.
+    """
+    t0 = time.perf_counter()
+    carry = task.get("carry") or {}
+    kwargs = task.get("kwargs")
+    with shared_step_maps(task["engine"], task.get("step_memo")):
+        if task.get("targets"):
+            def call(pv: dict[str, float], guess: list[float] | None, gparams: dict[str, float] | None) -> dict:
+                return call_solver(task["solver"], task["engine"], pv, guess, gparams, kwargs)
+
+            rec = solve_targets(call, task["params"], carry, task["targets"])
+        else:
+            rec = call_solver(task["solver"], task["engine"], task["params"], carry.get("fixed_point"),
+                              carry.get("params"), kwargs, carry)
+    rec.pop("_params", None)
+    rec["solve_time_s"] = time.perf_counter() - t0
+    return rec

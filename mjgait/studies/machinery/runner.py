@@ -1,0 +1,301 @@
+"""The study driver: :func:`run_study` runs a ``sweep`` or ``grid`` study and writes its files.
+
+Files in the output folder (default ``sweep_out/<study>``):
+
+* ``points.jsonl``: the journal (:mod:`mjgait.studies.machinery.journal`);
+* ``results.csv``: one row per point (:mod:`mjgait.studies.machinery.tables`), written
+  atomically at the end;
+* ``results.json``: the study definition, engine, package versions, range edges,
+  counts by status and wall time.
+
+A point is *stable* (status ``ok``) when the solver returns status "ok", a
+periodic gait and a stable one; a periodic but unstable gait gets ``unstable``.
+The branches (:mod:`mjgait.studies.machinery.branches`) run on an executor
+(:mod:`mjgait.studies.machinery.executors`); each finished point is journaled before the
+branch that asked for it goes on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import queue
+import tempfile
+import time
+from collections.abc import Callable, Generator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mjgait.gait.record import as_float, failed_record
+from mjgait.infra.outputs import write_text
+from mjgait.studies.machinery.branches import Ctx, Emit, Point, Spawn, study_root
+from mjgait.studies.machinery.executors import PARENT_ONLY_FDS, InfrastructureError, make_backend
+from mjgait.studies.machinery.files import Study, StudyError
+from mjgait.studies.machinery.journal import Journal, journal_header
+from mjgait.studies.machinery.points import DEFAULT_SOLVER, SOLVER_DEFAULTS, shares_step_maps, solve_point
+from mjgait.studies.machinery.tables import csv_columns, csv_text, sort_key
+from mjgait.walker.results import Status
+
+__all__ = ["SweepOutcome", "package_versions", "run_study"]
+
+
+@dataclass
+class SweepOutcome:
+    """What :func:`run_study` produced."""
+
+    study: Study
+    out_dir: Path
+    records: list[dict[str, Any]]
+    edges: list[dict[str, Any]]
+    wall_s: float
+    n_solved: int
+    n_resumed: int
+    interrupted: bool = False
+    #: (line, why) of journal lines skipped on resume
+    skipped_lines: list = field(default_factory=list)
+
+    @property
+    def csv_path(self) -> Path:
+        return self.out_dir / "results.csv"
+
+    @property
+    def json_path(self) -> Path:
+        return self.out_dir / "results.json"
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python and the packages a result depends on."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from mjgait._version import __version__
+
+    out = {"python": platform.python_version(), "mjgait": __version__}
+    for name in ("numpy", "scipy", "numba", "mujoco", "dask", "distributed", "matplotlib"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine: str,
+           on_record: Callable[[dict[str, Any]], None], step_memo: str | None = None) -> tuple[list[dict], int, int]:
+    """Run the branch generators to completion; returns (summaries, n_solved, n_resumed).
+    ``step_memo``: the folder of step maps the points share (see points.shared_step_maps)."""
+    done_q: queue.Queue = queue.Queue()
+    active: dict[Any, tuple[Generator, Point]] = {}
+    summaries: list[dict[str, Any]] = []
+    runnable: list[tuple[Generator, Any]] = [(root, None)]
+    n_solved = n_resumed = 0
+
+    def finish(pt: Point, rec: dict[str, Any]) -> dict[str, Any]:
+        rec = dict(rec)
+        rec.update(meta=pt.meta, params=dict(pt.params))
+        if "adjusted" in rec:
+            rec["params"].update(rec["adjusted"])
+        journal.add(pt.key, rec)
+        on_record(rec)
+        return journal.records[pt.key]
+
+    while runnable or active:
+        while runnable:
+            gen, value = runnable.pop(0)
+            while True:
+                try:
+                    item = gen.send(value)
+                except StopIteration as stop:
+                    if stop.value:
+                        summaries.append(stop.value)
+                    break
+                value = None
+                if isinstance(item, Spawn):
+                    runnable.extend((g, None) for g in item.branches)
+                elif isinstance(item, Emit):
+                    if item.key not in journal.records:
+                        journal.add(item.key, item.record)
+                        on_record(journal.records[item.key])
+                    else:
+                        n_resumed += 1
+                        on_record(journal.records[item.key])
+                elif isinstance(item, Point):
+                    if item.key in journal.records:
+                        n_resumed += 1
+                        value = journal.records[item.key]
+                        on_record(value)
+                        continue
+                    if item.kwargs and not all(math.isfinite(as_float(v)) for v in item.kwargs.values()):
+                        value = finish(item, failed_record(
+                            Status.ERROR, "constant push-off direction: the reference gait reports no "
+                                          "push-off direction (StepResult.pushoff_direction_deg)"))
+                        continue
+                    task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
+                            "targets": item.targets, "kwargs": item.kwargs or None, "step_memo": step_memo}
+                    try:
+                        fut = backend.submit(solve_point, task)
+                    except (RuntimeError, OSError) as e:  # a broken pool, a closed client
+                        raise InfrastructureError(f"{type(e).__name__}: {e}") from None
+                    active[fut] = (gen, item)
+                    fut.add_done_callback(done_q.put)
+                    break
+                else:  # pragma: no cover
+                    raise TypeError(f"unexpected branch item {item!r}")
+        if not active:
+            break
+        while True:
+            try:
+                fut = done_q.get(timeout=0.5)
+                break
+            except queue.Empty:
+                continue
+        gen, pt = active.pop(fut)
+        try:
+            rec = fut.result()
+        except BaseException as e:  # a worker died, the cluster lost the task, the task was cancelled
+            if isinstance(e, KeyboardInterrupt):
+                raise
+            raise InfrastructureError(f"{type(e).__name__}: {e}".rstrip(": ")) from None
+        n_solved += 1
+        runnable.append((gen, finish(pt, rec)))
+    return summaries, n_solved, n_resumed
+
+
+def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | None = None, workers: int = 2,
+              dask: Any = None, resume: bool = False, solver: str = DEFAULT_SOLVER, progress: bool = True,
+              backend: Any = None, overwrite: bool = False) -> SweepOutcome:
+    """Run a ``sweep`` or ``grid`` study and write its journal, CSV and JSON.
+
+    ``dask``: a scheduler address or a ``distributed.Client``; else a local pool of
+    ``workers`` processes (1: in this process). ``backend`` (from
+    :func:`make_backend`) may be shared by several studies. ``resume`` replays
+    ``points.jsonl`` in ``out_dir``; without it a folder holding a journal is refused
+    unless ``overwrite``. The folder is locked (``.lock``, ``fcntl``) while the study runs.
+
+    Raises :class:`StudyError` (bad input: a swing study, an unusable or busy folder,
+    a journal of another run) before anything is deleted, and
+    :class:`~mjgait.studies.machinery.executors.InfrastructureError` when the executor fails
+    (the journal keeps every finished point).
+    """
+    if study.kind == "swing":
+        raise StudyError(f"{study.source}: kind 'swing' is run by mjgait.studies.experiments.swing, "
+                         "not by the sweep runner")
+    out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
+    lock = lock_folder(out)
+    try:
+        return _run_locked(study, out, engine=engine, workers=workers, dask=dask, resume=resume, solver=solver,
+                           progress=progress, backend=backend, overwrite=overwrite)
+    finally:
+        lock.close()
+
+
+def lock_folder(out: Path) -> Any:
+    """Create ``out`` and hold an exclusive lock on ``out/.lock``; StudyError when it cannot be had."""
+    import fcntl
+
+    if out.exists() and not out.is_dir():
+        raise StudyError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fh = open(out / ".lock", "a")
+    except OSError as e:
+        raise StudyError(f"--out {out}: cannot create the folder or write into it ({e.strerror or e})") from None
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.close()
+        raise StudyError(f"--out {out}: another sweep is writing into this folder (it holds {out / '.lock'})"
+                         ) from None
+    return _ParentOnlyLock(fh)
+
+
+class _ParentOnlyLock:
+    """The open lock file of an output folder; forked workers close their copy at start."""
+
+    def __init__(self, fh: Any) -> None:
+        self.fh = fh
+        self.fd = fh.fileno()
+        PARENT_ONLY_FDS.add(self.fd)
+
+    def close(self) -> None:
+        PARENT_ONLY_FDS.discard(self.fd)
+        self.fh.close()
+
+
+def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any, resume: bool, solver: str,
+                progress: bool, backend: Any, overwrite: bool) -> SweepOutcome:
+    jpath = out / "points.jsonl"
+    if jpath.exists() and not resume and not overwrite:
+        raise StudyError(f"--out {out}: holds the journal of an earlier run ({jpath.name}): "
+                         "continue it with --resume or replace it with --overwrite")
+    header = journal_header(study, engine=engine, solver=solver, options=SOLVER_DEFAULTS)
+    own_backend = backend is None
+    t0 = time.perf_counter()
+    from tqdm import tqdm
+
+    bar = tqdm(total=study.n_grid_points(), desc=study.name, unit="pt", disable=not progress, leave=False,
+               dynamic_ncols=True)
+    counts: dict[str, int] = {}
+
+    def on_record(rec: dict[str, Any]) -> None:
+        counts[rec["status"]] = counts.get(rec["status"], 0) + 1
+        if rec["meta"]["role"] == "grid":
+            bar.update(1)
+        bar.set_postfix(ok=counts.get(Status.OK, 0), failed=sum(counts.values()) - counts.get(Status.OK, 0),
+                        refresh=False)
+
+    ctx = Ctx(study)
+    reference: dict[str, Any] = {}
+    interrupted = False
+    summaries: list[dict] = []
+    n_solved = n_resumed = 0
+    journal = None
+    # the points' step maps, shared by the workers of this run (points.shared_step_maps): the points
+    # past a stability edge repeat each other's maps; the folder lives as long as the run
+    memo = tempfile.TemporaryDirectory(prefix="mjgait-steps-") if shares_step_maps(engine) else None
+    try:
+        if own_backend:
+            backend = make_backend(workers=workers, dask=dask)
+        journal = Journal(jpath, header, resume=resume)  # after the executor is reached: nothing lost before
+        summaries, n_solved, n_resumed = _drive(study_root(ctx, reference), backend, journal, solver, engine,
+                                                on_record, memo.name if memo is not None else None)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+        if journal is not None:
+            journal.close()
+        if own_backend and backend is not None:
+            try:
+                backend.close()
+            except Exception:
+                pass
+        if memo is not None:
+            memo.cleanup()
+    wall = time.perf_counter() - t0
+    done = journal.records if journal is not None else {}
+    records = sorted(done.values(), key=lambda r: sort_key(r, study))
+    edges = sorted((s for s in summaries if s.get("branch") != "start"), key=lambda s: s["branch"])
+    outcome = SweepOutcome(study, out, records, edges, wall, n_solved, n_resumed, interrupted,
+                           journal.skipped if journal is not None else [])
+    if interrupted:
+        return outcome
+    cols = csv_columns(study)
+    write_text(out / "results.csv", csv_text(records, cols))
+    by_status: dict[str, int] = {}
+    for r in records:
+        by_status[r["status"]] = by_status.get(r["status"], 0) + 1
+    times = [r.get("solve_time_s", 0.0) for r in records if "solve_time_s" in r]
+    meta = {
+        "study": study.to_dict(), "study_file": study.source, "engine": engine, "solver": solver,
+        "versions": package_versions(), "cpu_count": os.cpu_count(),
+        "backend": type(backend).__name__.lstrip("_").lower() if backend is not None else None,
+        "edges": edges, "counts_by_status": by_status, "n_points": len(records),
+        "n_solved_this_run": n_solved,
+        "n_resumed": n_resumed, "wall_s": wall, "solve_time_s_total": float(sum(times)),
+        "targets": ctx.targets, "solver_options": ctx.kwargs,
+        "columns": cols,
+    }
+    write_text(out / "results.json", json.dumps(meta, indent=2, default=str) + "\n")
+    return outcome

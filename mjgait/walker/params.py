@@ -1,0 +1,336 @@
+"""Walker parameters: Table A1 of the paper, the foot arc, gravity and the gait parameters.
+
+Every number lives here once; both engines (analytic and MuJoCo) derive their
+geometry and inertia from a :class:`WalkerParams`.
+
+Conventions (README, "The model"): SI units, segment angles from the
+vertical, positive when the distal end is ahead of the proximal end (+x).
+Foot-frame offsets are measured in the frame that rotates with the shank+foot
+body: "forward" is +x and "up" is +y when the shank is vertical.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "LEG_PER_HEIGHT", "range_text"]
+
+#: the gait parameters the studies vary (the others describe the body)
+GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
+#: leg length (hip to floor, straight leg) per body height, for WalkerParams.height_m and scaled():
+#: about 0.53 for adults (anthropometric tables put the greater trochanter at 0.52-0.53 of height);
+#: the paper's walker (leg 0.993 m) is then 1.87 m tall
+LEG_PER_HEIGHT = 0.53
+#: the joints a torque acts on (the prefixes of the torque fields; mjgait.walker.torques)
+TORQUE_JOINTS = ("knee", "swing_hip", "stance_hip")
+
+
+class ParamError(ValueError):
+    """A parameter is out of its allowed range; the message names the field."""
+
+
+def _show(x: float) -> str:
+    """``x`` short (``%g``) when that is exact, else with every digit (400.0000001, not 400)."""
+    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
+
+
+def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, unit: str = "",
+         doc: str = "") -> dict:
+    """Field metadata: the allowed range (with open/closed ends), the unit and a description."""
+    return {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc}
+
+
+def _tq(lo: float, hi: float, unit: str, doc: str) -> Any:
+    """A joint-torque field: default 0, range [lo, hi]."""
+    return field(default=0.0, metadata=_rng(lo, hi, unit=unit, doc=doc))
+
+
+def range_text(name: str) -> str:
+    """The allowed range of a field as text, e.g. ``[0, 60) deg``."""
+    f = WalkerParams.__dataclass_fields__[name]
+    lo, hi, lo_open, hi_open = f.metadata["range"]
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'} {f.metadata['unit']}".rstrip()
+
+
+@dataclass(frozen=True)
+class WalkerParams:
+    """All parameters of the planar passive-knee walker.
+
+    Values without a comment are Table A1 of the paper (body segment data after
+    Van Soest et al., foot arc after Hansen et al.).
+    """
+
+    # --- gait parameters (the studies vary these) --------------------------------
+    crouch_deg: float = field(default=0.0, metadata=_rng(0.0, 60.0, hi_open=True, unit="deg",
+        doc=(
+            "stance knee flexion (crouch) angle c; also the swing knee's extension limit."
+        )))
+    pushoff_Ns: float = field(default=40.0, metadata=_rng(0.0, 400.0, lo_open=True, unit="N s",
+        doc=(
+            "magnitude of the push-off impulse under the trailing foot, directed at the hip."
+        )))
+    hip_k_Nm_per_rad: float = field(default=0.0, metadata=_rng(0.0, 100.0, unit="N m/rad",
+        doc=(
+            "inter-leg hip spring stiffness k (torque -k*(thigh_a - thigh_b), neutral 0)."
+        )))
+
+    # --- Table A1 ------------------------------------------------------------------
+    upper_body_mass_kg: float = field(default=55.8, metadata=_rng(0.0, 500.0, unit="kg",
+        doc=(
+            "head-arms-trunk as a point mass at the hip."
+        )))
+    thigh_mass_kg: float = field(default=8.47, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
+    thigh_inertia_kgm2: float = field(default=0.21, metadata=_rng(0.0, 10.0, unit="kg m^2"))
+    thigh_length_m: float = field(default=0.485, metadata=_rng(0.0, 2.0, lo_open=True, unit="m"))
+    thigh_com_m: float = field(default=0.210, metadata=_rng(0.0, 2.0, unit="m",
+        doc=(
+            "thigh CoM distance along the thigh from the hip."
+        )))
+    shank_mass_kg: float = field(default=3.53, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
+    shank_inertia_kgm2: float = field(default=0.07, metadata=_rng(0.0, 10.0, unit="kg m^2"))
+    shank_length_m: float = field(default=0.458, metadata=_rng(0.0, 2.0, lo_open=True, unit="m"))
+    shank_com_m: float = field(default=0.198, metadata=_rng(0.0, 2.0, unit="m",
+        doc=(
+            "shank CoM distance along the shank from the knee."
+        )))
+    foot_mass_kg: float = field(default=1.24, metadata=_rng(0.0, 100.0, lo_open=True, unit="kg"))
+    foot_inertia_kgm2: float = field(default=0.01, metadata=_rng(0.0, 10.0, unit="kg m^2"))
+    foot_length_m: float = field(default=0.050, metadata=_rng(0.0, 1.0, unit="m",
+        doc=(
+            "ankle to sole (the lowest point of the arc when the foot is flat)."
+        )))
+    foot_com_down_m: float = field(default=0.015, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "foot CoM below the ankle (Table A1 'vert. dist. CoM', measured from the\n"
+            "ankle, the foot's proximal joint, like the thigh and shank values)."
+        )))
+    foot_com_forward_m: float = field(default=0.050, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "foot CoM ahead of the ankle (Table A1 'hor. offset CoM')."
+        )))
+    foot_radius_m: float = field(default=0.30, metadata=_rng(0.0, 5.0, lo_open=True, unit="m",
+        doc=(
+            "foot arc radius R."
+        )))
+    foot_centre_forward_m: float = field(default=0.05, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "arc centre ahead of the ankle (C_x)."
+        )))
+    foot_centre_up_m: float = field(default=0.25, metadata=_rng(-5.0, 5.0, unit="m",
+        doc=(
+            "arc centre above the ankle (C_y); R - C_y must equal foot_length_m."
+        )))
+
+    # --- not in the paper: chosen and calibrated here --------------------------------
+    toe_forward_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "Toe end of the arc, as the horizontal distance ahead of the ankle in the foot\n"
+            "frame. The paper gives no toe. The nominal gait barely depends on it, but the\n"
+            "largest attainable crouch does. Calibrated here on the nominal gait and on the\n"
+            "crouch range of the paper's Table 1 (0-28 deg), measured with this package\n"
+            "(analytic engine, edge by bisection to 0.05 deg):\n"
+            "  toe 0.14 m: speed 0.845 m/s, dKFS 37.95 deg, clearance 2.20 mm, crouch edge 24.3 deg\n"
+            "  toe 0.15 m: speed 0.851 m/s, dKFS 38.17 deg, clearance 2.30 mm, crouch edge 26.3 deg\n"
+            "  toe 0.16 m: speed 0.857 m/s, dKFS 38.38 deg, clearance 2.40 mm, crouch edge 28.2 deg\n"
+            "  toe 0.17 m: speed 0.864 m/s, dKFS 38.60 deg, clearance 2.50 mm, crouch edge 30.0 deg\n"
+            "i.e. about 1.9 deg of crouch range per cm of toe; 0.16 m (arc angle 21.5 deg\n"
+            "ahead of the arc's lowest point) matches both."
+        )))
+    heel_back_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m",
+        doc=(
+            "Heel end of the arc, as the horizontal distance behind the ankle. The paper\n"
+            "gives none. 0.16 m puts the heel end 44 deg behind the arc's lowest point, past\n"
+            "the contact point of every heel strike in the studied gaits (the leading shank\n"
+            "reaches about 35 deg at the strongest push-off), so the heel corner is never the\n"
+            "first contact; it only bounds the sole for the foot-clearance measure."
+        )))
+    gravity_m_s2: float = field(default=9.81, metadata=_rng(0.0, 100.0, unit="m/s^2"))
+
+    # --- joint torques (mjgait.walker.torques; all zero by default) ------------------------
+    # Per joint a constant over a window, a half-sine pulse over a window (windows in % of
+    # torque_ref_swing_s from the step's start, i.e. toe-off) and a spring/damper about a
+    # neutral angle; positive = flexion at the knee, swing leg forward at the swing hip,
+    # stance thigh forward at the stance hip. README, "Joint torques".
+    knee_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: constant torque over its window.")
+    knee_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    knee_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    knee_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: half-sine pulse amplitude.")
+    knee_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    knee_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    knee_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing knee: spring -k (angle - neutral).")
+    knee_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    knee_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing knee: damper -b d(angle)/dt.")
+    swing_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: constant torque over its window.")
+    swing_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    swing_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    swing_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: half-sine pulse amplitude.")
+    swing_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    swing_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    swing_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing hip: spring -k (angle - neutral).")
+    swing_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    swing_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing hip: damper -b d(angle)/dt.")
+    stance_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: constant torque over its window.")
+    stance_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
+    stance_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
+    stance_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: half-sine pulse amplitude.")
+    stance_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
+    stance_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
+    stance_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "stance hip: spring -k (angle - neutral).")
+    stance_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
+    stance_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "stance hip: damper -b d(angle)/dt.")
+    torque_ref_swing_s: float = field(default=0.97, metadata=_rng(0.0, 10.0, lo_open=True, unit="s", doc=(
+        "the reference swing time the torque windows' % refer to (t = pct/100 * this, from the\n"
+        "step's start); fixed, so a window does not move with the (unknown) swing duration.\n"
+        "0.97 s is about the nominal gait's step time (0.969 s)."
+        )))
+    knee_omega0_rad_s: float = field(default=0.0, metadata=_rng(0.0, 50.0, unit="rad/s", doc=(
+        "knee flexion velocity of the new swing knee as it unlocks at the step's start\n"
+        "(toe-off): an internal impulse pair at the knee (README, \"Knee velocity at toe-off\")."
+        )))
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numbers only, no "10"
+                raise ParamError(f"{f.name} must be a number, got {value!r}")
+            x = float(value)
+            if not math.isfinite(x):
+                raise ParamError(f"{f.name} must be a finite number, got {value!r}")
+            lo, hi, lo_open, hi_open = f.metadata["range"]
+            below = x <= lo if lo_open else x < lo
+            above = x >= hi if hi_open else x > hi
+            if below or above:
+                raise ParamError(f"{f.name} = {_show(x)} is out of range: allowed {range_text(f.name)}")
+            object.__setattr__(self, f.name, x)
+        if abs(self.foot_radius_m - self.foot_centre_up_m - self.foot_length_m) > 1e-9:
+            raise ParamError(
+                "foot_radius_m - foot_centre_up_m must equal foot_length_m (the arc's lowest point "
+                f"is the sole): {self.foot_radius_m:g} - {self.foot_centre_up_m:g} != {self.foot_length_m:g}"
+            )
+        if not (self.heel_arc_angle_rad < 0.0 < self.toe_arc_angle_rad):
+            raise ParamError(
+                "heel_back_m and toe_forward_m must put the heel behind and the toe ahead of the "
+                f"arc's lowest point (arc centre {self.foot_centre_forward_m:g} m ahead of the ankle)"
+            )
+        for j in TORQUE_JOINTS:
+            for shape in ("const", "pulse"):
+                s, e = getattr(self, f"{j}_{shape}_start_pct"), getattr(self, f"{j}_{shape}_end_pct")
+                if e < s:
+                    raise ParamError(f"{j}_{shape}_end_pct = {_show(e)} is before {j}_{shape}_start_pct = {_show(s)}")
+        if self.thigh_com_m > self.thigh_length_m or self.shank_com_m > self.shank_length_m:
+            raise ParamError("thigh_com_m/shank_com_m must lie within the segment length")
+
+    # --- derived quantities -------------------------------------------------------
+    @property
+    def crouch_rad(self) -> float:
+        return math.radians(self.crouch_deg)
+
+    @property
+    def toe_arc_angle_rad(self) -> float:
+        """Arc angle of the toe end, measured at the arc centre from straight down, + forward."""
+        s = (self.toe_forward_m - self.foot_centre_forward_m) / self.foot_radius_m
+        return math.asin(max(-1.0, min(1.0, s)))
+
+    @property
+    def heel_arc_angle_rad(self) -> float:
+        """Arc angle of the heel end (negative: behind the arc's lowest point)."""
+        s = (-self.heel_back_m - self.foot_centre_forward_m) / self.foot_radius_m
+        return math.asin(max(-1.0, min(1.0, s)))
+
+    def arc_point_foot_frame(self, arc_angle_rad: float) -> tuple[float, float]:
+        """(forward, up) of the sole point at ``arc_angle_rad``, relative to the ankle."""
+        R = self.foot_radius_m
+        return (self.foot_centre_forward_m + R * math.sin(arc_angle_rad),
+                self.foot_centre_up_m - R * math.cos(arc_angle_rad))
+
+    @property
+    def toe_foot_frame(self) -> tuple[float, float]:
+        return self.arc_point_foot_frame(self.toe_arc_angle_rad)
+
+    @property
+    def heel_foot_frame(self) -> tuple[float, float]:
+        return self.arc_point_foot_frame(self.heel_arc_angle_rad)
+
+    @property
+    def leg_length_m(self) -> float:
+        """Hip to floor with a straight, flat-footed leg."""
+        return self.thigh_length_m + self.shank_length_m + self.foot_length_m
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self.upper_body_mass_kg + 2 * (self.thigh_mass_kg + self.shank_mass_kg + self.foot_mass_kg)
+
+    @property
+    def height_m(self) -> float:
+        """Body height implied by the leg length (not a parameter): leg length / LEG_PER_HEIGHT."""
+        return self.leg_length_m / LEG_PER_HEIGHT
+
+    def scaled(self, *, height_m: float, mass_kg: float, dynamic: bool = True) -> "WalkerParams":
+        """The same walker at another body height and total mass (the paper's proportions).
+
+        Lengths scale with ``height_m / self.height_m`` (= s_L), masses with ``mass_kg /
+        self.total_mass_kg`` (= s_M), inertias with s_M s_L^2; angles and gravity stay. With
+        ``dynamic`` (dynamic similarity at fixed gravity, times scaling as sqrt(L/g)) the
+        push-off scales as s_M sqrt(s_L) (an impulse M sqrt(gL)), hip stiffness and joint
+        torques and springs as s_M s_L (M g L), dampers as s_M s_L^1.5, the torque windows'
+        reference time as sqrt(s_L) and the toe-off knee velocity as 1/sqrt(s_L): every angle,
+        % timing and Froude number of the gait is then unchanged.
+        """
+        if not (height_m > 0.0 and mass_kg > 0.0):
+            raise ParamError(f"height_m and mass_kg must be > 0, got {height_m!r}, {mass_kg!r}")
+        sl, sm = height_m / self.height_m, mass_kg / self.total_mass_kg
+        ch: dict[str, float] = {}
+        for f in dataclasses.fields(self):
+            n, u = f.name, f.metadata["unit"]
+            x = getattr(self, n)
+            if u == "m":
+                ch[n] = x * sl
+            elif u == "kg":
+                ch[n] = x * sm
+            elif u == "kg m^2":
+                ch[n] = x * sm * sl * sl
+            elif not dynamic:
+                continue
+            elif u == "N s":
+                ch[n] = x * sm * math.sqrt(sl)
+            elif u in ("N m", "N m/rad"):
+                ch[n] = x * sm * sl
+            elif u == "N m s/rad":
+                ch[n] = x * sm * sl ** 1.5
+            elif u == "s":
+                ch[n] = x * math.sqrt(sl)
+            elif u == "rad/s":
+                ch[n] = x / math.sqrt(sl)
+        out = dataclasses.replace(self, **ch)
+        # the arc constraint R - C_y = foot length holds to round-off only: make it exact
+        return dataclasses.replace(out, foot_centre_up_m=out.foot_radius_m - out.foot_length_m)
+
+    def replace(self, **changes: Any) -> "WalkerParams":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in dataclasses.fields(cls)]
+
+
+def _document_fields() -> None:
+    """Append every field (unit, range, default, description) to WalkerParams' docstring, so
+    that ``help(WalkerParams)`` shows what the ``#:`` notes in the source say."""
+    rows = ["", "Fields (SI units; range as allowed by validation; default):", ""]
+    for f in dataclasses.fields(WalkerParams):
+        rows.append(f"{f.name} : float, {range_text(f.name)}, default {f.default:g}")
+        for line in (f.metadata.get("doc") or "").splitlines():
+            rows.append(f"    {line}")
+    WalkerParams.__doc__ = (WalkerParams.__doc__ or "").rstrip() + "\n" + "\n".join("    " + r if r else r
+                                                                                     for r in rows)
+
+
+_document_fields()
