@@ -84,7 +84,7 @@ def test_fold_located_and_continued_onto_the_unstable_half():
     br = continue_branch(fold_map, [0.5, 0.5], 0.25, p_range=(-1.0, 0.5), ds=0.05, ds_max=0.1, direction=-1)
     fold = only(br.events, "fold")
     assert abs(fold.value) <= P_TOL  # the exact fold is p = 0 ...
-    assert np.max(np.abs(fold.v)) <= 1e-6  # ... at v = 0: |v| ~ sqrt(|p - p_fold|) off the quadratic fold
+    np.testing.assert_allclose(fold.v, [0.0, 0.0], atol=V_TOL)  # ... at v = 0 (the bracket bounds v as well)
     assert abs(fold.multiplier - 1.0) <= LAM_TOL and fold.tol <= P_TOL
     assert br.end == "p_range" and br.points[-1].p == pytest.approx(0.5, abs=1e-14)
     assert min(br.p) >= -P_TOL  # p turned at the fold
@@ -95,6 +95,9 @@ def test_fold_located_and_continued_onto_the_unstable_half():
     end = br.points[-1]  # the unstable half's closed form at p = 0.5
     np.testing.assert_allclose(end.v, [-math.sqrt(0.5), 1.0], atol=V_TOL)
     assert end.multipliers[0].real == pytest.approx(1.0 + 2.0 * math.sqrt(0.5), abs=LAM_TOL)
+    # the unstable half has a neutral saddle at p = 1/4 (multipliers 2 and 1/2, product 1): det(C2(J) - I)
+    # vanishes there, but it is no Neimark-Sacker bifurcation, so it is only noted
+    assert [e.kind for e in br.events] == ["fold"] and any("no complex pair" in n for n in br.notes)
     json.dumps(br.to_dict())
 
 

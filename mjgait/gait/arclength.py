@@ -129,12 +129,13 @@ class MapProblem:
         kink = 0.0
         for j in range(x.size):
             h = self.eps * max(1.0, abs(x[j]))
-            ends = []
+            ends, failure = [], ""
             for sign in (1.0, -1.0):
                 xt = x.copy()
                 xt[j] += sign * h
                 e = self.evaluate(xt[:-1], xt[-1], period)
                 ends.append(np.append(e.v_next, [e.margins.get(k, np.nan) for k in keys]) if e.ok else None)
+                failure = failure or e.failure
             plus, minus = ends
             if plus is not None and minus is not None:
                 D[:, j] = (plus - minus) / (2.0 * h)
@@ -144,7 +145,7 @@ class MapProblem:
             elif plus is not None or minus is not None:
                 D[:, j] = (plus - f0) / h if plus is not None else (f0 - minus) / h
             else:
-                return None, "both difference points failed"
+                return None, failure
         n = base.v_next.size
         dm = {k: D[n + i] for i, k in enumerate(keys)}
         return Linearization(D[:n, :-1], D[:n, -1].copy(), dm, kink), ""
@@ -164,9 +165,10 @@ class BranchPoint:
     tangent: np.ndarray
 
     def to_dict(self) -> dict[str, Any]:
-        return {"v": [float(x) for x in self.v], "p": float(self.p), "stable": bool(self.stable),
-                "multipliers": [[float(z.real), float(z.imag)] for z in self.multipliers],
-                "margins": {k: float(m) for k, m in self.margins.items()}, "s": float(self.s)}
+        num = bif.json_number
+        return {"v": [num(x) for x in self.v], "p": num(self.p), "stable": bool(self.stable),
+                "multipliers": bif.json_complex(self.multipliers),
+                "margins": {k: num(m) for k, m in self.margins.items()}, "s": num(self.s)}
 
 
 @dataclass
@@ -425,8 +427,9 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
                     multiplier_tol: float = 1e-4, smooth_tol: float = 1e-2) -> Branch:
     """Follow the branch of fixed points of ``S^period`` through (v0, p0), first towards ``direction`` in p.
 
-    ds, ds_min, ds_max: arclength steps in (v, p); a step grows by 1.5 after a corrector of at most 2 iterations,
-    shrinks by 0.7 after one of 5 or more, halves when it fails; below ds_min the branch ends. tol: max-abs
+    ds, ds_min, ds_max: arclength steps in (v, p); a step grows by 1.5 after a corrector of at most 3 iterations
+    (the chord-Broyden corrector's usual count from an O(ds^2) predictor error down to tol), shrinks by 0.7
+    after one of 6 or more, halves when it fails; below ds_min the branch ends. tol: max-abs
     residual of the corrector. locate_tol: bracket width to which each edge is located. detect: watch the test
     functions. stop_at_border: end the branch where a margin crosses 0 with the map still defined (beyond it
     the orbit is not a motion of the hybrid model). multiplier_tol, smooth_tol: see :func:`bif.make_edge`.
@@ -469,7 +472,7 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
         if bound is not None:
             end = "p_range"
             break
-        ds = min(1.5 * ds, ds_max) if iters <= 2 else (max(0.7 * ds, ds_min) if iters >= 5 else ds)
+        ds = min(1.5 * ds, ds_max) if iters <= 3 else (max(0.7 * ds, ds_min) if iters >= 6 else ds)
     return Branch([n.point() for n in nodes], events, end, cfg.period, prob.maps - maps0, notes)
 
 

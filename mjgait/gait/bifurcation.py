@@ -36,7 +36,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Edge", "Trial", "PeriodDoubling", "KINDS", "compound2", "branch_tests", "crossings", "locate",
-           "make_edge", "sorted_multipliers", "switch_period_doubling"]
+           "make_edge", "sorted_multipliers", "switch_period_doubling", "json_number",
+           "json_complex"]
 
 #: the kinds of edge, in the order a report lists them
 KINDS = ("fold", "period_doubling", "neimark_sacker", "border")
@@ -60,6 +61,9 @@ class Edge:
     tangent, and at least its width in p): the distance to the true zero is below it. period: k of ``S^k``.
     s: arclength from the branch start. maps: step-map evaluations used to locate it. test: the test function.
     angle: the argument of the critical pair (Neimark-Sacker), else nan. multipliers: all multipliers there.
+    mismatch: the forward/backward difference mismatch of the Jacobian there (0 with the analytic hook, nan for a
+    border, located from margin values alone): it estimates the Jacobian's error from the map's noise, so a noisy
+    map's smooth edge carries an error of about mismatch over the test function's slope in p on top of tol.
     """
 
     kind: str
@@ -74,14 +78,16 @@ class Edge:
     test: str = ""
     angle: float = math.nan
     multipliers: np.ndarray | None = None
+    mismatch: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able dict (floats, lists; complex multipliers as [re, im] pairs; nan as None)."""
-        lam = [] if self.multipliers is None else [[_num(z.real), _num(z.imag)] for z in self.multipliers]
-        return {"kind": self.kind, "value": _num(self.value), "multiplier": _num(self.multiplier),
-                "constraint": self.constraint, "v": [_num(x) for x in np.asarray(self.v, dtype=float)],
-                "tol": _num(self.tol), "period": int(self.period), "s": _num(self.s), "maps": int(self.maps),
-                "test": self.test, "angle": _num(self.angle), "multipliers": lam}
+        num = json_number
+        return {"kind": self.kind, "value": num(self.value), "multiplier": num(self.multiplier),
+                "constraint": self.constraint, "v": [num(x) for x in np.asarray(self.v, dtype=float)],
+                "tol": num(self.tol), "period": int(self.period), "s": num(self.s), "maps": int(self.maps),
+                "test": self.test, "angle": num(self.angle), "multipliers": json_complex(self.multipliers),
+                "mismatch": num(self.mismatch)}
 
 
 @dataclass
@@ -100,9 +106,15 @@ class Trial:
     kink: float = 0.0
 
 
-def _num(x: float) -> float | None:
+def json_number(x: float) -> float | None:
+    """x as a JSON number: a float, or None where it is not finite (JSON has no nan or inf)."""
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def json_complex(z: np.ndarray | None) -> list[list[float | None]] | None:
+    """Complex numbers as JSON: [re, im] pairs (None for None)."""
+    return None if z is None else [[json_number(w.real), json_number(w.imag)] for w in np.asarray(z)]
 
 
 def sorted_multipliers(J: np.ndarray) -> np.ndarray:
@@ -261,7 +273,8 @@ def make_edge(name: str, lo: Trial, hi: Trial, *, period: int, s0: float, maps: 
     if crit is None or crit[2] > multiplier_tol:
         miss = "no complex pair" if crit is None else f"critical multiplier off by {crit[2]:.2e}"
         return f"{_TEST_LABEL[name]} vanished near p={p:.9g} but {miss}: not a {kind}"
-    return Edge(kind, p, crit[0], "", pick.x[:-1].copy(), test=_TEST_LABEL[name], angle=crit[1], **common)
+    return Edge(kind, p, crit[0], "", pick.x[:-1].copy(), test=_TEST_LABEL[name], angle=crit[1],
+                mismatch=pick.kink, **common)
 
 
 @dataclass
@@ -284,10 +297,11 @@ class PeriodDoubling:
     reason: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        lam = None if self.multipliers is None else [[_num(z.real), _num(z.imag)] for z in self.multipliers]
-        return {"flip": self.flip.to_dict(), "p": _num(self.p), "stable": bool(self.stable), "side": self.side,
-                "orbit": None if self.orbit is None else [[_num(x) for x in w] for w in self.orbit],
-                "multipliers": lam, "branch": None if self.branch is None else self.branch.to_dict(),
+        num = json_number
+        return {"flip": self.flip.to_dict(), "p": num(self.p), "stable": bool(self.stable), "side": self.side,
+                "orbit": None if self.orbit is None else [[num(x) for x in w] for w in self.orbit],
+                "multipliers": json_complex(self.multipliers),
+                "branch": None if self.branch is None else self.branch.to_dict(),
                 "maps": self.maps, "reason": self.reason}
 
 
