@@ -41,6 +41,13 @@ def fold_map(v, p):
     return StepEval(np.array([x + p - x * x, 0.5 * y + x * x]))
 
 
+def subcritical_flip(v, p):
+    """(x, y) -> (-(1 + p) x - x^3, y/2 + x^2): fixed point 0 with multipliers -(1 + p) and 1/2, a flip at p = 0;
+    the period-2 orbit x = +-sqrt(-p), y = -2p exists before the flip (p < 0) and is unstable (subcritical)."""
+    x, y = v
+    return StepEval(np.array([-(1.0 + p) * x - x ** 3, 0.5 * y + x * x]))
+
+
 def delayed_logistic(v, r):
     """(x, y) -> (r x (1 - y), x): fixed point x = y = 1 - 1/r, multipliers the roots of l^2 - l + (r - 1):
     a complex pair of modulus sqrt(r - 1) for r > 5/4, on the unit circle at r = 2 with angle pi/3."""
@@ -48,10 +55,18 @@ def delayed_logistic(v, r):
     return StepEval(np.array([r * x * (1.0 - y), x]))
 
 
+def delayed_logistic_3d(v, r):
+    """The delayed logistic map with a third, contracting coordinate z -> 0.3 z + x^2 (multiplier 0.3): the
+    walker's state has 3 components, so the Neimark-Sacker test function is the 3x3 compound's determinant."""
+    x, y, z = v
+    return StepEval(np.array([r * x * (1.0 - y), x, 0.3 * z + x * x]))
+
+
 def guarded_map(with_margin):
     """(x, y) -> (x/2 + p, y/2 + x/5) whose guard 1 - x' - 0.3 x'^2 (x' = the next x) must stay positive; the
-    step fails where it is negative. Fixed point x = 2p, so the guard reaches 0 at x_b = (sqrt(2.2) - 1)/0.6,
-    p_b = x_b / 2. with_margin=False: the step fails there without reporting the margin (pure admissibility)."""
+    step fails where it is negative, with the failure key "lift" (named otherwise than the margin, as the walker's
+    failures are). Fixed point x = 2p, so the guard reaches 0 at x_b = (sqrt(2.2) - 1)/0.6, p_b = x_b / 2.
+    with_margin=False: the step fails there without reporting any margin (only its admissibility is known)."""
 
     def step(v, p):
         x, y = v
@@ -59,7 +74,7 @@ def guarded_map(with_margin):
         m = 1.0 - xn - 0.3 * xn * xn
         margins = {"guard": m, "spare": 5.0} if with_margin else {}
         if m < 0.0:
-            return StepEval(None, margins, "guard")
+            return StepEval(None, margins, "lift")
         return StepEval(np.array([xn, 0.5 * y + 0.2 * x]), margins)
 
     return step
@@ -128,6 +143,19 @@ def test_flip_and_period_two_branch_of_the_logistic_map(hook):
     json.dumps(pd.to_dict())
 
 
+def test_subcritical_flip_switches_to_the_side_before_it():
+    br = continue_branch(subcritical_flip, [0.0, 0.0], -0.5, p_range=(-0.5, 0.5), ds=0.05, ds_max=0.1)
+    flip = only(br.events, "period_doubling")
+    assert abs(flip.value) <= P_TOL and abs(flip.multiplier + 1.0) <= LAM_TOL
+    pd = switch_period_doubling(subcritical_flip, flip, p_range=(-0.5, 0.5), ds=0.02, ds_max=0.05)
+    assert pd.orbit is not None and pd.side == -1 and pd.p < 0.0 and not pd.stable
+    assert pd.branch.end == "p_range" and pd.branch.p[-1] == pytest.approx(-0.5, abs=1e-14)
+    for pt in pd.branch.points:
+        np.testing.assert_allclose([abs(pt.v[0]), pt.v[1]], [math.sqrt(-pt.p), -2.0 * pt.p], atol=V_TOL)
+        assert not pt.stable
+    assert pd.branch.events == []
+
+
 def test_hook_uses_fewer_maps_than_differences():
     counts = []
     for jac in (None, logistic_jacobian):
@@ -136,12 +164,14 @@ def test_hook_uses_fewer_maps_than_differences():
     assert counts[1][0] < counts[0][0] and counts[1][1] < counts[0][1]
 
 
-def test_neimark_sacker_of_the_delayed_logistic_map():
-    br = continue_branch(delayed_logistic, [1.0 / 3.0, 1.0 / 3.0], 1.5, p_range=(1.5, 2.3), ds=0.05, ds_max=0.1)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_neimark_sacker_of_the_delayed_logistic_map(dim):
+    step, v0 = (delayed_logistic, [1 / 3, 1 / 3]) if dim == 2 else (delayed_logistic_3d, [1 / 3, 1 / 3, 1 / 6.3])
+    br = continue_branch(step, v0, 1.5, p_range=(1.5, 2.3), ds=0.05, ds_max=0.1)
     ns = only(br.events, "neimark_sacker")
     assert abs(ns.value - 2.0) <= P_TOL and abs(ns.multiplier - 1.0) <= LAM_TOL
     assert ns.angle == pytest.approx(math.pi / 3.0, abs=LAM_TOL)
-    np.testing.assert_allclose(ns.v, [0.5, 0.5], atol=V_TOL)
+    np.testing.assert_allclose(ns.v[:2], [0.5, 0.5], atol=V_TOL)
     assert [e.kind for e in br.events] == ["neimark_sacker"]  # no fold or flip on the way
     assert br.stable[br.p < 2.0].all() and not br.stable[br.p > 2.0].any()
 
@@ -150,9 +180,11 @@ def test_neimark_sacker_of_the_delayed_logistic_map():
 def test_border_where_the_map_fails(with_margin):
     br = continue_branch(guarded_map(with_margin), [0.0, 0.0], 0.0, p_range=(-1.0, 2.0), ds=0.05, ds_max=0.1)
     p_b = (math.sqrt(2.2) - 1.0) / 1.2
-    assert br.end == "map failed: guard"
+    assert br.end == "map failed: lift"
     edge = only(br.events, "border")
-    assert edge.constraint == "guard" and abs(edge.value - p_b) <= P_TOL and edge.value <= p_b
+    # the margin that went negative in the failed step names the border; without margins, the failure key
+    assert edge.constraint == ("guard" if with_margin else "lift")
+    assert abs(edge.value - p_b) <= P_TOL and edge.value <= p_b  # located from the admissible side
     assert edge.tol <= P_TOL
     assert edge.multiplier == pytest.approx(0.5, abs=LAM_TOL)  # spectral radius: stable up to the border
     assert br.points[-1].p < p_b and all(br.stable)
@@ -174,6 +206,11 @@ def test_border_collision_is_a_border_not_a_flip():
     assert [e.kind for e in cont.events] == ["border"]
     assert any("not a period_doubling" in n for n in cont.notes)  # det(J + I) jumped sign: noted, not reported
     assert all(pt.multipliers[0].real == pytest.approx(-1.5, abs=LAM_TOL) for pt in cont.points if pt.p < -0.01)
+
+
+def test_start_where_the_map_fails_gives_an_empty_branch():
+    br = continue_branch(guarded_map(True), [3.0, 0.0], 1.5, p_range=(-1.0, 2.0))
+    assert br.points == [] and br.end.startswith("start failed") and "lift" in br.end
 
 
 def test_period_two_margins_are_the_minimum_over_the_steps():

@@ -15,13 +15,13 @@ multipliers and test functions there, and is needed anyway), and :attr:`MapProbl
 The Jacobian is the problem's ``jacobian`` hook or central differences (which also give the margins' gradients
 and the forward/backward mismatch that tells where the map is not smooth).
 
-Why not pycont-lite: its corrector is scipy's matrix-free Newton-Krylov, which spends a map per Krylov direction
-where a 3-state map needs only a dense 3x4 Jacobian; it needs ``G(u, p)`` to return an array, so a step that fails
-has nothing to give (on the walker its tangent solver raised ValueError there, and its branch switching raised an
-unhandled NoConvergence that ended the run); it watches only singularities of ``G = S - v`` (every 5th step), and
-period doubling, Neimark-Sacker and the borders of a hybrid map are not among them; and it returns no partial
-branch. What would remain of it is the predictor-corrector loop, a few dozen lines, so this module is its own and
-the project takes no new dependency.
+Why not pycont-lite (0.6.0): its corrector, scipy's matrix-free Newton-Krylov, spends a map on every Krylov
+iteration of every Newton step (and its tangent two per iteration), where a reused dense Jacobian needs one map
+per Newton step; it needs ``G(u, p)`` to return an array, so a failed step has nothing to give (on the walker its
+tangent solver raised ValueError there, and its branch switching an unhandled NoConvergence that ended the run)
+and no partial branch comes back; and it watches only singularities of ``G = S - v``, which period doubling,
+Neimark-Sacker and the borders of a hybrid map are not. Only its predictor-corrector loop would be left to use,
+a few dozen lines, so this module is its own and the project takes no new dependency.
 """
 
 from __future__ import annotations
@@ -119,36 +119,29 @@ class MapProblem:
         return self._differences(np.append(v, p), period, base)
 
     def _differences(self, x: np.ndarray, period: int, base: StepEval | None) -> tuple[Linearization | None, str]:
-        """Central differences in each of (v, p); one-sided for a column where one side fails."""
+        """Central differences of the state and the margins in each of (v, p); one-sided for a column where one
+        side fails; (None, the failure key) where both do."""
         base = base if base is not None else self.evaluate(x[:-1], x[-1], period)
         if not base.ok:
             return None, base.failure
-        f0 = np.append(base.v_next, [base.margins[k] for k in base.margins])
-        keys = list(base.margins)
-        D = np.empty((f0.size, x.size))
-        kink = 0.0
+        keys, n = list(base.margins), base.v_next.size
+        f0 = np.append(base.v_next, [base.margins[k] for k in keys])
+        D, kink = np.empty((f0.size, x.size)), 0.0
         for j in range(x.size):
             h = self.eps * max(1.0, abs(x[j]))
-            ends, failure = [], ""
-            for sign in (1.0, -1.0):
-                xt = x.copy()
-                xt[j] += sign * h
-                e = self.evaluate(xt[:-1], xt[-1], period)
-                ends.append(np.append(e.v_next, [e.margins.get(k, np.nan) for k in keys]) if e.ok else None)
-                failure = failure or e.failure
-            plus, minus = ends
+            dx = h * np.eye(x.size)[j]
+            ends = [self.evaluate(xt[:-1], xt[-1], period) for xt in (x + dx, x - dx)]
+            plus, minus = (np.append(e.v_next, [e.margins.get(k, np.nan) for k in keys]) if e.ok else None
+                           for e in ends)
+            if plus is None and minus is None:
+                return None, ends[0].failure or ends[1].failure
             if plus is not None and minus is not None:
                 D[:, j] = (plus - minus) / (2.0 * h)
-                n = base.v_next.size
-                fwd, bwd = (plus[:n] - f0[:n]) / h, (f0[:n] - minus[:n]) / h
-                kink = max(kink, float(np.max(np.abs(fwd - bwd)) / (1.0 + np.max(np.abs(D[:n, j])))))
-            elif plus is not None or minus is not None:
-                D[:, j] = (plus - f0) / h if plus is not None else (f0 - minus) / h
+                mismatch = np.abs((plus[:n] - f0[:n]) - (f0[:n] - minus[:n])) / h
+                kink = max(kink, float(np.max(mismatch) / (1.0 + np.max(np.abs(D[:n, j])))))
             else:
-                return None, failure
-        n = base.v_next.size
-        dm = {k: D[n + i] for i, k in enumerate(keys)}
-        return Linearization(D[:n, :-1], D[:n, -1].copy(), dm, kink), ""
+                D[:, j] = (plus - f0) / h if plus is not None else (f0 - minus) / h
+        return Linearization(D[:n, :-1], D[:n, -1].copy(), {k: D[n + i] for i, k in enumerate(keys)}, kink), ""
 
 
 @dataclass
@@ -242,9 +235,8 @@ def correct(prob: MapProblem, x0: np.ndarray, c: np.ndarray, b: float, A: np.nda
     """Newton on ``[S^k(v, p) - v ; c . x - b] = 0`` from x0, with A (``d(S^k - v)/d(v, p)`` at a nearby point)
     Broyden-updated after each accepted step, and one fresh Jacobian when a step fails to halve the residual.
     Returns x = None with the failure key when a step failed, or with "" when Newton did not converge."""
-    k = period
     x = np.array(x0, dtype=float)
-    e = prob.evaluate(x[:-1], x[-1], k)
+    e = prob.evaluate(x[:-1], x[-1], period)
     if not e.ok:
         return Solve(None, e, 0, e.failure)
     r = e.v_next - x[:-1]
@@ -255,14 +247,11 @@ def correct(prob: MapProblem, x0: np.ndarray, c: np.ndarray, b: float, A: np.nda
             return Solve(x, e, it)
         if it == max_iter:
             break
-        try:
-            dx = np.linalg.solve(np.vstack([A, c]), -np.append(r, c @ x - b))
-        except np.linalg.LinAlgError:
-            dx = np.linalg.lstsq(np.vstack([A, c]), -np.append(r, c @ x - b), rcond=None)[0]
+        dx = np.linalg.lstsq(np.vstack([A, c]), -np.append(r, c @ x - b), rcond=None)[0]  # least norm if singular
         if not np.all(np.isfinite(dx)):
             break
         xn = x + dx
-        en = prob.evaluate(xn[:-1], xn[-1], k)
+        en = prob.evaluate(xn[:-1], xn[-1], period)
         if not en.ok:
             return Solve(None, en, it + 1, en.failure)
         rn = en.v_next - xn[:-1]
@@ -270,7 +259,7 @@ def correct(prob: MapProblem, x0: np.ndarray, c: np.ndarray, b: float, A: np.nda
         if resn > 0.5 * res and resn > tol:
             if fresh:
                 break
-            lin, why = prob.linearize(x[:-1], x[-1], k, e)
+            lin, why = prob.linearize(x[:-1], x[-1], period, e)
             if lin is None:
                 return Solve(None, e, it + 1, why)
             A, fresh = lin.matrix(), True
@@ -341,19 +330,20 @@ def _start(prob: MapProblem, v0: np.ndarray, p0: float, direction: int, cfg: _Se
     return node if node is not None else f"the map fails next to the start fixed point: {why}"
 
 
-def _advance(prob: MapProblem, a: _Node, ds: float, cfg: _Settings) -> tuple[_Node | None, str, int]:
-    """One predictor-corrector step of length ds from a: (node, "", iterations) or (None, failure key or "", 0).
-    A step whose tangent turns by more than about 37 degrees is refused (it may have jumped branches)."""
+def _advance(prob: MapProblem, a: _Node, ds: float, cfg: _Settings) -> tuple[_Node | None, Solve]:
+    """One predictor-corrector step of length ds from a: (node, its solve) or (None, the failed solve: failure
+    key "" when Newton did not converge). A step whose tangent turns by more than about 37 degrees is refused
+    (it may have jumped to another branch)."""
     xp = a.x + ds * a.t
     sol = correct(prob, xp, a.t, float(a.t @ xp), a.lin.matrix(), **cfg.solver())
     if sol.x is None:
-        return None, sol.failure, 0
+        return None, sol
     node, why = _node(prob, sol, a.t, a.s + float(np.linalg.norm(sol.x - a.x)), cfg)
     if node is None:
-        return None, why, 0
+        return None, Solve(None, None, 0, why)
     if node.t @ a.t < 0.8:
-        return None, "", 0
-    return node, "", sol.iterations
+        return None, Solve(None, None, 0, "")
+    return node, sol
 
 
 def _to_bound(prob: MapProblem, a: _Node, b: _Node, bound: float, cfg: _Settings) -> _Node | None:
@@ -427,14 +417,19 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
                     multiplier_tol: float = 1e-4, smooth_tol: float = 1e-2) -> Branch:
     """Follow the branch of fixed points of ``S^period`` through (v0, p0), first towards ``direction`` in p.
 
-    ds, ds_min, ds_max: arclength steps in (v, p); a step grows by 1.5 after a corrector of at most 3 iterations
-    (the chord-Broyden corrector's usual count from an O(ds^2) predictor error down to tol), shrinks by 0.7
-    after one of 6 or more, halves when it fails; below ds_min the branch ends. tol: max-abs
-    residual of the corrector. locate_tol: bracket width to which each edge is located. detect: watch the test
-    functions. stop_at_border: end the branch where a margin crosses 0 with the map still defined (beyond it
-    the orbit is not a motion of the hybrid model). multiplier_tol, smooth_tol: see :func:`bif.make_edge`.
-    Ends: "p_range" (the last point is on the bound), "max_points", "map failed: <key>" (the border is located
-    as an edge), "border: <key>", "ds_min: ..." or "start failed: ...". Invalid arguments raise ValueError."""
+    problem: a :class:`MapProblem` or a bare step callable. v0 need only be near a fixed point at p0: it is
+    corrected at fixed p0 first. ds, ds_min, ds_max: arclength steps in (v, p); a step grows by 1.5 after a
+    corrector of at most 3 iterations (the chord-Broyden corrector's usual count from an O(ds^2) predictor error
+    down to tol), shrinks by 0.7 after one of 6 or more, halves when it fails; below ds_min the branch ends.
+    tol: max-abs residual of the corrector. locate_tol: bracket width to which each edge is located. detect:
+    watch the test functions (the border where the map fails is located regardless). stop_at_border: end the
+    branch where a margin crosses 0 with the map still defined (beyond it the orbit is not a motion of the
+    hybrid model). multiplier_tol, smooth_tol: see :func:`mjgait.gait.bifurcation.make_edge`.
+
+    Ends: "p_range" (the last point is on the bound), "max_points", "map failed: <failure key>" (the border is
+    located as an edge), "border: <margin key>", "ds_min: ..." or "start failed: ..." (no points). Sign changes
+    of a test function are seen between consecutive points only: two zeros within one step cancel, so ds_max
+    bounds how close two edges of one kind can be told apart. Invalid arguments raise ValueError."""
     prob = problem if isinstance(problem, MapProblem) else MapProblem(problem)
     v0, lo, hi = _check_inputs(v0, p0, p_range, ds, ds_min, ds_max, direction, max_points, period)
     cfg = _Settings(int(period), tol, max_iter, locate_tol, multiplier_tol, smooth_tol)
@@ -443,14 +438,14 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
     if isinstance(node, str):
         return Branch([], [], f"start failed: {node}", cfg.period, prob.maps - maps0)
     nodes, events, notes = [node], [], []
-    end, failure, ds_failed = "max_points", "", math.nan
+    end, failed, ds_failed = "max_points", None, math.nan
     while len(nodes) < max_points:
-        new, why, iters = _advance(prob, node, ds, cfg)
+        new, sol = _advance(prob, node, ds, cfg)
         if new is None:
-            failure, ds_failed = (why, ds) if why else (failure, ds_failed)
+            failed, ds_failed = (sol, ds) if sol.failure else (failed, ds_failed)
             ds *= 0.5
             if ds < ds_min:
-                end = _end_at_failure(prob, node, failure, ds_failed, cfg, events, notes)
+                end = _end_at_failure(prob, node, failed, ds_failed, cfg, events, notes)
                 break
             continue
         bound = hi if new.x[-1] > hi else (lo if new.x[-1] < lo else None)
@@ -468,23 +463,35 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
                 end = f"border: {found[cut].constraint}"
                 break
         nodes.append(new)
-        node, failure = new, ""
+        node, failed = new, None
         if bound is not None:
             end = "p_range"
             break
-        ds = min(1.5 * ds, ds_max) if iters <= 3 else (max(0.7 * ds, ds_min) if iters >= 6 else ds)
+        its = sol.iterations
+        ds = min(1.5 * ds, ds_max) if its <= 3 else (max(0.7 * ds, ds_min) if its >= 6 else ds)
     return Branch([n.point() for n in nodes], events, end, cfg.period, prob.maps - maps0, notes)
 
 
-def _end_at_failure(prob: MapProblem, a: _Node, failure: str, ds_failed: float, cfg: _Settings,
+def _border_key(failed: Solve, margins: dict[str, float]) -> str | None:
+    """The margin that ends the branch where the map fails: the failure key when it names a margin, else the
+    margin most negative in the failed evaluation (a check whose name differs from the failure's); None when no
+    margin is known to have crossed 0 (then the admissibility of the step itself is located)."""
+    if failed.failure in margins:
+        return failed.failure
+    crossed = {k: m for k, m in (failed.e.margins if failed.e else {}).items() if m < 0.0 and margins.get(k, 0) > 0}
+    return min(crossed, key=crossed.get) if crossed else None
+
+
+def _end_at_failure(prob: MapProblem, a: _Node, failed: Solve | None, ds_failed: float, cfg: _Settings,
                     events: list[Edge], notes: list[str]) -> str:
-    """The branch cannot step on from a: where the map failed, locate the border (the margin named by the
-    failure key when a has it, else the admissibility of the step itself) and append it to events."""
-    if not failure or not math.isfinite(ds_failed):
+    """The branch cannot step on from a: where the map failed, locate the border (by the margin that crossed 0,
+    see :func:`_border_key`, else by the admissibility of the step itself) and append it to events."""
+    if failed is None or not math.isfinite(ds_failed):
         return f"ds_min: the corrector did not converge beyond p={a.x[-1]:.9g}"
-    name = f"border:{failure}"
-    if failure not in a.e.margins:
+    key = _border_key(failed, a.e.margins)
+    name = f"border:{key or failed.failure}"
+    if key is None or a.e.margins[key] <= 0.0:
         a.tests = {**a.tests, name: 1.0}
     out = _locate(prob, a, a.x + ds_failed * a.t, Trial(ds_failed, None), name, cfg)
     (events if isinstance(out, Edge) else notes).append(out)
-    return f"map failed: {failure}"
+    return f"map failed: {failed.failure}"
