@@ -206,6 +206,11 @@ def test_border_collision_is_a_border_not_a_flip():
     assert [e.kind for e in cont.events] == ["border"]
     assert any("not a period_doubling" in n for n in cont.notes)  # det(J + I) jumped sign: noted, not reported
     assert all(pt.multipliers[0].real == pytest.approx(-1.5, abs=LAM_TOL) for pt in cont.points if pt.p < -0.01)
+    # entered from the inadmissible side, the border is still reported at its admissible end (margin >= 0)
+    back = continue_branch(switching_map, [-0.4], -1.0, p_range=(-1.0, 1.0), ds=0.05, ds_max=0.1)
+    edge = only(back.events, "border")
+    assert back.end == "border: side" and 0.0 <= edge.value <= P_TOL
+    assert edge.multiplier == pytest.approx(1.5, abs=LAM_TOL)  # the last branch point's: the kink is straddled
 
 
 def test_start_where_the_map_fails_gives_an_empty_branch():

@@ -390,10 +390,11 @@ def _locate(prob: MapProblem, a: _Node, b_x: np.ndarray, hi: Trial, name: str,
                              slope=slope)
     if why:
         return f"{name}: location stopped: {why}"
-    if key and lo.multipliers is None:  # a border's multipliers; a's where the differences straddle a kink
-        lin, _ = prob.linearize(lo.x[:-1], lo.x[-1], cfg.period)
+    end = bif.admissible_end(lo, hi)
+    if key and end.multipliers is None:  # a border's multipliers; a's where the differences straddle a kink
+        lin, _ = prob.linearize(end.x[:-1], end.x[-1], cfg.period)
         smooth = lin is not None and lin.kink <= cfg.smooth_tol
-        lo.multipliers = bif.sorted_multipliers(lin.Jv if smooth else a.lin.Jv)
+        end.multipliers = bif.sorted_multipliers(lin.Jv if smooth else a.lin.Jv)
     return bif.make_edge(name, lo, hi, period=cfg.period, s0=a.s, maps=prob.maps - maps0,
                          multiplier_tol=cfg.multiplier_tol, smooth_tol=cfg.smooth_tol)
 

@@ -37,7 +37,7 @@ import numpy as np
 
 __all__ = ["Edge", "Trial", "PeriodDoubling", "KINDS", "compound2", "branch_tests", "crossings", "locate",
            "make_edge", "sorted_multipliers", "switch_period_doubling", "json_number",
-           "json_complex"]
+           "json_complex", "admissible_end"]
 
 #: the kinds of edge, in the order a report lists them
 KINDS = ("fold", "period_doubling", "neimark_sacker", "border")
@@ -247,16 +247,24 @@ def _critical(lam: np.ndarray, kind: str, multiplier_tol: float) -> tuple[float,
     return float(abs(z)), float(abs(np.angle(z))), float(abs(abs(z) - 1.0))
 
 
+def admissible_end(lo: Trial, hi: Trial) -> Trial:
+    """The end of a border's final bracket on the admissible side (margin > 0): lo unless only hi is."""
+    return hi if (hi.x is not None and hi.g is not None and hi.g > 0.0 >= lo.g) else lo
+
+
 def make_edge(name: str, lo: Trial, hi: Trial, *, period: int, s0: float, maps: int, multiplier_tol: float,
               smooth_tol: float) -> Edge | str:
     """The :class:`Edge` for a located zero of test function ``name``, or a note saying why it is not one.
 
-    A border reports the admissible end (lo); a smooth edge reports the end with the smaller |g|. For a smooth
-    edge the critical multiplier must lie on its target (+1, -1, unit circle) to ``multiplier_tol`` and the
-    map must be smooth there (``kink <= smooth_tol``), else the sign change was a jump (border collision)."""
+    A border reports the admissible end (see :func:`admissible_end`); a smooth edge reports the end with the
+    smaller |g|, whose critical multiplier must lie on its target (+1, -1, unit circle) to ``multiplier_tol``
+    where the map is smooth (``kink <= smooth_tol``), else the sign change was a jump (border collision)."""
     border = name.startswith("border:")
     kind = "border" if border else _KIND_OF[name]
-    pick = lo if (border or hi.x is None or abs(lo.g) <= abs(hi.g)) else hi
+    if border:
+        pick = admissible_end(lo, hi)
+    else:
+        pick = lo if (hi.x is None or abs(lo.g) <= abs(hi.g)) else hi
     width = hi.sigma - lo.sigma
     if hi.x is not None and lo.x is not None:
         width = max(width, abs(hi.x[-1] - lo.x[-1]))
