@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from mjgait.gait.arclength import MapProblem, StepEval, continue_branch
-from mjgait.gait.bifurcation import switch_period_doubling
+from mjgait.gait.branch_switch import switch_period_doubling
 
 P_TOL = 1e-8  # located p vs the exact edge: the bracket width requested (see the module docstring)
 LAM_TOL = 1e-6  # multiplier at a located edge vs its target (+1, -1, |lambda| = 1)

@@ -7,7 +7,7 @@ with a tangent predictor and a Newton corrector on the bordered system ``[S^k(v,
 through folds (the tangent turns and p reverses), and stops where it leaves the parameter range, where the map
 fails (a border that ends the branch), at a margin's zero (a border) or after ``max_points``. Between consecutive
 points the test functions of :mod:`mjgait.gait.bifurcation` are watched and each sign change is located on the
-branch. :func:`mjgait.gait.bifurcation.switch_period_doubling` starts the period-2 branch at a located flip.
+branch. :func:`mjgait.gait.branch_switch.switch_period_doubling` starts the period-2 branch at a located flip.
 
 Maps are the cost (about 1 ms each analytically, 40 ms in MuJoCo), so the Jacobian of the last branch point is
 reused by the corrector (with Broyden updates), a fresh one is formed once per accepted point (it gives the
