@@ -18,12 +18,16 @@ A study file is engine-independent. It names the walker parameters held fixed
 Optional tables: ``[targets]`` (hold measures of the reference gait constant by
 adjusting parameters per point) and ``[pushoff]`` (push-off direction rule).
 
-Every problem is reported as one line by :class:`StudyError` (the CLIs exit 2).
+Every problem is reported as one line by :class:`StudyError` (the CLIs exit 2), before
+anything runs: a study's ``name`` is a slug (it names the output folder ``sweep_out/<name>``),
+its numbers are finite floats, its grid has at most ``max_points`` points (at most
+:data:`POINT_LIMIT`) and a step no finer than the 12 decimals its values are rounded to.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +38,8 @@ from mjgait.studies.experiments.walk_spec import WalkSpecError, parse_walk
 from mjgait.walker.params import ParamError, WalkerParams
 from mjgait.walker.results import MEASURE_KEYS
 
-__all__ = ["StudyError", "Axis", "Targets", "SwingSpec", "Study", "load_study", "parse_study", "SWEEPS_DIR"]
+__all__ = ["StudyError", "Axis", "Targets", "SwingSpec", "Study", "check_name", "load_study", "parse_study",
+           "FIGURE_LABEL", "MAX_POINTS", "POINT_LIMIT", "SWEEPS_DIR"]
 
 #: the study files shipped with the package (the repository's ``sweeps/``).
 SWEEPS_DIR = sweeps_dir()
@@ -44,6 +49,17 @@ _TOP_KEYS = {"study", "base", "axis", "rows", "targets", "pushoff", "swing", "wa
 _STUDY_KEYS = {"name", "kind", "title", "figure", "description", "max_points"}
 #: points a study may expand to unless its [study] table raises ``max_points``
 MAX_POINTS = 100_000
+#: the most points any study may have (the largest ``max_points``): value lists are built in memory
+POINT_LIMIT = 100_000_000
+#: a study name: it names the output folder and the figure files, so nothing that leaves a folder
+_NAME = re.compile(r"[A-Za-z0-9_-]{1,100}")
+#: a figure label of the paper ("4", "5a"): part of a figure's file name
+FIGURE_LABEL = re.compile(r"[A-Za-z0-9]{1,8}")
+#: kinds whose figure carries the study's ``figure`` label (mjgait.studies.machinery.figures.plot_study)
+_FIGURE_KINDS = ("sweep", "grid")
+#: the finest ``step`` and ``edge_tol``, times the bounds' magnitude when above 1: grid values are
+#: rounded to 12 decimals (finer steps would repeat a value, and a bisection would stop moving)
+_FINEST = 1e-9
 _AXIS_KEYS = {"param", "start", "min", "max", "step", "edge_tol", "max_failures"}
 _TARGET_KEYS = {"hold", "adjust", "tol"}
 _PUSHOFF_KEYS = {"direction"}
@@ -74,15 +90,25 @@ class Axis:
     edge_tol: float | None = None
     max_failures: int = 2
 
+    def n_up(self) -> int:
+        """Values above ``start`` (``start+step, ...`` up to ``max``)."""
+        return int(math.floor((self.max - self.start) / self.step + 1e-9))
+
+    def n_down(self) -> int:
+        """Values below ``start`` (``start-step, ...`` down to ``min``)."""
+        return int(math.floor((self.start - self.min) / self.step + 1e-9))
+
+    def n_values(self) -> int:
+        """Number of grid values (``len(self.values())``, counted without building the list)."""
+        return self.n_up() + 1 + self.n_down()
+
     def values_up(self) -> list[float]:
         """``start, start+step, ...`` up to ``max`` (start included)."""
-        n = int(math.floor((self.max - self.start) / self.step + 1e-9))
-        return [_clean(self.start + i * self.step) for i in range(n + 1)]
+        return [_clean(self.start + i * self.step) for i in range(self.n_up() + 1)]
 
     def values_down(self) -> list[float]:
         """``start-step, start-2*step, ...`` down to ``min`` (start excluded)."""
-        n = int(math.floor((self.start - self.min) / self.step + 1e-9))
-        return [_clean(self.start - i * self.step) for i in range(1, n + 1)]
+        return [_clean(self.start - i * self.step) for i in range(1, self.n_down() + 1)]
 
     def values(self) -> list[float]:
         """All grid values, ascending."""
@@ -149,8 +175,8 @@ class Study:
             return len(self.swing.crouch_deg) if self.swing else 0
         if self.kind == "walk":
             return self.walk.n_points() if self.walk else 0
-        n = len(self.axis.values()) if self.axis else 1
-        return n * (len(self.rows.values()) if self.rows else 1)
+        n = self.axis.n_values() if self.axis else 1
+        return n * (self.rows.n_values() if self.rows else 1)
 
     def to_dict(self) -> dict[str, Any]:
         """The definition as read (TOML tables), for the results JSON."""
@@ -163,9 +189,36 @@ def _clean(x: float) -> float:
 
 
 def _num(where: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise StudyError(f"{where}: '{key}' must be a finite number, got {value!r}")
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StudyError(f"{where}: '{key}' must be a finite number, got {_short(value)}")
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise StudyError(f"{where}: '{key}' must be a finite number, got an integer of about "
+                         f"{int(value.bit_length() * math.log10(2)) + 1} digits (beyond 1.8e308)") from None
+    if not math.isfinite(x):
+        raise StudyError(f"{where}: '{key}' must be a finite number, got {x!r}")
+    return x
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to 60 characters (a message stays one short line)."""
+    try:
+        r = repr(value)
+    except ValueError:  # an integer too long to print
+        return "a very long integer"
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def check_name(name: Any, where: str = "<study>") -> str:
+    """``name`` if it is a study name (1 to 100 letters, digits, '_' or '-'), else :class:`StudyError`.
+
+    The name is the output folder ``sweep_out/<name>`` and part of the figure files' names, so it
+    must not be empty, hold a path separator or be '.' or '..'."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise StudyError(f"{where}: [study] 'name' must be 1 to 100 letters, digits, '_' or '-' "
+                         f"(it names the output folder), got {_short(name)}")
+    return name
 
 
 def _optional_positive(where: str, t: dict, key: str) -> float | None:
@@ -183,7 +236,7 @@ def _check_keys(where: str, table: Any, allowed: set[str], required: set[str] = 
         raise StudyError(f"{where}: must be a table")
     for k in table:
         if k not in allowed:
-            raise StudyError(f"{where}: unknown key '{k}' (allowed: {', '.join(sorted(allowed))})")
+            raise StudyError(f"{where}: unknown key {_short(k)} (allowed: {', '.join(sorted(allowed))})")
     for k in sorted(required):
         if k not in table:
             raise StudyError(f"{where}: missing key '{k}'")
@@ -192,7 +245,7 @@ def _check_keys(where: str, table: Any, allowed: set[str], required: set[str] = 
 
 def _param_name(where: str, name: Any) -> str:
     if name not in WalkerParams.field_names():
-        raise StudyError(f"{where}: unknown walker parameter {name!r} (see mjgait.walker.params.WalkerParams)")
+        raise StudyError(f"{where}: unknown walker parameter {_short(name)} (see mjgait.walker.params.WalkerParams)")
     return name
 
 
@@ -208,7 +261,14 @@ def _axis(src: str, name: str, table: Any) -> Axis:
         raise StudyError(f"{where}: empty range: max {hi:g} < min {lo:g}")
     if not lo <= start <= hi:
         raise StudyError(f"{where}: 'start' {start:g} lies outside [min, max] = [{lo:g}, {hi:g}]")
+    finest = _FINEST * max(1.0, abs(lo), abs(hi))
+    if step < finest:
+        raise StudyError(f"{where}: 'step' {step:g} is finer than {finest:g} (1e-9, times the bounds' "
+                         "magnitude above 1): values are rounded to 12 decimals")
     edge_tol = _optional_positive(where, t, "edge_tol")
+    if edge_tol is not None and edge_tol < finest:
+        raise StudyError(f"{where}: 'edge_tol' {edge_tol:g} is finer than {finest:g} (1e-9, times the bounds' "
+                         "magnitude above 1): the bisection's midpoints are rounded to 12 decimals")
     mf = t.get("max_failures", 2)
     if isinstance(mf, bool) or not isinstance(mf, int) or mf < 1:
         raise StudyError(f"{where}: 'max_failures' must be an integer >= 1, got {mf!r}")
@@ -216,15 +276,19 @@ def _axis(src: str, name: str, table: Any) -> Axis:
 
 
 def _count(t: Any) -> float:
-    """Grid values of an [axis]/[rows] table, counted from its numbers (no list is built)."""
+    """Grid values of an [axis]/[rows] table, counted from its numbers (no list is built); inf when
+    the count overflows (a subnormal step, bounds near the float range)."""
     try:
         lo, hi, step = (float(t[k]) for k in ("min", "max", "step"))
         start = float(t.get("start", lo))
-        if not (step > 0 and math.isfinite(lo + hi + step + start)):
-            return 1.0
-        return max(0.0, math.floor((hi - start) / step + 1e-9) + 1) + max(0.0, math.floor((start - lo) / step + 1e-9))
-    except (TypeError, ValueError, KeyError, AttributeError):
+    except (TypeError, ValueError, KeyError, AttributeError, OverflowError):
         return 1.0  # reported by the table's own checks
+    if not (step > 0 and all(map(math.isfinite, (lo, hi, step, start)))) or not lo <= start <= hi:
+        return 1.0  # reported by the table's own checks
+    up, down = (hi - start) / step, (start - lo) / step
+    if not (math.isfinite(up) and math.isfinite(down)):
+        return math.inf
+    return math.floor(up + 1e-9) + 1.0 + math.floor(down + 1e-9)
 
 
 def _check_size(source: str, data: dict[str, Any], max_points: int) -> None:
@@ -234,8 +298,9 @@ def _check_size(source: str, data: dict[str, Any], max_points: int) -> None:
         if isinstance(data.get(name), dict):
             n *= _count(data[name])
     if n > max_points:
-        raise StudyError(f"{source}: the study expands to {n:.6g} points, more than max_points = {max_points} "
-                         "(raise [study] max_points to allow it)")
+        many = f"{n:.6g}" if math.isfinite(n) else "too many to count (beyond 1e308)"
+        raise StudyError(f"{source}: the study expands to {many} points, more than max_points = {max_points} "
+                         f"(raise [study] max_points to allow it, up to {POINT_LIMIT:.0e})")
 
 
 def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
@@ -251,10 +316,19 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
     for k in ("name", "title", "figure", "description"):
         if k in st and not isinstance(st[k], str):
             raise StudyError(f"{source}: [study] '{k}' must be a string")
+    check_name(st["name"], source)
+    if "figure" in st:
+        if kind not in _FIGURE_KINDS:
+            raise StudyError(f"{source}: [study] 'figure' is only allowed with kind 'sweep' or 'grid' (the figure "
+                             f"of a '{kind}' study is named after the study alone)")
+        if not FIGURE_LABEL.fullmatch(st["figure"]):
+            raise StudyError(f"{source}: [study] 'figure' must be 1 to 8 letters or digits (a figure of the paper, "
+                             f"e.g. \"4\"), got {_short(st['figure'])}")
 
     max_points = st.get("max_points", MAX_POINTS)
-    if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 1:
-        raise StudyError(f"{source}: [study] 'max_points' must be an integer >= 1, got {max_points!r}")
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or not 1 <= max_points <= POINT_LIMIT:
+        raise StudyError(f"{source}: [study] 'max_points' must be an integer in 1..{POINT_LIMIT} (a study has at "
+                         f"most {POINT_LIMIT:.0e} points), got {_short(max_points)}")
     _check_size(source, data, max_points)
 
     base_t = data.get("base", {})
@@ -314,8 +388,10 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
             raise StudyError(f"{where}: 'adjust' must list as many parameters as 'hold' ({len(hold)})")
         for a in adjust:
             _param_name(where, a)
-            if a in (axis.param if axis else None,):
+            if a in [x.param for x in (axis, rows) if x is not None]:
                 raise StudyError(f"{where}: cannot adjust the varied parameter {a!r}")
+        if len(set(adjust)) != len(adjust):
+            raise StudyError(f"{where}: 'adjust' names a parameter twice")
         tol = _num(where, "tol", t.get("tol", 1e-6))
         if tol <= 0:
             raise StudyError(f"{where}: 'tol' must be > 0")
@@ -363,6 +439,8 @@ def load_study(path: str | Path) -> Study:
         raise StudyError(f"{p}: not a UTF-8 text file (byte {e.start})") from None
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise StudyError(f"{p}: not valid TOML: {e}".replace("\n", " ")) from None
+    except (tomllib.TOMLDecodeError, ValueError) as e:  # ValueError: an integer beyond 4300 digits
+        raise StudyError(f"{p}: not valid TOML: {e}".replace("\n", " ")[:300]) from None
+    except RecursionError:
+        raise StudyError(f"{p}: not valid TOML: arrays or tables nested too deeply") from None
     return parse_study(data, source=str(p))

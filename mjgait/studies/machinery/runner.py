@@ -8,6 +8,12 @@ Files in the output folder (default ``sweep_out/<study>``):
 * ``results.json``: the study definition, engine, package versions, range edges,
   counts by status and wall time.
 
+The folder is locked while the study runs (``.lock``, removed at the end). A run that starts a
+new journal first moves the files of an earlier run (journal, results, figures) into a fresh
+hidden folder and deletes it, so a journal never sits beside another run's results, even when
+the run is killed at any moment (``--overwrite``; without it such a folder is refused). The
+progress bar counts every point, grid and edge, as the summary does.
+
 A point is *stable* (status ``ok``) when the solver returns status "ok", a
 periodic gait and a stable one; a periodic but unstable gait gets ``unstable``.
 The branches (:mod:`mjgait.studies.machinery.branches`) run on an executor
@@ -22,6 +28,7 @@ import math
 import os
 import platform
 import queue
+import shutil
 import tempfile
 import time
 from collections.abc import Callable, Generator
@@ -33,13 +40,20 @@ from mjgait.gait.record import as_float, failed_record
 from mjgait.infra.outputs import write_text
 from mjgait.studies.machinery.branches import Ctx, Emit, Point, Spawn, study_root
 from mjgait.studies.machinery.executors import PARENT_ONLY_FDS, InfrastructureError, make_backend
-from mjgait.studies.machinery.files import Study, StudyError
+from mjgait.studies.machinery.files import FIGURE_LABEL, Study, StudyError, check_name
 from mjgait.studies.machinery.journal import Journal, journal_header
 from mjgait.studies.machinery.points import DEFAULT_SOLVER, SOLVER_DEFAULTS, shares_step_maps, solve_point
 from mjgait.studies.machinery.tables import csv_columns, csv_text, sort_key
 from mjgait.walker.results import Status
 
-__all__ = ["SweepOutcome", "package_versions", "run_study"]
+__all__ = ["SweepOutcome", "lock_folder", "package_versions", "run_study"]
+
+#: the files of a finished run, set aside (in this order, the journal last) before a new run
+_RESULTS = ("results.json", "results.csv")
+_JOURNAL = "points.jsonl"
+_LOCK = ".lock"
+#: the hidden folder the files of an earlier run are moved into before it is deleted
+_ASIDE = ".mjgait-replaced-"
 
 
 @dataclass
@@ -97,7 +111,7 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
         if "adjusted" in rec:
             rec["params"].update(rec["adjusted"])
         journal.add(pt.key, rec)
-        on_record(rec)
+        on_record(journal.records[pt.key])
         return journal.records[pt.key]
 
     while runnable or active:
@@ -181,7 +195,8 @@ def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | N
     if study.kind == "swing":
         raise StudyError(f"{study.source}: kind 'swing' is run by mjgait.studies.experiments.swing, "
                          "not by the sweep runner")
-    out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
+    name = check_name(study.name, study.source)  # a Study made by hand, not by parse_study
+    out = Path(out_dir) if out_dir is not None else Path("sweep_out") / name
     lock = lock_folder(out)
     try:
         return _run_locked(study, out, engine=engine, workers=workers, dask=dask, resume=resume, solver=solver,
@@ -191,44 +206,114 @@ def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | N
 
 
 def lock_folder(out: Path) -> Any:
-    """Create ``out`` and hold an exclusive lock on ``out/.lock``; StudyError when it cannot be had."""
+    """Create ``out`` and hold an exclusive lock on ``out/.lock``; StudyError when it cannot be had.
+
+    The lock file is deleted when the lock is released (:meth:`_ParentOnlyLock.close`); a process
+    that locked a file meanwhile deleted finds it is no longer ``out/.lock`` and locks the new one."""
     import fcntl
 
     if out.exists() and not out.is_dir():
         raise StudyError(f"--out {out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        fh = open(out / ".lock", "a")
-    except OSError as e:
-        raise StudyError(f"--out {out}: cannot create the folder or write into it ({e.strerror or e})") from None
-    try:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        fh.close()
-        raise StudyError(f"--out {out}: another sweep is writing into this folder (it holds {out / '.lock'})"
-                         ) from None
-    return _ParentOnlyLock(fh)
+    path = out / _LOCK
+    busy = f"--out {out}: another sweep is writing into this folder (it holds {path})"
+    for _ in range(100):  # each retry follows a sweep that released the folder just now
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as e:
+            raise StudyError(f"--out {out}: cannot create the folder or write into it ({e.strerror or e})"
+                             ) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise StudyError(busy) from None
+        mine = os.fstat(fd)
+        try:
+            now = os.stat(path, follow_symlinks=False)
+        except OSError:
+            now = None
+        if now is not None and (now.st_ino, now.st_dev) == (mine.st_ino, mine.st_dev):
+            return _ParentOnlyLock(fd, path)
+        os.close(fd)  # the file was deleted by the sweep that held it: lock the one now there
+    raise StudyError(busy)
 
 
 class _ParentOnlyLock:
-    """The open lock file of an output folder; forked workers close their copy at start."""
+    """The lock of an output folder (an open ``.lock`` file); forked workers close their copy at start."""
 
-    def __init__(self, fh: Any) -> None:
-        self.fh = fh
-        self.fd = fh.fileno()
+    def __init__(self, fd: int, path: Path) -> None:
+        self.fd = fd
+        self.path = path
         PARENT_ONLY_FDS.add(self.fd)
 
     def close(self) -> None:
+        """Delete the lock file, then release it (while locked, no other sweep has it open as its lock)."""
         PARENT_ONLY_FDS.discard(self.fd)
-        self.fh.close()
+        try:
+            if os.stat(self.path, follow_symlinks=False).st_ino == os.fstat(self.fd).st_ino:
+                os.unlink(self.path)
+        except OSError:
+            pass
+        os.close(self.fd)
+
+
+def _figure_names(name: Any, figure: Any) -> list[str]:
+    """The figure files a study of ``name`` (and ``figure`` label) writes into its folder."""
+    from mjgait.studies.machinery.figures import FIGURE_FORMATS
+
+    try:
+        check_name(name)
+    except StudyError:
+        return []
+    stems = [name] + ([f"fig{figure}_{name}"] if isinstance(figure, str) and FIGURE_LABEL.fullmatch(figure) else [])
+    return [f"{s}.{fmt}" for s in stems for fmt in FIGURE_FORMATS]
+
+
+def _earlier_files(out: Path, study: Study) -> list[str]:
+    """The files of an earlier run in ``out``: results and figures (of this study's name and of the
+    study in ``results.json``), then the journal."""
+    figures = _figure_names(study.name, study.figure)
+    try:
+        old = json.loads((out / "results.json").read_text(encoding="utf-8")).get("study", {}).get("study", {})
+        figures += _figure_names(old.get("name"), old.get("figure"))
+    except (OSError, ValueError, AttributeError, RecursionError):
+        pass
+    names = [*_RESULTS, *dict.fromkeys(figures), _JOURNAL]
+    return [n for n in names if os.path.lexists(out / n)]
+
+
+def _set_aside(out: Path, names: list[str]) -> None:
+    """Move ``names`` (in order) out of ``out`` into a fresh hidden folder, then delete it. Each
+    move is one rename: killed at any moment, ``out`` holds the rest of the earlier run only."""
+    if not names:
+        return
+    aside = Path(tempfile.mkdtemp(prefix=_ASIDE, dir=out))
+    for n in names:
+        os.replace(out / n, aside / n)
+    shutil.rmtree(aside, ignore_errors=True)
+
+
+def _remove_leftovers(out: Path) -> None:
+    """Delete the hidden folders of a set-aside that was killed before it deleted them."""
+    for e in os.scandir(out):
+        if e.name.startswith(_ASIDE) and e.is_dir(follow_symlinks=False):
+            shutil.rmtree(e.path, ignore_errors=True)
 
 
 def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any, resume: bool, solver: str,
                 progress: bool, backend: Any, overwrite: bool) -> SweepOutcome:
-    jpath = out / "points.jsonl"
+    jpath = out / _JOURNAL
     if jpath.exists() and not resume and not overwrite:
         raise StudyError(f"--out {out}: holds the journal of an earlier run ({jpath.name}): "
                          "continue it with --resume or replace it with --overwrite")
+    _remove_leftovers(out)
+    resuming = resume and jpath.exists() and jpath.stat().st_size > 0
+    earlier = [] if resuming else _earlier_files(out, study)
+    stray = [n for n in earlier if n != _JOURNAL]
+    if stray and not overwrite:
+        raise StudyError(f"--out {out}: holds results of an earlier run ({', '.join(stray[:3])}) without their "
+                         "journal: replace them with --overwrite")
     header = journal_header(study, engine=engine, solver=solver, options=SOLVER_DEFAULTS)
     own_backend = backend is None
     t0 = time.perf_counter()
@@ -238,10 +323,14 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
                dynamic_ncols=True)
     counts: dict[str, int] = {}
 
+    seen: dict[str, dict[str, Any]] = {}  # the records of the points this run visits
+
     def on_record(rec: dict[str, Any]) -> None:
+        seen[rec["key"]] = rec
         counts[rec["status"]] = counts.get(rec["status"], 0) + 1
-        if rec["meta"]["role"] == "grid":
-            bar.update(1)
+        if rec["meta"]["role"] != "grid":  # an edge point: their number is known only as they come
+            bar.total += 1
+        bar.update(1)
         bar.set_postfix(ok=counts.get(Status.OK, 0), failed=sum(counts.values()) - counts.get(Status.OK, 0),
                         refresh=False)
 
@@ -252,14 +341,19 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
     n_solved = n_resumed = 0
     journal = None
     # the points' step maps, shared by the workers of this run (points.shared_step_maps): the points
-    # past a stability edge repeat each other's maps; the folder lives as long as the run
-    memo = tempfile.TemporaryDirectory(prefix="mjgait-steps-") if shares_step_maps(engine) else None
+    # past a stability edge repeat each other's maps; the folder lives as long as the run, and those
+    # of killed runs are deleted here
+    from mjgait.engines.mujoco.memo import new_memo_folder, remove_stale_memo_folders
+
+    remove_stale_memo_folders()
+    memo = new_memo_folder() if shares_step_maps(engine) else None
     try:
         if own_backend:
             backend = make_backend(workers=workers, dask=dask)
-        journal = Journal(jpath, header, resume=resume)  # after the executor is reached: nothing lost before
+        _set_aside(out, earlier)  # after the executor is reached: nothing lost before
+        journal = Journal(jpath, header, resume=resume)
         summaries, n_solved, n_resumed = _drive(study_root(ctx, reference), backend, journal, solver, engine,
-                                                on_record, memo.name if memo is not None else None)
+                                                on_record, memo)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -272,9 +366,11 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
             except Exception:
                 pass
         if memo is not None:
-            memo.cleanup()
+            shutil.rmtree(memo, ignore_errors=True)
     wall = time.perf_counter() - t0
-    done = journal.records if journal is not None else {}
+    # finished: the points this run visited (every journal record of this study, and nothing else);
+    # interrupted: every point the journal keeps
+    done = seen if not interrupted else journal.records if journal is not None else {}
     records = sorted(done.values(), key=lambda r: sort_key(r, study))
     edges = sorted((s for s in summaries if s.get("branch") != "start"), key=lambda s: s["branch"])
     outcome = SweepOutcome(study, out, records, edges, wall, n_solved, n_resumed, interrupted,
