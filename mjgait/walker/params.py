@@ -17,7 +17,8 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "LEG_PER_HEIGHT", "range_text"]
+__all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "TORQUE_LABELS", "TORQUE_TEMPLATE",
+           "LEG_PER_HEIGHT", "as_number", "range_text", "torque_fields"]
 
 #: the gait parameters the studies vary (the others describe the body)
 GAIT_PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
@@ -44,19 +45,78 @@ def _rng(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False, 
     return {"range": (lo, hi, lo_open, hi_open), "unit": unit, "doc": doc}
 
 
-def _tq(lo: float, hi: float, unit: str, doc: str) -> Any:
-    """A joint-torque field: default 0, range [lo, hi]."""
-    return field(default=0.0, metadata=_rng(lo, hi, unit=unit, doc=doc))
+#: one joint's torque fields, in order: (name suffix, range, unit, description; ``{joint}`` is
+#: the joint's label in :data:`TORQUE_LABELS`). Every field defaults to 0 and its range is closed.
+TORQUE_TEMPLATE: tuple[tuple[str, tuple[float, float], str, str], ...] = (
+    ("const_Nm", (-500.0, 500.0), "N m", "{joint}: constant torque over its window."),
+    ("const_start_pct", (0.0, 300.0), "%", "start of the constant's window."),
+    ("const_end_pct", (0.0, 300.0), "%", "end of the constant's window."),
+    ("pulse_Nm", (-500.0, 500.0), "N m", "{joint}: half-sine pulse amplitude."),
+    ("pulse_start_pct", (0.0, 300.0), "%", "start of the pulse."),
+    ("pulse_end_pct", (0.0, 300.0), "%", "end of the pulse."),
+    ("k_Nm_per_rad", (-1000.0, 1000.0), "N m/rad", "{joint}: spring -k (angle - neutral)."),
+    ("neutral_deg", (-180.0, 180.0), "deg", "the spring's neutral angle."),
+    ("b_Nms_per_rad", (0.0, 1000.0), "N m s/rad", "{joint}: damper -b d(angle)/dt."),
+)
+#: how the torque fields' descriptions name each joint
+TORQUE_LABELS = {"knee": "swing knee", "swing_hip": "swing hip", "stance_hip": "stance hip"}
 
 
-def range_text(name: str) -> str:
-    """The allowed range of a field as text, e.g. ``[0, 60) deg``."""
+def torque_fields() -> list[tuple[str, Any]]:
+    """The joint-torque fields of :class:`WalkerParams` as (name, dataclass field), in order: for
+    each joint of :data:`TORQUE_JOINTS` the fields of :data:`TORQUE_TEMPLATE`."""
+    return [(f"{j}_{suffix}", field(default=0.0, metadata=_rng(lo, hi, unit=unit,
+                                                                doc=doc.format(joint=TORQUE_LABELS[j]))))
+            for j in TORQUE_JOINTS for suffix, (lo, hi), unit, doc in TORQUE_TEMPLATE]
+
+
+def _with_torque_fields(after: str):
+    """Class decorator (applied before ``@dataclass``): the :func:`torque_fields` inserted into the
+    class's fields right after the field ``after``, so that the 27 fields follow one template
+    instead of being written out by hand (field order, defaults and metadata as if they were)."""
+
+    def insert(cls: type) -> type:
+        ann = list(cls.__dict__["__annotations__"].items())
+        i = [name for name, _ in ann].index(after) + 1
+        made = torque_fields()
+        cls.__annotations__ = dict(ann[:i] + [(name, "float") for name, _ in made] + ann[i:])
+        for name, f in made:
+            setattr(cls, name, f)
+        return cls
+
+    return insert
+
+
+def as_number(name: str, value: Any) -> float:
+    """``value`` as a finite float, or :class:`ParamError` naming ``name`` (one line): numbers only
+    (no strings, no bools), no NaN or infinity, no integer too large for a float."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numbers only, no "10"
+        raise ParamError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:  # an integer of hundreds of digits (its repr would fill the screen)
+        exponent = int(math.log10(abs(int(value))))
+        raise ParamError(f"{name} must be a finite number, got one too large for a float (about 1e{exponent})"
+                         ) from None
+    if not math.isfinite(x):
+        raise ParamError(f"{name} must be a finite number, got {value!r}")
+    return x
+
+
+def range_text(name: str, symbol: str | None = None) -> str:
+    """The allowed range of a field as text, from its metadata: ``[0, 60) deg`` or, with ``symbol``,
+    ``0 <= DEG < 60 deg`` (the command lines' help)."""
     f = WalkerParams.__dataclass_fields__[name]
     lo, hi, lo_open, hi_open = f.metadata["range"]
-    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'} {f.metadata['unit']}".rstrip()
+    if symbol is None:
+        text = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    else:
+        text = f"{lo:g} {'<' if lo_open else '<='} {symbol} {'<' if hi_open else '<='} {hi:g}"
+    return f"{text} {f.metadata['unit']}".rstrip()
 
 
 @dataclass(frozen=True)
+@_with_torque_fields(after="gravity_m_s2")
 class WalkerParams:
     """All parameters of the planar passive-knee walker.
 
@@ -154,34 +214,9 @@ class WalkerParams:
     # Per joint a constant over a window, a half-sine pulse over a window (windows in % of
     # torque_ref_swing_s from the step's start, i.e. toe-off) and a spring/damper about a
     # neutral angle; positive = flexion at the knee, swing leg forward at the swing hip,
-    # stance thigh forward at the stance hip. README, "Joint torques".
-    knee_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: constant torque over its window.")
-    knee_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
-    knee_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
-    knee_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing knee: half-sine pulse amplitude.")
-    knee_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
-    knee_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
-    knee_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing knee: spring -k (angle - neutral).")
-    knee_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
-    knee_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing knee: damper -b d(angle)/dt.")
-    swing_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: constant torque over its window.")
-    swing_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
-    swing_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
-    swing_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "swing hip: half-sine pulse amplitude.")
-    swing_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
-    swing_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
-    swing_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "swing hip: spring -k (angle - neutral).")
-    swing_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
-    swing_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "swing hip: damper -b d(angle)/dt.")
-    stance_hip_const_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: constant torque over its window.")
-    stance_hip_const_start_pct: float = _tq(0.0, 300.0, "%", "start of the constant's window.")
-    stance_hip_const_end_pct: float = _tq(0.0, 300.0, "%", "end of the constant's window.")
-    stance_hip_pulse_Nm: float = _tq(-500.0, 500.0, "N m", "stance hip: half-sine pulse amplitude.")
-    stance_hip_pulse_start_pct: float = _tq(0.0, 300.0, "%", "start of the pulse.")
-    stance_hip_pulse_end_pct: float = _tq(0.0, 300.0, "%", "end of the pulse.")
-    stance_hip_k_Nm_per_rad: float = _tq(-1000.0, 1000.0, "N m/rad", "stance hip: spring -k (angle - neutral).")
-    stance_hip_neutral_deg: float = _tq(-180.0, 180.0, "deg", "the spring's neutral angle.")
-    stance_hip_b_Nms_per_rad: float = _tq(0.0, 1000.0, "N m s/rad", "stance hip: damper -b d(angle)/dt.")
+    # stance thigh forward at the stance hip. README, "Joint torques". The 27 fields
+    # <joint>_<suffix> (TORQUE_JOINTS x TORQUE_TEMPLATE) go here, after gravity_m_s2:
+    # _with_torque_fields inserts them.
     torque_ref_swing_s: float = field(default=0.97, metadata=_rng(0.0, 10.0, lo_open=True, unit="s", doc=(
         "the reference swing time the torque windows' % refer to (t = pct/100 * this, from the\n"
         "step's start); fixed, so a window does not move with the (unknown) swing duration.\n"
@@ -194,12 +229,7 @@ class WalkerParams:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real):  # numbers only, no "10"
-                raise ParamError(f"{f.name} must be a number, got {value!r}")
-            x = float(value)
-            if not math.isfinite(x):
-                raise ParamError(f"{f.name} must be a finite number, got {value!r}")
+            x = as_number(f.name, getattr(self, f.name))
             lo, hi, lo_open, hi_open = f.metadata["range"]
             below = x <= lo if lo_open else x < lo
             above = x >= hi if hi_open else x > hi
@@ -280,6 +310,7 @@ class WalkerParams:
         reference time as sqrt(s_L) and the toe-off knee velocity as 1/sqrt(s_L): every angle,
         % timing and Froude number of the gait is then unchanged.
         """
+        height_m, mass_kg = as_number("height_m", height_m), as_number("mass_kg", mass_kg)
         if not (height_m > 0.0 and mass_kg > 0.0):
             raise ParamError(f"height_m and mass_kg must be > 0, got {height_m!r}, {mass_kg!r}")
         sl, sm = height_m / self.height_m, mass_kg / self.total_mass_kg

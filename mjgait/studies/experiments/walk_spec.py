@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from mjgait.engines.base import ENGINE_NAMES
 from mjgait.walker.params import ParamError, WalkerParams
 
 __all__ = ["WALK_MEASURES", "WalkSpec", "WalkSpecError", "parse_walk"]
@@ -22,7 +23,6 @@ class WalkSpecError(ValueError):
 
 WALK_MEASURES = ("trip", "floor_step", "gsn", "pushoff_duration")
 _MUJOCO_ONLY = ("trip", "pushoff_duration")
-_ENGINES = ("analytic", "mujoco")
 _KEYS = {"measure", "engines", "crouch_deg", "pushoff_Ns", "steps", "tol_mm", "max_mm", "duration_ms"}
 _EXTRA = {"trip": set(), "gsn": set(), "floor_step": {"tol_mm", "max_mm"}, "pushoff_duration": {"duration_ms"}}
 
@@ -54,7 +54,13 @@ def _numbers(where: str, key: str, v: Any, lo: float, hi: float) -> tuple[float,
         raise _err(f"{where}: '{key}' must be a non-empty list of numbers")
     out = []
     for x in v:
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise _err(f"{where}: '{key}' must hold finite numbers, got {x!r}")
+        try:
+            x = float(x)
+        except OverflowError:  # an integer of hundreds of digits
+            raise _err(f"{where}: '{key}' must hold finite numbers, got one too large for a float") from None
+        if not math.isfinite(x):
             raise _err(f"{where}: '{key}' must hold finite numbers, got {x!r}")
         if not lo <= x <= hi:
             raise _err(f"{where}: '{key}' value {x:g} lies outside [{lo:g}, {hi:g}]")
@@ -86,9 +92,9 @@ def parse_walk(source: str, table: Any, base: dict[str, float]) -> WalkSpec:
         raise _err(f"{where}: '{k}' does not apply to measure {m!r}")
     if m == "pushoff_duration" and "duration_ms" not in table:
         raise _err(f"{where}: measure 'pushoff_duration' needs 'duration_ms' (a list of durations, ms)")
-    eng = table.get("engines", ["mujoco"] if m in _MUJOCO_ONLY else list(_ENGINES))
-    if not isinstance(eng, list) or not eng or any(e not in _ENGINES for e in eng) or len(set(eng)) != len(eng):
-        raise _err(f"{where}: 'engines' must be a list of distinct engines from {', '.join(_ENGINES)}")
+    eng = table.get("engines", ["mujoco"] if m in _MUJOCO_ONLY else list(ENGINE_NAMES))
+    if not isinstance(eng, list) or not eng or any(e not in ENGINE_NAMES for e in eng) or len(set(eng)) != len(eng):
+        raise _err(f"{where}: 'engines' must be a list of distinct engines from {', '.join(ENGINE_NAMES)}")
     if m in _MUJOCO_ONLY and eng != ["mujoco"]:
         raise _err(f"{where}: measure {m!r} needs the mujoco engine alone (engines = [\"mujoco\"])")
     for k in ("crouch_deg", "pushoff_Ns"):
