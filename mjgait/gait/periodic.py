@@ -2,15 +2,39 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from mjgait.walker.params import WalkerParams
-from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, StepResult
+from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, Status, StepResult
 
-__all__ = ["PeriodicGait", "nan_measures"]
+__all__ = ["PeriodicGait", "final_status", "nan_measures"]
+
+
+def final_status(status: str, *, periodic: bool, stable: bool, floquet_abs: Sequence[float] = (),
+                 reason: str = "") -> tuple[str, str]:
+    """The outcome of a gait search as (status, reason), decided here alone.
+
+    "ok" is a stable periodic gait: a search that says "ok" without a periodic gait is
+    "not_converged", and a periodic gait that is not stable is "unstable" (the reason, unless
+    one is given, names the largest multiplier magnitude of ``floquet_abs``). Any other status is
+    the search's own, and a failure always has a reason (its status when none was given).
+    :func:`mjgait.gait.solve.solve_gait` settles its gaits with it, so their status is final, and
+    :func:`mjgait.gait.record.gait_record` settles the gaits of other solvers (on a gait of
+    solve_gait it keeps the status; a failure without a reason gets its status as the reason).
+    """
+    if status == Status.OK and not periodic:
+        status, reason = Status.NOT_CONVERGED, reason or "solver returned no periodic gait"
+    elif status == Status.OK and not stable:
+        lam = max(floquet_abs, default=math.nan)
+        status, reason = Status.UNSTABLE, reason or f"largest Floquet multiplier magnitude {lam:.6g} >= 1"
+    if status != Status.OK and not reason:
+        reason = status
+    return status, reason
 
 
 @dataclass
@@ -20,7 +44,9 @@ class PeriodicGait:
     ``measures`` holds every outcome measure (:data:`MEASURE_KEYS`, ``energy_J`` with
     :data:`ENERGY_KEYS`, ``floquet_abs``, ``knee_locked_by_impact``); for a gait that
     was not found (``periodic`` False, ``status``/``reason`` say why) the values are NaN.
-    ``step`` is the recorded step at the fixed point (None when none was found).
+    ``step`` is the recorded step at the fixed point (None when none was found). ``status`` is
+    final (:func:`final_status`) once the Floquet multipliers are known: "unstable" for a
+    periodic gait that is not stable.
     """
 
     params: WalkerParams

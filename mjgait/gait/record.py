@@ -1,8 +1,9 @@
-"""The one flattening of a periodic gait into a flat, JSON-able record.
+"""The one flattening of a periodic gait into a flat, JSON-able record, and the gait's JSON object.
 
-:func:`gait_record` is used by the CLI's JSON (:func:`mjgait.cli.run.gait_json`, which
-nests ``energy_J`` again), by every sweep row (:mod:`mjgait.studies`) and by the
-paper's tables (:mod:`mjgait.cli.paper`). Keys::
+:func:`gait_record` is the flat record: every sweep row (:mod:`mjgait.studies`), the paper's
+tables (:mod:`mjgait.studies.report.paper`) and the walk studies' rows read it, and
+:func:`gait_json` (the object of ``mjgait run --json`` and of the explorer) nests it again;
+:func:`gait_difference` is the engine difference of ``mjgait run --compare``. Keys::
 
     status, reason, periodic, stable,
     <MEASURE_KEYS>, energy_J.<ENERGY_KEYS>, floquet_abs (list, largest first),
@@ -20,16 +21,19 @@ from typing import Any
 
 import numpy as np
 
-from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, Status
+from mjgait._version import __version__
+from mjgait.gait.periodic import final_status
+from mjgait.walker.params import GAIT_PARAMS
+from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES, Status
 
-__all__ = ["as_float", "gait_record", "failed_record", "json_safe"]
+__all__ = ["as_float", "gait_record", "failed_record", "json_safe", "gait_json", "gait_difference"]
 
 
 def as_float(x: Any) -> float:
     """``float(x)``, or NaN for anything that is not a number."""
     try:
         return float(x)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return float("nan")
 
 
@@ -40,11 +44,12 @@ def _floquet(gait: Any) -> list[float]:
 
 
 def gait_record(gait: Any, *, classify: bool = True) -> dict[str, Any]:
-    """The flat record of one gait (a :class:`~mjgait.walker.results.PeriodicGait` or alike).
+    """The flat record of one gait (a :class:`~mjgait.gait.periodic.PeriodicGait` or alike).
 
-    ``classify``: a study point's status: "ok" only for a stable periodic gait
-    ("not_converged" when the solver said ok without a periodic gait, "unstable"
-    with the largest multiplier in the reason); otherwise the solver's own status.
+    ``classify``: the status of a study point, by :func:`~mjgait.gait.periodic.final_status`
+    (the one decider; a gait of :func:`~mjgait.gait.solve.solve_gait` carries it already, so this
+    only settles gaits of other solvers: "ok" without a periodic or a stable gait). Without it,
+    the gait's own status and reason as they are.
     """
     m = dict(getattr(gait, "measures", None) or {})
     periodic = bool(getattr(gait, "periodic", False))
@@ -53,14 +58,7 @@ def gait_record(gait: Any, *, classify: bool = True) -> dict[str, Any]:
     reason = str(getattr(gait, "reason", "") or "")
     fl = _floquet(gait)
     if classify:
-        if status == Status.OK and not periodic:
-            status, reason = Status.NOT_CONVERGED, reason or "solver returned no periodic gait"
-        elif status == Status.OK and not stable:
-            status = Status.UNSTABLE
-            lam = max(fl, default=float("nan"))
-            reason = reason or f"largest Floquet multiplier magnitude {lam:.6g} >= 1"
-        if status != Status.OK and not reason:
-            reason = status
+        status, reason = final_status(status, periodic=periodic, stable=stable, floquet_abs=fl, reason=reason)
     rec: dict[str, Any] = {"status": status, "reason": reason, "periodic": periodic, "stable": stable}
     for k in MEASURE_KEYS:
         rec[k] = as_float(m.get(k, float("nan")))
@@ -89,9 +87,10 @@ def failed_record(status: str, reason: str) -> dict[str, Any]:
 
 
 def json_safe(x: Any) -> Any:
-    """A JSON-safe copy of ``x``: numpy scalars and arrays to Python, NaN and infinities to None."""
+    """A JSON-safe copy of ``x``: numpy scalars and arrays to Python, NaN and infinities to None,
+    tuples to lists, dict keys to strings (as JSON has them, so a copy read back compares equal)."""
     if isinstance(x, dict):
-        return {k: json_safe(v) for k, v in x.items()}
+        return {k if isinstance(k, str) else str(k): json_safe(v) for k, v in x.items()}
     if isinstance(x, (list, tuple, np.ndarray)):
         return [json_safe(v) for v in x]
     if isinstance(x, (np.floating, float)):
@@ -102,3 +101,43 @@ def json_safe(x: Any) -> Any:
     if isinstance(x, np.bool_):
         return bool(x)
     return x
+
+
+def gait_json(gait: Any) -> dict[str, Any]:
+    """The results object of one gait (``mjgait run --json``): the outcome measures (README, "The
+    model") plus engine, params, status, the fixed point by name (``fixed_point``: section
+    coordinate -> value) and the package version.
+
+    Built from :func:`gait_record` (the gait's own status, not reclassified; ``energy_J``
+    nested; ``fixed_point`` the last Newton iterate even when it did not converge).
+    """
+    rec = gait_record(gait, classify=False)
+    out: dict[str, Any] = {k: rec[k] for k in MEASURE_KEYS}
+    out["energy_J"] = {k: rec[f"energy_J.{k}"] for k in ENERGY_KEYS}
+    out["floquet_abs"] = rec["floquet_abs"]
+    out.update({
+        "engine": gait.engine,
+        "params": {k: getattr(gait.params, k) for k in GAIT_PARAMS},
+        "periodic": rec["periodic"],
+        "stable": rec["stable"],
+        "status": rec["status"],
+        "reason": rec["reason"],
+        "fixed_point": None if gait.fixed_point is None else dict(zip(SECTION_NAMES, gait.fixed_point, strict=True)),
+        "residual": gait.residual,
+        "knee_locked_by_impact": rec["knee_locked_by_impact"],
+        "pushoff_direction_deg": rec["pushoff_direction_deg"],
+        "solve_time_s": gait.solve_time_s,
+        "mjgait_version": __version__,
+    })
+    return json_safe(out)
+
+
+def gait_difference(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
+    """``b - a`` of two engines' :func:`gait_json` objects, measure by measure (``energy_J``
+    nested; None where either lacks the value): the ``difference`` of ``mjgait run --compare``."""
+    out: dict[str, Any] = {}
+    for k in MEASURE_KEYS:
+        out[k] = None if a.get(k) is None or b.get(k) is None else b[k] - a[k]
+    out["energy_J"] = {k: (None if a["energy_J"].get(k) is None or b["energy_J"].get(k) is None
+                           else b["energy_J"][k] - a["energy_J"][k]) for k in ENERGY_KEYS}
+    return out

@@ -21,7 +21,7 @@ import numpy as np
 from mjgait.engines.base import Engine, EngineName
 from mjgait.engines.registry import resolve_engine
 from mjgait.gait.newton import Evaluation, NewtonResult, newton
-from mjgait.gait.periodic import PeriodicGait
+from mjgait.gait.periodic import PeriodicGait, final_status
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import heuristic_guess
@@ -187,10 +187,11 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
             mult, J, mismatch = early
             gait.floquet, gait.jacobian = mult, J
             gait.stable = mult is not None and bool(np.all(np.abs(mult) < 1.0))
-            if not gait.stable:
-                gait.status = Status.UNSTABLE
-                gait.reason = "a Floquet multiplier lies outside the unit circle" if mult is not None \
-                    else "step failed while forming the Floquet Jacobian"
+            if not gait.stable:  # the final status: "unstable" (final_status decides it)
+                gait.status, gait.reason = final_status(
+                    gait.status, periodic=True, stable=False,
+                    reason="a Floquet multiplier lies outside the unit circle" if mult is not None
+                    else "step failed while forming the Floquet Jacobian")
             smooth = None if mismatch is None else mismatch <= FLOQUET_SMOOTH_TOL
             if smooth is False:
                 note = (f"Floquet multipliers unreliable: the step map is not smooth at the fixed point "
