@@ -1,14 +1,15 @@
 """Output files of the command lines: probed before any simulation, written atomically.
 
 :func:`probe_output` checks that a file can be written (by creating and removing a
-temporary file beside it) and returns a one-line problem or None; the CLIs call it
-for every output before solving (exit 2). :func:`write_text` writes to a temporary
-file beside the target and renames it over the target (a device such as
-``/dev/full`` or a FIFO is written directly); an ``OSError`` while writing reaches
-the CLI, which exits 3 with one line.
+temporary file beside it) and :func:`probe_out_dir` that an output folder can be made;
+each returns a one-line problem or None, and the CLIs call them for every output before
+solving (exit 2). :func:`write_text` writes to a temporary file beside the target and
+renames it over the target (a device such as ``/dev/full`` or a FIFO is written
+directly), as :func:`save_figure` does for a matplotlib figure; an ``OSError`` while
+writing reaches the CLI, which exits 3 with one line.
 
-:data:`EXIT_CODES`: the exit codes shared by every command (``run``, ``sweep``,
-``paper``, ``bench``), shown in each ``--help``.
+:data:`EXIT_CODES`: the exit codes shared by every command, shown in each ``--help``
+(:mod:`mjgait.cli.common` maps errors to them).
 """
 
 from __future__ import annotations
@@ -19,10 +20,15 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["EXIT_CODES", "EXIT_EPILOG", "atomic_path", "probe_output", "same_file", "write_json", "write_text"]
+__all__ = ["EXIT_CODES", "EXIT_EPILOG", "EXIT_INTERNAL", "atomic_path", "flush_stdout", "probe_out_dir",
+           "probe_output", "same_file", "save_figure", "write_json", "write_text"]
 
+#: the exit code of an unexpected internal error (a bug: one line naming the log with the traceback)
+EXIT_INTERNAL = 4
 EXIT_CODES = {0: "done", 1: "no periodic gait / no stable start gait", 2: "bad input (one line, before any "
-              "simulation)", 3: "infrastructure or I/O failure (one line)", 130: "interrupted"}
+              "simulation)", 3: "infrastructure or I/O failure (one line)",
+              EXIT_INTERNAL: "internal error (one line naming the log file with the traceback)",
+              130: "interrupted"}
 EXIT_EPILOG = "exit status: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
 
 
@@ -65,7 +71,25 @@ def probe_output(path: str, what: str) -> str | None:
     return None
 
 
+def probe_out_dir(path: str, what: str) -> str | None:
+    """A one-line reason why the output folder ``path`` cannot be used, or None: it must be a
+    folder, or not exist yet below a folder that can be written into (nothing is created here)."""
+    if not path:
+        return f"{what}: empty folder name"
+    if os.path.exists(path) and not os.path.isdir(path):
+        return f"{what}: {path!r} exists and is not a folder"
+    d = os.path.abspath(path)
+    while not os.path.exists(d):
+        d = os.path.dirname(d)
+    if not os.path.isdir(d):
+        return f"{what}: {path!r} lies below {d!r}, which is not a folder"
+    if not os.access(d, os.W_OK | os.X_OK):
+        return f"{what}: {d!r} is not writable"
+    return None
+
+
 def same_file(a: str | None, b: str | None) -> bool:
+    """Whether two output paths name one file (``a.png`` and ``./a.png`` do; ``-`` is stdout)."""
     return bool(a and b and a != "-" and b != "-" and os.path.realpath(a) == os.path.realpath(b))
 
 
@@ -77,6 +101,40 @@ def write_text(path: str | Path, text: str) -> None:
         fh.flush()
         if not _is_special(str(tmp)):
             os.fsync(fh.fileno())
+
+
+def save_figure(fig, path: str | os.PathLike) -> Path:
+    """Save a matplotlib figure as PNG, SVG or PDF by the suffix of ``path``, through a temporary
+    file renamed into place (a half-written figure never replaces a good one); returns the path."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip(".").lower() or None)
+    return path
+
+
+def flush_stdout(prog: str, *, quiet: bool = False) -> bool:
+    """Flush stdout; True when that worked. On failure (a full device, a closed pipe) stdout is
+    pointed at the null device, so that Python's own flush at exit has nothing left to complain
+    about ("Exception ignored ..."), and one line ``<prog>: error: cannot write to stdout: ...``
+    goes to stderr (not with ``quiet``: an error was said already)."""
+    import sys
+
+    try:
+        sys.stdout.flush()
+        return True
+    except (OSError, ValueError) as e:
+        try:
+            fd = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(fd, sys.stdout.fileno())
+            os.close(fd)
+        except (OSError, ValueError, AttributeError):
+            pass
+        if not quiet and isinstance(e, OSError):
+            try:
+                print(f"{prog}: error: cannot write to stdout: {e.strerror or e}", file=sys.stderr, flush=True)
+            except (OSError, ValueError):
+                pass
+        return False
 
 
 def write_json(dest: str, obj: object) -> None:

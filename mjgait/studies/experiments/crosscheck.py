@@ -21,8 +21,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+from mjgait.engines.base import ENGINE_NAMES
+
 __all__ = ["SWEEPS", "GRIDS", "LIMITS", "EDGE_LIMITS", "thinned", "run_pair", "compare_rows", "compare_edges",
-           "agreement_tables", "points_csv"]
+           "agreement_tables", "points_csv", "run_crosscheck"]
 
 SWEEPS = ("crouch", "pushoff", "hip")
 GRIDS = ("pushoff_x_crouch", "hip_x_crouch")
@@ -55,7 +57,7 @@ def run_pair(study, out: Path, *, workers: int = 1, resume: bool = True, progres
     from mjgait.studies.machinery.tables import read_results
 
     res = {}
-    for eng in ("analytic", "mujoco"):
+    for eng in ENGINE_NAMES:
         d = out / f"{study.name}_{eng}"
         oc = run_study(study, engine=eng, out_dir=d, workers=workers, resume=resume and (d / "points.jsonl").exists(),
                        progress=progress, overwrite=not resume)
@@ -180,3 +182,31 @@ def points_csv(points: list[dict]) -> str:
     for p in points:
         w.writerow([f"{p[c]:.9g}" if isinstance(p[c], float) else p[c] for c in cols])
     return buf.getvalue()
+
+
+def run_crosscheck(out: str | Path, *, studies=None, grids: bool = False, workers: int = 1,
+                   progress: bool = False) -> dict:
+    """Run (:func:`run_pair`) and compare the sweeps ``studies`` (default :data:`SWEEPS`; with
+    ``grids`` also :data:`GRIDS`, thinned) in ``out``, write ``agreement.md``, ``agreement.csv``
+    and ``points.csv`` there; returns {"points", "edges", "markdown", "csv"}."""
+    from mjgait.infra.outputs import write_text
+    from mjgait.studies.machinery.catalog import find_study
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(studies or SWEEPS) + (list(GRIDS) if grids else [])
+    points, edges = [], []
+    for n in names:
+        st = find_study(n)
+        if st.kind == "grid":
+            st = thinned(st)
+        res = run_pair(st, out, workers=workers, progress=progress)
+        (ra, ea), (rm, em) = res["analytic"], res["mujoco"]
+        points += compare_rows(ra, rm, st.name)
+        edges += compare_edges(ea, em, st.name)
+        print(f"crosscheck: {st.name}: {sum(p['study'] == st.name for p in points)} common points", flush=True)
+    md, text = agreement_tables(points, edges)
+    write_text(out / "agreement.md", md)
+    write_text(out / "agreement.csv", text)
+    write_text(out / "points.csv", points_csv(points))
+    return {"points": points, "edges": edges, "markdown": md, "csv": text}

@@ -6,13 +6,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+from mjgait.infra.outputs import save_figure
+from mjgait.studies.machinery.figures import new_figure
+
 __all__ = ["plot_walk_study"]
-
-
-def _figure(w: float, h: float):
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=(w, h), dpi=110, layout="constrained")
 
 
 def _f(r: dict, k: str) -> float:
@@ -30,7 +27,7 @@ def plot_walk_study(study, rows: list[dict[str, Any]], out_path: str | Path) -> 
     sp = study.walk
     m = sp.measure
     if m == "trip":
-        fig = _figure(9.0, 3.4)
+        fig = new_figure(9.0, 3.4)
         a, b = fig.subplots(1, 2)
         for P in sp.pushoff_Ns:
             x, y = _series(rows, "crouch_deg", "steps_completed", pushoff_Ns=P)
@@ -46,7 +43,7 @@ def plot_walk_study(study, rows: list[dict[str, Any]], out_path: str | Path) -> 
             ax.set_xlabel("crouch angle (deg)")
             ax.legend(fontsize=7)
     elif m == "floor_step":
-        fig = _figure(9.0, 3.4)
+        fig = new_figure(9.0, 3.4)
         axs = fig.subplots(1, 2)
         for ax, k, lab in zip(axs, ("step_down_mm", "step_up_mm"), ("(a) largest step down", "(b) largest step up"),
                               strict=True):
@@ -60,7 +57,7 @@ def plot_walk_study(study, rows: list[dict[str, Any]], out_path: str | Path) -> 
             ax.set_title(f"{lab} (bisection to {sp.tol_mm:g} mm)", fontsize=9)
             ax.legend(fontsize=7)
     elif m == "gsn":
-        fig = _figure(9.0, 3.4)
+        fig = new_figure(9.0, 3.4)
         a, b = fig.subplots(1, 2)
         for e in sp.engines:
             st = "-o" if e == "analytic" else "--s"
@@ -75,7 +72,7 @@ def plot_walk_study(study, rows: list[dict[str, Any]], out_path: str | Path) -> 
             ax.set_xlabel("crouch angle (deg)")
             ax.legend(fontsize=7)
     else:
-        fig = _figure(12.0, 3.4)
+        fig = new_figure(12.0, 3.4)
         axs = fig.subplots(1, 3)
         for ax, k, lab in zip(axs, ("delta_kfs_deg", "foot_clearance_mm", "speed_m_s"),
                               ("ΔKFS (deg)", "foot clearance (mm)", "speed (m/s)"), strict=True):
@@ -92,6 +89,4 @@ def plot_walk_study(study, rows: list[dict[str, Any]], out_path: str | Path) -> 
             ax.set_ylabel(lab)
             ax.legend(fontsize=7, title="o stable, x unstable", title_fontsize=7)
     fig.suptitle(study.title, fontsize=10)
-    out = Path(out_path)
-    fig.savefig(out)
-    return out
+    return save_figure(fig, out_path)

@@ -37,6 +37,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from mjgait.gait.record import gait_record, json_safe
 from mjgait.studies.experiments.walk_spec import WalkSpec
 from mjgait.walker.params import WalkerParams
 
@@ -45,14 +46,14 @@ __all__ = ["walk_tasks", "run_walk_study", "summarize"]
 # ---- points -------------------------------------------------------------------------------
 
 def _gait_row(g) -> dict[str, Any]:
-    ok = g.periodic and g.fixed_point is not None
-    m = g.measures if ok else {}
-    return {"periodic": bool(g.periodic), "stable": bool(g.stable) if ok else False,
-            "floquet_max": max(g.floquet_abs, default=math.nan) if ok else math.nan,
-            "floquet_smooth": m.get("floquet_smooth"),
-            "delta_kfs_deg": m.get("delta_kfs_deg", math.nan), "foot_clearance_mm": m.get("foot_clearance_mm",
-                                                                                         math.nan),
-            "speed_m_s": m.get("speed_m_s", math.nan), "gait_status": str(g.status), "reason": g.reason or ""}
+    """A gait's columns of a walk-study row, from its flat record
+    (:func:`mjgait.gait.record.gait_record`, the gait's own status) and the Floquet smoothness."""
+    rec = gait_record(g, classify=False)
+    return {"periodic": rec["periodic"], "stable": rec["stable"],
+            "floquet_max": max(rec["floquet_abs"], default=math.nan),
+            "floquet_smooth": (g.measures or {}).get("floquet_smooth") if rec["periodic"] else None,
+            "delta_kfs_deg": rec["delta_kfs_deg"], "foot_clearance_mm": rec["foot_clearance_mm"],
+            "speed_m_s": rec["speed_m_s"], "gait_status": rec["status"], "reason": rec["reason"]}
 
 
 def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
@@ -145,18 +146,6 @@ def _csv(rows: list[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def _json_safe(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if hasattr(x, "item"):
-        return _json_safe(x.item())
-    return x
-
-
 def run_walk_study(study, *, out_dir: str | Path | None = None, workers: int = 1, reuse: bool = False,
                    fmt: str = "png", progress: bool = False) -> dict[str, Any]:
     """Run a ``kind = "walk"`` study and write its files; returns the results object.
@@ -174,7 +163,7 @@ def run_walk_study(study, *, out_dir: str | Path | None = None, workers: int = 1
     out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
     out.mkdir(parents=True, exist_ok=True)
     res_path = out / "results.json"
-    definition = _json_safe(study.to_dict())
+    definition = json_safe(study.to_dict())
     if reuse and res_path.is_file():
         try:
             old = json.loads(res_path.read_text())
@@ -199,7 +188,7 @@ def run_walk_study(study, *, out_dir: str | Path | None = None, workers: int = 1
     res = {"study": definition, "name": study.name, "measure": study.walk.measure, "version": __version__,
            "rows": rows, "summary": summarize(study.walk, rows), "wall_s": time.perf_counter() - t0,
            "workers": workers, "versions": package_versions()}
-    res = _json_safe(res)
+    res = json_safe(res)
     write_text(out / "results.csv", _csv(rows))
     fig = plot_walk_study(study, rows, out / f"{study.name}.{fmt}")
     res["figure"] = str(fig)

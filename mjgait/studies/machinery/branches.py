@@ -9,7 +9,8 @@ A branch yields :class:`Point` (solve this; the driver sends back its record),
   branch. A failed point is recorded and the branch goes on past it; after
   ``max_failures`` consecutive failures the branch ends and its remaining values
   are recorded as ``skipped``. The edge of the stable range beyond the last
-  stable point is then bisected to ``edge_tol`` (role ``edge``).
+  stable point is then bisected to ``edge_tol`` (role ``edge``;
+  :func:`mjgait.gait.bisect.bisection`).
 * ``grid``: a continuation along ``rows`` at ``axis.start`` seeds one independent
   continuation along ``axis`` per row value.
 """
@@ -21,6 +22,7 @@ from collections.abc import Callable, Generator, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from mjgait.gait.bisect import bisection
 from mjgait.gait.record import as_float, failed_record
 from mjgait.studies.machinery.files import Axis, Study
 from mjgait.studies.machinery.points import PUSHOFF_OPTION
@@ -54,6 +56,11 @@ class Spawn:
     """Start more branches (they run in parallel with the spawning one)."""
 
     branches: list[Generator]
+
+
+def _edge_midpoint(a: float, b: float) -> float:
+    """The middle of an edge's bracket, rounded to 12 decimals (short keys in the journal)."""
+    return float(round(0.5 * (a + b), 12))
 
 
 def _ok(rec: dict[str, Any]) -> bool:
@@ -147,16 +154,21 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
         return summary
     a, b, ca = last_ok_v, first_fail_after_ok, last_ok_carry
     reason_b = last_fail_reason
-    if axis.edge_tol is not None:
-        while abs(b - a) > axis.edge_tol:
-            m = float(round(0.5 * (a + b), 12))
-            vals = {**fixed_vals, axis.param: m}
-            rec = yield Point(_key("edge", vals), ctx.params(vals, ca), ca, {"role": "edge", "branch": name},
-                               ctx.targets, ctx.kwargs)
-            if _ok(rec):
-                a, ca = m, _carry_of(rec, ca)
-            else:
-                b, reason_b = m, rec.get("reason", "")
+    if axis.edge_tol is not None:  # each trial warm-started from the last stable one
+        search = bisection(a, b, axis.edge_tol, midpoint=_edge_midpoint)
+        try:
+            m = next(search)
+            while True:
+                vals = {**fixed_vals, axis.param: m}
+                rec = yield Point(_key("edge", vals), ctx.params(vals, ca), ca, {"role": "edge", "branch": name},
+                                  ctx.targets, ctx.kwargs)
+                if _ok(rec):
+                    ca = _carry_of(rec, ca)
+                else:
+                    reason_b = rec.get("reason", "")
+                m = search.send(_ok(rec))
+        except StopIteration as stop:
+            a, b = stop.value
     summary.update(edge=a, first_failed=b, reason=reason_b)
     return summary
 

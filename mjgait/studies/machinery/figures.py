@@ -20,8 +20,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LABELS", "plot_single_sweep", "plot_knee_families", "plot_contours", "plot_study", "contour_levels",
-           "FIGURE_FORMATS"]
+from mjgait.infra.outputs import save_figure
+
+__all__ = ["LABELS", "new_figure", "plot_single_sweep", "plot_knee_families", "plot_contours", "plot_study",
+           "contour_levels", "FIGURE_FORMATS"]
 
 #: figure formats (by file suffix) that matplotlib writes here
 FIGURE_FORMATS = ("png", "svg", "pdf")
@@ -39,7 +41,9 @@ LABELS = {
 }
 
 
-def _figure(w: float, h: float) -> Any:
+def new_figure(w: float, h: float) -> Any:
+    """A matplotlib Figure of ``w`` x ``h`` inches at 110 dpi, constrained layout (no pyplot state):
+    every study figure's canvas; :func:`mjgait.infra.outputs.save_figure` writes it."""
     from matplotlib.figure import Figure
 
     return Figure(figsize=(w, h), dpi=110, layout="constrained")
@@ -59,7 +63,7 @@ def plot_single_sweep(rows: Sequence[dict[str, Any]], param: str, out_path: str 
     """Figs 4/6/8 from one sweep's rows; ``edges`` (units of ``param``) drawn as dashed lines."""
     ok = _ok_sorted(rows, param)
     x = _col(ok, param)
-    fig = _figure(12.0, 3.6)
+    fig = new_figure(12.0, 3.6)
     axs = fig.subplots(1, 3)
     a = axs[0]
     a.plot(x, _col(ok, "delta_kfs_deg"), "k-", marker=".", label="ΔKFS")
@@ -91,15 +95,13 @@ def plot_single_sweep(rows: Sequence[dict[str, Any]], param: str, out_path: str 
             a.axvline(e, color="0.5", lw=0.8, ls="--")
     if title:
         fig.suptitle(title, fontsize=10)
-    out = Path(out_path)
-    fig.savefig(out)
-    return out
+    return save_figure(fig, out_path)
 
 
 def plot_knee_families(families: Sequence[tuple[str, Sequence[tuple[str, np.ndarray, np.ndarray]]]],
                        out_path: str | Path, *, title: str = "") -> Path:
     """Fig 5: one panel per family ``(panel title, [(label, pct (n,), knee_deg (n,)), ...])``."""
-    fig = _figure(4.0 * max(1, len(families)), 3.6)
+    fig = new_figure(4.0 * max(1, len(families)), 3.6)
     axs = np.atleast_1d(fig.subplots(1, max(1, len(families))))
     for a, (ptitle, curves) in zip(axs, families, strict=False):
         n = max(1, len(curves))
@@ -114,9 +116,7 @@ def plot_knee_families(families: Sequence[tuple[str, Sequence[tuple[str, np.ndar
         a.legend(fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    out = Path(out_path)
-    fig.savefig(out)
-    return out
+    return save_figure(fig, out_path)
 
 
 def grid_arrays(rows: Sequence[dict[str, Any]], row_param: str, axis_param: str, key: str
@@ -158,7 +158,7 @@ def contour_levels(values: np.ndarray, *, symmetric: bool = False, n: int = 14) 
 def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: str, out_path: str | Path, *,
                   title: str = "") -> Path:
     """Figs 7/9: filled contours of ΔKFS and clearance; no-stable-gait cells hatched grey."""
-    fig = _figure(10.0, 4.0)
+    fig = new_figure(10.0, 4.0)
     axs = fig.subplots(1, 2)
     for a, key, cmap, ptitle in ((axs[0], "delta_kfs_deg", "viridis", "(a) ΔKFS (deg)"),
                                  (axs[1], "foot_clearance_mm", "coolwarm_r", "(b) foot clearance (mm)")):
@@ -182,9 +182,7 @@ def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: st
         a.set_title(ptitle + "  (hatched: no stable gait)", fontsize=9)
     if title:
         fig.suptitle(title, fontsize=10)
-    out = Path(out_path)
-    fig.savefig(out)
-    return out
+    return save_figure(fig, out_path)
 
 
 def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None = None,

@@ -2,8 +2,8 @@
 
 :func:`run_paper` (the ``mjgait paper`` command, :mod:`mjgait.cli.paper`) runs each study file
 in ``sweeps/`` (continuation sweeps and grids through
-:mod:`mjgait.cli.sweep`, all at once on one shared worker pool; swing experiments
-through :mod:`mjgait.studies.experiments.swing`),
+:func:`mjgait.studies.machinery.runner.run_study`, all at once on one shared worker pool; swing
+experiments through :mod:`mjgait.studies.experiments.swing`),
 then writes ``DIR/report.md`` with: the nominal and 22.5 deg gaits (measures
 and stick figures), our nominal measures beside the paper's published ones,
 Figs 4-9, the range edges found, the ΔKFS-with-crouch trend per grid row, the
@@ -85,13 +85,13 @@ def _gait_at(params: WalkerParams, rows: list[dict[str, Any]] | None, param: str
 
 def _stick_figure(gait: Any, out_path: Path, title: str) -> Path:
     """Stick figures of one step at a few instants (Fig 2d/2e style)."""
-    from matplotlib.figure import Figure
-
+    from mjgait.infra.outputs import save_figure
+    from mjgait.studies.machinery.figures import new_figure
     from mjgait.walker.geometry import segment_points
 
     st = gait.step
     p = gait.params
-    fig = Figure(figsize=(8.0, 2.8), dpi=110, layout="constrained")
+    fig = new_figure(8.0, 2.8)
     a = fig.subplots()
     idx = np.linspace(0, len(st.t) - 1, 6).astype(int)
     for j, i in enumerate(idx):
@@ -109,8 +109,7 @@ def _stick_figure(gait: Any, out_path: Path, title: str) -> Path:
     a.set_aspect("equal")
     a.set_axis_off()
     a.set_title(title, fontsize=9)
-    fig.savefig(out_path)
-    return out_path
+    return save_figure(fig, out_path)
 
 
 #: ΔKFS counts as not rising between neighbouring stable crouch values when it grows by at most this
@@ -151,14 +150,35 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
               only: list[str] | None = None, resume: bool = False, progress: bool = True,
               overwrite: bool = False, beyond: bool = True) -> Path:
     """Run the studies and write ``report.md``; returns its path. ``beyond``: also the walk
-    studies (kind "walk") and the report's "Beyond the paper" section."""
-    from mjgait.gait.measures import cycle_angles
-    from mjgait.studies.machinery.executors import make_backend
-    from mjgait.studies.machinery.figures import plot_knee_families, plot_study
-    from mjgait.studies.machinery.runner import run_study
-    from mjgait.studies.machinery.tables import read_results
+    studies (kind "walk") and the report's "Beyond the paper" section.
+
+    The steps: choose the studies (:func:`_choose`), run them (:func:`_run_studies`), solve the
+    gaits the report shows (:func:`_report_gaits`), run the walk studies
+    (:func:`mjgait.studies.report.beyond.run_beyond`) and write the report (:func:`_report`)."""
+    from mjgait.studies.report.beyond import run_beyond
 
     t_all = time.perf_counter()
+    names, studies, walk_studies = _choose(only, beyond)
+    out = _out_folder(out_dir)
+    results, figures, timings = _run_studies(studies, names, out, engine=engine, workers=workers, resume=resume,
+                                             progress=progress, overwrite=overwrite)
+    t0 = time.perf_counter()
+    gaits = _report_gaits(results, out, engine)
+    timings["gaits_and_fig5"] = time.perf_counter() - t0
+    beyond_res, beyond_t = run_beyond(walk_studies, out, workers=workers, resume=resume)
+    timings.update(beyond_t)
+    wall = time.perf_counter() - t_all
+    rep = out / "report.md"
+    lines = _report(studies, names, results, figures, timings, gaits, (walk_studies, beyond_res, beyond_t), out,
+                    engine=engine, workers=workers, wall=wall)
+    rep.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    (out / "paper.json").write_text(json.dumps({"wall_s": wall, "timings_s": timings, "engine": engine,
+                                                "workers": workers}, indent=2) + "\n")
+    return rep
+
+
+def _choose(only: list[str] | None, beyond: bool) -> tuple[list[str], dict[str, Study], dict[str, Study]]:
+    """The study names in report order, the studies run here and the walk studies (``beyond``)."""
     files = {p.stem: p for p in SWEEPS_DIR.glob("*.toml")}
     names = [n for n in ORDER if n in files] + sorted(set(files) - set(ORDER))
     if only is not None:
@@ -167,6 +187,14 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
             raise StudyError(f"--only: unknown stud{'y' if len(unknown) == 1 else 'ies'} "
                              f"{', '.join(map(repr, unknown))} (known: {', '.join(names)})")
         names = [n for n in names if n in only]
+    studies: dict[str, Study] = {n: load_study(files[n]) for n in names}
+    # the walk studies form the "Beyond the paper" section (mjgait.studies.report.beyond)
+    walk_studies = {n: st for n, st in studies.items() if st.kind == "walk"} if beyond else {}
+    studies = {n: st for n, st in studies.items() if st.kind != "walk"}
+    return [n for n in names if n in studies], studies, walk_studies
+
+
+def _out_folder(out_dir: str | Path) -> Path:
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise StudyError(f"--out {out}: exists and is not a folder")
@@ -174,20 +202,27 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise StudyError(f"--out {out}: cannot create the folder ({e.strerror or e})") from None
-    studies: dict[str, Study] = {n: load_study(files[n]) for n in names}
-    # -- walk studies form the "Beyond the paper" section (mjgait.studies.report.beyond) --
-    walk_studies = {n: st for n, st in studies.items() if st.kind == "walk"} if beyond else {}
-    studies = {n: st for n, st in studies.items() if st.kind != "walk"}
-    names = [n for n in names if n in studies]
-    # -- end of the walk studies --
+    return out
+
+
+def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engine: str, workers: int,
+                 resume: bool, progress: bool, overwrite: bool
+                 ) -> tuple[dict[str, dict[str, Any]], dict[str, list[Path]], dict[str, float]]:
+    """Run every sweep, grid and swing study; (results, figures, wall times) by name.
+
+    One work queue for all studies: every sweep and grid runs at once on its own driver thread,
+    all feeding the shared worker pool (a study's tail, a lone branch or an edge bisection, no
+    longer leaves cores idle); the swing experiments run here once the crouch study is done, and
+    each study's figures are drawn as it finishes."""
+    from mjgait.studies.machinery.executors import make_backend
+    from mjgait.studies.machinery.figures import plot_study
+    from mjgait.studies.machinery.runner import run_study
+    from mjgait.studies.machinery.tables import read_results
+
     results: dict[str, dict[str, Any]] = {}
     figures: dict[str, list[Path]] = {}
     timings: dict[str, float] = {}
     backend = make_backend(workers=workers)
-    # one work queue for all studies: every sweep and grid runs at once on its own driver thread,
-    # all feeding the shared worker pool (a study's tail, a lone branch or an edge bisection, no
-    # longer leaves cores idle); the swing experiments run here once the crouch study is done,
-    # and each study's figures are drawn as it finishes
     sweep_names = sorted((n for n in names if studies[n].kind != "swing"),
                          key=lambda n: (studies[n].kind != "grid", names.index(n)))
     swing_names = [n for n in names if studies[n].kind == "swing"]
@@ -222,18 +257,8 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             collect(done)
         for n in swing_names:
-            st = studies[n]
             t0 = time.perf_counter()
-            from mjgait.studies.experiments.swing import run_swing_study
-
-            # reuse the crouch study's fixed points as warm starts for the cyclic gaits
-            crows = results.get("crouch", {}).get("rows") if st.base.get("pushoff_Ns", 40.0) == 40.0 \
-                and st.base.get("hip_k_Nm_per_rad", 0.0) == 0.0 else None
-            gaits = None
-            if crows:
-                gaits = {c: _gait_at(WalkerParams(**{**st.base, "crouch_deg": c}), crows, "crouch_deg",
-                                     "analytic") for c in st.swing.crouch_deg}
-            results[n] = {"swing": run_swing_study(st, engine=engine, out_dir=out / n, gaits=gaits)}
+            results[n] = {"swing": _run_swing(studies[n], results, out / n, engine)}
             figures[n] = [Path(results[n]["swing"]["figure"])]
             timings[n] = time.perf_counter() - t0
         while pending:
@@ -246,9 +271,28 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
         drivers.shutdown(wait=True)
     finally:
         backend.close()
+    return results, figures, timings
 
-    # nominal and 22.5 deg gaits, Fig 5 families
-    t0 = time.perf_counter()
+
+def _run_swing(st: Study, results: dict[str, dict[str, Any]], out: Path, engine: str) -> dict[str, Any]:
+    """One swing experiment, its cyclic gaits warm-started from the crouch study's fixed points
+    when the experiment's base is the crouch study's (push-off 40 N s, no hip spring)."""
+    from mjgait.studies.experiments.swing import run_swing_study
+
+    crows = results.get("crouch", {}).get("rows") if st.base.get("pushoff_Ns", 40.0) == 40.0 \
+        and st.base.get("hip_k_Nm_per_rad", 0.0) == 0.0 else None
+    gaits = None
+    if crows:
+        gaits = {c: _gait_at(WalkerParams(**{**st.base, "crouch_deg": c}), crows, "crouch_deg", "analytic")
+                 for c in st.swing.crouch_deg}
+    return run_swing_study(st, engine=engine, out_dir=out, gaits=gaits)
+
+
+def _report_gaits(results: dict[str, dict[str, Any]], out: Path, engine: str) -> dict[str, Any]:
+    """The nominal and 22.5 deg gaits with their stick figures, and Fig 5 (knee angle families)."""
+    from mjgait.gait.measures import cycle_angles
+    from mjgait.studies.machinery.figures import plot_knee_families
+
     crouch_rows = results.get("crouch", {}).get("rows")
     nominal = _gait_at(WalkerParams(), crouch_rows, "crouch_deg", engine)
     crouch22 = _gait_at(WalkerParams(crouch_deg=22.5), crouch_rows, "crouch_deg", engine)
@@ -273,21 +317,38 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
                 curves.append((f"{v:g}", ca["pct"], ca["knee_deg"]))
         fams.append((f"{panel} ({param})", curves))
     fig5 = plot_knee_families(fams, out / "fig5_knee_families.png") if fams else None
-    timings["gaits_and_fig5"] = time.perf_counter() - t0
-    # -- walk studies --
-    from mjgait.studies.report.beyond import beyond_section, run_beyond
+    return {"nominal": nominal, "crouch22": crouch22, "sticks": sticks, "fig5": fig5}
 
-    beyond_res, beyond_t = run_beyond(walk_studies, out, workers=workers, resume=resume)
-    timings.update(beyond_t)
-    # -- end of the walk studies --
-    wall = time.perf_counter() - t_all
 
-    # ---- report ------------------------------------------------------------------
+def _report(studies: dict[str, Study], names: list[str], results: dict[str, dict[str, Any]],
+            figures: dict[str, list[Path]], timings: dict[str, float], gaits: dict[str, Any],
+            walks: tuple[dict[str, Study], dict[str, dict], dict[str, float]], out: Path, *, engine: str,
+            workers: int, wall: float) -> list[str]:
+    """The report's Markdown lines, section by section; ``walks``: the walk studies, their results
+    and wall times."""
+    from mjgait.studies.report.beyond import beyond_section
+    from mjgait.studies.report.whatif import whatif_lines  # the joint-torque what-ifs (none ran: no lines)
+
     L: list[str] = [f"# mjgait: reproduction of the paper's studies ({engine} engine)", ""]
     L += [f"Total wall time: {wall:.1f} s on {os.cpu_count()} cores, {workers} worker processes.", ""]
-    L += ["## Nominal and 22.5° crouch gaits", "",
-          "| measure | ours, crouch 0° | paper, crouch 0° (published) | ours, crouch 22.5° |",
-          "|---|---|---|---|"]
+    L += _nominal_lines(gaits["nominal"], gaits["crouch22"], gaits["sticks"])
+    L += _edge_lines(names, results)
+    for n in names:
+        L += _study_lines(n, studies[n], results[n], figures.get(n, []), timings, out)
+    if gaits["fig5"] is not None:
+        L += ["## Fig 5: knee angle over the gait cycle", "", f"![fig5]({gaits['fig5'].name})", ""]
+    L += beyond_section(*walks[:2], out, walks[2])
+    L += whatif_lines({n: results[n]["rows"] for n in names if studies[n].kind != "swing"})
+    L += ["## Wall times", "", "| part | s |", "|---|---|"]
+    L += [f"| {k} | {v:.1f} |" for k, v in timings.items()] + [f"| total | {wall:.1f} |", ""]
+    return L
+
+
+def _nominal_lines(nominal: Any, crouch22: Any, sticks: list[Path]) -> list[str]:
+    """Our nominal and 22.5 deg gaits beside the paper's published nominal gait."""
+    L = ["## Nominal and 22.5° crouch gaits", "",
+         "| measure | ours, crouch 0° | paper, crouch 0° (published) | ours, crouch 22.5° |",
+         "|---|---|---|---|"]
     fn, fc = _flat(nominal), _flat(crouch22)
     keys = list(PAPER_NOMINAL) + [k for k in ("peak_knee_flexion_deg", "peak_knee_flexion_pct",
                                               "energy_J.pushoff_swing_leg") if k not in PAPER_NOMINAL]
@@ -298,10 +359,12 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     fl_c = _fmt(max(crouch22.floquet_abs, default=math.nan))
     L += [f"| stable (max abs Floquet) | {nominal.stable} ({fl_n}) | stable | {crouch22.stable} ({fl_c}) |",
           ""]
-    L += [f"![{p.stem}]({p.name})" for p in sticks] + [""]
+    return L + [f"![{p.stem}]({p.name})" for p in sticks] + [""]
 
-    L += ["## Range edges (bisection)", "", "| study | branch | parameter | last stable | first failed | "
-          "tolerance | why it fails |", "|---|---|---|---|---|---|---|"]
+
+def _edge_lines(names: list[str], results: dict[str, dict[str, Any]]) -> list[str]:
+    L = ["## Range edges (bisection)", "", "| study | branch | parameter | last stable | first failed | "
+         "tolerance | why it fails |", "|---|---|---|---|---|---|---|"]
     for n in names:
         for e in results[n].get("edges", []):
             if e.get("edge") is None and n.endswith("_x_crouch"):
@@ -309,67 +372,66 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
             L.append(f"| {n} | {e['branch']} | `{e['param']}` | {_fmt(e.get('edge'), 5)} | "
                      f"{_fmt(e.get('first_failed'), 5)} | {_fmt(e.get('edge_tol'))} | "
                      f"{(e.get('reason') or '')[:90]} |")
-    L.append("")
+    return L + [""]
 
-    for n in names:
-        st = studies[n]
-        L += [f"## {st.title} (`sweeps/{n}.toml`)", ""]
-        if st.kind == "swing":
-            L += ["| crouch (deg) | ΔKFS, experiment (deg) | ΔKFS, cyclic gait (deg) | ended by | note |",
-                  "|---|---|---|---|---|"]
-            for r in results[n]["swing"]["runs"]:
-                L.append(f"| {r['crouch_deg']:g} | {_fmt(r['delta_kfs_deg'])} | "
-                         f"{_fmt(r['cyclic_delta_kfs_deg'])} | {r['ended_by']} | {r['reason']} |")
+
+def _study_lines(n: str, st: Study, res: dict[str, Any], figs: list[Path], timings: dict[str, float],
+                 out: Path) -> list[str]:
+    """One study's section: its table (swing runs, a crouch grid's trend per row, or its points)
+    and its figures."""
+    L = [f"## {st.title} (`sweeps/{n}.toml`)", ""]
+    if st.kind == "swing":
+        L += ["| crouch (deg) | ΔKFS, experiment (deg) | ΔKFS, cyclic gait (deg) | ended by | note |",
+              "|---|---|---|---|---|"]
+        for r in res["swing"]["runs"]:
+            L.append(f"| {r['crouch_deg']:g} | {_fmt(r['delta_kfs_deg'])} | "
+                     f"{_fmt(r['cyclic_delta_kfs_deg'])} | {r['ended_by']} | {r['reason']} |")
+    else:
+        rows = res["rows"]
+        cnt: dict[str, int] = {}
+        for r in rows:
+            cnt[r["status"]] = cnt.get(r["status"], 0) + 1
+        L.append(f"{len(rows)} points ({', '.join(f'{k}: {v}' for k, v in sorted(cnt.items()))}), "
+                 f"{timings[n]:.1f} s.")
+        L.append("")
+        if st.kind == "grid" and st.axis.param == "crouch_deg":
+            L += _trend_lines(rows, st.rows.param)
         else:
-            rows = results[n]["rows"]
-            cnt: dict[str, int] = {}
-            for r in rows:
-                cnt[r["status"]] = cnt.get(r["status"], 0) + 1
-            L.append(f"{len(rows)} points ({', '.join(f'{k}: {v}' for k, v in sorted(cnt.items()))}), "
-                     f"{timings[n]:.1f} s.")
-            L.append("")
-            if st.kind == "grid" and st.axis.param == "crouch_deg":
-                tr = _trend(rows, st.rows.param)
-                L += [f"ΔKFS falls with crouch along every row (non-increasing within {DKFS_TOL_DEG:g}°): "
-                      f"**{tr['all_monotone']}**.", "",
-                      f"| `{st.rows.param}` | stable points | largest stable crouch | ΔKFS at 0° | "
-                      "ΔKFS at largest | slope (deg/deg) | monotone |", "|---|---|---|---|---|---|---|"]
-                for o in tr["rows"]:
-                    L.append(f"| {o['row']:g} | {o['n']} | {o['crouch_max']:g} | {o['dkfs_at_0']:.2f} | "
-                             f"{o['dkfs_at_max']:.2f} | {o['slope']:.3f} | {o['monotone']} |")
-            else:
-                ok = sorted((r for r in rows if r["status"] == "ok" and r["role"] == "grid"),
-                            key=lambda r: (r[st.rows.param] if st.rows else 0.0, r[st.axis.param]))
-                sel = ok[:: max(1, len(ok) // 8)] + ok[-1:] if st.rows is None else ok
-                # a grid over another axis than crouch (the what-ifs): every point, its row first
-                extra = ([st.rows.param] if st.rows else []) + [a for a in (st.targets.adjust if st.targets else ())]
-                L += ["| " + " | ".join([f"`{st.axis.param}`", "ΔKFS (deg)", "clearance (mm)", "speed (m/s)",
-                                         "step length (m)", *[f"`{a}`" for a in extra]]) + " |",
-                      "|" + "---|" * (5 + len(extra))]
-                seen = set()
-                for r in sel:
-                    if id(r) in seen:
-                        continue
-                    seen.add(id(r))
-                    L.append("| " + " | ".join([f"{r[st.axis.param]:g}", f"{r['delta_kfs_deg']:.2f}",
-                                                f"{r['foot_clearance_mm']:.2f}", f"{r['speed_m_s']:.4f}",
-                                                f"{r['step_length_m']:.4f}",
-                                                *[f"{r[a]:.4g}" for a in extra]]) + " |")
-        L.append("")
-        for p in figures.get(n, []):
-            L.append(f"![{p.stem}]({p.relative_to(out) if p.is_relative_to(out) else p})")
-        L.append("")
-    if fig5 is not None:
-        L += ["## Fig 5: knee angle over the gait cycle", "", f"![fig5]({fig5.name})", ""]
-    L += beyond_section(walk_studies, beyond_res, out, beyond_t)
+            L += _point_lines(rows, st)
+    L.append("")
+    for p in figs:
+        L.append(f"![{p.stem}]({p.relative_to(out) if p.is_relative_to(out) else p})")
+    return L + [""]
 
-    from mjgait.studies.report.whatif import whatif_lines  # the joint-torque what-ifs (none ran: no lines)
 
-    L += whatif_lines({n: results[n]["rows"] for n in names if studies[n].kind != "swing"})
-    L += ["## Wall times", "", "| part | s |", "|---|---|"]
-    L += [f"| {k} | {v:.1f} |" for k, v in timings.items()] + [f"| total | {wall:.1f} |", ""]
-    rep = out / "report.md"
-    rep.write_text("\n".join(L) + "\n", encoding="utf-8")
-    (out / "paper.json").write_text(json.dumps({"wall_s": wall, "timings_s": timings, "engine": engine,
-                                                "workers": workers}, indent=2) + "\n")
-    return rep
+def _trend_lines(rows: list[dict[str, Any]], row_param: str) -> list[str]:
+    tr = _trend(rows, row_param)
+    L = [f"ΔKFS falls with crouch along every row (non-increasing within {DKFS_TOL_DEG:g}°): "
+         f"**{tr['all_monotone']}**.", "",
+         f"| `{row_param}` | stable points | largest stable crouch | ΔKFS at 0° | "
+         "ΔKFS at largest | slope (deg/deg) | monotone |", "|---|---|---|---|---|---|---|"]
+    for o in tr["rows"]:
+        L.append(f"| {o['row']:g} | {o['n']} | {o['crouch_max']:g} | {o['dkfs_at_0']:.2f} | "
+                 f"{o['dkfs_at_max']:.2f} | {o['slope']:.3f} | {o['monotone']} |")
+    return L
+
+
+def _point_lines(rows: list[dict[str, Any]], st: Study) -> list[str]:
+    """A sweep's stable points (about 8 of them), or every point of a grid over another axis than
+    crouch (the what-ifs), its row first."""
+    ok = sorted((r for r in rows if r["status"] == "ok" and r["role"] == "grid"),
+                key=lambda r: (r[st.rows.param] if st.rows else 0.0, r[st.axis.param]))
+    sel = ok[:: max(1, len(ok) // 8)] + ok[-1:] if st.rows is None else ok
+    extra = ([st.rows.param] if st.rows else []) + [a for a in (st.targets.adjust if st.targets else ())]
+    L = ["| " + " | ".join([f"`{st.axis.param}`", "ΔKFS (deg)", "clearance (mm)", "speed (m/s)",
+                            "step length (m)", *[f"`{a}`" for a in extra]]) + " |",
+         "|" + "---|" * (5 + len(extra))]
+    seen = set()
+    for r in sel:
+        if id(r) in seen:
+            continue
+        seen.add(id(r))
+        L.append("| " + " | ".join([f"{r[st.axis.param]:g}", f"{r['delta_kfs_deg']:.2f}",
+                                    f"{r['foot_clearance_mm']:.2f}", f"{r['speed_m_s']:.4f}",
+                                    f"{r['step_length_m']:.4f}", *[f"{r[a]:.4g}" for a in extra]]) + " |")
+    return L
