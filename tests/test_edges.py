@@ -1,0 +1,96 @@
+"""Where stable walking ends, on the walker itself (analytic engine): each edge of the crouch and push-off
+sweeps located by continuation and classified, checked against the gaits on either side of it.
+
+Tolerances: an edge is located to a bracket of 1e-8 along the branch; the critical multiplier of a fold or a
+flip is then within 1e-3 of +1 or -1 (the Jacobian is formed by central differences with eps 1e-6 on a map
+whose noise is ~1e-12, so the multipliers carry ~1e-6 of noise, far inside 1e-3). The gaits on either side are
+solved 1e-3 (deg or N s) away from the located value: 1e5 times the location tolerance, and close enough that
+the nearest multiplier has moved by only ~1e-2 (a fold's multiplier moves as the square root of the distance).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mjgait.engines.registry import get_engine
+from mjgait.gait.continuation import find_gait
+from mjgait.gait.edges import find_edges
+from mjgait.gait.limp import period_two
+from mjgait.walker.params import WalkerParams
+from mjgait.walker.results import Status
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def crouch_fold():
+    # from 26 deg upwards; the range's lower end at 26 deg stops the unstable branch on its way back down
+    return find_edges(WalkerParams(crouch_deg=26.0), "crouch_deg", direction=1, p_range=(26.0, 40.0))
+
+
+def test_crouch_edge_is_a_fold(crouch_fold) -> None:
+    st = crouch_fold.stable_edge
+    assert st is not None and st.kind == "fold"
+    assert abs(st.edge.multiplier - 1.0) < 1e-3
+    assert st.edge.tol < 1e-6
+    after = [pt for pt in crouch_fold.branch.points if pt.s > st.edge.s]
+    assert after and not any(pt.stable for pt in after)  # the branch past the fold is the unstable gait
+    assert all(pt.p < st.value for pt in after)  # ... and it turns back: p is extremal at a fold
+    below = find_gait(WalkerParams(crouch_deg=st.value - 1e-3))
+    assert below.stable
+    # the unstable partner just below the fold: same parameters, another fixed point, a multiplier above 1
+    partner = crouch_fold.branch.points[-1]
+    assert np.max(np.abs(partner.multipliers)) > 1.0
+    d = crouch_fold.to_dict()
+    assert d["stable_edge"]["kind"] == "fold" and "vanish" in d["stable_edge"]["meaning"]
+
+
+@pytest.fixture(scope="module")
+def pushoff_flip():
+    return find_edges(WalkerParams(pushoff_Ns=100.0), "pushoff_Ns", direction=1, p_range=(100.0, 108.0))
+
+
+def test_pushoff_upper_edge_is_a_period_doubling_with_a_stable_limp(pushoff_flip) -> None:
+    st = pushoff_flip.stable_edge
+    assert st is not None and st.kind == "period_doubling"
+    assert abs(st.edge.multiplier + 1.0) < 1e-3
+    assert find_gait(WalkerParams(pushoff_Ns=st.value - 1e-3)).stable
+    assert not find_gait(WalkerParams(pushoff_Ns=st.value + 1e-3)).stable
+    limp = period_two(WalkerParams(pushoff_Ns=100.0), st, p_range=(100.0, 108.0), samples=4, max_points=30)
+    assert limp.found and limp.side == 1  # supercritical: the two-step gait exists past the flip
+    rng = limp.stable_range
+    assert rng is not None and rng[0] < st.value + 0.1  # stable right from the flip on
+    row = limp.rows[-1]
+    a, b = row["steps"]
+    assert a["step_length_m"] != pytest.approx(b["step_length_m"], abs=1e-4)  # two different steps: a limp
+
+
+def test_pushoff_lower_edge_is_the_heel_strike_impulse_border() -> None:
+    es = find_edges(WalkerParams(pushoff_Ns=17.0), "pushoff_Ns", direction=-1, p_range=(10.0, 17.0))
+    st = es.stable_edge
+    assert st is not None and st.kind == "border" and st.edge.constraint == Status.HEEL_IMPULSE_TENSILE
+    assert find_gait(WalkerParams(pushoff_Ns=st.value + 1e-3)).stable  # the admissible side
+    # at the located fixed point the heel-strike impulse is marginal: compressive there, and tensile once the
+    # push-off grows by 1e-5 N s at the same state (the impulse changes by ~0.94 N s per N s of push-off)
+    eng, v = get_engine("analytic"), st.edge.v
+    inside = eng.step(v, WalkerParams(pushoff_Ns=st.value), record=False)
+    outside = eng.step(v, WalkerParams(pushoff_Ns=st.value + 1e-5), record=False)
+    assert inside.status == Status.OK and outside.status == Status.HEEL_IMPULSE_TENSILE
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"field_name": "name_nosuch"}, "not a number field"),
+    ({"field_name": "crouch_deg", "p_range": (5.0, 5.0)}, "lo < hi"),
+    ({"field_name": "crouch_deg", "p_range": (10.0, 20.0)}, "outside the range"),
+    ({"field_name": "crouch_deg", "direction": 0}, "direction"),
+])
+def test_bad_input_is_one_clear_error(kwargs, match) -> None:
+    with pytest.raises(ValueError, match=match) as exc:
+        find_edges(WalkerParams(), guess=np.zeros(3), **kwargs)
+    assert "\n" not in str(exc.value)
+
+
+def test_zero_step_is_refused() -> None:
+    with pytest.raises(ValueError, match="ds"):
+        find_edges(WalkerParams(), "crouch_deg", guess=np.zeros(3), ds=0.0, ds_max=0.5)
