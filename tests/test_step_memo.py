@@ -94,3 +94,90 @@ def test_sweep_points_get_a_memo_folder_for_the_run_only(tmp_path, monkeypatch):
     runner.run_study(study, engine="synthetic", out_dir=tmp_path / "out", workers=1, solver=SYN, progress=False)
     assert len(seen) >= 3 and len(set(seen)) == 1
     assert not os.path.exists(seen[0])
+
+
+def _memo_in_child(tmp: str) -> str:
+    """The memo folder of a process that then dies without cleaning up (as under kill -9)."""
+    import subprocess
+    import sys
+
+    code = ("import os, sys, tempfile; tempfile.tempdir = sys.argv[1]; "
+            "from mjgait.engines.mujoco.memo import new_memo_folder; print(new_memo_folder(), flush=True); os._exit(9)")
+    r = subprocess.run([sys.executable, "-c", code, tmp], capture_output=True, text=True)
+    assert r.returncode == 9, r.stderr
+    return r.stdout.strip()
+
+
+def test_stale_memo_folders_are_removed_and_no_others(tmp_path, monkeypatch):
+    import time
+
+    from mjgait.engines.mujoco import memo
+
+    monkeypatch.setattr(memo.tempfile, "tempdir", str(tmp_path))
+    dead = _memo_in_child(str(tmp_path))                   # its owner is gone: removed
+    alive = memo.new_memo_folder()                         # this process's: kept
+    reused = memo.new_memo_folder()                        # this PID, another start time: a reused PID
+    with open(os.path.join(reused, "owner"), "w") as fh:
+        fh.write(f"{os.getpid()} 1\n")
+    old = tmp_path / "mjgait-steps-old"                    # no owner file (an older version), 2 h old
+    old.mkdir()
+    os.utime(old, (time.time() - 7200, time.time() - 7200))
+    young = tmp_path / "mjgait-steps-young"                # no owner file, fresh: kept
+    young.mkdir()
+    target = tmp_path / "target"                           # a link to a folder whose owner is gone: not followed
+    target.mkdir()
+    (target / "owner").write_text("999999999 1\n")
+    (tmp_path / "mjgait-steps-link").symlink_to(target)
+    (tmp_path / "mjgait-steps-file").write_text("x")       # not a folder
+    others = []
+    if os.getuid() == 0:                                   # another user's folder, owner gone: never touched
+        other = tmp_path / "mjgait-steps-other"
+        other.mkdir()
+        (other / "owner").write_text("999999999 1\n")
+        os.chown(other, 54321, 54321)
+        others.append(other)
+    assert os.path.isdir(dead) and os.path.isfile(os.path.join(dead, "owner"))
+    removed = memo.remove_stale_memo_folders()
+    expected = [dead, str(old)] + ([reused] if memo._start_time(os.getpid()) else [])
+    assert sorted(removed) == sorted(expected)
+    assert not os.path.exists(dead) and not old.exists() and os.path.isdir(alive) and young.is_dir()
+    assert (target / "owner").exists() and (tmp_path / "mjgait-steps-link").is_symlink()
+    assert (tmp_path / "mjgait-steps-file").is_file() and all(o.is_dir() for o in others)
+
+
+def test_a_killed_sweeps_memo_folder_goes_at_the_next_sweep(tmp_path, monkeypatch):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    repo = Path(__file__).resolve().parent.parent
+    code = f"""
+import sys, tempfile
+tempfile.tempdir = {str(tmp)!r}
+from mjgait.studies.machinery import runner
+from mjgait.studies.machinery.files import parse_study
+runner.shares_step_maps = lambda engine: True   # a MuJoCo sweep's memo folder
+st = parse_study({{"study": {{"name": "k", "kind": "sweep"}},
+                  "axis": {{"param": "crouch_deg", "start": 0.0, "min": 0.0, "max": 20.0, "step": 1.0}}}})
+runner.run_study(st, engine="synthetic", out_dir={str(tmp_path / "o1")!r}, workers=1, solver={SYN!r}, progress=False)
+"""
+    env = dict(os.environ, MJGAIT_SYNTHETIC_DELAY_S="0.2",
+               PYTHONPATH=os.pathsep.join([str(repo / "tests"), str(repo), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 60 and not list(tmp.glob("mjgait-steps-*")):
+        time.sleep(0.05)
+    left = list(tmp.glob("mjgait-steps-*"))
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    assert len(left) == 1 and left[0].is_dir()  # the killed sweep could not delete it
+    monkeypatch.setattr(runner.tempfile, "tempdir", str(tmp))
+    study = parse_study({"study": {"name": "next", "kind": "sweep"}, "base": {},
+                         "axis": {"param": "crouch_deg", "start": 0.0, "min": 0.0, "max": 2.0, "step": 1.0}})
+    runner.run_study(study, engine="analytic", out_dir=tmp_path / "o2", workers=1, solver=SYN, progress=False)
+    assert list(tmp.glob("mjgait-steps-*")) == []
