@@ -7,14 +7,15 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Callable, Literal, Protocol, Sequence, TypeVar
+from typing import Callable, ClassVar, Literal, Protocol, Sequence, TypeVar
 
 import numpy as np
 
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import StepResult
 
-__all__ = ["Engine", "EngineName", "ENGINE_NAMES", "EngineOptions", "map_threads", "parallel_threads"]
+__all__ = ["Engine", "EngineName", "ENGINE_NAMES", "EngineCapabilities", "EngineOptions", "RECORD_FREE",
+           "RECORD_EXACT", "RECORD_DIFFERS", "map_threads", "parallel_threads"]
 
 #: the engines' names
 EngineName = Literal["analytic", "mujoco"]
@@ -36,20 +37,62 @@ class EngineOptions:
     fall_fraction: float = 0.5
 
 
+#: recording modes (:attr:`EngineCapabilities.recording`): a recorded step is the unrecorded one bit
+#: for bit and costs nothing more ("free"), is the same but costs more ("exact"), or may differ
+RECORD_FREE, RECORD_EXACT, RECORD_DIFFERS = "free", "exact", "differs"
+
+
+@dataclass(frozen=True)
+class EngineCapabilities:
+    """What an engine's step map can do: the solver, the walk and the studies ask here, never
+    an engine's name.
+
+    newton_tol: the Newton residual the step map supports (its smoothness).
+    floquet_at_residual: :func:`mjgait.gait.solve.solve_gait` forms the Floquet Jacobian at the
+        first Newton iterate of this residual (None: the solver's default,
+        ``mjgait.gait.solve.FLOQUET_AT_RESIDUAL``).
+    recording: :data:`RECORD_FREE`, :data:`RECORD_EXACT` or :data:`RECORD_DIFFERS` (see there):
+        whether the solver may keep a recorded Newton map as the gait's step.
+    step_many: the engine has ``step_many(vs, params, **step_options) -> list[StepResult]``, the
+        unrecorded maps of several states (maybe in parallel), equal to the serial ones.
+    shared_step_maps: the engine has ``share_step_maps(folder)``, a context in which its steps
+        come from and go to a folder that the processes of a sweep share.
+    step_options: the keyword options of ``step`` beyond ``record`` (e.g. ``pushoff_angle_rad``,
+        ``floor_m``, ``start``, ``swing_floor_contact``, ``pushoff_duration_s``).
+    seeded_by: the engine whose periodic gait (fixed point and Jacobian) starts this engine's
+        gait search at the same parameters (:func:`mjgait.gait.continuation.find_gait`); None:
+        the engine continues from its own nominal gait.
+    """
+
+    newton_tol: float
+    floquet_at_residual: float | None = None
+    recording: str = RECORD_DIFFERS
+    step_many: bool = False
+    shared_step_maps: bool = False
+    step_options: frozenset[str] = frozenset()
+    seeded_by: str | None = None
+
+    def supports(self, option: str) -> bool:
+        """Whether ``step`` takes the keyword option ``option``."""
+        return option in self.step_options
+
+
 class Engine(Protocol):
     """A step map of the walker: from the reduced section state ``v`` (3,) just after a heel
-    strike to the one just after the next, legs swapped (see :mod:`mjgait.walker.section`)."""
+    strike to the one just after the next, legs swapped (see :mod:`mjgait.walker.section`).
+
+    What it can do beyond ``step`` is declared in :attr:`capabilities` (a class attribute, so
+    that it can be read without making the engine: :func:`mjgait.engines.registry.engine_capabilities`).
+    """
 
     name: str
-    #: the Newton residual tolerance the step map supports (its smoothness)
+    capabilities: ClassVar[EngineCapabilities]
+    #: ``capabilities.newton_tol``
     newton_tol: float
 
-    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
-             pushoff_angle_rad: float | None = None) -> StepResult: ...
+    def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True, **step_options) -> StepResult: ...
 
-    # Optional: ``step_many(vs, params, **step_options) -> list[StepResult]`` maps several states
-    # (no record) and may run them in parallel; the Floquet Jacobian uses it where an engine has it
-    # (see mjgait.gait.solve.floquet). Results must equal ``[step(v, params, record=False) ...]``.
+    def initial_guess(self, params: WalkerParams) -> np.ndarray: ...
 
 
 _T = TypeVar("_T")

@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from mjgait.engines.base import EngineName
-from mjgait.engines.registry import resolve_engine
+from mjgait.engines.registry import resolve_engine, unsupported_option
 from mjgait.gait.periodic import PeriodicGait
 from mjgait.gait.solve import cold_start, solve_gait
 from mjgait.walker.params import GAIT_PARAMS, TORQUE_JOINTS, WalkerParams
@@ -99,11 +99,13 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     ``params`` in (crouch, push-off, stiffness) is walked in steps that halve on
     failure. The result is the final Newton solve at ``params`` with Floquet
     multipliers and measures. ``pushoff_angle_rad`` fixes the push-off direction in
-    space (from the vertical, + forward) instead of pointing it at the hip (the
-    analytic engine only); the continuation then starts from ``guess``, or from the
-    nominal gait with the usual direction. ``pushoff_duration_s`` > 0 (the MuJoCo engine
-    only): the push-off as a constant force over that time
-    (:mod:`mjgait.engines.mujoco.perturb`); the analytic gait (an impulse) is the start.
+    space (from the vertical, + forward) instead of pointing it at the hip; the
+    continuation then starts from ``guess``, or from the nominal gait with the usual
+    direction. ``pushoff_duration_s`` > 0 (an engine that supports the step option, MuJoCo):
+    the push-off as a constant force over that time (:mod:`mjgait.engines.mujoco.perturb`).
+    An engine seeded by another (``capabilities.seeded_by``: MuJoCo by the analytic engine)
+    starts from that engine's gait at ``params`` (with the impulse), or, where that fails,
+    from its own nominal gait, itself solved from the seeding engine's.
 
     A neighbour's ``guess_jacobian`` (its dS/dv) is Newton's first Jacobian estimate
     (no finite differences), and ``guess_prev`` (the fixed point, parameters and, optionally,
@@ -118,15 +120,18 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
         raise ValueError(f"pushoff_angle_rad must be a finite number (rad), got {pushoff_angle_rad!r}")
     t0 = time.perf_counter()
     eng = resolve_engine(engine)
+    caps = eng.capabilities
     opts = {} if pushoff_angle_rad is None else {"pushoff_angle_rad": float(pushoff_angle_rad)}
+    for name, x in (("pushoff_angle_rad", pushoff_angle_rad is not None), ("pushoff_duration_s", pushoff_duration_s)):
+        if x and not caps.supports(name):
+            raise ValueError(unsupported_option(name))
     if pushoff_duration_s:
-        if eng.name != "mujoco":
-            raise ValueError("pushoff_duration_s needs the mujoco engine (the analytic push-off is an impulse)")
         opts["pushoff_duration_s"] = float(pushoff_duration_s)
-    if guess is None and eng.name != "analytic":
-        # start from the analytic gait at the same parameters, with its Jacobian as
+    seed = caps.seeded_by
+    if guess is None and seed is not None:
+        # start from the seeding engine's gait at the same parameters, with its Jacobian as
         # Newton's first estimate; only if that fails, continue in this engine
-        ga = find_gait(params, engine="analytic", max_halvings=max_halvings, pushoff_angle_rad=pushoff_angle_rad)
+        ga = find_gait(params, engine=seed, max_halvings=max_halvings, pushoff_angle_rad=pushoff_angle_rad)
         if ga.fixed_point is not None:
             gait = solve_gait(params, ga.fixed_point, engine=eng, step_options=opts, jacobian=ga.jacobian)
             if gait.periodic:
@@ -136,8 +141,8 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
         base = params.replace(**_nominal_for(params), **{k: 0.0 for k in DRIVE_PARAMS})
         key = (eng.name, base)
         if key not in _NOMINAL_CACHE:
-            if eng.name != "analytic":
-                g = find_gait(base, engine="analytic")
+            if seed is not None:
+                g = find_gait(base, engine=seed)
                 start = g.fixed_point if g.fixed_point is not None else heuristic_guess(base)
                 nom = solve_gait(base, start, engine=eng, with_floquet=False, record=False)
             else:

@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from mjgait.engines.base import Engine, EngineName
+from mjgait.engines.base import RECORD_EXACT, RECORD_FREE, Engine, EngineName
 from mjgait.engines.registry import resolve_engine
 from mjgait.gait.newton import Evaluation, NewtonResult, newton
 from mjgait.gait.periodic import PeriodicGait, final_status
@@ -131,7 +131,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
 
     ``step_options`` are passed to the engine's ``step`` (e.g. ``pushoff_angle_rad``, a
     push-off direction fixed in space). ``tol``: Newton's residual tolerance, by default
-    the engine's ``newton_tol`` (the residual its step map can reach). ``max_iter``: Newton
+    the engine's ``capabilities.newton_tol`` (the residual its step map can reach). ``max_iter``: Newton
     iterations (each phase); ``strict``: see :func:`newton_fixed_point`.
     """
     from mjgait.gait.measures import compute_measures
@@ -144,16 +144,17 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     def step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=False, **opts)
 
-    many = getattr(eng, "step_many", None)  # an engine may map the Floquet perturbations in parallel
+    caps = eng.capabilities
+    many = eng.step_many if caps.step_many else None  # it may map the Floquet perturbations in parallel
 
     def step_many(vs: list[np.ndarray]) -> list[StepResult]:
         return many(vs, params, **opts)
 
     # where recording changes neither the map nor its cost, Newton's own maps are recorded and
     # the last one is the gait's step (no extra map); where it changes the map by nothing but costs
-    # a little (``record_exact``), only the final Newton phase (after the Floquet maps) records
-    rec_free = record and bool(getattr(eng, "record_free", False))
-    rec_final = record and (rec_free or bool(getattr(eng, "record_exact", False)))
+    # a little (RECORD_EXACT), only the final Newton phase (after the Floquet maps) records
+    rec_free = record and caps.recording == RECORD_FREE
+    rec_final = record and caps.recording in (RECORD_FREE, RECORD_EXACT)
 
     def newton_step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=rec_free, **opts)
@@ -161,9 +162,9 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
     def final_step(v: np.ndarray) -> StepResult:
         return eng.step(v, params, record=rec_final, **opts)
 
-    tol = eng.newton_tol if tol is None else tol
+    tol = caps.newton_tol if tol is None else tol
     early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= floquet_at
-    floquet_at = float(getattr(eng, "floquet_at_residual", FLOQUET_AT_RESIDUAL))
+    floquet_at = FLOQUET_AT_RESIDUAL if caps.floquet_at_residual is None else float(caps.floquet_at_residual)
     if with_floquet and tol < floquet_at:
         nr = newton_fixed_point(newton_step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter, strict=strict)
         if nr.status == Status.OK and nr.residual > tol:
@@ -210,7 +211,7 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
 
 
 #: solve_gait forms the Floquet Jacobian (central differences) at the first Newton iterate whose
-#: residual is at most this (an engine's ``floquet_at_residual`` where it has one), and finishes
+#: residual is at most this (an engine's ``capabilities.floquet_at_residual`` where it has one), and finishes
 #: Newton with that Jacobian (one iteration, quadratic). The iterate lies within ~1e-7 of the
 #: fixed point, so the multipliers differ from those formed at the fixed point itself by O(1e-7),
 #: below the central differences' own noise (map noise 1e-12 over eps 1e-6: ~1e-6).

@@ -8,13 +8,14 @@
   ``y = -floor_step_m``; the state is then shifted so that the new stance contact is at
   (0, 0) again, and the next step starts from that *full* state (its trailing foot is
   ``floor_step_m`` above the new floor, so the reduced section state does not
-  describe it); from the second heel strike on both feet are on the new level again.
-  Both engines.
-* ``floor_contact`` (MuJoCo only): the swing foot collides with the floor during swing
-  (:mod:`mjgait.engines.mujoco.perturb`); each swing-foot contact is logged.
-* ``pushoff_duration_s`` (MuJoCo only): every push-off is a force of constant magnitude
-  over that time in late stance, ending at heel strike, instead of an impulse
-  (:mod:`mjgait.engines.mujoco.perturb`).
+  describe it); from the second heel strike on both feet are on the new level again
+  (the step options ``floor_m`` and ``start``: both engines).
+* ``floor_contact`` (an engine with the step option ``swing_floor_contact``: MuJoCo): the swing
+  foot collides with the floor during swing (:mod:`mjgait.engines.mujoco.perturb`); each
+  swing-foot contact is logged.
+* ``pushoff_duration_s`` (an engine with that step option: MuJoCo): every push-off is a
+  force of constant magnitude over that time in late stance, ending at heel strike, instead
+  of an impulse (:mod:`mjgait.engines.mujoco.perturb`).
 
 A step that fails (no valid heel strike, a fall, a trip, ...) ends the walk.
 """
@@ -27,13 +28,14 @@ from typing import Any
 
 import numpy as np
 
-from mjgait.engines.registry import resolve_engine
+from mjgait.engines.base import Engine
+from mjgait.engines.registry import capabilities_of, resolve_engine, unsupported_option
 from mjgait.gait.measures import compute_measures
 from mjgait.gait.record import json_safe
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES, Status, StepResult
 
-__all__ = ["Walk", "walk", "walk_json", "check_walk_options"]
+__all__ = ["Walk", "walk", "walk_json", "check_walk_options", "WALK_STEP_OPTIONS"]
 
 
 @dataclass
@@ -73,9 +75,16 @@ class Walk:
         return max((abs(m["delta_kfs_deg"] - ref) for m in self.measures), default=math.nan)
 
 
-def check_walk_options(engine: str, *, floor_step_m: float = 0.0, floor_contact: bool = False,
+#: the walk's perturbation options and the engine step options that carry them
+WALK_STEP_OPTIONS = {"floor_step_m": "floor_m", "floor_contact": "swing_floor_contact",
+                     "pushoff_duration_s": "pushoff_duration_s"}
+
+
+def check_walk_options(engine: str | Engine, *, floor_step_m: float = 0.0, floor_contact: bool = False,
                        pushoff_duration_s: float = 0.0) -> None:
-    """Raise ValueError (one line) for options the engine cannot do or out of range."""
+    """Raise ValueError (one line) for options out of range or that the engine (a name or an
+    engine: its capabilities, the engine is not made) cannot do; the messages name the options
+    (``floor_step_m``, ``floor_contact``, ``pushoff_duration_s``)."""
     for name, x in (("floor step", floor_step_m), ("push-off duration", pushoff_duration_s)):
         if not math.isfinite(x):
             raise ValueError(f"{name} must be a finite number, got {x!r}")
@@ -83,16 +92,17 @@ def check_walk_options(engine: str, *, floor_step_m: float = 0.0, floor_contact:
         raise ValueError(f"floor step must be within ±100 mm, got {floor_step_m * 1e3:g} mm")
     if not 0.0 <= pushoff_duration_s <= 1.0:
         raise ValueError(f"push-off duration must be within 0-1000 ms, got {pushoff_duration_s * 1e3:g} ms")
-    if engine != "mujoco":
-        if floor_contact:
-            raise ValueError("--floor-contact needs the mujoco engine: the analytic model has no "
-                             "floor under the swing foot (it passes through, as in the paper)")
-        if pushoff_duration_s > 0.0:
-            raise ValueError("--pushoff-duration-ms needs the mujoco engine: the analytic push-off is an impulse")
+    caps = capabilities_of(engine)
+    why = {"floor_step_m": "", "floor_contact": "the swing foot passes through the floor otherwise, as in the paper",
+           "pushoff_duration_s": "the push-off is an impulse otherwise"}
+    for name, x in (("floor_step_m", floor_step_m), ("floor_contact", floor_contact),
+                    ("pushoff_duration_s", pushoff_duration_s)):
+        if x and not caps.supports(WALK_STEP_OPTIONS[name]):
+            raise ValueError(unsupported_option(name, why[name], step_option=WALK_STEP_OPTIONS[name]))
     if pushoff_duration_s > 0.0 and floor_step_m != 0.0:
-        raise ValueError("a floor step with a push-off with duration is not supported")
+        raise ValueError("floor_step_m with pushoff_duration_s is not supported")
     if floor_contact and floor_step_m != 0.0:
-        raise ValueError("--floor-contact with a floor step is not supported (where the floor's edge is "
+        raise ValueError("floor_contact with floor_step_m is not supported (where the floor's edge is "
                          "would have to be chosen)")
 
 
@@ -118,11 +128,12 @@ def walk(params: WalkerParams, *, engine: str = "analytic", steps: int = 20, flo
         return w
     v = np.asarray(w.gait.fixed_point, dtype=float)
     start = None
+    caps = eng.capabilities
+    fixed: dict[str, Any] = {k: x for k, x in (("swing_floor_contact", bool(floor_contact)),
+                                               ("pushoff_duration_s", pushoff_duration_s)) if caps.supports(k)}
     for i in range(int(steps)):
         floor = -floor_step_m if i == 0 else 0.0
-        opts: dict[str, Any] = {"floor_m": floor, "start": start}
-        if eng.name == "mujoco":
-            opts.update(swing_floor_contact=bool(floor_contact), pushoff_duration_s=pushoff_duration_s)
+        opts: dict[str, Any] = {"floor_m": floor, "start": start, **fixed}
         r = eng.step(v, params, record=True, **opts)
         for c in r.swing_floor_contacts:
             # % of the gait cycle; a failed step's is taken on the periodic step's time

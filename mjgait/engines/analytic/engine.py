@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjgait.engines.analytic import CAPABILITIES
 from mjgait.engines.analytic.dynamics import (
     CONTACT_ARC,
     CONTACT_TOE,
@@ -75,11 +76,9 @@ class AnalyticEngine:
     """
 
     name = "analytic"
-    #: the exact step map is smooth to round-off: Newton converges to 1e-11
-    newton_tol = 1e-11
-    #: a recorded step is the unrecorded one bit for bit (at the cost of 3 right-hand sides per
-    #: integration step), so the solver may record its last Newton map as the gait's step
-    record_exact = True
+    #: what the step map can do (declared in :mod:`mjgait.engines.analytic`)
+    capabilities = CAPABILITIES
+    newton_tol = CAPABILITIES.newton_tol
 
     def __init__(self, options: StepOptions | None = None) -> None:
         self.options = options or StepOptions()
@@ -107,13 +106,11 @@ class AnalyticEngine:
             res.status, res.reason, res.v_end = Status.INVALID_STATE, str(e), None
         return res
 
-    def step_many(self, vs: list[np.ndarray], params: WalkerParams, *,
-                  pushoff_angle_rad: float | None = None) -> list[StepResult]:
-        """``[step(v, params, record=False) for v in vs]``, on two threads where two cores are free
-        (:func:`mjgait.engines.base.map_threads`): the phases integrate in compiled code without
-        the GIL, each thread with its own scratch arrays, so the results are bit-identical."""
-        return map_threads(lambda v: self.step(v, params, record=False, pushoff_angle_rad=pushoff_angle_rad),
-                           list(vs))
+    def step_many(self, vs: list[np.ndarray], params: WalkerParams, **step_options) -> list[StepResult]:
+        """``[step(v, params, record=False, **step_options) for v in vs]``, on two threads where two
+        cores are free (:func:`mjgait.engines.base.map_threads`): the phases integrate in compiled
+        code without the GIL, each thread with its own scratch arrays, so the results are bit-identical."""
+        return map_threads(lambda v: self.step(v, params, record=False, **step_options), list(vs))
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:
         """A rough section state for a cold start (see mjgait.gait.solve.cold_start)."""

@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from mjgait.engines.base import map_threads, parallel_threads
+from mjgait.engines.mujoco import CAPABILITIES
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
 from mjgait.engines.mujoco.kernel import timers_off, warm
 from mjgait.engines.mujoco.memo import StepMemo, unrecorded
@@ -61,16 +62,9 @@ class MujocoEngine:
     """
 
     name = "mujoco"
-    #: the residual a Newton solve on this map can reach: the map is smooth to ~1e-10
-    #: (solver tolerance, sub-step localisation), so ask for 1e-9, not the analytic 1e-11
-    newton_tol = 1e-9
-    #: solve_gait forms the Floquet Jacobian at the Newton iterate of this residual: the map's
-    #: noise (~1e-10) over the difference step (1e-6) makes the central differences good to
-    #: ~1e-4, far coarser than the O(1e-6) change of the Jacobian between there and the fixed point
-    floquet_at_residual = 1e-6
-    #: recording a step changes neither its result (bit-exact) nor its cost (~1 %): solve_gait
-    #: records Newton's maps and keeps the last one as the gait's step
-    record_free = True
+    #: what the step map can do (declared in :mod:`mjgait.engines.mujoco`)
+    capabilities = CAPABILITIES
+    newton_tol = CAPABILITIES.newton_tol
 
     def __init__(self, options: ControllerOptions | None = None, *, timestep_s: float | None = None,
                  cache_size: int = 8, threads: int | None = None) -> None:
