@@ -170,8 +170,8 @@ runner.run_study(st, engine="synthetic", out_dir={str(tmp_path / "o1")!r}, worke
     proc = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 60 and not list(tmp.glob("mjgait-steps-*")):
-        time.sleep(0.05)
+    while time.monotonic() - t0 < 60 and not any(f.stat().st_size for f in tmp.glob("mjgait-steps-*/owner")):
+        time.sleep(0.05)  # the folder and its owner file written: the sweep is running
     left = list(tmp.glob("mjgait-steps-*"))
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
