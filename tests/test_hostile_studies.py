@@ -494,3 +494,32 @@ def test_listed_figure_is_the_figure_written(tmp_path: Path, monkeypatch: pytest
             assert written[-1] == (f"fig{e.figure}_{e.name}.png" if e.figure else f"{e.name}.png")
         else:
             assert e.figure == ""  # swing and walk figures are named after the study alone
+
+
+def test_resume_sets_aside_another_studys_results(tmp_path: Path, ref: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A folder an older version's killed --overwrite left mixed: the journal of OTHER beside the
+    results of STUDY. Resuming OTHER moves those results away before it solves anything; resuming
+    STUDY itself keeps its own results; resuming a third study is refused and moves nothing."""
+    other = tmp_path / "other.toml"
+    other.write_text(OTHER)
+    out = _finished(tmp_path, ref)
+    d = tmp_path / "b"
+    run_study(load_study(other), solver=SYN, out_dir=d, workers=1, progress=False)
+    (out / "points.jsonl").write_bytes(b"\n".join((d / "points.jsonl").read_bytes().split(b"\n")[:6]) + b"\n")
+    third = tmp_path / "third.toml"
+    third.write_text(STUDY.replace("step = 2.0", "step = 5.0"))
+    with pytest.raises(StudyError, match="another run"):
+        run_study(load_study(third), solver=SYN, out_dir=out, workers=1, progress=False, resume=True)
+    assert (out / "results.csv").read_bytes() == ref["csv"] and (out / "safe.png").exists()
+    monkeypatch.setattr(runner, "solve_point", lambda task: (_ for _ in ()).throw(_Killed()))
+    with pytest.raises(_Killed):
+        run_study(load_study(other), solver=SYN, out_dir=out, workers=1, progress=False, resume=True)
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "points.jsonl"]
+    # STUDY's own run, resumed from a shortened journal: its results stay until they are rewritten
+    own = tmp_path / "c"
+    own.mkdir()
+    out2 = _finished(own, ref)
+    (out2 / "points.jsonl").write_bytes(b"\n".join(ref["lines"][:10]) + b"\n")
+    with pytest.raises(_Killed):  # solve_point still raises
+        run_study(load_study(ref["file"]), solver=SYN, out_dir=out2, workers=1, progress=False, resume=True)
+    assert (out2 / "results.csv").read_bytes() == ref["csv"] and (out2 / "safe.png").exists()

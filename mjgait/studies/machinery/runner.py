@@ -184,11 +184,12 @@ def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | N
     ``dask``: a scheduler address or a ``distributed.Client``; else a local pool of
     ``workers`` processes (1: in this process). ``backend`` (from
     :func:`make_backend`) may be shared by several studies. ``resume`` replays
-    ``points.jsonl`` in ``out_dir``; without it a folder holding a journal is refused
-    unless ``overwrite``. The folder is locked (``.lock``, ``fcntl``) while the study runs.
+    ``points.jsonl`` in ``out_dir``; without it a folder holding a journal, or the results of
+    an earlier run, is refused unless ``overwrite`` (which sets those files aside, once the
+    executor is reached). The folder is locked (``.lock``, ``fcntl``) while the study runs.
 
-    Raises :class:`StudyError` (bad input: a swing study, an unusable or busy folder,
-    a journal of another run) before anything is deleted, and
+    Raises :class:`StudyError` (bad input: a swing study, a name that is not a slug, an unusable
+    or busy folder, a journal of another run) before anything is deleted, and
     :class:`~mjgait.studies.machinery.executors.InfrastructureError` when the executor fails
     (the journal keeps every finished point).
     """
@@ -270,16 +271,23 @@ def _figure_names(name: Any, figure: Any) -> list[str]:
     return [f"{s}.{fmt}" for s in stems for fmt in FIGURE_FORMATS]
 
 
-def _earlier_files(out: Path, study: Study) -> list[str]:
+def _earlier_files(out: Path, study: Study, *, resuming: bool = False) -> list[str]:
     """The files of an earlier run in ``out``: results and figures (of this study's name and of the
-    study in ``results.json``), then the journal."""
+    study in ``results.json``), then the journal. ``resuming`` (the journal is this study's): the
+    results and figures only when ``results.json`` names another study (a folder that an older
+    version's killed ``--overwrite`` left mixed), else none."""
     figures = _figure_names(study.name, study.figure)
     try:
-        old = json.loads((out / "results.json").read_text(encoding="utf-8")).get("study", {}).get("study", {})
-        figures += _figure_names(old.get("name"), old.get("figure"))
+        old = json.loads((out / "results.json").read_text(encoding="utf-8")).get("study", {})
+        figures += _figure_names(old.get("study", {}).get("name"), old.get("study", {}).get("figure"))
     except (OSError, ValueError, AttributeError, RecursionError):
-        pass
-    names = [*_RESULTS, *dict.fromkeys(figures), _JOURNAL]
+        old = None
+    if resuming:
+        if old is None or old == json.loads(json.dumps(study.to_dict(), default=str)):
+            return []
+        names = [*_RESULTS, *dict.fromkeys(figures)]
+    else:
+        names = [*_RESULTS, *dict.fromkeys(figures), _JOURNAL]
     return [n for n in names if os.path.lexists(out / n)]
 
 
@@ -309,9 +317,9 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
                          "continue it with --resume or replace it with --overwrite")
     _remove_leftovers(out)
     resuming = resume and jpath.exists() and jpath.stat().st_size > 0
-    earlier = [] if resuming else _earlier_files(out, study)
+    earlier = _earlier_files(out, study, resuming=resuming)
     stray = [n for n in earlier if n != _JOURNAL]
-    if stray and not overwrite:
+    if stray and not overwrite and not resuming:
         raise StudyError(f"--out {out}: holds results of an earlier run ({', '.join(stray[:3])}) without their "
                          "journal: replace them with --overwrite")
     header = journal_header(study, engine=engine, solver=solver, options=SOLVER_DEFAULTS)
@@ -350,8 +358,11 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
     try:
         if own_backend:
             backend = make_backend(workers=workers, dask=dask)
-        _set_aside(out, earlier)  # after the executor is reached: nothing lost before
+        if not resuming:  # after the executor is reached: nothing lost before
+            _set_aside(out, earlier)
         journal = Journal(jpath, header, resume=resume)
+        if resuming:  # the journal is this study's: another study's results beside it go
+            _set_aside(out, earlier)
         summaries, n_solved, n_resumed = _drive(study_root(ctx, reference), backend, journal, solver, engine,
                                                 on_record, memo)
     except KeyboardInterrupt:
