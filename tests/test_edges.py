@@ -94,3 +94,10 @@ def test_bad_input_is_one_clear_error(kwargs, match) -> None:
 def test_zero_step_is_refused() -> None:
     with pytest.raises(ValueError, match="ds"):
         find_edges(WalkerParams(), "crouch_deg", guess=np.zeros(3), ds=0.0, ds_max=0.5)
+
+
+def test_branch_can_end_a_few_points_past_its_first_edge() -> None:
+    es = find_edges(WalkerParams(crouch_deg=27.0), "crouch_deg", direction=1, max_events=1, tail_points=2)
+    assert es.branch.end == "max_events" and es.stable_edge.kind == "fold"
+    past = [pt for pt in es.branch.points if pt.s > es.stable_edge.edge.s]
+    assert len(past) == 3 and not any(pt.stable for pt in past)  # the point past the fold and two more

@@ -15,13 +15,9 @@ multipliers and test functions there, and is needed anyway), and :attr:`MapProbl
 The Jacobian is the problem's ``jacobian`` hook or central differences (which also give the margins' gradients
 and the forward/backward mismatch that tells where the map is not smooth).
 
-Why not pycont-lite (0.6.0): its corrector, scipy's matrix-free Newton-Krylov, spends a map on every Krylov
-iteration of every Newton step (and its tangent two per iteration), where a reused dense Jacobian needs one map
-per Newton step; it needs ``G(u, p)`` to return an array, so a failed step has nothing to give (on the walker its
-tangent solver raised ValueError there, and its branch switching an unhandled NoConvergence that ended the run)
-and no partial branch comes back; and it watches only singularities of ``G = S - v``, which period doubling,
-Neimark-Sacker and the borders of a hybrid map are not. Only its predictor-corrector loop would be left to use,
-a few dozen lines, so this module is its own and the project takes no new dependency.
+Why our own and not pycont-lite (0.6.0): its matrix-free corrector spends a map per Krylov iteration, it needs every
+map to return an array (a failed step has nothing to give, and no partial branch comes back), and it watches only
+singularities of ``G = S - v``, which period doubling, Neimark-Sacker and borders are not (docs: edges page).
 """
 
 from __future__ import annotations
@@ -415,7 +411,8 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
                     p_range: tuple[float, float], ds: float = 1e-2, ds_min: float = 1e-6, ds_max: float = 1e-1,
                     direction: int = 1, max_points: int = 200, period: int = 1, tol: float = 1e-10,
                     max_iter: int = 8, locate_tol: float = 1e-8, detect: bool = True, stop_at_border: bool = True,
-                    multiplier_tol: float = 1e-4, smooth_tol: float = 1e-2) -> Branch:
+                    multiplier_tol: float = 1e-4, smooth_tol: float = 1e-2, max_events: int | None = None,
+                    tail_points: int = 0) -> Branch:
     """Follow the branch of fixed points of ``S^period`` through (v0, p0), first towards ``direction`` in p.
 
     problem: a :class:`MapProblem` or a bare step callable. v0 need only be near a fixed point at p0: it is
@@ -425,7 +422,8 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
     tol: max-abs residual of the corrector. locate_tol: bracket width to which each edge is located. detect:
     watch the test functions (the border where the map fails is located regardless). stop_at_border: end the
     branch where a margin crosses 0 with the map still defined (beyond it the orbit is not a motion of the
-    hybrid model). multiplier_tol, smooth_tol: see :func:`mjgait.gait.bifurcation.make_edge`.
+    hybrid model). multiplier_tol, smooth_tol: see :func:`mjgait.gait.bifurcation.make_edge`. max_events: end the
+    branch ("max_events") ``tail_points`` points after the point past which that many edges were located.
 
     Ends: "p_range" (the last point is on the bound), "max_points", "map failed: <failure key>" (the border is
     located as an edge), "border: <margin key>", "ds_min: ..." or "start failed: ..." (no points). Sign changes
@@ -465,6 +463,10 @@ def continue_branch(problem: MapProblem | Callable[[np.ndarray, float], StepEval
                 break
         nodes.append(new)
         node, failed = new, None
+        tail_points -= max_events is not None and len(events) >= max_events
+        if tail_points < 0:
+            end = "max_events"
+            break
         if bound is not None:
             end = "p_range"
             break
