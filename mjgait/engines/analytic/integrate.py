@@ -26,7 +26,7 @@ from mjgait.infra.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T2, sole_lowest
 
 __all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "integrate_phase_scipy", "phase_rhs",
-           "event_values"]
+           "event_values", "phase_mode", "phase_limits"]
 
 _NS = _dop.N_STAGES  # 12
 _B = np.ascontiguousarray(_dop.B)
@@ -45,6 +45,20 @@ N_EV = len(EV_NAMES)
 EV_STANCE_LIFT = EV_NAMES.index("stance_lift")
 #: height the swing foot must regain after a skipped floor crossing before heel strike is watched again
 REARM_HEIGHT_M = 1e-9
+
+
+def phase_mode(contact: int, sw_locked: bool, K0: float) -> tuple[int, bool, float]:
+    """The continuous mode of a phase as :func:`integrate_phase` takes it: the stance contact
+    (``CONTACT_ARC``, ``CONTACT_TOE``), whether the swing knee is locked, and the contact's x
+    constant (m; the arc: centre x + R * shank_st, the toe: its x). The types are fixed here
+    (int, bool, float), so that the compiled integrator is specialised once."""
+    return int(contact), bool(sw_locked), float(K0)
+
+
+def phase_limits(rtol: float, atol: float, h_max: float, y_fall: float, y_floor: float,
+                 rec_dt: float) -> tuple[float, ...]:
+    """The step's constants as :func:`integrate_phase` takes them (see there), as floats."""
+    return float(rtol), float(atol), float(h_max), float(y_fall), float(y_floor), float(rec_dt)
 
 
 @njit(cache=True)
@@ -322,27 +336,44 @@ def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K
 
 
 @njit(cache=True, nogil=True)
-def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
-                    rec_t, rec_y, n_rec, y_floor=0.0, rec_dt=0.0):
+def _lower(g_min, g):
+    """g_min = min(g_min, g), element by element (the event functions' smallest values, for the margins)."""
+    for e in range(g.shape[0]):
+        if g[e] < g_min[e]:
+            g_min[e] = g[e]
+
+
+@njit(cache=True, nogil=True)
+def integrate_phase(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
     """Integrate single support from (t0, y0) to the first active event or t_end.
 
     Parameters
     ----------
     y0 : (12,) state (Q, Qd), or (16,) (Q, Qd, t, W) with joint torques (see phase_rhs).
+    h0 : first step size to try (s).
+    model : the walker (:class:`mjgait.engines.analytic.dynamics.CompiledModel`).
+    mode : (contact, sw_locked, K0), the phase's continuous mode (:func:`phase_mode`).
+    limits : (rtol, atol, h_max, y_fall, y_floor, rec_dt), the step's constants (:func:`phase_limits`):
+        tolerances, the largest step (s), the fall height (m), the height (m) of the floor under
+        the swing foot (0: the stance foot's level) and the record spacing: rec_dt > 0 records the
+        phase's start, the samples at the times k * rec_dt inside the phase (from each accepted
+        step's continuous extension, which leaves the steps unchanged) and the state at the event
+        that ends it; 0 records every accepted step.
     active : (N_EV,) int, 1 where the event is watched.
-    h0 : first step size to try (s); h_max : largest step (s; record spacing).
-    rec_t, rec_y : preallocated record arrays (cap,), (cap, 12); rows from n_rec on are filled
-        with every accepted step (when the capacity allows).
-    y_floor : height (m) of the floor under the swing foot (0: the stance foot's level).
-    rec_dt : > 0: record instead the phase's start, the samples at the times k * rec_dt inside the
-        phase (from each accepted step's continuous extension, which leaves the steps unchanged)
-        and the state at the event that ends it.
+    rec : (rec_t, rec_y, g_min): preallocated record arrays (cap,), (cap, 12), whose rows from
+        n_rec on are filled (when the capacity allows), and (N_EV,) the smallest value of each
+        event function so far, lowered here at the phase's start and at every accepted step
+        that does not cross an event (the step's margins).
+    n_rec : rows of the record already filled.
 
     Returns
     -------
     (t, y, event, h_next, n_rec, ok): event is the index of the event that ended the phase
     (-1: t_end reached); ok is False when the step size collapsed.
     """
+    contact, sw_locked, K0 = mode
+    rtol, atol, h_max, y_fall, y_floor, rec_dt = limits
+    rec_t, rec_y, g_min = rec
     n = y0.shape[0]
     K = np.empty((_NX, n))
     Kt = np.empty((_NS + 1, n))
@@ -355,6 +386,7 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
     y = y0.copy()
     k0, lam0 = phase_rhs(y, model, contact, sw_locked, K0)
     g_old = _event_values(y, lam0, model, contact, y_fall, y_floor)
+    _lower(g_min, g_old)
     h = min(h0, h_max)
     n_rec = _record(rec_t, rec_y, n_rec, t, y)
     while True:
@@ -403,6 +435,7 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
         y = y_new
         k0 = K[_NS].copy()
         g_old = g_new
+        _lower(g_min, g_new)
         if not grid:
             n_rec = _record(rec_t, rec_y, n_rec, t, y)
         if t >= t_end:
@@ -411,8 +444,7 @@ def integrate_phase(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active
         h = min(h * fac, h_max)
 
 
-def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, active, rtol, atol, h0, h_max,
-                          rec_t, rec_y, n_rec, y_floor=0.0, rec_dt=0.0):
+def integrate_phase_scipy(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
     """:func:`integrate_phase` on SciPy's ``solve_ivp`` (DOP853, Python stepping loop).
 
     Same arguments and return value. It runs the same compiled right-hand side and
@@ -421,6 +453,9 @@ def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, 
     """
     from scipy.integrate import solve_ivp
 
+    contact, sw_locked, K0 = mode
+    rtol, atol, h_max, y_fall, y_floor, rec_dt = limits
+    rec_t, rec_y, g_min = rec
     model.clock[1] = t0
 
     def fun(t, y):
@@ -439,6 +474,8 @@ def integrate_phase_scipy(y0, t0, t_end, model, contact, sw_locked, K0, y_fall, 
                     first_step=min(h0, t_end - t0), max_step=h_max, dense_output=rec_dt > 0.0)
     if sol.status < 0:
         return t0, y0, -1, h0, n_rec, False
+    for yy in sol.y.T[:-1] if sol.status == 1 else sol.y.T:  # the accepted steps, the event state excluded
+        _lower(g_min, event_values(yy, model, contact, sw_locked, K0, y_fall, y_floor))
     if sol.status == 1:
         times = [(te[0], e, ye[0]) for te, e, ye in zip(sol.t_events, idx, sol.y_events, strict=True) if len(te)]
         end = min(times, key=lambda x: x[0])

@@ -95,7 +95,7 @@ def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity
                     rtol: float, record_dt_s: float, cyc: float) -> SwingRun:
     """Experiment (i): coupled single support, swing-leg gravity scaled by 0 or 1."""
     from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE
-    from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, phase_rhs
+    from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, phase_limits, phase_mode, phase_rhs
     from mjgait.walker.geometry import S1, point_pos
 
     m, model = _model(p, gravity)
@@ -109,6 +109,7 @@ def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity
     rec_t, rec_y = np.empty(cap), np.empty((cap, 12))
     rec_t[0], rec_y[0] = 0.0, y
     n_rec, t, h = 1, 0.0, 1e-3
+    g_min = np.full(len(EV_NAMES), np.inf)
     dy, _ = phase_rhs(y, model, contact, False, K0)
     if dy[10] - dy[11] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd)) < 0: it stays locked
         return _result(p, rec_t[:1], rec_y[:1], "ok", "knee stays at its extension limit", "knee_locked", cyc)
@@ -120,8 +121,8 @@ def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity
         for name in ("knee_strike", "stance_lift", "fall"):
             active[ev[name]] = 1
         t, y, e, h, n_rec, ok = integrate_phase(
-            y, t, duration_s, model, contact, False, K0, y_fall, active, rtol, rtol * 1e-2, max(h, 1e-6),
-            record_dt_s, rec_t, rec_y, n_rec)
+            y, t, duration_s, max(h, 1e-6), model, phase_mode(contact, False, K0),
+            phase_limits(rtol, rtol * 1e-2, record_dt_s, y_fall, 0.0, 0.0), active, (rec_t, rec_y, g_min), n_rec)
         if not ok:
             status, reason, ended = "sim_error", f"integration step size collapsed at t = {t:.4f} s", "error"
             break
