@@ -137,10 +137,12 @@ HOSTILE = [
     ("grid, 400-digit row step", GRID.format(rstep=BIG, extra=""), "'step'"),
     ("targets adjust the rows parameter", GRID.format(rstep="4.0", extra="[targets]\nhold = [\"speed_m_s\"]\n"
                                                                           "adjust = [\"pushoff_Ns\"]"), "adjust"),
-    ("targets adjust one parameter twice", _sweep(extra="[targets]\nhold = [\"speed_m_s\", \"step_length_m\"]\n"
-                                                        "adjust = [\"pushoff_Ns\", \"pushoff_Ns\"]"), "twice"),
-    ("400-digit targets tol", _sweep(extra=f"[targets]\nhold = [\"speed_m_s\"]\nadjust = [\"pushoff_Ns\"]\n"
-                                           f"tol = {BIG}"), "'tol'"),
+    ("targets adjust one parameter twice", _sweep(base="pushoff_Ns = 40.0", extra=(
+        "[targets]\nhold = [\"speed_m_s\", \"step_length_m\"]\nadjust = [\"pushoff_Ns\", \"pushoff_Ns\"]")), "twice"),
+    ("400-digit targets tol", _sweep(base="pushoff_Ns = 40.0", extra=f"[targets]\nhold = [\"speed_m_s\"]\n"
+                                     f"adjust = [\"pushoff_Ns\"]\ntol = {BIG}"), "'tol'"),
+    ("adjusted parameter without a start", _sweep(extra="[targets]\nhold = [\"speed_m_s\"]\n"
+                                                        "adjust = [\"pushoff_Ns\"]"), "[base]"),
     ("swing, 400-digit crouch", SWING.format(name="s", study="", crouch=BIG, extra=""), "crouch_deg"),
     ("swing, 400-digit duration", SWING.format(name="s", study="", crouch="0.0", extra=f"duration_s = {BIG}"),
      "duration_s"),
@@ -180,7 +182,7 @@ def test_hostile_study_is_one_line_before_anything_runs(tmp_path: Path, capsys: 
 
 def test_every_hostile_case_counted() -> None:
     """The report's count: every case above is refused (or accepted) without a traceback."""
-    assert len(HOSTILE) == 48
+    assert len(HOSTILE) == 49
 
 
 def test_point_limit_allows_a_study_of_that_size() -> None:

@@ -390,6 +390,8 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
             _param_name(where, a)
             if a in [x.param for x in (axis, rows) if x is not None]:
                 raise StudyError(f"{where}: cannot adjust the varied parameter {a!r}")
+            if a not in base:
+                raise StudyError(f"{where}: the adjusted parameter {a!r} needs its starting value in [base]")
         if len(set(adjust)) != len(adjust):
             raise StudyError(f"{where}: 'adjust' names a parameter twice")
         tol = _num(where, "tol", t.get("tol", 1e-6))
