@@ -13,7 +13,11 @@ __all__ = ["StudyEntry", "shipped_studies", "resolve_study_path", "find_study"]
 
 @dataclass(frozen=True)
 class StudyEntry:
-    """One shipped study: its name, title, figure of the paper (may be empty), kind and file."""
+    """One shipped study: its name, title, kind, file and ``figure``: the label of the paper's figure
+    that the study's figure reproduces, which its file name carries (``fig<figure>_<name>.<fmt>``,
+    :func:`mjgait.studies.machinery.figures.plot_study`); empty for any other study, whose figure
+    is ``<name>.<fmt>``. Only sweep and grid studies may have one
+    (:func:`~mjgait.studies.machinery.files.parse_study`)."""
 
     name: str
     title: str
