@@ -76,3 +76,41 @@ def synthetic_find_gait(params: WalkerParams, *, engine: str = "synthetic",
         lam = 1.1
     meas["floquet_abs"] = [lam, 0.3]
     return _SyntheticGait(params, engine, status, periodic, stable, fp, [lam, 0.3], meas, reason)
+
+
+#: a small grid study (3 push-off rows x 16 crouch values, edges bisected): 54 points, about 1 s
+SAFE_STUDY = """
+[study]
+name = "safe"
+kind = "grid"
+[rows]
+param = "pushoff_Ns"
+start = 40.0
+min = 36.0
+max = 44.0
+step = 4.0
+[axis]
+param = "crouch_deg"
+start = 0.0
+min = 0.0
+max = 30.0
+step = 2.0
+edge_tol = 0.5
+"""
+
+
+def finished_reference(folder: Any) -> dict[str, Any]:
+    """An uninterrupted run of :data:`SAFE_STUDY` with :data:`SYN` in ``folder/o``: ``file`` (the
+    study file), ``csv`` (results.csv bytes), ``lines`` (the journal's lines, bytes), ``json``
+    (results.json's path) and ``n`` (points)."""
+    from pathlib import Path
+
+    from mjgait.studies.machinery.files import load_study
+    from mjgait.studies.machinery.runner import run_study
+
+    d = Path(folder)
+    f = d / "s.toml"
+    f.write_text(SAFE_STUDY)
+    out = run_study(load_study(f), solver=SYN, out_dir=d / "o", workers=1, progress=False)
+    lines = (d / "o" / "points.jsonl").read_bytes().split(b"\n")[:-1]
+    return {"file": f, "csv": out.csv_path.read_bytes(), "lines": lines, "json": out.json_path, "n": len(out.records)}
