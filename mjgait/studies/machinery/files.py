@@ -184,7 +184,7 @@ class Study:
 
 
 def _clean(x: float) -> float:
-    """Round off float noise of ``start + i*step`` (12 significant decimals)."""
+    """Round off float noise of ``start + i*step`` (to 12 decimal places)."""
     return float(round(x, 12))
 
 
