@@ -24,9 +24,24 @@ from mjgait.viz.ffmpeg import wire_mediapy as _wire_mediapy  # noqa: E402
 
 _wire_mediapy()
 
-from mjgait.gait.periodic import PeriodicGait  # noqa: E402
-from mjgait.gait.continuation import find_gait  # noqa: E402
-from mjgait.walker.params import ParamError, WalkerParams  # noqa: E402
-
 __all__ = ["WalkerParams", "ParamError", "find_gait", "PeriodicGait", "__version__"]
 from mjgait._version import __version__  # noqa: E402
+
+#: the public names, imported on first use: ``import mjgait`` stays light (a command's own
+#: modules then import numpy and numba where Ctrl-C is one line, see mjgait.cli)
+_LAZY = {"PeriodicGait": "mjgait.gait.periodic", "find_gait": "mjgait.gait.continuation",
+         "ParamError": "mjgait.walker.params", "WalkerParams": "mjgait.walker.params"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'mjgait' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

@@ -1,7 +1,14 @@
-"""``python -m mjgait``: the ``mjgait`` command."""
+"""``python -m mjgait``: the ``mjgait`` command (:mod:`mjgait.cli`).
+
+Ctrl-C while the command is still being imported is one line and exit 130, not a traceback.
+"""
 
 import sys
 
-from mjgait.cli import main
+try:
+    from mjgait.cli import main
+except KeyboardInterrupt:
+    print("python -m mjgait: interrupted", file=sys.stderr)
+    sys.exit(130)
 
-sys.exit(main())
+sys.exit(main(prog="python -m mjgait"))

@@ -2,7 +2,12 @@
 
 import sys
 
-from mjgait.cli.run import main
-
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        from mjgait.cli.run import main
+    except KeyboardInterrupt:  # Ctrl-C while importing (the first second): one line, not a traceback
+        print("python -m mjgait.run: interrupted", file=sys.stderr)
+        sys.exit(130)
+    sys.exit(main(prog="python -m mjgait.run"))
+else:
+    from mjgait.cli.run import main  # noqa: F401

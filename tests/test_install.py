@@ -21,7 +21,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> dict:
-    from mjgait.cli.bench import fresh_install
+    from mjgait.infra.install import fresh_install
 
     inst = fresh_install(tmp_path_factory.mktemp("install"), ROOT)
     inst["env"].setdefault("MUJOCO_GL", "egl")

@@ -70,9 +70,8 @@ def _gait(periodic: bool = True, stable: bool = True) -> PeriodicGait:
 
 
 def test_one_record_for_cli_sweep_and_paper() -> None:
+    from mjgait.gait.record import gait_json, gait_record
     from mjgait.studies.report.paper import _flat
-    from mjgait.cli.run import gait_json
-    from mjgait.gait.record import gait_record
 
     g = _gait()
     rec = gait_record(g)

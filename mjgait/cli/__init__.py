@@ -1,16 +1,18 @@
 """The ``mjgait`` command (also ``python -m mjgait``): one entry point with subcommands.
 
-    mjgait run ...       a periodic gait, its measures, videos and figures (python -m mjgait.cli.run)
+    mjgait run ...       a periodic gait, its measures, videos and figures (python -m mjgait.run)
     mjgait walk ...      N steps from the periodic gait, perturbed (python -m mjgait.cli.walk)
     mjgait sweep STUDY   a study by name or file (python -m mjgait.cli.sweep)
     mjgait paper ...     every study of the paper and a report (python -m mjgait.cli.paper)
-    mjgait bench ...     benchmark medians as JSON (python -m mjgait.cli.bench)
+    mjgait bench ...     benchmark medians as JSON (python -m mjgait.bench)
     mjgait crosscheck    both engines over the crouch, push-off, hip sweeps (python -m mjgait.cli.crosscheck)
     mjgait studies       the shipped studies, with their titles and figures
     mjgait explore ...   the interactive explorer, a local web page (python -m mjgait.explore)
     mjgait --version
 
-Each subcommand takes the options of its module; ``mjgait SUB --help`` lists them.
+Each subcommand is a small module of this package with ``main(argv, prog)``; ``mjgait SUB --help``
+lists its options. Ctrl-C while a subcommand's module is still being imported (the first second)
+is one line and exit 130, as it is later (:func:`mjgait.cli.common.run_command`).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from mjgait._version import __version__
 
 __all__ = ["main", "SUBCOMMANDS"]
 
-#: subcommand -> (module with main(argv) -> int, one-line help)
+#: subcommand -> (module with main(argv, prog) -> int, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "run": ("mjgait.cli.run", "find the periodic gait at one point; measures, JSON, videos, figures, export"),
     "walk": ("mjgait.cli.walk", "walk N steps from the periodic gait: floor contact, floor steps, push-off duration"),
@@ -31,52 +33,67 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "paper": ("mjgait.cli.paper", "run every study of the paper and write a Markdown report"),
     "bench": ("mjgait.cli.bench", "benchmark medians as JSON"),
     "crosscheck": ("mjgait.cli.crosscheck", "run the sweeps in both engines and compare them at every common point"),
-    "studies": ("mjgait.cli", "list the shipped studies"),
+    "studies": ("mjgait.cli.studies", "list the shipped studies"),
     "explore": ("mjgait.explore", "the interactive explorer: a local web page (needs the 'explore' extra)"),
 }
 
 
-def _usage() -> str:
-    lines = [f"usage: mjgait [--version] {{{','.join(SUBCOMMANDS)}}} ...", "",
+def _usage(prog: str) -> str:
+    from mjgait.infra.outputs import EXIT_CODES
+
+    lines = [f"usage: {prog} [--version] {{{','.join(SUBCOMMANDS)}}} ...", "",
              "The planar passive-knee walker of 'How crouch gait can dynamically induce stiff-knee gait'.", "",
              "subcommands:"]
     lines += [f"  {name:<11} {text}" for name, (_, text) in SUBCOMMANDS.items()]
-    lines += ["", "'mjgait SUBCOMMAND --help' lists a subcommand's options.",
-              "Exit codes: 0 done, 1 no gait found, 2 bad input, 3 infrastructure or I/O failure, 130 interrupted."]
+    lines += ["", f"'{prog} SUBCOMMAND --help' lists a subcommand's options.",
+              "Exit codes: " + ", ".join(f"{k} {v.split(' (')[0]}" for k, v in EXIT_CODES.items()) + "."]
     return "\n".join(lines)
 
 
-def list_studies(argv: Sequence[str] | None = None) -> int:
-    """``mjgait studies``: one line per shipped study (name, kind, figure, title)."""
-    from mjgait.studies.machinery.catalog import shipped_studies
-
-    if argv:
-        print(f"mjgait studies: error: takes no arguments, got {' '.join(argv)!r}", file=sys.stderr)
-        return 2
-    entries = shipped_studies()
-    print(f"{'name':<36}{'kind':<7}{'figure':<8}title")
-    for e in entries:
-        print(f"{e.name:<36}{e.kind:<7}{e.figure or '-':<8}{e.title}")
-    return 0
+def interrupted(prog: str) -> int:
+    """Ctrl-C before a command's own error handling runs: one line, exit 130."""
+    try:
+        print(f"{prog}: interrupted", file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+    return 130
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0] in ("-h", "--help"):
-        print(_usage())
-        return 0 if args else 2
-    if args[0] == "--version":
-        print(f"mjgait {__version__}")
-        return 0
-    sub, rest = args[0], args[1:]
-    if sub not in SUBCOMMANDS:
-        print(f"mjgait: error: unknown subcommand {sub!r} (choose from {', '.join(SUBCOMMANDS)})", file=sys.stderr)
-        return 2
-    if sub == "studies":
-        return list_studies(rest)
-    module = importlib.import_module(SUBCOMMANDS[sub][0])
-    return int(module.main(rest) or 0)
+def main(argv: Sequence[str] | None = None, prog: str = "mjgait") -> int:
+    """The ``mjgait`` command: ``prog`` is its name in messages (``python -m mjgait`` as a module)."""
+    name = prog
+    try:
+        args = list(sys.argv[1:] if argv is None else argv)
+        if not args or args[0] in ("-h", "--help"):
+            return _print(prog, _usage(prog), 0 if args else 2)
+        if args[0] == "--version":
+            return _print(prog, f"mjgait {__version__}", 0)
+        sub, rest = args[0], args[1:]
+        if sub not in SUBCOMMANDS:
+            print(f"{prog}: error: unknown subcommand {sub!r} (choose from {', '.join(SUBCOMMANDS)})",
+                  file=sys.stderr)
+            return 2
+        name = f"{prog} {sub}"
+        module = importlib.import_module(SUBCOMMANDS[sub][0])  # seconds: numpy, numba, the engines
+        if sub == "explore":  # the explorer's command names itself
+            return int(module.main(rest) or 0)
+        return int(module.main(rest, prog=name) or 0)
+    except KeyboardInterrupt:
+        return interrupted(name)
+
+
+def _print(prog: str, text: str, code: int) -> int:
+    """``text`` on stdout, then ``code``; 3 with one line when stdout cannot be written."""
+    from mjgait.infra.outputs import flush_stdout
+
+    try:
+        print(text)
+    except OSError as e:
+        flush_stdout(prog, quiet=True)
+        print(f"{prog}: error: cannot write to stdout: {e.strerror or e}", file=sys.stderr)
+        return 3
+    return code if flush_stdout(prog) else 3
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(prog="python -m mjgait.cli"))

@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m mjgait.cli.bench [--json PATH|-] [--paper] [--quick]``.
+"""Benchmarks: ``mjgait bench [--json PATH|-] [--paper] [--quick]`` (also ``python -m mjgait.bench``).
 
 Writes one JSON object of medians (wall-clock seconds or milliseconds, as the key
 says), with the machine's core count and the library versions:
@@ -23,7 +23,8 @@ says), with the machine's core count and the library versions:
 * ``mujoco_sweep_crouch_s``: the MuJoCo crouch sweep (``sweeps/crouch.toml``, edge bisection
   included) on 2 worker processes (not with ``--quick``);
 * ``first_run_s``: ``mjgait run --engine analytic --json -`` as the first run after a fresh install
-  (a wheel built, precompiled by its build step, and installed into a fresh environment), with
+  (a wheel built, precompiled by its build step, and installed into a fresh environment:
+  :func:`mjgait.infra.install.fresh_install`), with
   ``first_run_build_install_s`` (that build and install) and ``first_run_cold_cache_s`` (the same
   run with an empty numba cache: what compiling costs where nothing was precompiled); not with
   ``--quick``;
@@ -52,7 +53,8 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from mjgait.infra.outputs import EXIT_EPILOG, probe_output, write_text
+from mjgait.cli.common import Parser, add_json, check_outputs, prog_name, run_command
+from mjgait.infra.outputs import write_text
 
 if "mujoco" not in sys.modules and sys.platform.startswith("linux"):
     os.environ.setdefault("MUJOCO_GL", "egl")  # the render benchmark needs head-less GL
@@ -206,54 +208,6 @@ def bench_mujoco_sweep() -> dict[str, float]:
     return {"mujoco_sweep_crouch_s": wall, "mujoco_sweep_crouch_edge_deg": edge}
 
 
-#: what a wheel is built from (the rest of a checkout is not shipped)
-WHEEL_SOURCES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "mjgait", "models", "sweeps")
-
-
-def fresh_install(tmp: Path, root: Path | None = None) -> dict[str, Any]:
-    """Build a wheel of the checkout ``root`` and install it into a fresh virtual environment in ``tmp``.
-
-    The wheel is built from a copy of the sources (no build folder or compile cache of the
-    checkout can leak in) without build isolation (no network; the build step precompiles, see
-    setup.py); the fresh environment sees this environment's dependencies through a ``.pth``
-    line, mjgait only from the wheel. Returns ``python`` (the environment's interpreter),
-    ``site`` (its site-packages), ``cwd`` (an empty folder elsewhere), ``env`` (os.environ without
-    PYTHONPATH and NUMBA_CACHE_DIR) and ``build_install_s`` (seconds to build and install).
-    """
-    import shutil
-    import sysconfig
-
-    root = Path(__file__).resolve().parents[2] if root is None else root
-    t0 = time.perf_counter()
-    src = tmp / "src"
-    src.mkdir(parents=True)
-    for name in WHEEL_SOURCES:
-        p = root / name
-        if p.is_dir():
-            shutil.copytree(p, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
-        else:
-            shutil.copy2(p, src / name)
-    dist = tmp / "dist"
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-                        "-w", str(dist), str(src)], capture_output=True, text=True, env=env)
-    if r.returncode != 0:
-        raise RuntimeError(f"building the wheel failed: {r.stderr[-2000:]}")
-    wheel = next(dist.glob("mjgait-*.whl"))
-    venv = tmp / "env"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
-    site = next((venv / "lib").glob("python*/site-packages"))
-    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),
-                        str(wheel)], capture_output=True, text=True, env=env)
-    if r.returncode != 0:
-        raise RuntimeError(f"installing the wheel failed: {r.stderr[-2000:]}")
-    work = tmp / "elsewhere"
-    work.mkdir()
-    return {"python": str(venv / "bin" / "python"), "site": site, "cwd": str(work), "env": env,
-            "build_install_s": time.perf_counter() - t0}
-
-
 def bench_first_run() -> dict[str, float]:
     """``mjgait.cli.run --engine analytic --json -``, the first run after a fresh install.
 
@@ -264,6 +218,8 @@ def bench_first_run() -> dict[str, float]:
     the compile time a first run pays where nothing was precompiled."""
     cmd = ["-m", "mjgait.cli.run", "--engine", "analytic", "--json", "-"]
     out: dict[str, float] = {}
+    from mjgait.infra.install import fresh_install
+
     with tempfile.TemporaryDirectory() as d:
         inst = fresh_install(Path(d))
         t0 = time.perf_counter()
@@ -348,29 +304,31 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     return res
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mjgait.cli.bench", description=__doc__.split("\n")[0],
-                                 epilog=EXIT_EPILOG)
-    ap.add_argument("--json", metavar="PATH|-", default="-", help="where to write the JSON (default stdout)")
+def _check(argv: Sequence[str] | None, prog: str | None) -> argparse.Namespace:
+    ap = Parser(prog=prog_name("mjgait.bench", prog), description=__doc__.split("\n")[0])
+    add_json(ap, "where to write the JSON (default stdout)", default="-")
     ap.add_argument("--paper", action="store_true", help="also time the whole paper and a grid's peak memory")
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (for smoke tests)")
     args = ap.parse_args(argv)
-    msg = probe_output(args.json, "--json")
-    if msg:  # before any benchmark
-        print(f"mjgait.cli.bench: error: {msg}", file=sys.stderr)
-        return 2
+    check_outputs({"--json": args.json})  # before any benchmark
+    return args
+
+
+def _bench(args: argparse.Namespace) -> int:
     res = run_benchmarks(paper=args.paper, quick=args.quick)
     text = json.dumps(res, indent=2)
-    try:
-        if args.json == "-":
-            print(text)
-        else:
-            write_text(args.json, text + "\n")
-    except OSError as e:
-        print(f"mjgait.cli.bench: error: cannot write output: {e}", file=sys.stderr)
-        return 3
+    if args.json == "-":
+        print(text)
+    else:
+        write_text(args.json, text + "\n")
     return 0
 
 
+def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
+    """Exit codes: 0 done, 2 bad input, 3 the JSON could not be written, 4 internal error, 130 interrupted."""
+    return run_command(prog_name("mjgait.bench", prog), lambda: _check(argv, prog), _bench,
+                       io_what="cannot write output")
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(prog="python -m mjgait.cli.bench"))

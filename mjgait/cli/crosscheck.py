@@ -4,85 +4,60 @@
 
 Runs the crouch, push-off and hip sweeps (with ``--grids`` also ``pushoff_x_crouch`` and
 ``hip_x_crouch`` at every second row and column) with both engines into ``DIR/<study>_<engine>``
-(resumed where a run is already there), compares them at every point both solved
-(:mod:`mjgait.studies.experiments.crosscheck`) and writes ``DIR/agreement.md``, ``DIR/agreement.csv`` (the
-worst point of each measure, the range edges) and ``DIR/points.csv`` (every compared point).
-Exit 0 when every measure and edge is within its limit, 1 otherwise, 2 bad input, 3 I/O failure.
+(resumed where a run is already there), compares them at every point both solved and writes
+``DIR/agreement.md``, ``DIR/agreement.csv`` (the worst point of each measure, the range edges) and
+``DIR/points.csv`` (every compared point): :func:`mjgait.studies.experiments.crosscheck.run_crosscheck`.
+Exit 0 when every measure and edge is within its limit, 1 otherwise, 2 bad input, 3 I/O failure,
+4 an internal error, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-from pathlib import Path
+
+from mjgait.cli.common import Parser, add_out, add_workers, check_outputs, default_workers, prog_name, run_command
+from mjgait.studies.experiments.crosscheck import run_crosscheck
 
 __all__ = ["main", "run_crosscheck"]
 
 
-def run_crosscheck(out: str | Path, *, studies=None, grids: bool = False, workers: int = 1,
-                   progress: bool = False) -> dict:
-    """Run and compare; returns {"points", "edges", "markdown", "csv"} and writes the files."""
-    from mjgait.infra.outputs import write_text
+def _parser(prog: str | None) -> Parser:
     from mjgait.studies.experiments import crosscheck as cc
-    from mjgait.studies.machinery.catalog import find_study
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    names = list(studies or cc.SWEEPS) + (list(cc.GRIDS) if grids else [])
-    points, edges = [], []
-    for n in names:
-        st = find_study(n)
-        if st.kind == "grid":
-            st = cc.thinned(st)
-        res = cc.run_pair(st, out, workers=workers, progress=progress)
-        (ra, ea), (rm, em) = res["analytic"], res["mujoco"]
-        points += cc.compare_rows(ra, rm, st.name)
-        edges += cc.compare_edges(ea, em, st.name)
-        print(f"crosscheck: {st.name}: {sum(p['study'] == st.name for p in points)} common points", flush=True)
-    md, text = cc.agreement_tables(points, edges)
-    write_text(out / "agreement.md", md)
-    write_text(out / "agreement.csv", text)
-    write_text(out / "points.csv", cc.points_csv(points))
-    return {"points": points, "edges": edges, "markdown": md, "csv": text}
-
-
-def main(argv: list[str] | None = None) -> int:
-    from mjgait.infra.outputs import EXIT_EPILOG
-    from mjgait.studies.experiments import crosscheck as cc
-    from mjgait.studies.machinery.executors import MAX_WORKERS
-    from mjgait.studies.machinery.files import StudyError
-
-    ap = argparse.ArgumentParser(prog="mjgait crosscheck", epilog=EXIT_EPILOG, description=(
+    ap = Parser(prog=prog_name("mjgait.cli.crosscheck", prog), description=(
         "Run the crouch, push-off and hip sweeps with both engines and compare them at every common point "
         "(ΔKFS, PKFS 0.05 deg; clearance 0.05 mm; speed 0.2 %; largest |Floquet multiplier| 0.02; range edges "
         "0.2 deg, 1 N s, 0.1 N m/rad). Writes agreement.md/.csv and points.csv into --out."))
-    ap.add_argument("--out", required=True, help="output folder (the studies' runs are resumed from it)")
+    add_out(ap, "output folder (the studies' runs are resumed from it)", required=True)
     ap.add_argument("--grids", action="store_true",
                     help="also pushoff_x_crouch and hip_x_crouch at every second row and column (long)")
     ap.add_argument("--only", nargs="*", choices=cc.SWEEPS, default=None, help="only these sweeps")
-    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help=f"1..{MAX_WORKERS}")
+    add_workers(ap)
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
-    a = ap.parse_args(argv)
-    if not 1 <= a.workers <= MAX_WORKERS:
-        print(f"mjgait crosscheck: error: --workers must be in 1..{MAX_WORKERS}", file=sys.stderr)
-        return 2
-    try:
-        res = run_crosscheck(a.out, studies=a.only if a.only else None, grids=a.grids, workers=a.workers,
-                             progress=not a.no_progress)
-    except StudyError as e:
-        print(f"mjgait crosscheck: error: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"mjgait crosscheck: error: I/O failure: {e}", file=sys.stderr)
-        return 3
-    except KeyboardInterrupt:
-        print("interrupted; rerun to resume", file=sys.stderr)
-        return 130
+    return ap
+
+
+def _check(argv: list[str] | None, prog: str | None) -> argparse.Namespace:
+    a = _parser(prog).parse_args(argv)
+    check_outputs({}, {"--out": a.out})  # a file there is bad input (2), not an I/O failure
+    return a
+
+
+def _crosscheck(a: argparse.Namespace) -> int:
+    res = run_crosscheck(a.out, studies=a.only if a.only else None, grids=a.grids,
+                         workers=a.workers or default_workers(), progress=not a.no_progress)
     print(res["markdown"])
     ok = all(p["pass"] for p in res["points"]) and all(e["pass"] for e in res["edges"])
     return 0 if ok else 1
 
 
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    """Exit codes: 0 every measure and edge within its limit, 1 not, 2 bad input, 3 I/O failure,
+    4 internal error, 130 interrupted."""
+    return run_command(prog_name("mjgait.cli.crosscheck", prog), lambda: _check(argv, prog), _crosscheck,
+                       interrupted="interrupted; rerun to resume")
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(prog="python -m mjgait.cli.crosscheck"))

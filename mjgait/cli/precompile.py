@@ -39,10 +39,25 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
-def main() -> int:
+def _check(argv: list[str] | None, prog: str | None) -> None:
+    from mjgait.cli.common import Parser, prog_name
+
+    Parser(prog=prog_name("mjgait.cli.precompile", prog), description=__doc__.split("\n")[0]).parse_args(argv)
+
+
+def _compile(prog: str) -> int:
     dt = warm_up()
-    print(f"mjgait.cli.precompile: compiled code ready in {dt:.1f} s", file=sys.stderr)
+    print(f"{prog}: compiled code ready in {dt:.1f} s", file=sys.stderr)
     return 0
+
+
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    """Exit codes: 0 compiled, 2 arguments given, 3 the cache could not be written, 4 an internal error
+    (the nominal gait failed while compiling), 130 interrupted."""
+    from mjgait.cli.common import prog_name, run_command
+
+    name = prog_name("mjgait.cli.precompile", prog)
+    return run_command(name, lambda: _check(argv, prog), lambda _: _compile(name))
 
 
 if __name__ == "__main__":

@@ -1,15 +1,15 @@
-"""Rendering options of ``python -m mjgait.cli.run``: videos, figures, export, OpenSim model, interactive viewer.
+"""Rendering options of ``mjgait run``: videos, figures, export, OpenSim model, interactive viewer.
 
 :mod:`mjgait.cli.run` calls, in this order::
 
     add_render_args(parser)                  # while building the parser
     msg = validate_render_args(args)         # before any simulation; a one-line error or None
-    handle_render_args(args, gait, compare_gait=None, ghost_gait=None)   # after the gait is found
+    handle_render_args(args, gait, compare_gait=None, ghost_gait=None, prog="mjgait run")   # after the gait is found
 
 ``handle_render_args`` writes the outputs and reports each on stderr (stdout
 stays for the measures table and ``--json -``). A rendering failure that the
-user must fix (no OpenGL context, no display) exits with a one-line message
-(``SystemExit`` with the text, exit status 1).
+user must fix (no OpenGL context: :class:`mjgait.viz.render.GLUnavailableError`)
+reaches :func:`mjgait.cli.common.run_command`: one line, exit 3.
 """
 
 from __future__ import annotations
@@ -145,11 +145,11 @@ def validate_render_args(args: argparse.Namespace) -> str | None:
     return None
 
 
-def _say(msg: str) -> None:
-    print(f"mjgait.cli.run: {msg}", file=sys.stderr, flush=True)
+def _say(prog: str, msg: str) -> None:
+    print(f"{prog}: {msg}", file=sys.stderr, flush=True)
 
 
-def _ghost_for(gait: Any, compare_gait: Any | None, ghost_gait: Any | None) -> Any | None:
+def _ghost_for(gait: Any, compare_gait: Any | None, ghost_gait: Any | None, prog: str) -> Any | None:
     """The ghost: given, else the compare gait of the other engine, else solved here."""
     if ghost_gait is not None:
         return ghost_gait
@@ -158,58 +158,56 @@ def _ghost_for(gait: Any, compare_gait: Any | None, ghost_gait: Any | None) -> A
     from mjgait.gait.continuation import find_gait
 
     other = "analytic" if gait.engine != "analytic" else "mujoco"
-    _say(f"--ghost: finding the {other} gait")
+    _say(prog, f"--ghost: finding the {other} gait")
     g = find_gait(gait.params, engine=other)
     if not g.periodic:
-        _say(f"--ghost: no periodic {other} gait ({g.status}: {g.reason}); rendering without a ghost")
+        _say(prog, f"--ghost: no periodic {other} gait ({g.status}: {g.reason}); rendering without a ghost")
         return None
     return g
 
 
 def handle_render_args(args: argparse.Namespace, gait: Any, *, compare_gait: Any | None = None,
-                       ghost_gait: Any | None = None) -> None:
+                       ghost_gait: Any | None = None, prog: str = "mjgait run") -> None:
     """Write the requested outputs for the periodic ``gait``.
 
     ``compare_gait`` (``--compare``: the other engine's gait) is overlaid in ``--plot``,
     drawn as a second row in ``--stick``, and used as the ghost. ``ghost_gait`` overrides
-    the ghost; without either, ``--ghost`` solves the other engine's gait here.
+    the ghost; without either, ``--ghost`` solves the other engine's gait here. ``prog`` starts
+    each line said on stderr.
     """
     from mjgait.viz import render
 
     wants_ghost = args.ghost and (args.render is not None or args.view)
-    ghost = _ghost_for(gait, compare_gait, ghost_gait) if wants_ghost else None
-    try:
-        if args.render is not None:
-            t0 = time.perf_counter()
-            size = parse_size(args.size)
-            n = render.render_video(args.render, gait, steps=args.steps, fps=args.fps, size=size,
-                                    speed=args.speed, ghost=ghost, renderer=args.renderer,
-                                    quality=getattr(args, "quality", "fast"))
-            _say(f"wrote {args.render} ({n} frames, {n / args.fps:.2f} s, {size[0]}x{size[1]}, "
-                 f"{args.renderer}{', ghost ' + ghost.engine if ghost is not None else ''}) "
-                 f"in {time.perf_counter() - t0:.1f} s")
-        if args.stick is not None:
-            from mjgait.viz.plots import stick_figure
+    ghost = _ghost_for(gait, compare_gait, ghost_gait, prog) if wants_ghost else None
+    if args.render is not None:
+        t0 = time.perf_counter()
+        size = parse_size(args.size)
+        n = render.render_video(args.render, gait, steps=args.steps, fps=args.fps, size=size,
+                                speed=args.speed, ghost=ghost, renderer=args.renderer,
+                                quality=getattr(args, "quality", "fast"))
+        _say(prog, f"wrote {args.render} ({n} frames, {n / args.fps:.2f} s, {size[0]}x{size[1]}, "
+             f"{args.renderer}{', ghost ' + ghost.engine if ghost is not None else ''}) "
+             f"in {time.perf_counter() - t0:.1f} s")
+    if args.stick is not None:
+        from mjgait.viz.plots import stick_figure
 
-            gaits = [gait] + ([compare_gait] if compare_gait is not None else [])
-            stick_figure(gaits, args.stick)
-            _say(f"wrote {args.stick}")
-        if args.plot is not None:
-            from mjgait.viz.plots import angle_plot
+        gaits = [gait] + ([compare_gait] if compare_gait is not None else [])
+        stick_figure(gaits, args.stick)
+        _say(prog, f"wrote {args.stick}")
+    if args.plot is not None:
+        from mjgait.viz.plots import angle_plot
 
-            angle_plot(gait, args.plot, compare=compare_gait)
-            _say(f"wrote {args.plot}")
-        if args.export is not None:
-            from mjgait.viz.export import export_cycle
+        angle_plot(gait, args.plot, compare=compare_gait)
+        _say(prog, f"wrote {args.plot}")
+    if args.export is not None:
+        from mjgait.viz.export import export_cycle
 
-            export_cycle(gait, args.export)
-            _say(f"wrote {args.export} (101 rows, one gait cycle)")
-        if getattr(args, "osim", None) is not None:
-            from mjgait.viz.opensim_model import write_osim
+        export_cycle(gait, args.export)
+        _say(prog, f"wrote {args.export} (101 rows, one gait cycle)")
+    if getattr(args, "osim", None) is not None:
+        from mjgait.viz.opensim_model import write_osim
 
-            write_osim(gait.params, args.osim)
-            _say(f"wrote {args.osim} (OpenSim model, 7 bodies, coordinates as the .mot columns)")
-        if args.view:
-            render.view(gait, ghost=ghost, speed=args.speed)
-    except render.GLUnavailableError as e:
-        raise SystemExit(f"mjgait.cli.run: error: {e}") from None
+        write_osim(gait.params, args.osim)
+        _say(prog, f"wrote {args.osim} (OpenSim model, 7 bodies, coordinates as the .mot columns)")
+    if args.view:
+        render.view(gait, ghost=ghost, speed=args.speed)

@@ -1,8 +1,8 @@
 """Command line: walk N steps from the periodic gait at one point, optionally perturbed.
 
-    python -m mjgait.cli.walk [--engine mujoco|analytic] [--steps N] [--crouch DEG] [--pushoff NS]
-                          [--hip-k NM_PER_RAD] [--floor-contact] [--floor-step-mm H]
-                          [--pushoff-duration-ms T] [--json PATH|-]
+    mjgait walk [--engine mujoco|analytic] [--steps N] [--crouch DEG] [--pushoff NS]
+                [--hip-k NM_PER_RAD] [--floor-contact] [--floor-step-mm H]
+                [--pushoff-duration-ms T] [--json PATH|-]
 
 ``--floor-step-mm H``: from the first heel strike on, the floor is H mm lower (negative:
 higher), both engines. ``--floor-contact``: the swing foot collides with the floor (MuJoCo).
@@ -10,57 +10,50 @@ higher), both engines. ``--floor-contact``: the swing foot collides with the flo
 last T ms of stance, ending at heel strike (MuJoCo; 0 is the impulse). See :mod:`mjgait.gait.walking`.
 
 Exit codes: 0 all steps walked; 1 the walk ended early (a fall, a trip, no heel strike)
-or no periodic gait to start from; 2 bad input; 3 an output could not be written; 130
-interrupted.
+or no periodic gait to start from; 2 bad input; 3 an output could not be written; 4 an
+internal error; 130 interrupted.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from typing import Sequence
 
-from mjgait.cli.run import (
-    _DEFAULTS,
-    _GAIT_OPTIONS,
+from mjgait.cli.common import (
     DEFAULT_ENGINE,
-    ENGINES,
-    _BadInput,
-    _finite_float,
-    _Parser,
-    param_range_text,
+    BadInput,
+    Parser,
+    add_engine,
+    add_gait_params,
+    add_json,
+    check_outputs,
+    finite_float,
+    gait_params,
+    prog_name,
+    run_command,
 )
-from mjgait.infra.outputs import EXIT_EPILOG, probe_output, write_json
-from mjgait.walker.params import ParamError, WalkerParams
+from mjgait.walker.params import WalkerParams
 
 __all__ = ["main", "build_parser"]
 
 
-def build_parser() -> _Parser:
-    p = _Parser(prog="python -m mjgait.cli.walk", description=(
+def build_parser(prog: str | None = None) -> Parser:
+    p = Parser(prog=prog_name("mjgait.cli.walk", prog), description=(
         "Walk N consecutive steps from the periodic gait (no periodic solve), with optional "
-        "perturbations: a floor under the swing foot, a floor step, a push-off with duration."),
-        epilog=EXIT_EPILOG)
-    p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
-                   help=f"simulation engine (default {DEFAULT_ENGINE})")
+        "perturbations: a floor under the swing foot, a floor step, a push-off with duration."))
+    add_engine(p, default=DEFAULT_ENGINE, help=f"simulation engine (default {DEFAULT_ENGINE})")
     p.add_argument("--steps", type=int, default=20, metavar="N", help="steps to walk (default 20)")
-    for flag, name, metavar, what in _GAIT_OPTIONS:
-        p.add_argument(flag, type=_finite_float(flag), default=_DEFAULTS[name], metavar=metavar,
-                       help=f"{what}, {param_range_text(name, metavar)} (default {_DEFAULTS[name]:g})")
+    add_gait_params(p)
     p.add_argument("--floor-contact", action="store_true",
                    help="the swing foot collides with the floor during swing (mujoco only)")
-    p.add_argument("--floor-step-mm", type=_finite_float("--floor-step-mm"), default=0.0, metavar="H",
+    p.add_argument("--floor-step-mm", type=finite_float("--floor-step-mm"), default=0.0, metavar="H",
                    help="from the first heel strike on the floor is H mm lower (negative: higher)")
-    p.add_argument("--pushoff-duration-ms", type=_finite_float("--pushoff-duration-ms"), default=0.0,
+    p.add_argument("--pushoff-duration-ms", type=finite_float("--pushoff-duration-ms"), default=0.0,
                    metavar="T", help="each push-off as a constant force over the last T ms of stance, ending at "
                                      "heel strike (mujoco only; 0: the impulse)")
-    p.add_argument("--json", metavar="PATH|-", default=None,
-                   help="write the walk as one JSON object to PATH, or to stdout with '-'")
+    add_json(p, "write the walk as one JSON object to PATH, or to stdout with '-'")
     return p
-
-
-def _error(code: int, msg: str) -> int:
-    print(f"mjgait.cli.walk: error: {msg}", file=sys.stderr)
-    return code
 
 
 def format_walk(obj: dict) -> str:
@@ -80,38 +73,37 @@ def format_walk(obj: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Exit codes: 0 walked, 1 ended early, 2 bad input, 3 I/O failure, 130 interrupted."""
+def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
+    """Exit codes: 0 walked, 1 ended early, 2 bad input, 3 I/O failure, 4 internal error, 130 interrupted."""
+    return run_command(prog_name("mjgait.cli.walk", prog), lambda: _check(argv, prog), lambda c: _walk(*c),
+                       io_what="cannot write output")
+
+
+def _check(argv: Sequence[str] | None, prog: str | None) -> tuple[argparse.Namespace, WalkerParams]:
     from mjgait.gait.walking import check_walk_options
 
-    try:
-        args = build_parser().parse_args(argv)
-        if not 1 <= args.steps <= 10000:
-            raise _BadInput(f"--steps must be 1-10000, got {args.steps}")
-        params = WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k)
-        check_walk_options(args.engine, floor_step_m=args.floor_step_mm * 1e-3, floor_contact=args.floor_contact,
-                           pushoff_duration_s=args.pushoff_duration_ms * 1e-3)
-        if args.json is not None:
-            msg = probe_output(args.json, "--json")
-            if msg:
-                raise _BadInput(msg)
-    except (_BadInput, ParamError, ValueError) as e:
-        return _error(2, str(e))
-    try:
-        from mjgait.gait.walking import walk, walk_json
+    args = build_parser(prog).parse_args(argv)
+    if not 1 <= args.steps <= 10000:
+        raise BadInput(f"--steps must be 1-10000, got {args.steps}")
+    params = gait_params(args)
+    check_walk_options(args.engine, floor_step_m=args.floor_step_mm * 1e-3, floor_contact=args.floor_contact,
+                       pushoff_duration_s=args.pushoff_duration_ms * 1e-3)  # ValueError: exit 2
+    check_outputs({"--json": args.json})
+    return args, params
 
-        w = walk(params, engine=args.engine, steps=args.steps, floor_step_m=args.floor_step_mm * 1e-3,
-                 floor_contact=args.floor_contact, pushoff_duration_s=args.pushoff_duration_ms * 1e-3)
-        obj = walk_json(w)
-        print(format_walk(obj), file=sys.stderr if args.json == "-" else sys.stdout)
-        if args.json is not None:
-            write_json(args.json, obj)
-        return 0 if not obj["fell"] and obj["steps_completed"] == obj["steps_requested"] else 1
-    except OSError as e:
-        return _error(3, f"cannot write output: {e}")
-    except KeyboardInterrupt:
-        return _error(130, "interrupted")
+
+def _walk(args: argparse.Namespace, params: WalkerParams) -> int:
+    from mjgait.gait.walking import walk, walk_json
+    from mjgait.infra.outputs import write_json
+
+    w = walk(params, engine=args.engine, steps=args.steps, floor_step_m=args.floor_step_mm * 1e-3,
+             floor_contact=args.floor_contact, pushoff_duration_s=args.pushoff_duration_ms * 1e-3)
+    obj = walk_json(w)
+    print(format_walk(obj), file=sys.stderr if args.json == "-" else sys.stdout)
+    if args.json is not None:
+        write_json(args.json, obj)
+    return 0 if not obj["fell"] and obj["steps_completed"] == obj["steps_requested"] else 1
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(prog="python -m mjgait.cli.walk"))

@@ -1,0 +1,212 @@
+"""Every command maps its errors to one exit code and one line on stderr (mjgait.cli.common.run_command).
+
+Bad input 2, I/O 3 (a full device included, without Python's "Exception ignored" at exit), an
+internal error 4 with the traceback in a log file, Ctrl-C 130 (also while the command is still
+being imported); messages name the command as it was typed.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mjgait.cli import crosscheck, paper, run, sweep, walk
+from mjgait.gait.periodic import PeriodicGait
+from mjgait.walker.params import WalkerParams
+
+REPO = Path(__file__).resolve().parent.parent
+ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "tests"), str(REPO), os.environ.get("PYTHONPATH", "")]))
+SMALL = """
+[study]
+name = "small"
+kind = "sweep"
+[axis]
+param = "crouch_deg"
+start = 0.0
+min = 0.0
+max = 4.0
+step = 1.0
+edge_tol = 0.5
+"""
+
+
+def _lines(text: str) -> list[str]:
+    return [ln for ln in text.splitlines() if ln.strip()]
+
+
+def _one_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err
+    lines = _lines(err)
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    import mjgait.gait.continuation
+
+    monkeypatch.setattr(mjgait.gait.continuation, "find_gait", lambda *a, **k: pytest.fail("simulated"))
+
+
+def _failed_gait() -> PeriodicGait:
+    return PeriodicGait(WalkerParams(), "analytic", "not_converged", False, False, None, 1.0, 3,
+                        reason="synthetic: no fixed point", solve_time_s=0.1)
+
+
+def test_internal_error_exit_4_names_a_private_log(tmp_path, capsys, monkeypatch):
+    import tempfile
+
+    import mjgait.gait.continuation
+
+    def boom(*a, **k):
+        raise RuntimeError("synthetic bug\nsecond line")
+
+    monkeypatch.setattr(mjgait.gait.continuation, "find_gait", boom)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    assert run.main(["--engine", "analytic"], prog="mjgait run") == 4
+    line = _one_line(capsys)
+    assert line.startswith("mjgait run: internal error: RuntimeError: synthetic bug;") and "second" not in line
+    (log,) = tmp_path.glob("mjgait-run-*.log")
+    assert str(log) in line
+    text = log.read_text()
+    assert "Traceback" in text and "synthetic bug" in text and "in boom" in text
+    assert stat.S_IMODE(log.stat().st_mode) == 0o600  # made by mkstemp: new, private
+
+
+def test_two_outputs_naming_one_file_exit_2(tmp_path, capsys, monkeypatch, no_simulation):
+    monkeypatch.chdir(tmp_path)
+    assert run.main(["--engine", "analytic", "--stick", "a.png", "--plot", "a.png"]) == 2
+    assert "--stick and --plot name the same file" in _one_line(capsys)
+    assert run.main(["--engine", "analytic", "--stick", "a.png", "--plot", "./a.png"]) == 2
+    assert "same file" in _one_line(capsys)
+    assert run.main(["--engine", "analytic", "--json", "r.csv", "--export", "./r.csv"]) == 2
+    assert "--json and --export name the same file" in _one_line(capsys)
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("main, argv", [
+    (sweep.main, ["{study}", "--out", ""]),
+    (paper.main, ["--out", ""]),
+    (crosscheck.main, ["--out", ""]),
+    (run.main, ["--json", ""]),
+    (walk.main, ["--json", ""]),
+])
+def test_empty_output_name_exit_2(main, argv, tmp_path, capsys, monkeypatch, no_simulation):
+    f = tmp_path / "s.toml"
+    f.write_text(SMALL)
+    monkeypatch.chdir(tmp_path)
+    assert main([a.replace("{study}", str(f)) for a in argv]) == 2
+    assert "empty" in _one_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # nothing written in the current folder
+
+
+def test_crosscheck_out_a_file_exit_2(tmp_path, capsys):
+    f = tmp_path / "plain"
+    f.write_text("x")
+    assert crosscheck.main(["--out", str(f), "--only", "crouch"], prog="mjgait crosscheck") == 2
+    assert _one_line(capsys).startswith("mjgait crosscheck: error: --out: ")
+    assert f.read_text() == "x"
+
+
+def test_paper_only_without_names_exit_2(tmp_path, capsys):
+    assert paper.main(["--out", str(tmp_path / "p"), "--only"], prog="mjgait paper") == 2
+    assert _one_line(capsys) == "mjgait paper: error: --only needs at least one study name (see 'mjgait studies')"
+    assert not (tmp_path / "p").exists()
+
+
+def test_paper_usage_error_is_one_line(tmp_path, capsys):
+    assert paper.main(["--bogus"], prog="mjgait paper") == 2
+    assert _one_line(capsys).startswith("mjgait paper: error: ")
+    assert crosscheck.main([], prog="mjgait crosscheck") == 2  # --out is required
+    assert _one_line(capsys).startswith("mjgait crosscheck: error: ")
+
+
+def test_outputs_of_a_gait_that_is_not_periodic_are_said_not_written(tmp_path, capsys, monkeypatch):
+    import mjgait.gait.continuation
+
+    monkeypatch.setattr(mjgait.gait.continuation, "find_gait", lambda *a, **k: _failed_gait())
+    out = tmp_path / "cycle.csv"
+    assert run.main(["--engine", "analytic", "--export", str(out)], prog="mjgait run") == 1
+    err = capsys.readouterr().err
+    assert "mjgait run: --export: not written: the analytic gait is not periodic (not_converged)" in err
+    assert not out.exists()
+
+
+def test_huge_integer_is_bad_input(tmp_path, capsys):
+    from mjgait.walker.params import ParamError
+
+    with pytest.raises(ParamError, match=r"^crouch_deg must be a finite number, got one too large for a float"):
+        WalkerParams(crouch_deg=10 ** 400)
+    with pytest.raises(ParamError, match="height_m"):
+        WalkerParams().scaled(height_m=10 ** 400, mass_kg=70.0)
+    assert run.main(["--crouch", "1" + "0" * 400]) == 2  # a 400-digit number on the command line
+    assert "finite" in _one_line(capsys)
+    f = tmp_path / "w.toml"
+    f.write_text('[study]\nname = "w"\nkind = "walk"\n[walk]\nmeasure = "gsn"\nengines = ["analytic"]\n'
+                 f"crouch_deg = [{'1' + '0' * 400}]\n")
+    assert sweep.main([str(f), "--out", str(tmp_path / "o")]) == 2
+    assert "'crouch_deg' must hold finite numbers" in _one_line(capsys)
+
+
+def test_prog_names_as_typed(capsys):
+    assert run.main(["--bogus"]) == 2
+    assert _one_line(capsys).startswith("python -m mjgait.run: error: unrecognized arguments: --bogus")
+    for argv, prefix in ((["-m", "mjgait.run", "--bogus"], "python -m mjgait.run: error: "),
+                         (["-m", "mjgait", "walk", "--bogus"], "python -m mjgait walk: error: "),
+                         (["-c", "import sys; from mjgait.cli import main; sys.exit(main())", "sweep", "--bogus"],
+                          "mjgait sweep: error: ")):
+        r = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and len(_lines(r.stderr)) == 1 and r.stderr.startswith(prefix), r.stderr
+
+
+@pytest.mark.parametrize("cmd", [
+    ["-m", "mjgait", "studies"],
+    ["-m", "mjgait", "--version"],
+    ["-m", "mjgait", "sweep", "{study}", "--solver", "sweep_doubles:synthetic_find_gait", "--out", "{out}",
+     "--workers", "2", "--no-progress"],
+])
+def test_full_device_is_one_line_exit_3(cmd, tmp_path):
+    """Three runs each: the noise at exit ("Exception ignored ...", a second traceback) came and went."""
+    f = tmp_path / "s.toml"
+    f.write_text(SMALL)
+    for i in range(3):
+        argv = [a.replace("{study}", str(f)).replace("{out}", str(tmp_path / f"o{i}")) for a in cmd]
+        with open("/dev/full", "w") as full:
+            r = subprocess.run([sys.executable, *argv], stdout=full, stderr=subprocess.PIPE, text=True, env=ENV,
+                               timeout=300)
+        assert r.returncode == 3, r.stderr
+        lines = _lines(r.stderr)
+        assert len(lines) == 1 and "No space left on device" in lines[0], r.stderr
+        assert "Exception ignored" not in r.stderr and "Traceback" not in r.stderr
+
+
+def _imports_started(pid: int) -> bool:
+    """numpy's compiled core is mapped: the command's heavy imports (numpy, numba) have begun."""
+    try:
+        return "_multiarray_umath" in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("argv, prog", [(["-m", "mjgait", "run"], "python -m mjgait run"),
+                                        (["-m", "mjgait.run"], "python -m mjgait.run")])
+def test_ctrl_c_while_importing_is_one_line(argv, prog):
+    """SIGINT 0.2 s after the start (later on a loaded machine: once numpy has begun loading, so that
+    it lands in the imports and not in the interpreter's own start-up) gives one line and 130."""
+    p = subprocess.Popen([sys.executable, *argv, "--engine", "analytic"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(0.2)
+    t0 = time.monotonic()
+    while not _imports_started(p.pid) and time.monotonic() - t0 < 20:
+        time.sleep(0.005)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and err == f"{prog}: interrupted\n", err
