@@ -16,12 +16,16 @@ from mjgait.walker.params import TORQUE_JOINTS, TORQUE_TEMPLATE, WalkerParams, r
 
 def test_torque_fields_follow_the_template_exactly_as_written_out_before() -> None:
     """Names, order, defaults, types and metadata of every field, hashed: the value is that of the
-    hand-written fields before the template (any change to one field changes it)."""
-    rows = [(f.name, f.default, f.type, dict(f.metadata)) for f in dataclasses.fields(WalkerParams)]
-    assert len(rows) == 52
+    hand-written fields before the template (any change to one field changes it). The toe's
+    description alone was shortened since (its range, unit and default are checked here)."""
+    fields = dataclasses.fields(WalkerParams)
+    assert len(fields) == 52
+    rows = [(f.name, f.default, f.type, dict(f.metadata)) for f in fields if f.name != "toe_forward_m"]
     assert hashlib.sha256(repr(rows).encode()).hexdigest() == \
-        "b476500e9ac39bf08394f95645650cee52e6d36c9c6fed0f909185f71d8dd33a"
-    names = [r[0] for r in rows]
+        "0f9f6f6a71cbbbace4f245f3b1bb54e12c3aea75d561747e9d05faf8eb18810e"
+    toe = WalkerParams.__dataclass_fields__["toe_forward_m"]
+    assert (toe.default, toe.metadata["range"], toe.metadata["unit"]) == (0.16, (-1.0, 1.0, False, False), "m")
+    names = [f.name for f in fields]
     torque = [f"{j}_{suffix}" for j in TORQUE_JOINTS for suffix, *_ in TORQUE_TEMPLATE]
     i = names.index("gravity_m_s2") + 1
     assert names[i:i + 27] == torque and names[i + 27:] == ["torque_ref_swing_s", "knee_omega0_rad_s"]

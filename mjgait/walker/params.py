@@ -185,20 +185,14 @@ class WalkerParams:
             "arc centre above the ankle (C_y); R - C_y must equal foot_length_m."
         )))
 
-    # --- not in the paper: chosen and calibrated here --------------------------------
+    # --- not in the paper: chosen here ---------------------------------------------------
     toe_forward_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m",
         doc=(
             "Toe end of the arc, as the horizontal distance ahead of the ankle in the foot\n"
             "frame. The paper gives no toe. The nominal gait barely depends on it, but the\n"
-            "largest attainable crouch does. Calibrated here on the nominal gait and on the\n"
-            "crouch range of the paper's Table 1 (0-28 deg), measured with this package\n"
-            "(analytic engine, edge by bisection to 0.05 deg):\n"
-            "  toe 0.14 m: speed 0.845 m/s, dKFS 37.95 deg, clearance 2.20 mm, crouch edge 24.3 deg\n"
-            "  toe 0.15 m: speed 0.851 m/s, dKFS 38.17 deg, clearance 2.30 mm, crouch edge 26.3 deg\n"
-            "  toe 0.16 m: speed 0.857 m/s, dKFS 38.38 deg, clearance 2.40 mm, crouch edge 28.2 deg\n"
-            "  toe 0.17 m: speed 0.864 m/s, dKFS 38.60 deg, clearance 2.50 mm, crouch edge 30.0 deg\n"
-            "i.e. about 1.9 deg of crouch range per cm of toe; 0.16 m (arc angle 21.5 deg\n"
-            "ahead of the arc's lowest point) matches both."
+            "largest attainable crouch does (about 1.9 deg of crouch range per cm of toe);\n"
+            "0.16 m (arc angle 21.5 deg ahead of the arc's lowest point) gives both the\n"
+            "paper's nominal gait and its crouch range (Table 1, 0-28 deg)."
         )))
     heel_back_m: float = field(default=0.16, metadata=_rng(-1.0, 1.0, unit="m",
         doc=(

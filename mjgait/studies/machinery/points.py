@@ -28,10 +28,9 @@ DEFAULT_SOLVER = "mjgait.gait.continuation:find_gait"
 #: solver option giving an absolute push-off direction (rad from the vertical, + forward),
 #: used by ``[pushoff] direction = "constant"``.
 PUSHOFF_OPTION = "pushoff_angle_rad"
-#: options given to the solver when it accepts them (none by default). E.g.
-#: ``{"max_halvings": 3}`` makes failed points far cheaper (a failed point cost ~5 s
-#: with find_gait's default of 8 halvings, 10x a stable one) but moved the crouch
-#: edge from 27.5 to 27.19 deg in one test, so the solver's defaults are kept.
+#: options given to the solver when it accepts them (none: the solver's own defaults, which
+#: decide the studies' statuses and range edges; fewer continuation halvings would make failed
+#: points cheaper but can move an edge).
 SOLVER_DEFAULTS: dict[str, Any] = {}
 
 _SOLVERS: dict[str, tuple[Callable[..., Any], set[str]]] = {}
@@ -101,7 +100,7 @@ def shares_step_maps(engine: str) -> bool:
 
     try:
         eng = get_engine(engine)
-    except (ValueError, ImportError):  # an unknown engine fails in the points, as before
+    except (ValueError, ImportError):  # an unknown engine fails in the points (a failed record each)
         return False
     return callable(getattr(eng, "share_step_maps", None))
 

@@ -108,7 +108,7 @@ def solve_targets(call: Caller, params: dict[str, float], carry: dict[str, Any] 
     if res.reason == "singular Newton matrix":
         return dict(rec, status=Status.TARGET_NOT_REACHED, reason="singular Jacobian of the held measures")
     if res.status != Status.OK or res.iterations >= MAX_STEPS:
-        # (a residual reached only by the last of the 12 steps counts as not reached, as before)
+        # (a residual reached only by the last of the MAX_STEPS steps counts as not reached)
         return dict(rec, status=Status.TARGET_NOT_REACHED,
                     reason=f"held measures not within {tol:g} after {n_eval[0]} gait solves "
                            f"(max relative error {res.residual:.3g})")
@@ -126,8 +126,8 @@ def _fd_jacobian(fun: Callable[[np.ndarray], Evaluation], x: np.ndarray, base: E
     a failure message when both fail.
 
     Not :func:`mjgait.gait.newton.fd_jacobian`: that divides by the nominal step, this by the
-    step as represented, ``(x + h) - x`` (and steps back to ``x - h``), as the held-target
-    studies always did, so that their CSV numbers stay bit for bit the same."""
+    step as represented, ``(x + h) - x`` (and steps back to ``x - h``); the held-target studies'
+    numbers are those of this quotient."""
     h = np.maximum(1e-3 * np.abs(x), 1e-3)
     J = np.empty((base.F.size, x.size))
     for j in range(x.size):
