@@ -8,8 +8,11 @@ A branch yields :class:`Point` (solve this; the driver sends back its record),
   up and down, each point warm-started from the last stable fixed point of its
   branch. A failed point is recorded and the branch goes on past it; after
   ``max_failures`` consecutive failures the branch ends and its remaining values
-  are recorded as ``skipped``. The edge of the stable range beyond the last
-  stable point is then bisected to ``edge_tol`` (role ``edge``;
+  are recorded as ``skipped``. At the first failure after a stable point the edge
+  between them is located by continuation (role ``locate``, :func:`mjgait.gait.edges.find_edges`)
+  and named (fold, period doubling, Neimark-Sacker, border); past a fold or a border the
+  branch's remaining values are skipped without a solve. Where no edge is located (other
+  solvers, held targets), the edge is bisected to ``edge_tol`` (role ``edge``;
   :func:`mjgait.gait.bisect.bisection`).
 * ``grid``: a continuation along ``rows`` at ``axis.start`` seeds one independent
   continuation along ``axis`` per row value.
@@ -41,6 +44,8 @@ class Point:
     meta: dict[str, Any]
     targets: dict[str, Any] | None = None
     kwargs: dict[str, Any] | None = None
+    #: not a gait to solve but the edge to locate between two values (see points.locate_edge)
+    locate: dict[str, Any] | None = None
 
 
 @dataclass
@@ -96,6 +101,9 @@ class Ctx:
     targets: dict[str, Any] | None = None
     #: extra solver options (the constant push-off direction)
     kwargs: dict[str, Any] = field(default_factory=dict)
+    #: locate each branch's edge by continuation (the default solver on the engines' step maps; held-target
+    #: studies and other solvers bisect as before)
+    locate_edges: bool = False
 
     def params(self, values: dict[str, float], carry: dict[str, Any] | None) -> dict[str, float]:
         p = {**self.study.base, **values}
@@ -104,29 +112,59 @@ class Ctx:
         return p
 
 
+#: kinds of edge past which the branch has no periodic gait nearby (past a period doubling or a
+#: Neimark-Sacker the symmetric gait goes on, unstable, and the branch marches on)
+_ENDS_BRANCH = ("fold", "border")
+
+
+def _locate(ctx: Ctx, axis: Axis, fixed_vals: dict[str, float], a: float, b: float, carry: dict | None,
+            name: str) -> Generator[Any, Any, dict[str, Any] | None]:
+    """Locate the edge between the stable value ``a`` and the failed value ``b`` (its record's ``located``,
+    or None where the continuation finds none: the failure was the solver's, and bisection decides)."""
+    if not ctx.locate_edges or ctx.targets is not None or carry is None:
+        return None
+    vals = {**fixed_vals, axis.param: a}
+    rec = yield Point(_key("locate", vals), ctx.params(vals, carry), carry, {"role": "locate", "branch": name},
+                      None, ctx.kwargs, {"param": axis.param, "direction": 1 if b > a else -1, "p_range": [a, b]})
+    loc = rec.get("located")
+    return loc if loc and min(a, b) <= loc["value"] <= max(a, b) else None
+
+
+def _beyond(loc: dict[str, Any]) -> str:
+    c = f" ({loc['constraint']})" if loc.get("constraint") else ""
+    return f"beyond the {loc['kind'].replace('_', ' ')}{c} at {loc['param']} = {loc['value']:.6g}"
+
+
 def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, float], carry: dict | None,
             name: str, fails: int = 0,
             on_point: Callable[[float, dict, dict | None], Iterable] | None = None
             ) -> Generator[Any, Any, dict[str, Any]]:
-    """Continuation along ``axis`` over ``values`` (in order), then bisection of the edge.
+    """Continuation along ``axis`` over ``values`` (in order), then the edge.
 
     ``carry`` warm-starts the first point; ``fails`` counts failures already seen
     (a failed seed). ``on_point(value, record, last_stable_carry)`` may yield more
-    items (spawns).
-    Returns a summary with the edge found.
+    items (spawns). At the first failure after a stable point the edge between them is located by
+    continuation (:func:`_locate`); past a fold or a border the branch has no gait nearby, so its
+    remaining values are recorded as skipped without a solve. Where no edge is located, the edge is
+    bisected as before. Returns a summary with the edge found.
     """
     last_ok_v: float | None = None
     last_ok_carry = carry
     first_fail_after_ok: float | None = None
     last_fail_reason = ""
     stopped_at: float | None = None
+    located: dict[str, Any] | None = None
     for v in values:
         vals = {**fixed_vals, axis.param: v}
         meta = {"role": "grid", "branch": name}
-        if fails >= axis.max_failures:
+        if fails >= axis.max_failures or (located and located["kind"] in _ENDS_BRANCH):
             key = _key("grid", vals)
-            rec = failed_record(Status.SKIPPED, f"branch {name} ended after {axis.max_failures} consecutive "
-                                 f"failures (last at {axis.param}={stopped_at:g}: {last_fail_reason})")
+            if located and fails < axis.max_failures:
+                why = f"{_beyond(located)}: no periodic gait nearby on this branch"
+            else:
+                why = (f"branch {name} ended after {axis.max_failures} consecutive failures "
+                       f"(last at {axis.param}={stopped_at:g}: {last_fail_reason})")
+            rec = failed_record(Status.SKIPPED, why)
             rec.update(meta=meta, params=ctx.params(vals, None))
             yield Emit(key, rec)
             if on_point:
@@ -141,19 +179,35 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
             stopped_at, last_fail_reason = v, rec.get("reason", "")
             if first_fail_after_ok is None and last_ok_v is not None:
                 first_fail_after_ok = v
+                if located is None:
+                    located = yield from _locate(ctx, axis, fixed_vals, last_ok_v, v, last_ok_carry, name)
         if on_point:
             yield from on_point(v, rec, last_ok_carry)
+    return (yield from _summary(ctx, axis, fixed_vals, name, last_ok_v, last_ok_carry, first_fail_after_ok,
+                                last_fail_reason, located))
+
+
+def _summary(ctx: Ctx, axis: Axis, fixed_vals: dict[str, float], name: str, last_ok_v: float | None,
+             ca: dict | None, first_fail: float | None, reason_b: str, located: dict[str, Any] | None
+             ) -> Generator[Any, Any, dict[str, Any]]:
+    """The branch's edge: the located one (its kind, value, critical multiplier, constraint and gait), else
+    the bisection of the bracket between the last stable and the first failed value."""
     summary: dict[str, Any] = {"branch": name, "param": axis.param, **{k: v for k, v in fixed_vals.items()},
-                               "last_stable": last_ok_v, "first_failed": first_fail_after_ok, "edge": None,
+                               "last_stable": last_ok_v, "first_failed": first_fail, "edge": None,
                                "edge_tol": axis.edge_tol, "reason": ""}
     if last_ok_v is None:
         summary["reason"] = "no stable point on this branch"
         return summary
-    if first_fail_after_ok is None:
+    if first_fail is None:
         summary["reason"] = "stable up to the end of the range"
         return summary
-    a, b, ca = last_ok_v, first_fail_after_ok, last_ok_carry
-    reason_b = last_fail_reason
+    if located is not None:
+        summary.update({k: located[k] for k in ("kind", "value", "multiplier", "constraint", "meaning", "tol",
+                                                "multipliers", "gait", "fixed_point")})
+        summary.update(edge=located["value"], edge_tol=located["tol"],
+                       reason=f"{located['kind'].replace('_', ' ')}: {located['meaning']}")
+        return summary
+    a, b = last_ok_v, first_fail
     if axis.edge_tol is not None:  # each trial warm-started from the last stable one
         search = bisection(a, b, axis.edge_tol, midpoint=_edge_midpoint)
         try:

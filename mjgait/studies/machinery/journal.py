@@ -43,7 +43,7 @@ JOURNAL_VERSION = 3
 #: versions whose journals are resumed (2: lines without checksums)
 _READABLE = (2, 3)
 _CHECK = "crc32"
-_ROLES = ("grid", "edge")
+_ROLES = ("grid", "edge", "locate")
 _STATUSES = frozenset(s.value for s in Status)
 _BOOLS = ("periodic", "stable", "knee_locked_by_impact")
 _NUMBERS = (*MEASURE_KEYS, *(f"energy_J.{k}" for k in ENERGY_KEYS), "pushoff_direction_deg")
@@ -86,7 +86,7 @@ def _matrix(x: Any) -> bool:
 def record_problem(obj: Any) -> str | None:
     """Why ``obj`` is not a point record (None: it is one). The schema is that of
     :func:`mjgait.gait.record.gait_record` and ``failed_record`` plus ``key``, ``meta`` (``role``
-    "grid" or "edge", ``branch``) and ``params`` (WalkerParams fields), and the fields the
+    "grid", "edge" or "locate", ``branch``) and ``params`` (WalkerParams fields), and the fields the
     solver and the held targets add (``solve_time_s``, ``jacobian``, ``adjusted``, ``carry_jac``,
     ``target_evaluations``); other fields are allowed (they reach neither the CSV nor the solver).
     The key must name the record's role and the values of its parameters
@@ -100,7 +100,7 @@ def record_problem(obj: Any) -> str | None:
         return "bad record: unknown 'status'"
     meta, params = obj.get("meta"), obj.get("params")
     if not isinstance(meta, dict) or meta.get("role") not in _ROLES or not isinstance(meta.get("branch"), str):
-        return "bad record: 'meta' needs 'role' (grid or edge) and 'branch'"
+        return "bad record: 'meta' needs 'role' (grid, edge or locate) and 'branch'"
     if not isinstance(params, dict) or not all(k in _PARAMS and _is_number(v) for k, v in params.items()):
         return "bad record: 'params' must map walker parameters to numbers"
     for k in _BOOLS:

@@ -20,8 +20,8 @@ from mjgait.studies.machinery.targets import solve_targets
 from mjgait.walker.params import ParamError, WalkerParams
 from mjgait.walker.results import Status
 
-__all__ = ["DEFAULT_SOLVER", "PUSHOFF_OPTION", "SOLVER_DEFAULTS", "call_solver", "resolve_solver", "shared_step_maps",
-           "shares_step_maps", "solve_point"]
+__all__ = ["DEFAULT_SOLVER", "PUSHOFF_OPTION", "SOLVER_DEFAULTS", "call_solver", "locate_edge", "resolve_solver",
+           "shared_step_maps", "shares_step_maps", "solve_point"]
 
 #: the periodic-gait solver, as "module:function"; called as f(params, engine=..., guess=...).
 DEFAULT_SOLVER = "mjgait.gait.continuation:find_gait"
@@ -116,6 +116,33 @@ def shared_step_maps(engine: str, folder: str | None) -> contextlib.AbstractCont
     return get_engine(engine).share_step_maps(folder)
 
 
+def locate_edge(task: dict[str, Any]) -> dict[str, Any]:
+    """The edge between a branch's last stable point and its first failed one, located by continuation
+    (:func:`mjgait.gait.edges.find_edges`) from the stable point's fixed point (``carry``) towards the failed
+    value. ``task["locate"]``: ``param``, ``direction`` (+1/-1) and ``p_range`` (the two values). The record
+    (status ok, no gait of its own) holds ``located``: the edge record where the stable gait ends, or None
+    (the continuation found none before the failed value: the failure is the solver's, not an edge)."""
+    from mjgait.gait.edges import find_edges
+
+    loc, carry = task["locate"], task.get("carry") or {}
+    rec = failed_record(Status.OK, "")
+    try:
+        p = WalkerParams(**task["params"])
+        lo, hi = sorted(loc["p_range"])
+        span = hi - lo
+        es = find_edges(p, loc["param"], direction=int(loc["direction"]), engine=task["engine"],
+                        p_range=(lo, hi), guess=carry.get("fixed_point"), ds=span / 20.0, ds_max=span / 4.0,
+                        max_points=60, step_options=task.get("kwargs") or None, max_events=1, tail_points=2)
+    except (ParamError, ValueError, ArithmeticError) as e:
+        rec.update(status=Status.ERROR, reason=f"edge not located: {type(e).__name__}: {e}")
+        rec["located"] = None
+        return rec
+    st = es.stable_edge
+    rec["located"] = None if st is None else st.to_dict()
+    rec["reason"] = "" if st is not None else f"no edge before the failed point ({es.branch.end})"
+    return rec
+
+
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     """Solve one point (runs in a worker process or on a Dask worker).
 
@@ -129,7 +156,9 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     carry = task.get("carry") or {}
     kwargs = task.get("kwargs")
     with shared_step_maps(task["engine"], task.get("step_memo")):
-        if task.get("targets"):
+        if task.get("locate"):
+            rec = locate_edge(task)
+        elif task.get("targets"):
             def call(pv: dict[str, float], guess: list[float] | None, gparams: dict[str, float] | None) -> dict:
                 return call_solver(task["solver"], task["engine"], pv, guess, gparams, kwargs)
 

@@ -146,7 +146,8 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
                                           "push-off direction (StepResult.pushoff_direction_deg)"))
                         continue
                     task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
-                            "targets": item.targets, "kwargs": item.kwargs or None, "step_memo": step_memo}
+                            "targets": item.targets, "kwargs": item.kwargs or None, "step_memo": step_memo,
+                            "locate": item.locate}
                     try:
                         fut = backend.submit(solve_point, task)
                     except (RuntimeError, OSError) as e:  # a broken pool, a closed client
@@ -335,6 +336,8 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
 
     def on_record(rec: dict[str, Any]) -> None:
         seen[rec["key"]] = rec
+        if rec["meta"]["role"] == "locate":  # names an edge; no point of the table or the progress bar
+            return
         counts[rec["status"]] = counts.get(rec["status"], 0) + 1
         if rec["meta"]["role"] != "grid":  # an edge point: their number is known only as they come
             bar.total += 1
@@ -342,7 +345,7 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
         bar.set_postfix(ok=counts.get(Status.OK, 0), failed=sum(counts.values()) - counts.get(Status.OK, 0),
                         refresh=False)
 
-    ctx = Ctx(study)
+    ctx = Ctx(study, locate_edges=solver == DEFAULT_SOLVER)
     reference: dict[str, Any] = {}
     interrupted = False
     summaries: list[dict] = []
@@ -382,7 +385,8 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
     # finished: the points this run visited (every journal record of this study, and nothing else);
     # interrupted: every point the journal keeps
     done = seen if not interrupted else journal.records if journal is not None else {}
-    records = sorted(done.values(), key=lambda r: sort_key(r, study))
+    # the records of the gait points (a "locate" record names an edge, it is no point of the table)
+    records = sorted((r for r in done.values() if r["meta"]["role"] != "locate"), key=lambda r: sort_key(r, study))
     edges = sorted((s for s in summaries if s.get("branch") != "start"), key=lambda s: s["branch"])
     outcome = SweepOutcome(study, out, records, edges, wall, n_solved, n_resumed, interrupted,
                            journal.skipped if journal is not None else [])
