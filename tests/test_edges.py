@@ -101,3 +101,27 @@ def test_branch_can_end_a_few_points_past_its_first_edge() -> None:
     assert es.branch.end == "max_events" and es.stable_edge.kind == "fold"
     past = [pt for pt in es.branch.points if pt.s > es.stable_edge.edge.s]
     assert len(past) == 3 and not any(pt.stable for pt in past)  # the point past the fold and two more
+
+
+def test_sweep_names_its_edge_and_skips_past_a_fold(tmp_path) -> None:
+    """A crouch sweep: the edge in results.json is the located fold, the values past it are skipped
+    without a solve (no failing Newton), and a resumed run gives the same CSV byte for byte."""
+    import json
+
+    from mjgait.studies.machinery.files import parse_study
+    from mjgait.studies.machinery.runner import run_study
+
+    spec = {"study": {"name": "c", "kind": "sweep"},
+            "axis": {"param": "crouch_deg", "start": 26.0, "min": 26.0, "max": 31.0, "step": 1.0, "edge_tol": 0.1}}
+    oc = run_study(parse_study(spec), out_dir=tmp_path / "a", workers=1, progress=False)
+    edge = next(e for e in oc.edges if e["branch"] == "crouch_deg+")
+    assert edge["kind"] == "fold" and abs(edge["multiplier"] - 1.0) < 1e-3
+    assert edge["last_stable"] < edge["value"] < edge["first_failed"]
+    rows = {r["params"]["crouch_deg"]: r for r in oc.records}
+    assert rows[edge["first_failed"]]["status"] != "ok"  # the one failed point that found the edge
+    past = [r for c, r in rows.items() if c > edge["first_failed"]]
+    assert past and all(r["status"] == "skipped" and "beyond the fold" in r["reason"] for r in past)
+    saved = json.loads(oc.json_path.read_text())["edges"]
+    assert any(e.get("kind") == "fold" for e in saved)
+    again = run_study(parse_study(spec), out_dir=tmp_path / "a", workers=1, progress=False, resume=True)
+    assert again.n_solved == 0 and again.csv_path.read_bytes() == oc.csv_path.read_bytes()
