@@ -5,33 +5,45 @@ Routes::
     GET /                     the page (static/index.html)
     GET /static/<file>        the page's script and style (package data)
     GET /vendor/plotly.min.js plotly.js as shipped inside the ``plotly`` Python package
-    GET /api/meta             slider ranges (from WalkerParams' field metadata), engines
-    GET /api/gait?crouch=&pushoff=&hip_k=&engine=   gait_json + what the page draws
+    GET /api/meta             slider ranges (from WalkerParams' field metadata), engines, the leg
+                              colours, the status words
+    GET /api/gait?crouch=&pushoff=&hip_k=&engine=   gait_json + what the page draws (+ "cached")
     GET /api/compare?crouch=&pushoff=&hip_k=        {"analytic", "mujoco", "difference"}
     GET /api/edge?pushoff=&hip_k=                   the crouch edge of the stable range
     GET /api/maps             the ΔKFS maps (crouch x push-off, crouch x stiffness)
+    GET /api/download/<kind>?crouch=&pushoff=&hip_k=  cycle.csv, cycle.mot, walker.osim, gait.mp4
+    GET /api/health           the worker processes, the job queue and cache
 
 Analytic gaits are solved in the server process, one at a time, each warm-started
-from the nearest solved gait. MuJoCo gaits and the edge bisection run in worker
-processes (each with its own engines), so they never hold up an analytic answer.
+from the nearest solved gait. MuJoCo gaits, the edge bisection and videos run in
+supervised worker processes (:mod:`mjgait.explore.workers`), so they never hold up an
+analytic answer. Every error is a JSON object ``{"error": "..."}`` whose status says whose
+fault it is: 400/404/422 the request's, 500 ours, 503 busy or shutting down, 504 a job
+that ran out of time.
 """
 
 from __future__ import annotations
 
 import asyncio
-import concurrent.futures
-import multiprocessing
+import functools
+import logging
 import threading
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import mjgait.explore.downloads as downloads
 import mjgait.explore.maps as maps
 import mjgait.explore.service as service
+import mjgait.explore.workers as workers
+from mjgait.explore.words import STATUS_WORDS, status_words
 
-__all__ = ["create_app", "ExplorerState", "start_in_thread", "plotly_js_path"]
+__all__ = ["create_app", "ExplorerState", "start_in_thread", "plotly_js_path", "leg_colours"]
 
 STATIC = Path(__file__).resolve().parent / "static"
+log = logging.getLogger("mjgait.explore")
+#: how often (s) a request waiting for a worker checks that its client is still there
+DISCONNECT_POLL_S = 0.25
 
 
 def plotly_js_path() -> Path:
@@ -39,8 +51,19 @@ def plotly_js_path() -> Path:
     return Path(str(resources.files("plotly") / "package_data" / "plotly.min.js"))
 
 
+def leg_colours() -> dict[str, str]:
+    """The videos' leg colours as CSS hex: the page draws the stance and swing leg with them."""
+    from mjgait.viz.playback import STANCE_RGBA, SWING_RGBA
+
+    def hex_(rgba) -> str:
+        return "#" + "".join(f"{round(255 * c):02x}" for c in rgba[:3])
+
+    return {"stance": hex_(STANCE_RGBA), "swing": hex_(SWING_RGBA)}
+
+
 def _warm_worker() -> bool:
-    """First job of a worker process: load the compiled analytic code and the MuJoCo model."""
+    """First thing a worker process does: load the compiled analytic code and the MuJoCo model."""
+    import mjgait.viz.render  # noqa: F401 - sets MUJOCO_GL=egl before mujoco is imported (videos)
     from mjgait.engines.registry import get_engine
     from mjgait.gait.continuation import find_gait
     from mjgait.walker.params import WalkerParams
@@ -53,30 +76,83 @@ def _warm_worker() -> bool:
     return True
 
 
+class _ClientGone(Exception):
+    """The client closed the connection while its job was waiting or running."""
+
+
 class ExplorerState:
-    """What a running explorer holds: the analytic service, the worker pool and its caches."""
+    """What a running explorer holds: the analytic service and the supervised worker pool.
 
-    def __init__(self, *, workers: int = 2) -> None:
+    ``job_timeout_s`` bounds each worker job's run time, ``cache_size`` the results kept,
+    ``max_queued`` the jobs waiting for a worker before new ones are refused (503).
+    """
+
+    def __init__(self, *, workers: int = 2, job_timeout_s: float = 60.0, cache_size: int = 128,
+                 max_queued: int = 16) -> None:
         self.analytic = service.AnalyticService()
-        ctx = multiprocessing.get_context("spawn")
-        self.pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-        for _ in range(workers):
-            self.pool.submit(_warm_worker)
-        self._jobs: dict[tuple, concurrent.futures.Future] = {}
-        self._jobs_lock = threading.Lock()
+        self.pool = _pool(workers, job_timeout_s, cache_size, max_queued)
 
-    def background(self, fn, *args) -> asyncio.Future:
-        """``fn(*args)`` in a worker process, shared by identical concurrent requests, cached once done."""
-        key = (fn.__name__,) + args
-        with self._jobs_lock:
-            fut = self._jobs.get(key)
-            if fut is None or (fut.done() and fut.exception() is not None):
-                fut = self.pool.submit(fn, *args)
-                self._jobs[key] = fut
-        return asyncio.wrap_future(fut)
+    async def job(self, request, fn, *args, stoppable: bool = False) -> tuple[Any, bool]:
+        """(``fn(*args)`` run in a worker, whether it was cached); a client that leaves stops waiting,
+        and a job nobody waits for any more is dropped or stopped."""
+        job = self.pool.submit(fn, *args, stoppable=stoppable)
+        fut = asyncio.wrap_future(job.future)
+        fut.add_done_callback(lambda f: f.cancelled() or f.exception())  # retrieved: no "never retrieved"
+        try:
+            while True:
+                done, _ = await asyncio.wait({fut}, timeout=DISCONNECT_POLL_S)
+                if done:
+                    if fut.cancelled():
+                        raise workers.PoolClosed("the job was dropped")
+                    return fut.result(), job.cached
+                if request is not None and await request.is_disconnected():
+                    raise _ClientGone()
+        finally:
+            self.pool.release(job)
 
     def close(self) -> None:
-        self.pool.shutdown(wait=False, cancel_futures=True)
+        self.pool.close()
+
+
+def _pool(n: int, timeout_s: float, cache_size: int, max_queued: int) -> workers.WorkerPool:
+    return workers.WorkerPool(workers=n, timeout_s=timeout_s, cache_size=cache_size, max_queued=max_queued,
+                              warm=_warm_worker)
+
+
+def _error(status: int, message: str):
+    from starlette.responses import JSONResponse
+
+    return JSONResponse({"error": message}, status_code=status)
+
+
+def _json_errors(handler):
+    """Every failure of a route as JSON, with the status that says whose fault it is."""
+
+    @functools.wraps(handler)
+    async def wrapped(request):
+        try:
+            return await handler(request)
+        except service.ParamError as err:
+            return _error(400, str(err))
+        except workers.JobError as err:
+            return _error(err.http_status, str(err))
+        except _ClientGone:
+            from starlette.responses import Response
+
+            return Response(status_code=499)  # nobody reads it: the client has gone
+        except Exception as err:  # noqa: BLE001 - a bug of ours, answered as one line of JSON
+            log.exception("explorer: %s failed", request.url.path)
+            return _error(500, f"internal error: {type(err).__name__}: {err}")
+
+    return wrapped
+
+
+def _point(request, extra: tuple[str, ...] = ()) -> tuple[Any, dict[str, str]]:
+    """WalkerParams of the request's crouch, pushoff and hip_k, and the remaining ``extra`` query keys."""
+    q = dict(request.query_params)
+    rest = {k: q.pop(k) for k in extra if k in q}
+    p, _ = service.parse_point(q)
+    return p, rest
 
 
 def create_app(state: ExplorerState | None = None):
@@ -85,7 +161,8 @@ def create_app(state: ExplorerState | None = None):
 
     from starlette.applications import Starlette
     from starlette.concurrency import run_in_threadpool
-    from starlette.responses import FileResponse, JSONResponse
+    from starlette.exceptions import HTTPException
+    from starlette.responses import FileResponse, JSONResponse, Response
     from starlette.routing import Mount, Route
     from starlette.staticfiles import StaticFiles
 
@@ -100,9 +177,6 @@ def create_app(state: ExplorerState | None = None):
             if state is None:
                 holder["state"].close()
 
-    def bad(err: Exception) -> JSONResponse:
-        return JSONResponse({"error": str(err)}, status_code=400)
-
     async def index(request):
         return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-cache"})
 
@@ -110,56 +184,90 @@ def create_app(state: ExplorerState | None = None):
         return FileResponse(plotly_js_path(), media_type="text/javascript")
 
     async def meta(request):
-        return JSONResponse({"sliders": service.slider_specs(), "engines": list(service.ENGINES)})
+        return JSONResponse({"sliders": service.slider_specs(), "engines": list(service.ENGINES),
+                             "colours": leg_colours(), "status_words": STATUS_WORDS})
+
+    async def analytic_payload(p) -> dict[str, Any]:
+        g, cached = await run_in_threadpool(holder["state"].analytic.solve, p)
+        out = await run_in_threadpool(service.gait_payload, g)
+        out["cached"] = cached
+        return out
+
+    async def mujoco_payload(request, p) -> dict[str, Any]:
+        out, cached = await holder["state"].job(request, service.mujoco_gait_json, p.crouch_deg, p.pushoff_Ns,
+                                                p.hip_k_Nm_per_rad)
+        return dict(out, cached=cached)
 
     async def gait(request):
-        try:
-            p, engine = service.parse_point(dict(request.query_params))
-        except service.ParamError as err:
-            return bad(err)
-        st = holder["state"]
-        if engine == "mujoco":
-            out = await st.background(service.mujoco_gait_json, p.crouch_deg, p.pushoff_Ns, p.hip_k_Nm_per_rad)
-        else:
-            g = await run_in_threadpool(st.analytic.gait, p)
-            out = await run_in_threadpool(service.gait_payload, g)
+        q = dict(request.query_params)
+        p, engine = service.parse_point(q)
+        out = await (mujoco_payload(request, p) if engine == "mujoco" else analytic_payload(p))
         return JSONResponse(out)
 
     async def compare(request):
+        q = dict(request.query_params)
+        if q.pop("engine", "mujoco") != "mujoco":
+            raise service.ParamError("compare always runs both engines: leave engine out")
+        p, _ = service.parse_point(q)
+        mj = asyncio.ensure_future(mujoco_payload(request, p))
         try:
-            q = dict(request.query_params)
-            if q.pop("engine", "mujoco") != "mujoco":
-                raise service.ParamError("compare always runs both engines: leave engine out")
-            p, _ = service.parse_point(q)
-        except service.ParamError as err:
-            return bad(err)
-        st = holder["state"]
-        mj = st.background(service.mujoco_gait_json, p.crouch_deg, p.pushoff_Ns, p.hip_k_Nm_per_rad)
-        g = await run_in_threadpool(st.analytic.gait, p)
-        an = await run_in_threadpool(service.gait_payload, g)
-        return JSONResponse(service.compare_payload(an, await mj))
+            an = await analytic_payload(p)
+            mo = await mj
+        finally:
+            if not mj.done():
+                mj.cancel()
+        return JSONResponse(service.compare_payload(an, mo))
 
     async def edge(request):
-        try:
-            q = dict(request.query_params)
-            unknown = sorted(set(q) - {"pushoff", "hip_k"})
-            if unknown:
-                raise service.ParamError(f"unknown parameter {unknown[0]!r}: use pushoff, hip_k")
-            p, _ = service.parse_point(q)
-        except service.ParamError as err:
-            return bad(err)
-        out = await holder["state"].background(service.crouch_edge, p.pushoff_Ns, p.hip_k_Nm_per_rad)
-        return JSONResponse(out)
+        q = dict(request.query_params)
+        unknown = sorted(set(q) - {"pushoff", "hip_k"})
+        if unknown:
+            raise service.ParamError(f"unknown parameter {unknown[0]!r}: use pushoff, hip_k")
+        p, _ = service.parse_point(q)
+        out, cached = await holder["state"].job(request, service.crouch_edge, p.pushoff_Ns, p.hip_k_Nm_per_rad,
+                                                stoppable=True)
+        return JSONResponse(dict(out, cached=cached))
 
     async def maps_route(request):
         return JSONResponse(maps.load_maps())
 
-    routes = [
-        Route("/", index), Route("/vendor/plotly.min.js", plotly), Route("/api/meta", meta),
-        Route("/api/gait", gait), Route("/api/compare", compare), Route("/api/edge", edge),
-        Route("/api/maps", maps_route), Mount("/static", StaticFiles(directory=STATIC), name="static"),
-    ]
-    return Starlette(routes=routes, lifespan=lifespan)
+    async def download(request):
+        kind = request.path_params["kind"]
+        if kind not in downloads.KINDS:
+            return _error(404, f"no download {kind!r}: there are {', '.join(downloads.KINDS)}")
+        suffix, media = downloads.KINDS[kind]
+        p, rest = _point(request, ("renderer",) if kind == "gait.mp4" else ())
+        renderer = rest.get("renderer", "mujoco")
+        if renderer not in ("mujoco", "stick"):
+            raise service.ParamError(f"renderer must be mujoco or stick, got {renderer!r}")
+        g, _ = await run_in_threadpool(holder["state"].analytic.solve, p)
+        if kind != "walker.osim" and not g.periodic:
+            return _error(422, f"no gait to download at crouch {p.crouch_deg:g} deg, push-off {p.pushoff_Ns:g} N s, "
+                               f"hip stiffness {p.hip_k_Nm_per_rad:g} N m/rad: {status_words(g.status)} "
+                               f"({g.status})")
+        if suffix in (".csv", ".mot"):
+            data = await run_in_threadpool(downloads.cycle_bytes, g, suffix)
+        elif suffix == ".osim":
+            data = await run_in_threadpool(downloads.osim_bytes, p)
+        else:
+            out, _ = await holder["state"].job(request, downloads.gait_video, p.crouch_deg, p.pushoff_Ns,
+                                               p.hip_k_Nm_per_rad, renderer)
+            data = out["mp4"]
+        name = downloads.file_name(kind, p.crouch_deg, p.pushoff_Ns, p.hip_k_Nm_per_rad)
+        return Response(data, media_type=media, headers={"Content-Disposition": f'attachment; filename="{name}"'})
+
+    async def health(request):
+        return JSONResponse(holder["state"].pool.stats())
+
+    async def http_error(request, exc: HTTPException):
+        return _error(exc.status_code, str(exc.detail))
+
+    api = [("/api/meta", meta), ("/api/gait", gait), ("/api/compare", compare), ("/api/edge", edge),
+           ("/api/maps", maps_route), ("/api/download/{kind}", download), ("/api/health", health)]
+    routes = [Route("/", index), Route("/vendor/plotly.min.js", plotly)]
+    routes += [Route(path, _json_errors(fn)) for path, fn in api]
+    routes.append(Mount("/static", StaticFiles(directory=STATIC), name="static"))
+    return Starlette(routes=routes, lifespan=lifespan, exception_handlers={HTTPException: http_error})
 
 
 def start_in_thread(*, host: str = "127.0.0.1", port: int = 0, state: ExplorerState | None = None,
@@ -177,7 +285,7 @@ def start_in_thread(*, host: str = "127.0.0.1", port: int = 0, state: ExplorerSt
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     sock.bind((host, port))
     port = sock.getsockname()[1]
-    config = uvicorn.Config(create_app(state), log_level="warning", lifespan="on")
+    config = uvicorn.Config(create_app(state), log_level="warning", lifespan="on", timeout_graceful_shutdown=5)
     server = uvicorn.Server(config)
     th = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True, name="mjgait-explore")
     th.start()

@@ -1,8 +1,8 @@
 """The explorer's computations: warm-started analytic gaits, the page's payload, the crouch edge.
 
 Everything the HTTP layer answers is built here, so it can be tested and timed
-without a server. This is the one module of :mod:`mjgait.explore` that imports the
-CLI's JSON schema (:func:`mjgait.cli.run.gait_json`) and its engine difference.
+without a server. The page's gait object is the CLI's (:func:`mjgait.gait.record.gait_json`)
+with what the page draws added under extra keys.
 """
 
 from __future__ import annotations
@@ -12,11 +12,13 @@ import math
 import threading
 import time
 from collections import OrderedDict
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
-from mjgait.cli.run import _difference, gait_json  # the one import of the CLI's schema
+from mjgait.explore.words import status_words
+from mjgait.explore.workers import JobCancelled
+from mjgait.gait.record import gait_difference, gait_json
 from mjgait.gait.record import json_safe as _clean
 from mjgait.walker.params import ParamError, WalkerParams
 
@@ -87,6 +89,12 @@ class AnalyticService:
     Solves run one at a time (the numba code holds the GIL, so threads would gain
     nothing); every answer is for exactly the parameters asked, whatever the order
     of the requests. Solved gaits are kept (``max_cached``) as start points and answers.
+
+    Where the warm start finds no periodic gait, the answer is the CLI's (``find_gait``
+    continued from the nominal gait): a failed continuation ends in a Newton solve from
+    wherever the walk stalled, so its status (and reason) depends on where it started
+    (crouch 40 deg at 40 N s: ``invalid_state`` continued from crouch 28, ``stance_foot_lift``
+    from the nominal gait), and the page must say what ``mjgait run`` says.
     """
 
     def __init__(self, *, max_cached: int = 256) -> None:
@@ -106,28 +114,28 @@ class AnalyticService:
 
     def gait(self, p: WalkerParams):
         """The analytic PeriodicGait at ``p`` (continued from the nearest solved one)."""
+        return self.solve(p)[0]
+
+    def solve(self, p: WalkerParams) -> tuple[Any, bool]:
+        """(the analytic PeriodicGait at ``p``, whether it was a cached answer)."""
         from mjgait.gait.continuation import find_gait
 
         with self._lock:
             hit = self._gaits.get(_key(p))
             if hit is not None:
                 self._gaits.move_to_end(_key(p))
-                return hit
+                return hit, True
             start = self._nearest(p)
             if start is None:
                 g = find_gait(p, engine="analytic")
             else:
                 g = find_gait(p, engine="analytic", guess=start.fixed_point, guess_params=start.params)
-                if g.fixed_point is None and _scaled_distance(start.params, p) > 1.0:
-                    # a long continuation that stalled (e.g. round a fold): try from the nominal gait;
-                    # next to a solved gait a failure means the edge, so no second search there
-                    g2 = find_gait(p, engine="analytic")
-                    if g2.fixed_point is not None:
-                        g = g2
+                if not g.periodic:  # the CLI's answer (see the class docstring)
+                    g = find_gait(p, engine="analytic")
             self._gaits[_key(p)] = g
             while len(self._gaits) > self._max:
                 self._gaits.popitem(last=False)
-            return g
+            return g, False
 
 
 def _trajectory(gait) -> dict[str, Any]:
@@ -158,11 +166,13 @@ def _cycle(gait) -> dict[str, Any]:
 def gait_payload(gait, *, with_trajectory: bool = True) -> dict[str, Any]:
     """``gait_json(gait)`` (the CLI's object) plus what the page draws, under extra keys.
 
-    Extra keys: ``floquet_complex`` ([re, im] of each multiplier), ``events``
+    Extra keys: ``words`` (the status in plain words, :mod:`mjgait.explore.words`),
+    ``floquet_complex`` ([re, im] of each multiplier), ``events``
     ([name, s] in the step), ``cycle`` (one leg's angles over the gait cycle, deg),
     ``trajectory`` (points of the stick figure over one step, m).
     """
     out = gait_json(gait)
+    out["words"] = status_words(out["status"])
     out["floquet_complex"] = [] if gait.floquet is None else [[float(z.real), float(z.imag)] for z in gait.floquet]
     ok = gait.periodic and gait.step is not None and gait.step.t.size > 1
     out["events"] = [[n, float(t)] for n, t in gait.step.events] if ok else []
@@ -173,7 +183,7 @@ def gait_payload(gait, *, with_trajectory: bool = True) -> dict[str, Any]:
 
 def compare_payload(analytic: dict[str, Any], mujoco: dict[str, Any]) -> dict[str, Any]:
     """``{"analytic", "mujoco", "difference"}`` as ``python -m mjgait.cli.run --compare --json -`` gives."""
-    return {"analytic": analytic, "mujoco": mujoco, "difference": _clean(_difference(analytic, mujoco))}
+    return {"analytic": analytic, "mujoco": mujoco, "difference": _clean(gait_difference(analytic, mujoco))}
 
 
 # --- run in the background worker process ----------------------------------------------------
@@ -192,21 +202,28 @@ def _good(g) -> bool:
 
 
 def crouch_edge(pushoff_Ns: float, hip_k_Nm_per_rad: float, *, step_deg: float = 2.0,
-                tol_deg: float = 0.05) -> dict[str, Any]:
+                tol_deg: float = 0.05, should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
     """The largest crouch (deg) with a stable analytic gait at this push-off and stiffness.
 
     Marches up in ``step_deg`` from crouch 0 (each gait warm-started from the last),
     then bisects the first failing interval to ``tol_deg``. Returns ``edge_deg`` (None
     when not even crouch 0 walks), the status beyond the edge and the time taken.
+    ``should_stop``: asked before each solve; when it says True the search raises
+    :class:`mjgait.explore.workers.JobCancelled` (nobody waits for the answer any more).
     """
-    from mjgait.gait.continuation import find_gait
+    from mjgait.gait.continuation import find_gait as _find
+
+    def find_gait(*args, **kw):
+        if should_stop is not None and should_stop():
+            raise JobCancelled("nobody waits for this crouch edge any more")
+        return _find(*args, **kw)
 
     t0 = time.perf_counter()
     hi_field = dataclasses.fields(WalkerParams)[0].metadata["range"][1]
     p = WalkerParams(pushoff_Ns=pushoff_Ns, hip_k_Nm_per_rad=hip_k_Nm_per_rad)
     good = find_gait(p, engine="analytic")
     if not _good(good):
-        return {"edge_deg": None, "status": good.status, "reason": good.reason,
+        return {"edge_deg": None, "status": good.status, "words": status_words(good.status), "reason": good.reason,
                 "pushoff_Ns": pushoff_Ns, "hip_k_Nm_per_rad": hip_k_Nm_per_rad,
                 "time_s": time.perf_counter() - t0}
     bad_c, bad = None, None
@@ -230,5 +247,6 @@ def crouch_edge(pushoff_Ns: float, hip_k_Nm_per_rad: float, *, step_deg: float =
                 bad_c, bad = mid, g
         c = lo
     return {"edge_deg": c, "status": None if bad is None else bad.status,
+            "words": None if bad is None else status_words(bad.status),
             "reason": None if bad is None else bad.reason, "pushoff_Ns": pushoff_Ns,
             "hip_k_Nm_per_rad": hip_k_Nm_per_rad, "time_s": time.perf_counter() - t0}
