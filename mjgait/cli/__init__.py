@@ -35,6 +35,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "crosscheck": ("mjgait.cli.crosscheck", "run the sweeps in both engines and compare them at every common point"),
     "studies": ("mjgait.cli.studies", "list the shipped studies"),
     "explore": ("mjgait.explore", "the interactive explorer: a local web page (needs the 'explore' extra)"),
+    "patient": ("mjgait.cli.patient", "fit the walker to a patient; the dose of each treatment lever, a report"),
 }
 
 
