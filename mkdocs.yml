@@ -20,6 +20,7 @@ nav:
   - Studies: studies.md
   - Explorer: explorer.md
   - OpenSim: opensim.md
+  - Patients: patient.md
   - Engine cross-check: crosscheck.md
   - Performance: performance.md
   - Package layout: layout.md

@@ -32,6 +32,9 @@ LEVER_KEYS = {"crouch": "crouch reduction", "pushoff": "push-off", "hip": "hip f
 
 def build_parser(prog: str | None = None) -> Parser:
     from mjgait.patient.fitting import HEIGHT_RANGE_M, MASS_RANGE_KG
+    from mjgait.walker.params import WalkerParams
+
+    d = WalkerParams()
 
     p = Parser(prog=prog_name("mjgait.cli.patient", prog), description=(
         "Fit the walker to a patient (body, crouch, speed, step length) and compare treatment levers, each "
@@ -44,9 +47,10 @@ def build_parser(prog: str | None = None) -> Parser:
                    help="step length (heel strike to the other foot's heel strike), m")
     p.add_argument("--height", type=finite_float("--height"), default=None, metavar="M",
                    help=f"body height, {HEIGHT_RANGE_M[0]:g}-{HEIGHT_RANGE_M[1]:g} m (with --mass; default the "
-                        "paper's walker, 1.87 m)")
+                        f"paper's walker, {d.height_m:.3g} m)")
     p.add_argument("--mass", type=finite_float("--mass"), default=None, metavar="KG",
-                   help=f"body mass, {MASS_RANGE_KG[0]:g}-{MASS_RANGE_KG[1]:g} kg (with --height; default 80 kg)")
+                   help=f"body mass, {MASS_RANGE_KG[0]:g}-{MASS_RANGE_KG[1]:g} kg (with --height; default "
+                        f"{d.total_mass_kg:.3g} kg)")
     p.add_argument("--knee-curve", default=None, metavar="FILE",
                    help="the patient's knee flexion over the cycle: OpenSim .mot/.sto (knee_angle_r or "
                         "knee_angle_l) or CSV (%% cycle, knee flexion deg)")

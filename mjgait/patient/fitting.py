@@ -41,7 +41,7 @@ class PatientError(ParamError):
 class Patient:
     """What the gait lab measured: crouch (stance knee flexion, deg), walking speed (m/s), step length
     (m, one step: heel strike to the other foot's heel strike) and, optionally, height (m) and mass (kg)
-    (both or neither; neither: the paper's walker, 1.87 m, 80 kg)."""
+    (both or neither; neither: the paper's walker, 1.87 m, 82.3 kg)."""
 
     crouch_deg: float
     speed_m_s: float
@@ -58,8 +58,9 @@ class Patient:
                 except ParamError as e:
                     raise PatientError(str(e)) from None
         if (self.height_m is None) != (self.mass_kg is None):
+            d = WalkerParams()
             raise PatientError("height_m and mass_kg go together: give both or neither (neither: the paper's "
-                               "walker, 1.87 m, 80 kg)")
+                               f"walker, {d.height_m:.3g} m, {d.total_mass_kg:.3g} kg)")
         for name, (lo, hi), unit in (("height_m", HEIGHT_RANGE_M, "m"), ("mass_kg", MASS_RANGE_KG, "kg")):
             v = getattr(self, name)
             if v is not None and not lo <= v <= hi:
