@@ -210,3 +210,11 @@ def test_ctrl_c_while_importing_is_one_line(argv, prog):
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130 and err == f"{prog}: interrupted\n", err
+
+
+@pytest.mark.parametrize("cmd", [["-m", "mjgait", "--version"], ["-m", "mjgait", "studies"]])
+def test_closed_stdout_is_one_line_exit_3(cmd):
+    r = subprocess.run([sys.executable, *cmd], stderr=subprocess.PIPE, text=True, timeout=120,
+                       preexec_fn=lambda: os.close(1))
+    assert r.returncode == 3 and _lines(r.stderr) == [f"python -m mjgait{' studies' if 'studies' in cmd else ''}: "
+                                                       "error: cannot write to stdout: it is closed"], r.stderr

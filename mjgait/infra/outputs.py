@@ -116,9 +116,14 @@ def flush_stdout(prog: str, *, quiet: bool = False) -> bool:
     """Flush stdout; True when that worked. On failure (a full device, a closed pipe) stdout is
     pointed at the null device, so that Python's own flush at exit has nothing left to complain
     about ("Exception ignored ..."), and one line ``<prog>: error: cannot write to stdout: ...``
-    goes to stderr (not with ``quiet``: an error was said already)."""
+    goes to stderr (not with ``quiet``: an error was said already); likewise when the process
+    started with stdout closed."""
     import sys
 
+    if sys.stdout is None:  # started with stdout closed: what the command printed is lost
+        if not quiet:
+            print(f"{prog}: error: cannot write to stdout: it is closed", file=sys.stderr, flush=True)
+        return False
     try:
         sys.stdout.flush()
         return True
