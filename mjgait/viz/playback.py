@@ -17,7 +17,11 @@ import numpy as np
 from mjgait.viz.common import require_step
 
 RENDERERS = ("mujoco", "stick")
-#: leg colours by role (RGBA, 0-1): stance blue, swing orange; the ghost translucent green.
+#: leg colours by role (RGBA, 0-1): stance blue, swing orange; the ghost translucent green. One
+#: meaning everywhere (the videos, the viewer and the explorer's page, which reads these): the
+#: colour says the leg's role, so the legs swap colours at each heel strike. By role rather than
+#: by physical leg because the subject, the swing knee's flexion (ΔKFS), belongs to the swing
+#: phase: the leg to watch is the one in swing, and one legend holds in every frame.
 STANCE_RGBA = (0.16, 0.42, 0.85, 1.0)
 SWING_RGBA = (0.95, 0.50, 0.10, 1.0)
 GHOST_RGBA = (0.20, 0.80, 0.35, 0.35)
@@ -25,7 +29,13 @@ GHOST_RGBA = (0.20, 0.80, 0.35, 0.35)
 GHOST_OUTLINE_R, GHOST_OUTLINE_Y = 0.006, -0.3
 GHOST_OUTLINE_RGBA = (0.05, 0.55, 0.15, 0.9)
 BACKGROUND_RGB = (0.93, 0.93, 0.93)
+#: floor distance marks (m): a tick every FLOOR_TICK_M, a longer one with its distance every FLOOR_LABEL_M
+FLOOR_TICK_M, FLOOR_LABEL_M = 0.25, 0.5
 
+
+def floor_label(x_m: float) -> str:
+    """The text of the floor mark at ``x_m``: ``0 m``, ``0.5 m``, ``-1 m``."""
+    return f"{round(x_m, 2):g} m".replace("-0 m", "0 m")
 
 
 # --- playback: frame times -> coordinates -----------------------------------------------

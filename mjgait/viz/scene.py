@@ -7,6 +7,7 @@ MuJoCo picks its GL backend from ``MUJOCO_GL`` when ``mujoco`` is first imported
 from __future__ import annotations
 
 import atexit
+import functools
 import math
 import os
 import threading
@@ -14,12 +15,15 @@ import threading
 import numpy as np
 
 from mjgait.viz.playback import (
+    FLOOR_LABEL_M,
+    FLOOR_TICK_M,
     GHOST_OUTLINE_R,
     GHOST_OUTLINE_RGBA,
     GHOST_OUTLINE_Y,
     GHOST_RGBA,
     STANCE_RGBA,
     SWING_RGBA,
+    floor_label,
 )
 from mjgait.walker.geometry import segment_points
 
@@ -80,23 +84,44 @@ def _scn_sole(scn, pts: dict, role: str, rgba, y: float) -> None:
         _scn_capsule(scn, a, b, SOLE_R, rgba, y)
 
 
-def _scn_ghost_outline(scn, gp: dict, eye: np.ndarray) -> None:
-    """The ghost's legs as thin lines drawn in front of the walker, where the ghost at the
-    walker's own plane (y = 0) would be seen from ``eye`` (the camera position): each point
-    slides along its line of sight to the depth GHOST_OUTLINE_Y, so the outline lands on the
-    ghost's true place in the image and stays visible when the ghost coincides with the walker."""
-    s = (GHOST_OUTLINE_Y - eye[1]) / (0.0 - eye[1])
+def _scn_line_in_front(scn, chain: list, y_from: float, y_to: float, eye: np.ndarray, radius: float,
+                       rgba) -> None:
+    """The 2-D (x, height) polyline ``chain``, which lies at depth ``y_from``, drawn as thin capsules
+    at the depth ``y_to`` nearer the camera at ``eye``, where it is seen: each point slides along
+    its line of sight, so the line lands on the chain's true place in the image and shows over
+    whatever is in front of the chain (the radius shrinks in proportion)."""
+    s = (y_to - eye[1]) / (y_from - eye[1])
 
     def near(p2):
-        x = eye + (np.array([p2[0], 0.0, p2[1]]) - eye) * s
+        x = eye + (np.array([p2[0], y_from, p2[1]]) - eye) * s
         return np.array([x[0], x[2]]), float(x[1])
 
+    for a, b in zip(chain[:-1], chain[1:], strict=True):
+        (a2, y), (b2, _) = near(a), near(b)
+        _scn_capsule(scn, a2, b2, radius * s, rgba, y)
+
+
+def _scn_ghost_outline(scn, gp: dict, eye: np.ndarray) -> None:
+    """The ghost's legs as thin lines drawn in front of the walker (depth GHOST_OUTLINE_Y), where the
+    ghost at the walker's own plane (y = 0) would be seen from ``eye`` (the camera position), so the
+    outline stays visible when the ghost coincides with the walker."""
     for role in ("sw", "st"):
         chain = [gp["hip"], gp[f"knee_{role}"], gp[f"ankle_{role}"]] + list(gp[f"sole_{role}"][::4])
         chain.append(gp[f"ankle_{role}"])
-        for a, b in zip(chain[:-1], chain[1:], strict=True):
-            (a2, y), (b2, _) = near(a), near(b)
-            _scn_capsule(scn, a2, b2, GHOST_OUTLINE_R * s, GHOST_OUTLINE_RGBA, y)
+        _scn_line_in_front(scn, chain, 0.0, GHOST_OUTLINE_Y, eye, GHOST_OUTLINE_R, GHOST_OUTLINE_RGBA)
+
+
+#: the far leg's centre line, drawn over the near leg where the legs cross: radius (m) and depth
+#: (m, in front of the near leg's capsules at LEG_Y[0] - THIGH_R); its colour is the far leg's own,
+#: darkened by FAR_LINE_SHADE, so on the far leg itself it reads as a stripe down its middle
+FAR_LINE_R, FAR_LINE_Y, FAR_LINE_SHADE = 0.008, -0.16, 0.65
+
+
+def _scn_far_leg_line(scn, pts: dict, role: str, y_leg: float, eye: np.ndarray) -> None:
+    """The far leg (role ``role``, drawn at depth ``y_leg``) as a line in front of the near leg."""
+    rgba = tuple(FAR_LINE_SHADE * c for c in (STANCE_RGBA if role == "st" else SWING_RGBA)[:3]) + (1.0,)
+    chain = [pts["hip"], pts[f"knee_{role}"], pts[f"ankle_{role}"]]
+    _scn_line_in_front(scn, chain, y_leg, FAR_LINE_Y, eye, FAR_LINE_R, rgba)
 
 
 def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_params, *,
@@ -121,9 +146,10 @@ def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_
     _scn_add(scn, G.mjGEOM_CYLINDER, (0.08, 0.0015, 0), (c[0], y_st, 0.0015), STANCE_RGBA[:3] + (0.9,))
     # backdrop: the scene has no skybox, so a pale wall far behind the walker
     _scn_add(scn, G.mjGEOM_BOX, (40.0, 0.01, 10.0), (q[0], 8.0, 0.0), (0.80, 0.86, 0.92, 1.0))
-    # distance markers across the walkway: thick every 1 m, thin every 0.25 m
-    for xm in np.arange(math.floor(q[0] - 3), math.ceil(q[0] + 3) + 1e-9, 0.25):
-        major = abs(xm - round(xm)) < 1e-9
+    # distance markers across the walkway: thin every FLOOR_TICK_M, thick every FLOOR_LABEL_M (the
+    # ones :func:`_label_floor` writes the distance under)
+    for xm in np.arange(math.floor(q[0] - 3), math.ceil(q[0] + 3) + 1e-9, FLOOR_TICK_M):
+        major = abs(xm / FLOOR_LABEL_M - round(xm / FLOOR_LABEL_M)) < 1e-9
         _scn_add(scn, G.mjGEOM_BOX, (0.01 if major else 0.004, 0.3, 0.0008), (xm, 0.0, 0.0008),
                  (0.1, 0.1, 0.1, 1.0) if major else (0.35, 0.35, 0.35, 1.0))
     if ghost_q is not None:
@@ -136,6 +162,61 @@ def _scn_decorate(scn, q: np.ndarray, params, ghost_q: np.ndarray | None, ghost_
         _scn_add(scn, G.mjGEOM_SPHERE, (HIP_R, 0, 0), (gp["hip"][0], y, gp["hip"][1]), GHOST_RGBA)
         if eye is not None:
             _scn_ghost_outline(scn, gp, np.asarray(eye, float))
+
+
+def project(cam, points: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Pixel coordinates (n, 2: column, row) of world ``points`` (n, 3) in a frame of ``size`` (W, H)
+    seen by the perspective ``mjvGLCamera`` ``cam`` (a frustum width of 0: from the aspect ratio)."""
+    W, H = size
+    pos, fwd, up = (np.asarray(getattr(cam, k), float) for k in ("pos", "forward", "up"))
+    right = np.cross(fwd, up)
+    d = np.atleast_2d(points) - pos
+    z = d @ fwd
+    near, top, bottom = cam.frustum_near, cam.frustum_top, cam.frustum_bottom
+    half_w = cam.frustum_width if cam.frustum_width > 0 else 0.5 * (top - bottom) * W / H
+    left = cam.frustum_center - half_w
+    u = ((d @ right) * near / z - left) / (2 * half_w) * W
+    v = (top - (d @ up) * near / z) / (top - bottom) * H
+    return np.stack([u, v], axis=1)
+
+
+#: the floor's distance labels: depth (m) of the point they hang under (the near end of the
+#: markers, which span y = -0.3 .. 0.3) and their colour
+FLOOR_LABEL_Y, FLOOR_LABEL_RGB = -0.3, (25, 25, 25)
+
+
+@functools.lru_cache(maxsize=64)
+def _text_mask(text: str, px: int) -> np.ndarray:
+    """Coverage (h, w) float32 in 0-1 of ``text`` drawn at ``px`` pixels (anti-aliased), made once."""
+    from PIL import Image, ImageDraw
+
+    from mjgait.viz.playback import _font
+
+    font = _font(px)
+    w = int(np.ceil(ImageDraw.Draw(Image.new("L", (1, 1))).textlength(text, font=font))) + 2
+    im = Image.new("L", (w, px + 4), 0)
+    ImageDraw.Draw(im).text((1, 0), text, fill=255, font=font)
+    return np.asarray(im, dtype=np.float32) / 255.0
+
+
+def _label_floor(img: np.ndarray, cam, x_hip: float) -> None:
+    """Write the distance under each thick floor marker in view (``0 m``, ``0.5 m``, ...), in place:
+    MuJoCo's own geom labels are white, unreadable on the pale checker. Each label's anti-aliased
+    coverage is drawn once (:func:`_text_mask`) and blended into the frame where the marker's near
+    end is seen: a third of the cost of drawing the text with PIL on every frame."""
+    H, W = img.shape[:2]
+    xs = np.arange(math.floor((x_hip - 3) / FLOOR_LABEL_M), math.ceil((x_hip + 3) / FLOOR_LABEL_M) + 1) * FLOOR_LABEL_M
+    uv = project(cam, np.column_stack([xs, np.full_like(xs, FLOOR_LABEL_Y), np.zeros_like(xs)]), (W, H))
+    px = max(7, H // 30)
+    rgb = np.array(FLOOR_LABEL_RGB, np.float32)
+    for x, (u, v) in zip(xs, uv, strict=True):
+        a = _text_mask(floor_label(x), px)
+        h, w = a.shape
+        r0, c0 = int(v) + 2, int(round(u - w / 2))
+        if r0 < 0 or r0 + h > H or c0 < 0 or c0 + w > W:
+            continue
+        band = img[r0:r0 + h, c0:c0 + w].astype(np.float32)
+        img[r0:r0 + h, c0:c0 + w] = (band + (rgb - band) * a[..., None] + 0.5).astype(np.uint8)
 
 
 class _WalkerView:
@@ -315,9 +396,14 @@ class _MujocoRenderer:
         _floor_as_box(scn, self.view.model, self.view.data, float(q[0]), self._planes)
         ly = self.view.LEG_Y
         eye = 0.5 * (np.array(scn.camera[0].pos) + np.array(scn.camera[1].pos))
+        pts = segment_points(q, self.view.params) if pts is None else pts
         _scn_decorate(scn, q, self.view.params, ghost_q, self.ghost_params,
                       y_st=ly[stance_leg], y_sw=ly[1 - stance_leg], eye=eye, pts=pts, ghost_pts=ghost_pts)
-        return self.renderer.render(out=self._buf)
+        # physical leg 1 is the far one (LEG_Y): its centre line shows where the near leg hides it
+        _scn_far_leg_line(scn, pts, "st" if stance_leg == 1 else "sw", ly[1], eye)
+        out = self.renderer.render(out=self._buf)
+        _label_floor(out, scn.camera[0], float(q[0]))
+        return out
 
     def close(self) -> None:
         self.renderer.close()

@@ -9,10 +9,13 @@ import numpy as np
 
 from mjgait.viz.playback import (
     BACKGROUND_RGB,
+    FLOOR_LABEL_M,
+    FLOOR_TICK_M,
     GHOST_OUTLINE_RGBA,
     GHOST_RGBA,
     STANCE_RGBA,
     SWING_RGBA,
+    floor_label,
 )
 from mjgait.walker.geometry import segment_points
 
@@ -43,17 +46,17 @@ class _StickRenderer:
         self.ax = ax
         self.view_w = self.VIEW_HEIGHT_M * W / H
         lw = max(1.0, H / 120)
-        # floor: line, minor ticks every 0.25 m, major ticks and labels every 1 m
+        # floor: line, ticks every 0.25 m, the longer ones every 0.5 m with their distance
         x0, x1 = math.floor(x_range[0]) - 2, math.ceil(x_range[1]) + 2
         ax.fill_between([x0, x1], [-1, -1], [0, 0], color=(0.78, 0.78, 0.78), lw=0, zorder=0)
         ax.plot([x0, x1], [0, 0], color=(0.35, 0.35, 0.35), lw=lw, zorder=1)
-        for xm in np.arange(x0, x1 + 1e-9, 0.25):
-            major = abs(xm - round(xm)) < 1e-9
+        for xm in np.arange(x0, x1 + 1e-9, FLOOR_TICK_M):
+            major = abs(xm / FLOOR_LABEL_M - round(xm / FLOOR_LABEL_M)) < 1e-9
             ax.plot([xm, xm], [0, -0.06 if major else -0.03], color=(0.35, 0.35, 0.35),
                     lw=lw * (1.0 if major else 0.6), zorder=1)
             if major:
-                ax.text(xm, -0.08, f"{xm:.0f} m", ha="center", va="top", fontsize=max(5, H / 48),
-                        color=(0.3, 0.3, 0.3), zorder=1)
+                ax.text(xm, -0.075, floor_label(xm), ha="center", va="top", fontsize=max(6, H / 40),
+                        color=(0.15, 0.15, 0.15), zorder=1)
         self.lines: dict[str, Any] = {}
 
         def leg(name: str, rgba, width: float, z: float) -> None:
@@ -71,6 +74,10 @@ class _StickRenderer:
                                                ms=5 * lw, zorder=2)
         leg("sw", SWING_RGBA, 2.2 * lw, 3)
         leg("st", STANCE_RGBA, 2.2 * lw, 4)
+        # the swing leg is drawn under the stance leg; where they cross, its centre line (dashed, in
+        # its colour) is drawn on top, so the leg behind stays visible
+        self.lines["sw_through"], = ax.plot([], [], color=SWING_RGBA[:3], lw=0.8 * lw, ls=(0, (3, 2)),
+                                            solid_capstyle="round", zorder=4.5)
         self.lines["hip"], = ax.plot([], [], "o", color=(0.2, 0.2, 0.2), ms=6 * lw, zorder=5)
         self.lines["contact"], = ax.plot([], [], "^", color=STANCE_RGBA[:3], ms=4 * lw, zorder=5)
 
@@ -79,6 +86,8 @@ class _StickRenderer:
         for role in ("st", "sw"):
             chain = np.array([pts["hip"], pts[f"knee_{role}"], pts[f"ankle_{role}"]])
             self.lines[f"{prefix}{role}_leg"].set_data(chain[:, 0], chain[:, 1])
+            if prefix == "" and role == "sw":
+                self.lines["sw_through"].set_data(chain[:, 0], chain[:, 1])
             foot = np.vstack([pts[f"ankle_{role}"][None], pts[f"sole_{role}"]])
             self.lines[f"{prefix}{role}_foot"].set_xy(foot)
         self.lines[f"{prefix}hip"].set_data([pts["hip"][0]], [pts["hip"][1]])
