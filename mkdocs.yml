@@ -18,6 +18,7 @@ nav:
   - The model: model.md
   - Commands: commands.md
   - Studies: studies.md
+  - Where stable walking ends: edges.md
   - Explorer: explorer.md
   - OpenSim: opensim.md
   - Patients: patient.md
