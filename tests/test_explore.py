@@ -220,6 +220,99 @@ def test_page_in_headless_browser(base_url):
         shutil.rmtree(prof, ignore_errors=True)
 
 
+def _set_box(drv, q: str, text: str, events=("input", "change")) -> None:
+    drv.execute_script(f"const n=document.getElementById('num-{q}'); n.value={text!r};" +
+                       "".join(f"n.dispatchEvent(new Event('{e}'));" for e in events))
+
+
+def _js(drv, expr: str):
+    return drv.execute_script(f"return {expr};")
+
+
+def test_page_inputs_colours_and_downloads_in_headless_browser(base_url):
+    """A new user's first minutes: an emptied or out-of-range box is flagged at the box, the slider
+    stays and the gait shown is marked stale; the sliders shade where no stable gait is; a cached
+    answer says so; a failure is in plain words with its status key; the walker is drawn in the
+    videos' stance and swing colours; the downloads and figure exports work."""
+    from mjgait.explore.words import STATUS_WORDS
+
+    drv, prof = _browser()
+    solved = "document.getElementById('solved')"
+    try:
+        drv.get(base_url + "/")
+        _wait(drv, f"return {solved} && {solved}.dataset.state === 'ok';", 60, "the first gait")
+        _set_box(drv, "crouch", "10")
+        _wait(drv, f"return {solved}.dataset.crouch === '10' && {solved}.dataset.state === 'ok';", 60, "crouch 10")
+        # an emptied box: a message at the box, nothing solved, the slider where it was, the gait stale
+        _set_box(drv, "crouch", "")
+        time.sleep(1.0)
+        assert "enter a number" in _js(drv, "document.getElementById('err-crouch').textContent")
+        assert _js(drv, "document.getElementById('slider-crouch').value") == "10"
+        assert _js(drv, f"{solved}.dataset.crouch") == "10" and _js(drv, f"{solved}.dataset.state") == "stale"
+        assert "last good gait" in _js(drv, "document.getElementById('gait-note').textContent")
+        # out of range: the box keeps what was typed, flagged; the slider does not jump to its end
+        _set_box(drv, "crouch", "75")
+        time.sleep(1.0)
+        err = _js(drv, "document.getElementById('err-crouch').textContent")
+        assert "out of range" in err and "59.5" in err, err
+        assert _js(drv, "document.getElementById('num-crouch').value") == "75"
+        assert _js(drv, "document.getElementById('num-crouch').classList.contains('invalid')")
+        assert _js(drv, "document.getElementById('slider-crouch').value") == "10"
+        assert _js(drv, f"{solved}.dataset.state") == "stale" and _js(drv, f"{solved}.dataset.crouch") == "10"
+        # a valid number again: the message goes and the gait is solved
+        _set_box(drv, "crouch", "12")
+        _wait(drv, f"return {solved}.dataset.crouch === '12' && {solved}.dataset.state === 'ok';", 60, "crouch 12")
+        assert _js(drv, "document.getElementById('err-crouch').textContent") == ""
+        # back to a point solved before: the header says cached, not the first solve's time
+        _set_box(drv, "crouch", "10")
+        _wait(drv, f"return {solved}.dataset.crouch === '10';", 60, "crouch 10 again")
+        assert "cached" in _js(drv, "document.getElementById('status').textContent")
+        # push-off shaded outside the map's stable cells at crouch 10 (16-100 N s on its 6 N s grid,
+        # widened by half a step each side)
+        assert _js(drv, "document.getElementById('shade-pushoff').dataset.unstable") == "1.00-13.00,103.00-400.00"
+        # the videos' colours on the canvas: both legs drawn, each in its role's colour
+        meta = get_json(f"{base_url}/api/meta")[1]
+        counts = drv.execute_script("""
+            const cv = document.getElementById('walker'), d = cv.getContext('2d').getImageData(0, 40, cv.width,
+              cv.height - 40).data, out = {};
+            for (const [role, hex] of Object.entries(arguments[0])) {
+              const c = [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+              let n = 0;
+              for (let i = 0; i < d.length; i += 4)
+                if (Math.abs(d[i] - c[0]) + Math.abs(d[i + 1] - c[1]) + Math.abs(d[i + 2] - c[2]) < 30) n++;
+              out[role] = n;
+            }
+            return out;""", meta["colours"])
+        # each leg is a 7 px line about 200 px long: > 500 pixels of its colour (legend text excluded)
+        assert counts["stance"] > 500 and counts["swing"] > 500, counts
+        # downloads of the gait shown, and the figures as PNG and SVG
+        href = _js(drv, "document.getElementById('dl-csv').href")
+        assert "crouch=10" in href and "pushoff=40" in href
+        for a in ("dl-csv", "dl-mot", "dl-osim"):
+            status = drv.execute_async_script(
+                f"fetch(document.getElementById('{a}').href).then((r) => arguments[0](r.status));")
+            assert status == 200, a
+        for fmt, head in (("png", "data:image/png"), ("svg", "data:image/svg+xml")):
+            url = drv.execute_async_script(f"Plotly.toImage('knee-plot', {{format: '{fmt}'}}).then(arguments[0]);")
+            assert url.startswith(head) and len(url) > 2000, fmt
+        # a failure in plain words with the status key beside it
+        _set_box(drv, "crouch", "40")
+        _wait(drv, f"return {solved}.dataset.crouch === '40';", 90, "the failed solve")
+        status = get_json(f"{base_url}/api/gait?crouch=40")[1]["status"]
+        note = _js(drv, "document.getElementById('gait-note').textContent")
+        assert f"{STATUS_WORDS[status]} [{status}]" in note, note
+        # last (the edge bisection has run meanwhile): the crouch slider shades beyond the edge
+        # (28.19 deg at 40 N s, README)
+        _wait(drv, "return document.getElementById('shade-crouch').dataset.unstable;", 90, "the crouch shading")
+        lo, hi = _js(drv, "document.getElementById('shade-crouch').dataset.unstable").split("-")
+        assert float(lo) == pytest.approx(28.19, abs=0.05) and float(hi) == 59.5
+        logs = [e for e in drv.get_log("browser") if e.get("level") == "SEVERE"]
+        assert not logs, logs
+    finally:
+        drv.quit()
+        shutil.rmtree(prof, ignore_errors=True)
+
+
 def test_slider_walk_stays_on_the_nominal_branch(base_url):
     """Crouch 0 -> 28 in 0.5° moves, each warm-started from the last: every gait stable, ΔKFS falling."""
     dkfs = []
@@ -243,9 +336,32 @@ def test_cli_bad_input_is_one_line_exit_2(argv, capsys):
     assert err.startswith("mjgait.explore: error: ") and err.count("\n") == 1, err
 
 
+@pytest.mark.parametrize("host", ["", "0.0.0.0", "::", "192.168.1.10", "example.org"])
+def test_cli_host_beyond_loopback_needs_allow_remote(host, capsys):
+    from mjgait.explore import main
+
+    assert main(["--host", host, "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mjgait.explore: error: ") and err.count("\n") == 1, err
+    assert "--allow-remote" in err and "no authentication" in err
+
+
+def test_cli_host_checks():
+    """Loopback is served as asked; every interface, with --allow-remote, binds all of them, prints a
+    URL with a host in it and warns (checked without binding: the tests only use 127.0.0.1)."""
+    from mjgait.cli.explore import check_host
+
+    for host in ("127.0.0.1", "127.0.0.2", "localhost", "::1"):
+        assert check_host(host, False) == (host, host, None)
+    bind, url_host, warning = check_host("", True)
+    assert (bind, url_host) == ("0.0.0.0", "127.0.0.1") and "no authentication" in warning
+    bind, url_host, warning = check_host("10.1.2.3", True)
+    assert (bind, url_host) == ("10.1.2.3", "10.1.2.3") and "no authentication" in warning
+
+
 def test_cli_help_names_the_options():
     r = subprocess.run([sys.executable, "-m", "mjgait.explore", "--help"], capture_output=True, text=True,
                        cwd=REPO, timeout=60, env=dict(os.environ, PYTHONPATH=str(REPO)))
     assert r.returncode == 0
-    for opt in ("--host", "--port", "--no-browser"):
+    for opt in ("--host", "--port", "--no-browser", "--allow-remote"):
         assert opt in r.stdout

@@ -27,6 +27,7 @@ const $ = (id) => document.getElementById(id);
 const get = (obj, key) => key.split(".").reduce((o, k) => (o == null ? o : o[k]), obj);
 const fmt = (x, d) => (x == null || Number.isNaN(x) ? "–" : Number(x).toFixed(d));
 const unitText = (u) => (u === "deg" ? "°" : u);
+const withUnit = (x, u) => `${x}${unitText(u) === "°" ? "" : " "}${unitText(u)}`;
 function query(v) {
   return `crouch=${v.crouch}&pushoff=${v.pushoff}&hip_k=${v.hip_k}`;
 }
@@ -69,12 +70,12 @@ function buildSliders() {
 }
 // the box's text as a number inside the slider's range, or the message that says why not
 function validate(s, num) {
-  const label = LABELS[s.field] || s.field, u = unitText(s.unit), text = num.value.trim();
-  const range = `${s.min}–${s.max} ${u}`;
+  const label = LABELS[s.field] || s.field, text = num.value.trim();
+  const range = `${s.min}–${withUnit(s.max, s.unit)}`;
   if (text === "" || num.validity.badInput) return { message: `${label}: enter a number, ${range}` };
   const x = Number(text);
   if (!Number.isFinite(x)) return { message: `${label}: enter a number, ${range}` };
-  if (x < s.min || x > s.max) return { message: `${label} ${text} ${u} is out of range: ${range}` };
+  if (x < s.min || x > s.max) return { message: `${label} ${withUnit(text, s.unit)} is out of range: ${range}` };
   return { value: x };
 }
 function checkBox(s, num, commit) {
@@ -91,6 +92,7 @@ function setInvalid(s, message) {
   num.classList.toggle("invalid", !!message);
   if (message) S.invalid[s.query] = message; else delete S.invalid[s.query];
   markShown();
+  if (message) setStatus("not solved: a box holds no valid value", "error");
 }
 function moved(q, value) {
   S.values[q] = Number(value);
@@ -160,7 +162,7 @@ function markShown() {
   }
   if (bad.length) {
     stale = true;
-    text = `${bad.join("; ")}. ${text}`;
+    text = `${bad.join("; ")}.${text ? " " + text : ""}`;
   }
   if (stale && S.shown) text += ` Showing the last good gait (${paramsText(S.shown.params)}), marked as stale.`;
   note.textContent = text;
@@ -227,8 +229,8 @@ function updateShades() {
     stops.push("transparent 100%");
     el.style.background = `linear-gradient(to right, ${stops.join(", ")})`;
     el.dataset.unstable = bad.map(([a, b]) => `${fmt(a, 2)}-${fmt(b, 2)}`).join(",");
-    el.title = bad.length ? `no stable gait: ${bad.map(([a, b]) => `${fmt(a, 1)}–${fmt(b, 1)}`).join(", ")} ` +
-      unitText(s.unit) : "";
+    el.title = bad.length ? `no stable gait: ${bad.map(([a, b]) => `${fmt(a, 1)}–${withUnit(fmt(b, 1), s.unit)}`)
+      .join(", ")}` : "";
   }
 }
 
