@@ -138,6 +138,10 @@ class PatientFit:
 
     def failure_text(self) -> str:
         """One line: why no stable gait reproduces the patient, the nearest one and the range found."""
+        if not self.explored:
+            return (f"no stable gait at crouch {self.patient.crouch_deg:g} deg was found at all for this body (the "
+                    f"fit starts from the scaled nominal gait, continued to that crouch): "
+                    f"{status_words(self.status)}: {self.reason}")
         m = self.measures
         sp, sl = self.explored.get("speed_m_s", (math.nan, math.nan)), self.explored.get("step_length_m",
                                                                                           (math.nan, math.nan))

@@ -22,7 +22,7 @@ gait it met, so that a failed search can name the nearest one.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from mjgait.studies.machinery.points import DEFAULT_SOLVER, call_solver
@@ -97,7 +97,6 @@ class HeldResult:
     status: str = Status.OK
     fraction: float = 1.0
     evaluations: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def _carry(rec: dict[str, Any], params: dict[str, float], adjust: list[str], jac: Any = None) -> dict[str, Any]:
@@ -116,9 +115,11 @@ def continue_targets(solver: Solver, params: dict[str, float], start: dict[str, 
     carry = _carry(start, cur_params, adjust)
     s, ds, halvings = 0.0, 1.0, 0
     fail: dict[str, Any] | None = None
+    fail_status = Status.TARGET_NOT_REACHED
     while s < 1.0:
         s_try = min(1.0, s + ds)
         ref = {h: a + s_try * (b - a) for h, a, b in zip(hold, m0, m1, strict=True)}
+        solver.last_failure = None
         rec = solve_targets(solver, params, carry, {"hold": hold, "adjust": adjust, "tol": tol, "reference": ref})
         if rec["status"] == Status.OK:
             s = s_try
@@ -127,7 +128,10 @@ def continue_targets(solver: Solver, params: dict[str, float], start: dict[str, 
             carry = _carry(rec, cur_params, adjust, rec.get("carry_jac"))
             ds = min(1.0, 2.0 * ds)
         else:
+            # what stopped this attempt: the gait failure it met, else the held-target search itself
+            # (a parameter's bound, a singular Jacobian, too many steps)
             fail = rec
+            fail_status = solver.last_failure["status"] if solver.last_failure is not None else rec["status"]
             halvings += 1
             if halvings > MAX_TARGET_HALVINGS:
                 break
@@ -135,8 +139,7 @@ def continue_targets(solver: Solver, params: dict[str, float], start: dict[str, 
     x = {a: float(cur_params[a]) for a in adjust}
     if s >= 1.0:
         return HeldResult(True, x, cur_rec, fraction=1.0, evaluations=solver.calls)
-    gait_fail = solver.last_failure
-    status = gait_fail["status"] if gait_fail is not None else Status.TARGET_NOT_REACHED
+    status = fail_status if fail is not None else Status.TARGET_NOT_REACHED
     reason = (fail or {}).get("reason", "") or "held measures not reached"
     return HeldResult(False, x, cur_rec, reason=reason, status=status, fraction=s, evaluations=solver.calls)
 
