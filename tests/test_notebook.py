@@ -45,6 +45,16 @@ def test_notebook_executes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     assert len(dkfs) == 2 and dkfs[0] > dkfs[1] + 20  # crouch takes away most swing knee flexion
     html = "".join(o.get("data", {}).get("text/html", "") for o in outputs)
     assert html.count("<video") >= 2  # both videos were encoded (ffmpeg found)
+    # a clean read: no warnings on stderr (tqdm's about ipywidgets), no stray object reprs
+    # (``<matplotlib.legend.Legend at 0x...>``), numbers as numbers (ΔKFS 1.1e-14 deg at crouch 28 shows as 0.00)
+    stderr = "".join(o.get("text", "") for o in outputs if o.get("output_type") == "stream" and o["name"] == "stderr")
+    assert "Warning" not in stderr, stderr
+    plain = [o["data"]["text/plain"] for o in outputs if o.get("output_type") == "execute_result"]
+    assert not [t for t in plain if t.startswith("<")], plain
+    (table,) = [t for t in plain if "delta_kfs_deg" in t]
+    assert not re.search(r"\de[-+]\d", table), table
+    row28 = next(line.split() for line in table.splitlines() if line.split()[1:2] == ["28.0"])
+    assert row28[2] == "0.00", row28
 
 
 def test_readme_python_example_runs_as_written(tmp_path: Path) -> None:

@@ -116,11 +116,13 @@ def iter_frames(gait: Any, *, steps: int = 4, fps: float = 30, size: tuple[int, 
     text = caption(gait)
     legend = _legend_items(getattr(gait, "engine", "?"), getattr(ghost, "engine", "ghost") if ghost else None)
     flashes = frame_events(gait, pb, fps=fps, speed=speed)
-    from tqdm.auto import tqdm
+    todo: Any = range(len(pb.t))
+    if progress:  # tqdm.auto only for a bar: in a notebook without ipywidgets its import warns
+        from tqdm.auto import tqdm
 
+        todo = tqdm(todo, desc=f"rendering ({renderer})", unit="frame", leave=False)
     try:
-        for i in tqdm(range(len(pb.t)), desc=f"rendering ({renderer})", unit="frame",
-                      disable=not progress, leave=False):
+        for i in todo:
             yield _draw_caption(draw(i), text, legend, flashes[i])
     finally:
         if renderer == "stick":
