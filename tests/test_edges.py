@@ -69,7 +69,13 @@ def test_pushoff_upper_edge_is_a_period_doubling_with_a_stable_limp(pushoff_flip
 def test_pushoff_lower_edge_is_the_heel_strike_impulse_border() -> None:
     es = find_edges(WalkerParams(pushoff_Ns=17.0), "pushoff_Ns", direction=-1, p_range=(10.0, 17.0))
     st = es.stable_edge
-    assert st is not None and st.kind == "border" and st.edge.constraint == Status.HEEL_IMPULSE_TENSILE
+    assert st is not None and st.kind == "border"
+    from mjgait.engines import automaton
+
+    # named by the failure status, or by the margin of that status's check where the engine reports margins
+    tensile = Status.HEEL_IMPULSE_TENSILE
+    names = (tensile, *getattr(automaton, "STATUS_MARGINS", {}).get(tensile, ()))
+    assert st.edge.constraint in names and "pull on the floor" in st.to_dict()["meaning"]
     assert find_gait(WalkerParams(pushoff_Ns=st.value + 1e-3)).stable  # the admissible side
     # at the located fixed point the heel-strike impulse is marginal: compressive there, and tensile once the
     # push-off grows by 1e-5 N s at the same state (the impulse changes by ~0.94 N s per N s of push-off)
@@ -77,6 +83,9 @@ def test_pushoff_lower_edge_is_the_heel_strike_impulse_border() -> None:
     inside = eng.step(v, WalkerParams(pushoff_Ns=st.value), record=False)
     outside = eng.step(v, WalkerParams(pushoff_Ns=st.value + 1e-5), record=False)
     assert inside.status == Status.OK and outside.status == Status.HEEL_IMPULSE_TENSILE
+    margin = (getattr(inside, "margins", None) or {}).get(st.edge.constraint)
+    if margin is not None:  # the named margin is zero at the located edge to 1e-6
+        assert abs(margin) < 1e-6
 
 
 @pytest.mark.parametrize("kwargs, match", [

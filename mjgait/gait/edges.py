@@ -60,15 +60,21 @@ def default_steps(field_name: str) -> tuple[float, float]:
 
 
 def edge_words(kind: str, constraint: str = "") -> str:
-    """The physical meaning of an edge in a sentence (a border's: its constraint's status message)."""
+    """The physical meaning of an edge in a sentence. A border's constraint is a failure status or a margin
+    key of the hybrid model (:data:`mjgait.engines.automaton.MARGIN_KEYS`): the status's message names it."""
     if kind != "border":
         return KIND_WORDS[kind]
     if constraint == "param_range":
         return "the parameter's allowed range ends here"
+    from mjgait.engines import automaton
+
+    status = next((st for st, keys in getattr(automaton, "STATUS_MARGINS", {}).items() if constraint in keys),
+                  constraint)
     try:
-        return f"{KIND_WORDS['border']}: {Status(constraint).message}"
+        return f"{KIND_WORDS['border']}: {Status(status).message}"
     except ValueError:
-        return f"{KIND_WORDS['border']}: {constraint.replace('_', ' ')}"
+        what = getattr(automaton, "MARGIN_KEYS", {}).get(constraint)
+        return f"{KIND_WORDS['border']}: {what[1] if what else constraint.replace('_', ' ')}"
 
 
 @dataclass

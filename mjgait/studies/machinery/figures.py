@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from mjgait.infra.outputs import save_figure
+from mjgait.walker.results import Status
 
 __all__ = ["LABELS", "new_figure", "plot_single_sweep", "plot_knee_families", "plot_contours", "plot_study",
            "contour_levels", "FIGURE_FORMATS"]
@@ -58,15 +59,37 @@ def _col(rows: Sequence[dict[str, Any]], key: str) -> np.ndarray:
     return np.array([float(r.get(key, math.nan)) for r in rows])
 
 
+#: the labels continuation tools give each kind of edge (AUTO, MatCont): limit point, period doubling,
+#: Neimark-Sacker; "B" for a border of the hybrid model; "?" for a bisected edge of unknown kind
+EDGE_LABELS = {"fold": "LP", "period_doubling": "PD", "neimark_sacker": "NS", "border": "B"}
+
+
+def _edge_marks(edges: Sequence[Any]) -> list[tuple[float, str]]:
+    """(value, label) of each edge: a results.json edge record, or a bare value (a bisected edge)."""
+    out = []
+    for e in edges:
+        if isinstance(e, dict):
+            if e.get("edge") is not None:
+                out.append((float(e["edge"]), EDGE_LABELS.get(e.get("kind", ""), "?")))
+        else:
+            out.append((float(e), "?"))
+    return out
+
+
 def plot_single_sweep(rows: Sequence[dict[str, Any]], param: str, out_path: str | Path, *, title: str = "",
-                      edges: Sequence[float] = ()) -> Path:
-    """Figs 4/6/8 from one sweep's rows; ``edges`` (units of ``param``) drawn as dashed lines."""
+                      edges: Sequence[Any] = ()) -> Path:
+    """Figs 4/6/8 from one sweep's rows: stable gaits solid, unstable ones (where the sweep solved them, past a
+    period doubling) dashed; ``edges`` (results.json edge records, or values in units of ``param``) drawn as
+    dashed lines labelled by kind (LP fold, PD period doubling, NS Neimark-Sacker, B border)."""
     ok = _ok_sorted(rows, param)
     x = _col(ok, param)
     fig = new_figure(12.0, 3.6)
     axs = fig.subplots(1, 3)
     a = axs[0]
     a.plot(x, _col(ok, "delta_kfs_deg"), "k-", marker=".", label="ΔKFS")
+    un = sorted((r for r in rows if r.get("status") == Status.UNSTABLE), key=lambda r: r[param])
+    if un:
+        a.plot(_col(un, param), _col(un, "delta_kfs_deg"), "k--", marker="x", ms=3, lw=0.8, label="ΔKFS, unstable")
     a.set_ylabel(LABELS["delta_kfs_deg"])
     b = a.twinx()
     b.plot(x, _col(ok, "foot_clearance_mm"), color="tab:blue", ls="--", marker=".", label="clearance")
@@ -89,10 +112,13 @@ def plot_single_sweep(rows: Sequence[dict[str, Any]], param: str, out_path: str 
     a.set_ylabel("energy per step (J)")
     a.legend(fontsize=7)
     a.set_title("(c) energy", fontsize=9)
+    marks = _edge_marks(edges)
     for a in axs:
         a.set_xlabel(LABELS.get(param, param))
-        for e in edges:
-            a.axvline(e, color="0.5", lw=0.8, ls="--")
+        for value, label in marks:
+            a.axvline(value, color="0.5", lw=0.8, ls="--")
+            a.annotate(label, (value, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                       textcoords="offset points", fontsize=7, color="0.3")
     if title:
         fig.suptitle(title, fontsize=10)
     return save_figure(fig, out_path)
@@ -155,9 +181,28 @@ def contour_levels(values: np.ndarray, *, symmetric: bool = False, n: int = 14) 
     return levels[first:last]
 
 
+def _boundary(a: Any, edges: Sequence[dict[str, Any]], row_param: str) -> None:
+    """The stable region's boundary over a grid map: each row branch's located edge, joined per direction,
+    marked by kind."""
+    for sign, ls in (("+", "-"), ("-", "--")):
+        pts = sorted((float(e[row_param]), float(e["edge"]), e.get("kind", "")) for e in edges
+                     if e.get("branch", "").endswith(sign) and e.get("edge") is not None and row_param in e
+                     and e.get("param") != row_param)
+        if not pts:
+            continue
+        ys, xs, kinds = zip(*pts, strict=True)
+        a.plot(xs, ys, color="k", ls=ls, lw=1.2)
+        for kind, mk in (("fold", "o"), ("period_doubling", "s"), ("neimark_sacker", "D"), ("border", "^")):
+            sel = [(x, y) for x, y, k in pts if k == kind]
+            if sel:
+                a.plot(*zip(*sel, strict=True), ls="none", marker=mk, ms=3, color="k",
+                       label=f"{EDGE_LABELS[kind]} ({kind.replace('_', ' ')})")
+
+
 def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: str, out_path: str | Path, *,
-                  title: str = "") -> Path:
-    """Figs 7/9: filled contours of ΔKFS and clearance; no-stable-gait cells hatched grey."""
+                  title: str = "", edges: Sequence[dict[str, Any]] = ()) -> Path:
+    """Figs 7/9: filled contours of ΔKFS and clearance; no-stable-gait cells hatched grey; the located edges
+    of the row branches (``edges``: results.json edge records) drawn as the boundary of the stable region."""
     fig = new_figure(10.0, 4.0)
     axs = fig.subplots(1, 2)
     for a, key, cmap, ptitle in ((axs[0], "delta_kfs_deg", "viridis", "(a) ΔKFS (deg)"),
@@ -177,6 +222,11 @@ def plot_contours(rows: Sequence[dict[str, Any]], row_param: str, axis_param: st
             a.clabel(cl, fontsize=6, fmt="%g")
             if key == "foot_clearance_mm" and finite.min() < 0 < finite.max():
                 a.contour(xs, ys, np.ma.masked_invalid(Z), levels=[0.0], colors="k", linewidths=1.4)
+        if edges:
+            _boundary(a, edges, row_param)
+            handles = [h for h in a.get_lines() if not h.get_label().startswith("_")]
+            if handles:
+                a.legend(handles=handles, fontsize=6, loc="lower left")
         a.set_xlabel(LABELS.get(axis_param, axis_param))
         a.set_ylabel(LABELS.get(row_param, row_param))
         a.set_title(ptitle + "  (hatched: no stable gait)", fontsize=9)
@@ -195,15 +245,14 @@ def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None =
     rows = read_results(csv_path)
     out = Path(out_dir) if out_dir is not None else Path(csv_path).parent
     fig = f"fig{study.figure}_" if study.figure else ""
-    if study.kind == "grid":
-        return [plot_contours(rows, study.rows.param, study.axis.param, out / f"{fig}{study.name}.{fmt}",
-                              title=study.title)]
     import json
 
-    edges: list[float] = []
+    edges: list[dict[str, Any]] = []
     meta = Path(csv_path).with_name("results.json")
     if meta.exists():
-        found = json.loads(meta.read_text()).get("edges", [])
-        edges = [e["edge"] for e in found if e.get("edge") is not None]
+        edges = [e for e in json.loads(meta.read_text()).get("edges", []) if e.get("edge") is not None]
+    if study.kind == "grid":
+        return [plot_contours(rows, study.rows.param, study.axis.param, out / f"{fig}{study.name}.{fmt}",
+                              title=study.title, edges=edges)]
     return [plot_single_sweep(rows, study.axis.param, out / f"{fig}{study.name}.{fmt}", title=study.title,
                               edges=edges)]

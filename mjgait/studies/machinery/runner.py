@@ -49,7 +49,7 @@ from mjgait.walker.results import Status
 __all__ = ["SweepOutcome", "lock_folder", "package_versions", "run_study"]
 
 #: the files of a finished run, set aside (in this order, the journal last) before a new run
-_RESULTS = ("results.json", "results.csv")
+_RESULTS = ("results.json", "results.csv", "boundary.csv")
 _JOURNAL = "points.jsonl"
 _LOCK = ".lock"
 #: the hidden folder the files of an earlier run are moved into before it is deleted
@@ -409,4 +409,25 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
         "columns": cols,
     }
     write_text(out / "results.json", json.dumps(meta, indent=2, default=str) + "\n")
+    if study.rows is not None:
+        write_text(out / "boundary.csv", boundary_csv(edges, study.rows.param))
     return outcome
+
+
+def boundary_csv(edges: list[dict[str, Any]], row_param: str) -> str:
+    """The stable region's boundary of a grid as CSV: the edge of each row branch (kind, value, critical
+    multiplier, constraint), one line per row value and direction; the row parameter's own branches left out."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["branch", row_param, "param", "kind", "edge", "multiplier", "constraint", "tol"])
+    for e in edges:
+        if e.get("param") == row_param or row_param not in e:
+            continue
+        w.writerow([e["branch"], repr(float(e[row_param])), e["param"], e.get("kind") or "bisected",
+                    "" if e.get("edge") is None else repr(float(e["edge"])),
+                    "" if e.get("multiplier") is None else repr(float(e["multiplier"])),
+                    e.get("constraint") or "", "" if e.get("edge_tol") is None else repr(float(e["edge_tol"]))])
+    return buf.getvalue()
