@@ -15,9 +15,9 @@ multipliers and test functions there, and is needed anyway), and :attr:`MapProbl
 The Jacobian is the problem's ``jacobian`` hook or central differences (which also give the margins' gradients
 and the forward/backward mismatch that tells where the map is not smooth).
 
-Why our own and not pycont-lite (0.6.0): its matrix-free corrector spends a map per Krylov iteration, it needs every
-map to return an array (a failed step has nothing to give, and no partial branch comes back), and it watches only
-singularities of ``G = S - v``, which period doubling, Neimark-Sacker and borders are not (docs: "Where and why stable walking ends").
+Why our own and not pycont-lite (0.6.0): its matrix-free corrector spends a map per Krylov iteration, it needs
+every map to return an array (a failed step has nothing to give, no partial branch comes back), and it watches
+only singularities of ``G = S - v``, which period doubling, Neimark-Sacker and borders are not (docs: edges).
 """
 
 from __future__ import annotations
