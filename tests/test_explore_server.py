@@ -33,6 +33,8 @@ from mjgait.explore.latency import get_json  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 #: a worker warms up (compiled analytic code, the MuJoCo model) in 2-15 s, longer on a loaded machine
 READY_S = 45.0
+#: the module's server starting: the first start after the compiled code changed compiles it (minutes)
+FIRST_READY_S = 300.0
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +43,7 @@ def served():
 
     state = ExplorerState(workers=1)
     server, th, url = start_in_thread(state=state)
-    assert state.pool.wait_ready(READY_S)
+    assert state.pool.wait_ready(FIRST_READY_S)
     yield url, state
     server.should_exit = True
     th.join(timeout=15)

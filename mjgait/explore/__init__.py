@@ -1,8 +1,9 @@
 """Interactive explorer: a local web page that re-solves the gait as sliders move.
 
-``python -m mjgait.explore [--host 127.0.0.1] [--port 8765] [--no-browser]`` serves
-it; :func:`main` is the command's entry point, :func:`bench_explore` times a warm
-slider move through the HTTP API. Nothing here starts at import.
+``python -m mjgait.explore [--host 127.0.0.1] [--port 8765] [--no-browser] [--allow-remote]``
+serves it (this machine only unless ``--allow-remote``: the page has no authentication);
+:func:`main` is the command's entry point, :func:`bench_explore` times a warm slider move
+through the HTTP API. Nothing here starts at import.
 """
 
 from __future__ import annotations

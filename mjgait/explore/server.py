@@ -181,7 +181,10 @@ def create_app(state: ExplorerState | None = None):
         return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-cache"})
 
     async def plotly(request):
-        return FileResponse(plotly_js_path(), media_type="text/javascript")
+        path = plotly_js_path()
+        if not path.is_file():
+            return _error(500, "plotly.min.js is not in the installed plotly package: pip install 'mjgait[explore]'")
+        return FileResponse(path, media_type="text/javascript")
 
     async def meta(request):
         return JSONResponse({"sliders": service.slider_specs(), "engines": list(service.ENGINES),
@@ -262,12 +265,16 @@ def create_app(state: ExplorerState | None = None):
     async def http_error(request, exc: HTTPException):
         return _error(exc.status_code, str(exc.detail))
 
+    async def server_error(request, exc: Exception):  # whatever escapes a route: still one line of JSON
+        return _error(500, f"internal error: {type(exc).__name__}: {exc}")
+
     api = [("/api/meta", meta), ("/api/gait", gait), ("/api/compare", compare), ("/api/edge", edge),
            ("/api/maps", maps_route), ("/api/download/{kind}", download), ("/api/health", health)]
     routes = [Route("/", index), Route("/vendor/plotly.min.js", plotly)]
     routes += [Route(path, _json_errors(fn)) for path, fn in api]
     routes.append(Mount("/static", StaticFiles(directory=STATIC), name="static"))
-    return Starlette(routes=routes, lifespan=lifespan, exception_handlers={HTTPException: http_error})
+    return Starlette(routes=routes, lifespan=lifespan,
+                     exception_handlers={HTTPException: http_error, Exception: server_error})
 
 
 def start_in_thread(*, host: str = "127.0.0.1", port: int = 0, state: ExplorerState | None = None,
