@@ -327,12 +327,14 @@ def _report(studies: dict[str, Study], names: list[str], results: dict[str, dict
     """The report's Markdown lines, section by section; ``walks``: the walk studies, their results
     and wall times."""
     from mjgait.studies.report.beyond import beyond_section
+    from mjgait.studies.report.edges import edges_section
     from mjgait.studies.report.whatif import whatif_lines  # the joint-torque what-ifs (none ran: no lines)
 
     L: list[str] = [f"# mjgait: reproduction of the paper's studies ({engine} engine)", ""]
     L += [f"Total wall time: {wall:.1f} s on {os.cpu_count()} cores, {workers} worker processes.", ""]
     L += _nominal_lines(gaits["nominal"], gaits["crouch22"], gaits["sticks"])
     L += _edge_lines(names, results)
+    L += edges_section(names, studies, results, engine=engine)
     for n in names:
         L += _study_lines(n, studies[n], results[n], figures.get(n, []), timings, out)
     if gaits["fig5"] is not None:
@@ -363,7 +365,7 @@ def _nominal_lines(nominal: Any, crouch22: Any, sticks: list[Path]) -> list[str]
 
 
 def _edge_lines(names: list[str], results: dict[str, dict[str, Any]]) -> list[str]:
-    L = ["## Range edges (bisection)", "", "| study | branch | parameter | last stable | first failed | "
+    L = ["## Range edges", "", "| study | branch | parameter | last stable | first failed | "
          "tolerance | why it fails |", "|---|---|---|---|---|---|---|"]
     for n in names:
         for e in results[n].get("edges", []):
