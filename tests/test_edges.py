@@ -134,3 +134,21 @@ def test_sweep_names_its_edge_and_skips_past_a_fold(tmp_path) -> None:
     assert any(e.get("kind") == "fold" for e in saved)
     again = run_study(parse_study(spec), out_dir=tmp_path / "a", workers=1, progress=False, resume=True)
     assert again.n_solved == 0 and again.csv_path.read_bytes() == oc.csv_path.read_bytes()
+
+
+def test_report_section_lists_each_located_edge() -> None:
+    from types import SimpleNamespace
+
+    from mjgait.studies.report.edges import edges_section
+
+    sweep = SimpleNamespace(kind="sweep", base={}, targets=None)
+    grid = SimpleNamespace(kind="grid", base={}, targets=None, axis=SimpleNamespace(param="crouch_deg"))
+    fold = {"branch": "crouch_deg+", "param": "crouch_deg", "edge": 28.2, "value": 28.2, "kind": "fold",
+            "multiplier": 1.0, "constraint": "", "meaning": "both vanish"}
+    results = {"crouch": {"edges": [fold, {"branch": "crouch_deg-", "param": "crouch_deg", "edge": None}]},
+               "g": {"edges": [dict(fold, branch="crouch_deg@pushoff_Ns=40+"),
+                               {"branch": "crouch_deg@pushoff_Ns=12+", "param": "crouch_deg", "edge": 3.0}]}}
+    text = "\n".join(edges_section(["crouch", "g"], {"crouch": sweep, "g": grid}, results, limp=False))
+    assert "| crouch | crouch_deg+ | LP (fold) | `crouch_deg` = 28.20000 |" in text
+    assert "crouch_deg-" not in text  # a branch without an edge has no row
+    assert "g: the stable region's edge in `crouch_deg` at 2 row values: 1 bisected, 1 fold" in text
