@@ -3,19 +3,25 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# the runtime and the explorer only (what `make demo` needs); the full stamp implies it
+RUNTIME := $(VENV)/.runtime
 
 .PHONY: demo test docs bench paper renders clean
 
-# OpenSim wheels exist for some Python versions and platforms only; without one, tests/test_opensim.py skips
-$(STAMP): pyproject.toml
+$(RUNTIME): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[explore]'
+	$(BIN)/python -m mjgait.cli.precompile
+	touch $(RUNTIME)
+
+# OpenSim wheels exist for some Python versions and platforms only; without one, tests/test_opensim.py skips
+$(STAMP): $(RUNTIME)
 	$(BIN)/python -m pip install -q -e '.[test,docs]'
 	$(BIN)/python -m pip install -q -e '.[opensim]' || echo 'make: no opensim wheel for this Python; OpenSim tests will skip'
-	$(BIN)/python -m mjgait.cli.precompile
 	touch $(STAMP)
 
-demo: $(STAMP)
+demo: $(RUNTIME)
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m mjgait.run --crouch 22.5 --render renders/demo.mp4
 
 # the strict docs build first: a broken link, figure or API target fails the test run
