@@ -55,3 +55,31 @@ def test_no_gait_exit_1(tmp_path):
     obj = json.loads(path.read_text())
     assert rc == 1
     assert obj["periodic"] is False and obj["status"] != "ok"
+
+
+def test_period_through_the_mjgait_command():
+    # --period is 1 or 2: anything else is one line and exit 2 before any simulation, from `mjgait run` too
+    out = subprocess.run([sys.executable, "-m", "mjgait", "run", "--period", "3"], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.strip().splitlines() == [
+        "python -m mjgait run: error: argument --period: invalid choice: 3 (choose from 1, 2)"]
+
+
+def test_period_1_is_the_default(monkeypatch):
+    # --period 1 is today's run: the same find_gait call and exit code as without it
+    import mjgait.gait.continuation
+    from mjgait.gait.periodic import PeriodicGait
+    from mjgait.walker.params import WalkerParams
+
+    calls = []
+
+    def fake(params, engine):
+        calls.append((params, engine))
+        return PeriodicGait(WalkerParams(), engine, "not_converged", False, False, None, 1.0, 3, reason="synthetic",
+                            solve_time_s=0.1)
+
+    monkeypatch.setattr(mjgait.gait.continuation, "find_gait", fake)
+    assert run.main(["--engine", "analytic", "--period", "1"]) == 1
+    assert run.main(["--engine", "analytic"]) == 1
+    assert calls[0] == calls[1] == (WalkerParams(), "analytic")
