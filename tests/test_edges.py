@@ -152,3 +152,13 @@ def test_report_section_lists_each_located_edge() -> None:
     assert "| crouch | crouch_deg+ | LP (fold) | `crouch_deg` = 28.20000 |" in text
     assert "crouch_deg-" not in text  # a branch without an edge has no row
     assert "g: the stable region's edge in `crouch_deg` at 2 row values: 1 bisected, 1 fold" in text
+
+
+def test_explorer_edge_is_located_and_named() -> None:
+    from mjgait.explore.service import crouch_edge
+
+    e = crouch_edge(40.0, 0.0)
+    assert e["kind"] == "fold" and abs(e["multiplier"] - 1.0) < 1e-3 and "vanish" in e["meaning"]
+    direct = find_edges(WalkerParams(crouch_deg=26.0), "crouch_deg", direction=1, p_range=(26.0, 40.0),
+                        max_events=1, tail_points=2).stable_edge
+    assert abs(e["edge_deg"] - direct.value) < 1e-6  # the same fold, reached from another start

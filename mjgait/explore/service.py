@@ -205,9 +205,11 @@ def crouch_edge(pushoff_Ns: float, hip_k_Nm_per_rad: float, *, step_deg: float =
                 tol_deg: float = 0.05, should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
     """The largest crouch (deg) with a stable analytic gait at this push-off and stiffness.
 
-    Marches up in ``step_deg`` from crouch 0 (each gait warm-started from the last),
-    then bisects the first failing interval to ``tol_deg``. Returns ``edge_deg`` (None
-    when not even crouch 0 walks), the status beyond the edge and the time taken.
+    Marches up in ``step_deg`` from crouch 0 (each gait warm-started from the last), then locates
+    the edge in the first failing interval by continuation (:func:`mjgait.gait.edges.find_edges`:
+    ``kind``, ``meaning``, the critical ``multiplier``), or bisects it to ``tol_deg`` where no edge is
+    located. Returns ``edge_deg`` (None when not even crouch 0 walks), the status beyond the edge
+    and the time taken.
     ``should_stop``: asked before each solve; when it says True the search raises
     :class:`mjgait.explore.workers.JobCancelled` (nobody waits for the answer any more).
     """
@@ -235,6 +237,19 @@ def crouch_edge(pushoff_Ns: float, hip_k_Nm_per_rad: float, *, step_deg: float =
             bad_c, bad = c + step_deg, g
             break
         c, good = c + step_deg, g
+    located = None
+    if bad_c is not None:  # the edge between c and bad_c, located and named by continuation
+        from mjgait.gait.edges import find_edges
+
+        es = find_edges(good.params, "crouch_deg", direction=1, p_range=(c, bad_c), guess=good.fixed_point,
+                        ds=step_deg / 20.0, ds_max=step_deg / 4.0, max_points=60, max_events=1, tail_points=2,
+                        with_gaits=False)
+        located = es.stable_edge
+    if located is not None:
+        return {"edge_deg": located.value, "kind": located.kind, "constraint": located.edge.constraint,
+                "meaning": located.to_dict()["meaning"], "multiplier": located.edge.multiplier,
+                "status": bad.status, "words": status_words(bad.status), "reason": bad.reason,
+                "pushoff_Ns": pushoff_Ns, "hip_k_Nm_per_rad": hip_k_Nm_per_rad, "time_s": time.perf_counter() - t0}
     if bad_c is not None:
         lo = c
         while bad_c - lo > tol_deg:

@@ -178,13 +178,14 @@ async function requestEdge(v) {
   S.edgeCtl = ctl;
   S.edge = null;
   updateShades();
-  $("edge").textContent = "range edge: bisecting…";
+  $("edge").textContent = "range edge: locating…";
   delete $("edge").dataset.edge;
   try {
     const e = await getJSON(`/api/edge?pushoff=${v.pushoff}&hip_k=${v.hip_k}`, ctl.signal);
     if (S.edgeKey !== key) return;
     S.edge = e;
     $("edge").textContent = e.edge_deg == null ? `no stable gait even at crouch 0: ${words(e.status)}`
+      : e.kind ? `stable up to ${fmt(e.edge_deg, 2)}° crouch: ${e.kind.replace("_", " ")} (${e.meaning})`
       : `stable up to ${fmt(e.edge_deg, 1)}° crouch at this push-off and stiffness` +
         (e.status ? ` (beyond: ${words(e.status)})` : "");
     $("edge").dataset.edge = e.edge_deg;
