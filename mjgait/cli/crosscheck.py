@@ -5,8 +5,9 @@
 Runs the crouch, push-off and hip sweeps (with ``--grids`` also ``pushoff_x_crouch`` and
 ``hip_x_crouch`` at every second row and column) with both engines into ``DIR/<study>_<engine>``
 (resumed where a run is already there), compares them at every point both solved and writes
-``DIR/agreement.md``, ``DIR/agreement.csv`` (the worst point of each measure, the range edges) and
-``DIR/points.csv`` (every compared point): :func:`mjgait.studies.experiments.crosscheck.run_crosscheck`.
+``DIR/agreement.md``, ``DIR/agreement.csv`` (the worst point of each measure; each branch's edge
+by kind and located value) and ``DIR/points.csv`` (every compared point):
+:func:`mjgait.studies.experiments.crosscheck.run_crosscheck`.
 Exit 0 when every measure and edge is within its limit, 1 otherwise, 2 bad input, 3 I/O failure,
 4 an internal error, 130 interrupted.
 """
@@ -22,13 +23,21 @@ from mjgait.studies.experiments.crosscheck import run_crosscheck
 __all__ = ["main", "run_crosscheck"]
 
 
+def _limits(lims: dict[str, float]) -> str:
+    from mjgait.studies.experiments.crosscheck import UNITS
+
+    return ", ".join(f"{v:g} {UNITS[k]}" for k, v in lims.items())
+
+
 def _parser(prog: str | None) -> Parser:
     from mjgait.studies.experiments import crosscheck as cc
 
     ap = Parser(prog=prog_name("mjgait.cli.crosscheck", prog), description=(
         "Run the crouch, push-off and hip sweeps with both engines and compare them at every common point "
-        "(ΔKFS, PKFS 0.05 deg; clearance 0.05 mm; speed 0.2 %; largest |Floquet multiplier| 0.02; range edges "
-        "0.2 deg, 1 N s, 0.1 N m/rad). Writes agreement.md/.csv and points.csv into --out."))
+        "(ΔKFS, PKFS 0.05 deg; clearance 0.05 mm; speed 0.2 %; largest |Floquet multiplier| 0.02) and at each "
+        f"branch's edge (the same kind, located values within {_limits(cc.LOCATED_LIMITS)}; an edge bisected "
+        f"instead of located: within {_limits(cc.EDGE_LIMITS)}). Writes agreement.md/.csv and points.csv into "
+        "--out."))
     add_out(ap, "output folder (the studies' runs are resumed from it)", required=True)
     ap.add_argument("--grids", action="store_true",
                     help="also pushoff_x_crouch and hip_x_crouch at every second row and column (long)")

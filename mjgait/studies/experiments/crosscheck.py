@@ -3,13 +3,21 @@
 engine, compared at every point both solved to a periodic gait.
 
 Limits (:data:`LIMITS`): ΔKFS and PKFS within 0.05°, clearance within 0.05 mm, speed within
-0.2 %, the largest |Floquet multiplier| within 0.02; range edges (:data:`EDGE_LIMITS`) within
-0.2° of crouch, 1 N s of push-off and 0.1 N m/rad of stiffness (each study's bisection
-tolerance is below these: 0.1°, 0.5 N s, 0.05 N m/rad).
+0.2 %, the largest |Floquet multiplier| within 0.02.
+
+Edges (one per sweep branch, from ``results.json``) are compared by kind and located value: each
+engine's edge located by continuation carries its ``kind`` (fold, period doubling, Neimark–Sacker,
+border); two kinds that differ fail, and two located values must agree within
+:data:`LOCATED_LIMITS` (0.05° of crouch, 0.25 N s of push-off, 0.02 N m/rad of stiffness: located
+to 1e-8 in each engine, the difference between the engines is that of the two models). Where an
+engine's edge was bisected instead (no kind: the continuation did not locate it, or the study's
+solver bisects), the values are compared with the bisection rule :data:`EDGE_LIMITS` (0.2°,
+1 N s, 0.1 N m/rad: above each study's bisection tolerance, 0.1°, 0.5 N s, 0.05 N m/rad) and the
+record says ``bisected``. A branch with an edge in one engine and none in the other fails.
 
 :func:`compare_rows` and :func:`compare_edges` work on the rows and edges the studies write
 (:func:`mjgait.studies.machinery.tables.read_results`, ``results.json``); :func:`agreement_tables`
-makes the Markdown and CSV of the worst point per measure.
+makes the Markdown and CSV of the worst point per measure and of every edge.
 """
 
 from __future__ import annotations
@@ -23,8 +31,8 @@ from typing import Any
 
 from mjgait.engines.base import ENGINE_NAMES
 
-__all__ = ["SWEEPS", "GRIDS", "LIMITS", "EDGE_LIMITS", "thinned", "run_pair", "compare_rows", "compare_edges",
-           "agreement_tables", "points_csv", "run_crosscheck"]
+__all__ = ["SWEEPS", "GRIDS", "LIMITS", "EDGE_LIMITS", "LOCATED_LIMITS", "edge_pair", "thinned", "run_pair",
+           "compare_rows", "compare_edges", "agreement_tables", "points_csv", "run_crosscheck"]
 
 SWEEPS = ("crouch", "pushoff", "hip")
 GRIDS = ("pushoff_x_crouch", "hip_x_crouch")
@@ -38,7 +46,12 @@ LIMITS: dict[str, tuple[float, str, str]] = {
     "speed_m_s": (2e-3, "rel", "relative"),
     "floquet_max": (0.02, "abs", "-"),
 }
+#: the limits of a bisected edge (the old bracket rule): above each study's bisection tolerance
 EDGE_LIMITS = {"crouch_deg": 0.2, "pushoff_Ns": 1.0, "hip_k_Nm_per_rad": 0.1}
+#: the limits of two located edges of the same kind (the engines differ by 0.009°, 0.0006 N s, 0.007 N m/rad)
+LOCATED_LIMITS = {"crouch_deg": 0.05, "pushoff_Ns": 0.25, "hip_k_Nm_per_rad": 0.02}
+#: each parameter's unit in the tables
+UNITS = {"crouch_deg": "deg", "pushoff_Ns": "N s", "hip_k_Nm_per_rad": "N m/rad"}
 _PERIODIC = ("ok", "unstable")
 
 
@@ -107,21 +120,70 @@ def compare_rows(rows_a: list[dict], rows_m: list[dict], study_name: str) -> lis
     return out
 
 
+def _edge_value(e: dict | None) -> float | None:
+    if e is None:
+        return None
+    v = e.get("value", e.get("edge")) if e.get("kind") else e.get("edge")
+    return None if v is None else float(v)
+
+
+def _kind(e: dict | None) -> str:
+    """``fold``, ``period_doubling``, ``neimark_sacker``, ``border``; ``bisected`` for an edge without a kind;
+    ``none`` when the branch has no edge (stable to the end of the range, or no stable point)."""
+    if e is None or _edge_value(e) is None:
+        return "none"
+    return str(e["kind"]) if e.get("kind") else "bisected"
+
+
+def edge_pair(ea: dict | None, em: dict | None, param: str) -> dict[str, Any]:
+    """One branch's edges in both engines compared: ``kind.analytic``/``kind.mujoco`` (:func:`_kind`), the
+    ``constraint`` of each border, ``edge.analytic``/``edge.mujoco`` (the located or bisected value),
+    ``diff`` (MuJoCo − analytic), ``basis`` (``located``: both located, kinds and :data:`LOCATED_LIMITS`;
+    ``bisected``: either bisected, :data:`EDGE_LIMITS`; ``none``: neither has an edge), ``limit``, ``pass`` and
+    ``why`` (the failure in words, empty when it passes)."""
+    ka, km = _kind(ea), _kind(em)
+    a, m = _edge_value(ea), _edge_value(em)
+    d = None if a is None or m is None else m - a
+    rec: dict[str, Any] = {"param": param, "kind.analytic": ka, "kind.mujoco": km,
+                           "constraint.analytic": (ea or {}).get("constraint") or "",
+                           "constraint.mujoco": (em or {}).get("constraint") or "",
+                           "edge.analytic": a, "edge.mujoco": m, "diff": d}
+    if ka == km == "none":
+        return {**rec, "basis": "none", "limit": None, "pass": True, "why": ""}
+    if "none" in (ka, km):
+        who = "MuJoCo" if km == "none" else "analytic"
+        return {**rec, "basis": "located" if "bisected" not in (ka, km) else "bisected",
+                "limit": None, "pass": False, "why": f"no edge in the {who} engine"}
+    basis = "bisected" if "bisected" in (ka, km) else "located"
+    lim = (EDGE_LIMITS if basis == "bisected" else LOCATED_LIMITS)[param]
+    why = ""
+    if basis == "located" and ka != km:
+        why = f"kinds differ: {ka} (analytic) vs {km} (MuJoCo)"
+    elif abs(d) > lim:
+        why = f"{'bisected' if basis == 'bisected' else 'located'} values differ by {d:+.4g} (limit {lim:g})"
+    return {**rec, "basis": basis, "limit": lim, "pass": not why, "why": why}
+
+
 def compare_edges(edges_a: list[dict], edges_m: list[dict], study_name: str, row_param: str | None = None
                   ) -> list[dict[str, Any]]:
-    """Range edges found by both engines, matched by branch; difference and ``pass``."""
+    """The branches' edges of both engines (matched by branch; a branch of either engine is compared), each
+    by :func:`edge_pair`, with ``study`` and ``branch``."""
+    by_a = {e["branch"]: e for e in edges_a}
     by_m = {e["branch"]: e for e in edges_m}
     out = []
-    for ea in edges_a:
-        em = by_m.get(ea["branch"])
-        a = ea.get("edge")
-        m = None if em is None else em.get("edge")
-        lim = EDGE_LIMITS[ea["param"]]
-        d = None if a is None or m is None else m - a
-        out.append({"study": study_name, "branch": ea["branch"], "param": ea["param"], "edge.analytic": a,
-                    "edge.mujoco": m, "diff": d, "limit": lim,
-                    "pass": (a is None and m is None) or (d is not None and abs(d) <= lim)})
+    for br in dict.fromkeys([*by_a, *by_m]):
+        ea, em = by_a.get(br), by_m.get(br)
+        out.append({"study": study_name, "branch": br, **edge_pair(ea, em, (ea or em)["param"])})
     return out
+
+
+def _kind_text(e: dict, engine: str) -> str:
+    """An edge's kind in the table: ``period doubling``, ``border (heel_impulse_tensile)``, ``bisected``, ``—``."""
+    k = e[f"kind.{engine}"]
+    if k == "none":
+        return "—"
+    c = e.get(f"constraint.{engine}") or ""
+    return k.replace("_", " ") + (f" ({c})" if c else "")
 
 
 def _pt(r: dict) -> str:
@@ -150,14 +212,17 @@ def agreement_tables(points: list[dict], edges: list[dict]) -> tuple[str, str]:
         lim = f"{100 * r['limit']:g} %" if r["unit"] == "relative" else f"{r['limit']:g} {r['unit']}"
         md.append(f"| {r['study']} | `{r['measure']}` | {r['n']} | {wd} | {r['worst_at']} | {r['analytic']:.5g} | "
                   f"{r['mujoco']:.5g} | {lim} | {r['n_outside']} | {'yes' if r['pass'] else '**no**'} |")
-    md += ["", "| study | branch | analytic edge | MuJoCo edge | difference | limit | within |",
-           "|---|---|---|---|---|---|---|"]
-    def f(x: float | None) -> str:
-        return "—" if x is None else f"{x:.4g}"
+    md += ["", "| study | branch | kind (analytic) | kind (MuJoCo) | analytic | MuJoCo | MuJoCo − analytic | "
+           "limit | within |", "|---|---|---|---|---|---|---|---|---|"]
+
+    def f(x: float | None, fmt: str = ".7g") -> str:
+        return "—" if x is None else format(x, fmt)
 
     for e in edges:
-        md.append(f"| {e['study']} | {e['branch']} | {f(e['edge.analytic'])} | {f(e['edge.mujoco'])} | "
-                  f"{f(e['diff'])} | {e['limit']:g} | {'yes' if e['pass'] else '**no**'} |")
+        lim = "—" if e["limit"] is None else f"{e['limit']:g} {UNITS.get(e['param'], '')}".strip()
+        ok = "yes" if e["pass"] else f"**no**: {e['why']}"
+        md.append(f"| {e['study']} | {e['branch']} | {_kind_text(e, 'analytic')} | {_kind_text(e, 'mujoco')} | "
+                  f"{f(e['edge.analytic'])} | {f(e['edge.mujoco'])} | {f(e['diff'], '+.4g')} | {lim} | {ok} |")
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     cols = ["study", "measure", "n", "worst_diff", "limit", "unit", "worst_at", "analytic", "mujoco", "n_outside",
@@ -166,8 +231,9 @@ def agreement_tables(points: list[dict], edges: list[dict]) -> tuple[str, str]:
     for r in rows:
         w.writerow([r[c] for c in cols])
     for e in edges:
-        w.writerow([e["study"], f"edge {e['branch']}", 1, e["diff"], e["limit"], e["param"], "",
-                    e["edge.analytic"], e["edge.mujoco"], 0 if e["pass"] else 1, e["pass"]])
+        w.writerow([e["study"], f"edge {e['branch']}", 1, e["diff"], e["limit"], e["param"],
+                    f"{e['kind.analytic']} vs {e['kind.mujoco']} ({e['basis']})", e["edge.analytic"],
+                    e["edge.mujoco"], 0 if e["pass"] else 1, e["pass"]])
     return "\n".join(md) + "\n", buf.getvalue()
 
 
