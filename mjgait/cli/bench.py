@@ -20,6 +20,10 @@ says), with the machine's core count and the library versions:
   the 20th step (the MuJoCo periodic gait solved as ``find_gait(engine="mujoco")`` does, then the
   walk; no video; not with ``--quick``), and ``mujoco_walk_20_steps_completed``;
 * ``analytic_maps_per_point``: step maps (recorded step included) per warm continuation point;
+* ``edge_locate_s``: locating the crouch sweep's upper edge (the fold at 28.2 deg) with the analytic
+  engine by continuation from the gait 2 deg inside it (``find_edges`` from 26 deg, up to the first
+  edge, as a sweep's branch locates it from its last stable point's fixed point), after one warm-up;
+  ``edge_locate_maps``: the step maps that used;
 * ``mujoco_sweep_crouch_s``: the MuJoCo crouch sweep (``sweeps/crouch.toml``, edge bisection
   included) on 2 worker processes (not with ``--quick``);
 * ``first_run_s``: ``mjgait run --engine analytic --json -`` as the first run after a fresh install
@@ -142,6 +146,43 @@ def bench_analytic(quick: bool) -> dict[str, float]:
 
     out["analytic_cycle_cold_s"] = _median_time(cold, 1 if quick else 3)
     return out
+
+
+def bench_edge_locate(quick: bool) -> dict[str, float]:
+    """The crouch sweep's upper edge located by continuation (analytic) from the gait at 26 deg: median time
+    over 3 runs (1 with ``quick``) after one warm-up, and the step maps one location uses."""
+    from mjgait.engines.registry import get_engine
+    from mjgait.gait.continuation import find_gait
+    from mjgait.gait.edges import find_edges
+    from mjgait.walker.params import WalkerParams
+
+    p = WalkerParams(crouch_deg=26.0)
+    g = find_gait(p, engine="analytic")  # the start's fixed point, as a sweep carries it to the location
+    assert g.periodic, g.reason
+    eng = get_engine("analytic")
+    real_step = eng.step
+    counter = [0]
+
+    def counting_step(*a: Any, **k: Any) -> Any:
+        counter[0] += 1
+        return real_step(*a, **k)
+
+    def locate() -> Any:
+        es = find_edges(p, "crouch_deg", direction=1, engine=eng, p_range=(26.0, 40.0), guess=g.fixed_point,
+                        max_events=1, tail_points=2)
+        st = es.stable_edge
+        assert st is not None and st.kind == "fold", es.branch.end
+        return st
+
+    locate()  # warm-up
+    eng.step = counting_step  # type: ignore[method-assign]
+    try:
+        counter[0] = 0
+        locate()
+        maps = counter[0]
+    finally:
+        del eng.step
+    return {"edge_locate_s": _median_time(locate, 1 if quick else 3), "edge_locate_maps": maps}
 
 
 def bench_mujoco(quick: bool) -> dict[str, float]:
@@ -293,6 +334,7 @@ def bench_paper() -> dict[str, float]:
 def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any]:
     res: dict[str, Any] = {"cores": os.cpu_count(), "versions": _versions(), "machine": platform.machine()}
     res.update(bench_analytic(quick))
+    res.update(bench_edge_locate(quick))
     res.update(bench_mujoco(quick))
     res.update(bench_render(quick))
     if not quick:
