@@ -117,7 +117,13 @@ STATUS_MARGINS: dict[str, tuple[str, ...]] = {
 
 
 class Margins(dict):
-    """The step's margins (key -> float, see :data:`MARGIN_KEYS`)."""
+    """The step's margins (key -> float, see :data:`MARGIN_KEYS`); :meth:`as_floats` at the step's end."""
+
+    def as_floats(self) -> Margins:
+        """Every value as a Python float (the engines' numbers may be NumPy scalars)."""
+        for k, x in self.items():
+            self[k] = float(x)
+        return self
 
     def lower(self, key: str, value: float) -> None:
         """Keep the smallest value seen for ``key`` (a check made more than once in a step)."""

@@ -125,6 +125,10 @@ class StepResult:
     #: the swing foot's floor contacts during the step (MuJoCo with floor contact): one dict each
     #: (time, % cycle, duration, normal impulse)
     swing_floor_contacts: list[dict[str, float]] = field(default_factory=list)
+    #: the hybrid model's guards and admissibility checks as signed margins, positive = admissible
+    #: (key -> value in the key's unit; mjgait.engines.automaton.MARGIN_KEYS); a failed step keeps
+    #: those found up to its failure
+    margins: dict[str, float] = field(default_factory=dict)
     #: engine-specific extras (not relied on by generic code)
     extra: dict[str, Any] = field(default_factory=dict)
 

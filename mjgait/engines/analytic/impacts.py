@@ -183,13 +183,15 @@ class Transition:
 
 
 def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
-                   pushoff_angle_rad: float | None = None, model: CompiledModel | None = None) -> Transition:
+                   pushoff_angle_rad: float | None = None, model: CompiledModel | None = None,
+                   margins: dict | None = None) -> Transition:
     """Push-off under the trailing (stance) foot, then the leading (swing) foot's collision.
 
     Both at configuration ``Q`` with all joints locked (:func:`push_off`, then
     :func:`heel_strike`). Raises :class:`StepFailure` when the leading impulse would
     pull, the trailing foot would not leave the floor, the hip would move backwards,
-    or the leading contact is off the arc. ``model`` defaults to ``p``'s.
+    or the leading contact is off the arc. ``model`` defaults to ``p``'s. ``margins``: a dict
+    that receives each check's margin (mjgait.engines.automaton.MARGIN_KEYS) before the checks.
     """
     m = model_arrays(p)
     if model is None:
@@ -198,16 +200,22 @@ def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
     Qd1, u, cp, Jp, Qd2, rho, xl, kind, ke_bodies0, ke_bodies1, ke_bodies2 = _double_support(
         Q, Qd, model, contact, float(p.pushoff_Ns), angle)
     dke = ke_bodies1 - ke_bodies0
+    normal_impulse = float(-rho[1])
+    vy_trailing = float((Jp @ Qd2)[1])
+    if margins is not None:
+        arc_angle = -float(Q[S2])  # the lowest point's arc angle (the foot angle is the shank's)
+        margins.update(hip_speed_after_pushoff_m_s=float(Qd1[IX]),
+                       heel_contact_on_arc_rad=min(p.toe_arc_angle_rad - arc_angle, arc_angle - p.heel_arc_angle_rad),
+                       heel_normal_impulse_Ns=normal_impulse, trailing_foot_lift_speed_m_s=vy_trailing,
+                       hip_speed_after_heel_strike_m_s=float(Qd2[IX]))
     if Qd1[IX] <= 0.0:
         raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
     if kind != 0:
         raise StepFailure(Status.CONTACT_OFF_ARC,
                           f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
-    normal_impulse = float(-rho[1])
     if normal_impulse <= 0.0:
         raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
                           f"leading-foot impulse would pull on the floor ({normal_impulse:.3g} N s)")
-    vy_trailing = float((Jp @ Qd2)[1])
     if vy_trailing <= 0.0:
         raise StepFailure(Status.TRAILING_FOOT_STUCK,
                           f"trailing foot does not leave the floor (contact velocity {vy_trailing:.3g} m/s)")

@@ -36,6 +36,7 @@ from mjgait.engines.analytic.impacts import StepFailure, double_support, knee_st
 from mjgait.engines.analytic.integrate import (
     EV_NAMES,
     N_EV,
+    event_values,
     integrate_phase,
     integrate_phase_scipy,
     phase_limits,
@@ -53,7 +54,9 @@ from mjgait.engines.automaton import (
     STANCE_TOE,
     TOE,
     HybridStep,
+    Margins,
     Mode,
+    knee_strike_lead_s,
 )
 from mjgait.infra.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, sole_lowest
@@ -86,6 +89,31 @@ class AnalyticStep(HybridStep):
     def mode(self) -> Mode:
         return Mode(STANCE_ROLLING if self.contact == CONTACT_ARC else STANCE_TOE,
                     KNEE_LOCKED if self.sw_locked else KNEE_FREE)
+
+    def run(self) -> None:
+        self.margins = self.res.margins = Margins()
+        try:
+            super().run()
+        finally:
+            self.guard_margins()
+            self.margins.as_floats()
+
+    # -- margins ------------------------------------------------------------------------
+    def guard_margins(self) -> None:
+        """The failure guards' smallest values over the step (the integrator's minima) as margins."""
+        if not hasattr(self, "rec"):
+            return
+        g_min = self.rec[2]
+        for key, ev in (("stance_normal_force_N", "stance_lift"), ("hip_height_margin_m", "fall"),
+                        ("hip_speed_m_s", "hip_backwards")):
+            if math.isfinite(g_min[EV[ev]]):
+                self.margins.lower(key, g_min[EV[ev]])
+
+    def state_margins(self) -> None:
+        """The event functions at the current state (where a failure guard ended the phase), folded into
+        the step's minima."""
+        g = event_values(self.y, self.model, self.contact, self.sw_locked, self.K0, self.y_fall, self.floor_m)
+        np.minimum(self.rec[2], g, out=self.rec[2])
 
     # -- begin ----------------------------------------------------------------------
     def begin(self) -> None:
@@ -154,6 +182,8 @@ class AnalyticStep(HybridStep):
                 self.y[12] = t
                 continue
             if ev < 0:
+                self.state_margins()
+                self.margins["time_to_limit_s"] = o.t_max_s - t
                 raise StepFailure(Status.NO_HEEL_STRIKE, f"no heel strike within {o.t_max_s:g} s")
             name = EV_NAMES[ev]
             if name in (TOE, KNEE_STRIKE):
@@ -173,6 +203,7 @@ class AnalyticStep(HybridStep):
                 self.peak_done = True
                 self.events.append((KNEE_PEAK, t))
             else:
+                self.state_margins()
                 self.fail(name)
             self.project()
 
@@ -191,6 +222,7 @@ class AnalyticStep(HybridStep):
         m = self.m
         xs, _, _ = sole_lowest(Q, m.pa, m.pb, m.scalars, 1)
         xst, _, _ = sole_lowest(Q, m.pa, m.pb, m.scalars, 0)
+        self.soles_x = (xs, xst)  # for the heel-strike window's margin
         return heel_strike_allowed(xs, Q[IX], xst, self.o.heel_margin_m)
 
     def project(self) -> None:
@@ -215,18 +247,35 @@ class AnalyticStep(HybridStep):
         self.sw_locked = True
         self.events.append((KNEE_STRIKE, t))
         self.res.t_knee_strike_s = t
+        self.margins.lower("hip_speed_m_s", y[6 + IX])
         if y[6 + IX] <= 0.0:
             raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards after knee strike (t = {t:.3f} s)")
         self.project()
 
     def heel_strike(self) -> None:
         """Push-off, then the collision, at one instant (:func:`double_support`, which makes the checks)."""
+        self.heel_strike_margins()
         y, m = self.y, self.m
         _, _, r = constraints(y[:6], y[6:12], m.pa, m.pb, m.scalars, self.contact, self.sw_locked, True, self.K0)
         self.max_res = max(self.max_res, float(np.max(np.abs(r))))
         self.res.knee_locked_by_impact = not self.sw_locked
         self.Q = y[:6].copy()
-        self.tr = double_support(self.Q, y[6:12].copy(), self.p, self.contact, self.pushoff_angle_rad, self.model)
+        self.tr = double_support(self.Q, y[6:12].copy(), self.p, self.contact, self.pushoff_angle_rad, self.model,
+                                 self.margins)
+
+    def heel_strike_margins(self) -> None:
+        """At heel strike: the fall and hip guards there, the heel-strike window, the time limit, and the
+        borders of the mode sequence (knee strike and toe before heel strike; the event functions'
+        expressions of :mod:`~mjgait.engines.analytic.integrate`)."""
+        y, mg, p = self.y, self.margins, self.p
+        mg.lower("hip_height_margin_m", y[IY] - self.y_fall)  # the fall and hip guards at this state
+        mg.lower("hip_speed_m_s", y[6 + IX])
+        xs, xst = self.soles_x  # the heel guard's, at this state
+        mg["heel_strike_window_m"] = min(xs - y[IX] - self.o.heel_margin_m, xs - xst)
+        mg["time_to_limit_s"] = self.o.t_max_s - self.t
+        mg["stance_foot_past_toe_rad"] = -y[S1] - p.toe_arc_angle_rad  # the toe guard
+        t_ks = self.res.t_knee_strike_s if self.sw_locked else None
+        mg["knee_strike_lead_s"] = knee_strike_lead_s(self.t, t_ks, y[T2] - y[S2] - p.crouch_rad, y[6 + T2] - y[6 + S2])
 
     # -- leg swap and result ---------------------------------------------------------
     def swap_legs(self) -> None:

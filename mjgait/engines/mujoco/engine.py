@@ -226,6 +226,7 @@ class MujocoEngine:
         res.t_toe_pivot_s = out.t_toe
         res.knee_locked_by_impact = out.knee_locked_by_impact
         res.energy_J = dict(out.energy_J)
+        res.margins = dict(out.margins)
         res.extra = dict(out.extra)
         res.swing_floor_contacts = list(out.extra.get("swing_floor_contacts") or [])
         u = out.extra.get("pushoff_direction")  # (x, y, z) unit vector in the walker's plane y = 0

@@ -101,7 +101,8 @@ C_LIMIT, C_DONE, C_SWING, C_FALL, C_BACK, C_LIFT, C_NO_HS, C_TRIPPED = range(8)
 (I_K, I_SNAP_K, I_TAKE_SNAP, I_SNAPPED, I_ON_TOE, I_SW_LOCKED, I_KNEE_ARMED, I_HEEL_WATCH, I_KS_PENDING,
  I_SWING, I_SWING_OPEN, I_EV, I_SCUFF, I_KS_DUE, I_REC_DUE, I_NREC, N_IST) = range(17)
 # --- float state
-F_TIME, F_G_TOE, F_G_KNEE, F_Z_PREV, F_EVENT, F_Z_ST, N_FST = range(7)
+# (F_M_*: the margins the loop's checks find, the smallest over the step; see mjgait.engines.automaton)
+F_TIME, F_G_TOE, F_G_KNEE, F_Z_PREV, F_EVENT, F_Z_ST, F_M_FALL, F_M_BACK, F_M_LIFT, F_M_TRIP, N_FST = range(11)
 # --- integer constants
 (CI_SH, CI_SK, CI_SA, CI_WH, CI_WK, CI_WA, CI_IX, CI_IZ, CI_VX, CI_N_MAX, CI_CHECK_EVERY, CI_RECORD_EVERY,
  CI_ARC_W, CI_TOE_W, CI_SIG, N_CI) = range(16)
@@ -233,6 +234,7 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
                 xs, zs = _sole(qpos, wh, wk, wa, ix, iz, cf)
                 xst = _sole(qpos, sh, sk, sa, ix, iz, cf)[0]
                 if qpos[wh] > 0.0 and xs > qpos[ix] + margin and xs > xst:  # heel_strike_allowed
+                    fst[F_M_TRIP] = zs - cf[CF_CONTACT_MARGIN]
                     if zs <= cf[CF_CONTACT_MARGIN]:
                         ist[I_K] = k
                         fst[F_TIME] = t
@@ -271,13 +273,21 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
         fst[F_TIME] = t
         fst[F_EVENT] = f_event
         ist[I_EV] = ev
-        # --- failures
+        # --- failures (and their margins)
+        m_fall = qpos[iz] - cf[CF_Y_FALL]
+        if m_fall < fst[F_M_FALL]:
+            fst[F_M_FALL] = m_fall
         if qpos[iz] < cf[CF_Y_FALL]:
             return C_FALL
         if k % check_every == 0:
-            if qvel[ci[CI_VX]] < 0.0:
+            vx = qvel[ci[CI_VX]]
+            if vx < fst[F_M_BACK]:
+                fst[F_M_BACK] = vx
+            if vx < 0.0:
                 return C_BACK
             zst = _sole(qpos, sh, sk, sa, ix, iz, cf)[1]
+            if t < cf[CF_T_LIFT_OFF] and cf[CF_LIFT_TOL] - zst < fst[F_M_LIFT]:
+                fst[F_M_LIFT] = cf[CF_LIFT_TOL] - zst
             if zst > cf[CF_LIFT_TOL] and t < cf[CF_T_LIFT_OFF]:
                 fst[F_Z_ST] = zst
                 return C_LIFT

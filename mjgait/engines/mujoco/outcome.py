@@ -39,5 +39,7 @@ class StepOutcome:
     rec_qvel: np.ndarray = field(default_factory=lambda: np.zeros((0, 8)))
     n_steps: int = 0
     n_unlocalised: int = 0
+    #: the step's margins (mjgait.engines.automaton.MARGIN_KEYS)
+    margins: dict[str, float] = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
 

@@ -80,6 +80,9 @@ class SwingFloorContact:
         self.sole_xz = sole_xz
         self.margin_m = margin_m
         self.state = "waiting"  # -> "armed" (contacts on) -> "done" (window open)
+        #: the swing sole's height above the contact margin when the window opened (m; at most 0
+        #: with a floor force on the foot), None before
+        self.clearance_m: float | None = None
         self.log: list[dict] = []
         self._current: dict | None = None
         wm = ctrl.wm
@@ -122,6 +125,7 @@ class SwingFloorContact:
             self._current = None
         xst = self.sole_xz(ql, *self._s)[0]
         if ql[self._w[0]] > 0.0 and heel_strike_allowed(xs, ql[self._ix], xst, self.margin_m):
+            self.clearance_m = zs - self.ctrl.margin if fz <= 0.0 else min(zs - self.ctrl.margin, 0.0)
             if zs <= self.ctrl.margin or fz > 0.0:
                 raise StepFailure(Status.TRIPPED, f"the swing foot is on the floor when heel strike becomes "
                                             f"possible (t = {d.time:.3f} s): tripped")

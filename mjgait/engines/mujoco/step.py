@@ -38,7 +38,9 @@ from mjgait.engines.automaton import (
     STANCE_TOE,
     TOE,
     HybridStep,
+    Margins,
     Mode,
+    knee_strike_lead_s,
 )
 from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.model import other_leg
@@ -66,6 +68,29 @@ class MujocoStep(HybridStep):
     @property
     def mode(self) -> Mode:
         return Mode(STANCE_TOE if self.on_toe else STANCE_ROLLING, KNEE_LOCKED if self.sw_locked else KNEE_FREE)
+
+    def run(self) -> None:
+        self.margins = self.out.margins = Margins()
+        try:
+            super().run()
+        finally:
+            self.guard_margins()
+            self.margins.as_floats()
+
+    def guard_margins(self) -> None:
+        """The compiled loop's checks (fall, hip backwards, stance lift: their smallest values over the
+        step) and the swing foot's clearance when the heel-strike window opened, as margins."""
+        fst = getattr(self, "fst", None)
+        if fst is None:
+            return
+        for key, slot in (("hip_height_margin_m", kn.F_M_FALL), ("hip_speed_m_s", kn.F_M_BACK),
+                          ("stance_foot_lift_margin_m", kn.F_M_LIFT)):
+            if math.isfinite(fst[slot]):
+                self.margins.lower(key, fst[slot])
+        if self.swing is not None:
+            x = self.swing.clearance_m if self.swing.clearance_m is not None else float(fst[kn.F_M_TRIP])
+            if math.isfinite(x):
+                self.margins["swing_clearance_at_window_m"] = x
 
     # -- begin ----------------------------------------------------------------------
     def begin(self) -> None:
@@ -116,6 +141,8 @@ class MujocoStep(HybridStep):
         c, o, d, m = self.c, self.c.options, self.c.data, self.c.model
         sh, sk, sa = self.idx[:3]
         fst = self.fst = np.zeros(kn.N_FST)
+        fst[[kn.F_M_FALL, kn.F_M_BACK, kn.F_M_LIFT]] = math.inf  # the margins: none found yet
+        fst[kn.F_M_TRIP] = math.nan
         ist[kn.I_SNAP_K] = -10
         ist[kn.I_SW_LOCKED] = self.sw_locked
         ist[kn.I_KS_PENDING] = -1
@@ -178,6 +205,8 @@ class MujocoStep(HybridStep):
             if code != kn.C_DONE:
                 if code == kn.C_LIMIT:
                     continue
+                if code == kn.C_NO_HS:
+                    self.margins["time_to_limit_s"] = o.t_max_s - d.time
                 c._fail(code, fst, o, self.y_fall)
             k = self.k = int(ist[kn.I_K])
             if ist[kn.I_KS_DUE]:
@@ -284,6 +313,7 @@ class MujocoStep(HybridStep):
         # where the leading sole touches: it must be the arc, not its toe or heel end
         phi_l = wm.foot_angle(d.qpos, sw)
         a_toe, a_heel = p.toe_arc_angle_rad, p.heel_arc_angle_rad
+        self.heel_strike_margins(phi_l)
         if not (a_heel <= -phi_l <= a_toe):
             raise StepFailure(Status.CONTACT_OFF_ARC, "heel strike contact is the "
                               f"{'toe' if -phi_l > a_toe else 'heel'} end, not the arc")
@@ -301,6 +331,23 @@ class MujocoStep(HybridStep):
             out.energy_J[key] = float(self.tq.work[i]) if self.tq is not None else 0.0
         d.qfrc_applied[:] = 0.0  # the torques act in single support only
         mujoco.mj_forward(m, d)
+
+    def heel_strike_margins(self, phi_l: float) -> None:
+        """At heel strike: the heel-strike window, the leading contact on its arc, the time limit, and
+        the borders of the mode sequence (knee strike and toe before heel strike)."""
+        c, mg = self.c, self.margins
+        d, p = c.data, c.wm.params
+        sh, sk, sa, wh, wk, wa = self.idx
+        ql = d.qpos.tolist()
+        xs = c.sole_xz(ql, wh, wk, wa)[0]
+        xst = c.sole_xz(ql, sh, sk, sa)[0]
+        mg["heel_strike_window_m"] = min(xs - ql[c.wm.rootx_q] - c.options.heel_margin_m, xs - xst)
+        mg["heel_contact_on_arc_rad"] = min(p.toe_arc_angle_rad + phi_l, -phi_l - p.heel_arc_angle_rad)
+        mg["time_to_limit_s"] = c.options.t_max_s - d.time
+        mg["stance_foot_past_toe_rad"] = self.toe_phi - (ql[sh] + ql[sk] + ql[sa])
+        t_ks = self.out.t_knee_strike if self.sw_locked else None
+        mg["knee_strike_lead_s"] = knee_strike_lead_s(d.time, t_ks, -ql[wk] - self.crouch,
+                                                      -float(d.qvel[self.W.knee_v]))
 
     def push_off(self) -> None:
         """The push-off (with duration: the rest of it): neither foot constrained, knees and ankles
@@ -322,6 +369,7 @@ class MujocoStep(HybridStep):
         out.extra["pushoff_point"] = po["point"]
         out.extra["pushoff_direction"] = po["direction"]
         out.extra["pushoff_dqvel"] = po["dqvel"]
+        self.margins["hip_speed_after_pushoff_m_s"] = float(d.qvel[wm.rootx_v])
         if d.qvel[wm.rootx_v] <= 0.0:
             raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
         if self.floor_m != 0.0:
@@ -339,6 +387,8 @@ class MujocoStep(HybridStep):
         cp = wm.arc_lowest_xz(d.qpos, sw)
         vz_lead = float(c.point_velocity(self.W.foot, np.array([cp[0], 0.0, cp[1]]))[2])
         out.extra["leading_vz_after_pushoff_m_s"] = vz_lead
+        mg = self.margins
+        mg["leading_foot_down_speed_m_s"] = -vz_lead
         if vz_lead >= 0.0:
             raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
                               f"the leading foot moves up after push-off ({vz_lead:.3g} m/s): no heel strike")
@@ -351,11 +401,14 @@ class MujocoStep(HybridStep):
         mujoco.mj_forward(m, d)
         out.energy_J["heel_strike_loss"] = e_after_po - wm.total_energy(d)
         zl = c.sole_xz(d.qpos.tolist(), *self.idx[3:])[1]
+        mg["leading_foot_settle_margin_m"] = o.lift_tol_m - zl
         if zl > o.lift_tol_m:
             raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
                               f"the leading foot left the floor after heel strike ({zl * 1e3:.2f} mm)")
         vt = c.point_velocity(self.S.foot, self.po["point"])
         out.extra["trailing_vz_m_s"] = float(vt[2])
+        mg["trailing_foot_lift_speed_m_s"] = float(vt[2])
+        mg["hip_speed_after_heel_strike_m_s"] = float(d.qvel[wm.rootx_v])
         if vt[2] <= 0.0:
             raise StepFailure(Status.TRAILING_FOOT_STUCK,
                               f"trailing foot does not leave the floor (contact velocity {vt[2]:.3g} m/s)")
