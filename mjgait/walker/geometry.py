@@ -51,10 +51,12 @@ def point_row(name: str, leg: int) -> int:
 
 
 #: The walker's scalar constants as one record (ModelArrays.scalars is a (1,) array of it; compiled
-#: code reads ``scalars[0].radius_m``). The sole fields are those of :class:`SoleGeometry`.
+#: code reads ``scalars[0].radius_m``). The sole fields are those of :class:`SoleGeometry`. Gravity
+#: in the walker's frame is ``(gravity_forward_m_s2, -gravity_m_s2)``: on a slope (WalkerParams.slope_deg)
+#: ``gravity_m_s2`` is g cos(slope) and ``gravity_forward_m_s2`` g sin(slope) (exactly g and 0 on level ground).
 SCALARS_DTYPE = np.dtype(
     [("crouch_rad", np.float64), ("hip_k_Nm_per_rad", np.float64), ("gravity_m_s2", np.float64)]
-    + [(name, np.float64) for name in SoleGeometry._fields], align=True)
+    + [(name, np.float64) for name in SoleGeometry._fields] + [("gravity_forward_m_s2", np.float64)], align=True)
 
 
 class ModelArrays:
@@ -116,7 +118,8 @@ class ModelArrays:
                 self.body_ang[bi] = ti if j == 0 else si
                 self.leg_of_body[bi] = leg
         self.scalars = np.zeros(1, dtype=SCALARS_DTYPE)
-        self.scalars[0] = (p.crouch_rad, p.hip_k_Nm_per_rad, p.gravity_m_s2) + tuple(sole_geometry(p))
+        self.scalars[0] = ((p.crouch_rad, p.hip_k_Nm_per_rad, p.gravity_down_m_s2) + tuple(sole_geometry(p))
+                           + (p.gravity_forward_m_s2,))
 
     def row(self, name: str, leg: int) -> int:
         """Row of a named point (:func:`point_row`)."""

@@ -17,6 +17,8 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 __all__ = ["WalkerParams", "ParamError", "GAIT_PARAMS", "TORQUE_JOINTS", "TORQUE_LABELS", "TORQUE_TEMPLATE",
            "LEG_PER_HEIGHT", "as_number", "range_text", "torque_fields"]
 
@@ -103,6 +105,13 @@ def as_number(name: str, value: Any) -> float:
     return x
 
 
+def _as_bool(name: str, value: Any) -> bool:
+    """``value`` as a bool (True/False, or a number 0 or 1), or :class:`ParamError` naming ``name``."""
+    if isinstance(value, (bool, np.bool_)) or (isinstance(value, numbers.Real) and value in (0, 1)):
+        return bool(value)
+    raise ParamError(f"{name} must be true or false, got {value!r}")
+
+
 def range_text(name: str, symbol: str | None = None) -> str:
     """The allowed range of a field as text, from its metadata: ``[0, 60) deg`` or, with ``symbol``,
     ``0 <= DEG < 60 deg`` (the command lines' help)."""
@@ -131,7 +140,8 @@ class WalkerParams:
         )))
     pushoff_Ns: float = field(default=40.0, metadata=_rng(0.0, 400.0, lo_open=True, unit="N s",
         doc=(
-            "magnitude of the push-off impulse under the trailing foot, directed at the hip."
+            "magnitude of the push-off impulse under the trailing foot, directed at the hip\n"
+            "(0 allowed on a downhill slope, slope_deg > 0)."
         )))
     hip_k_Nm_per_rad: float = field(default=0.0, metadata=_rng(0.0, 100.0, unit="N m/rad",
         doc=(
@@ -221,15 +231,37 @@ class WalkerParams:
         "(toe-off): an internal impulse pair at the knee (README, \"Knee velocity at toe-off\")."
         )))
 
+    # --- the classic passive walkers (docs/classic.md; mjgait.walker.presets) ---------------
+    slope_deg: float = field(default=0.0, metadata=_rng(-30.0, 30.0, unit="deg", doc=(
+        "floor slope, downhill positive (level ground 0): gravity tilted by this angle in the\n"
+        "walker's frame, g (sin s, -cos s), so the floor stays the x axis and every measure is\n"
+        "along the slope; on a downhill slope pushoff_Ns may be 0 (the slope supplies the energy)."
+        )))
+    straight_leg: bool = field(default=False, metadata={"range": (0.0, 1.0, False, False), "unit": "",
+                                                        "bool": True, "doc": (
+        "the swing knee locked throughout the step (a compass walker; needs crouch_deg = 0)."
+        )})
+
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
+            if f.metadata.get("bool"):
+                object.__setattr__(self, f.name, _as_bool(f.name, getattr(self, f.name)))
+                continue
             x = as_number(f.name, getattr(self, f.name))
             lo, hi, lo_open, hi_open = f.metadata["range"]
             below = x <= lo if lo_open else x < lo
             above = x >= hi if hi_open else x > hi
+            if below and f.name == "pushoff_Ns" and x == 0.0:
+                below = False  # allowed on a downhill slope only: checked below, once slope_deg is known
             if below or above:
                 raise ParamError(f"{f.name} = {_show(x)} is out of range: allowed {range_text(f.name)}")
             object.__setattr__(self, f.name, x)
+        if self.pushoff_Ns == 0.0 and not self.slope_deg > 0.0:
+            raise ParamError("pushoff_Ns = 0 is allowed on a downhill slope only (slope_deg > 0): "
+                             f"allowed {range_text('pushoff_Ns')} on level ground or uphill")
+        if self.straight_leg and self.crouch_deg != 0.0:
+            raise ParamError("a straight-leg walker has no crouch "
+                             f"(straight_leg with crouch_deg = {_show(self.crouch_deg)})")
         if abs(self.foot_radius_m - self.foot_centre_up_m - self.foot_length_m) > 1e-9:
             raise ParamError(
                 "foot_radius_m - foot_centre_up_m must equal foot_length_m (the arc's lowest point "
@@ -249,6 +281,25 @@ class WalkerParams:
             raise ParamError("thigh_com_m/shank_com_m must lie within the segment length")
 
     # --- derived quantities -------------------------------------------------------
+    @property
+    def gravity_down_m_s2(self) -> float:
+        """Gravity's component towards the floor (-y) in the walker's frame: g cos(slope), exactly g on level ground."""
+        g = self.gravity_m_s2
+        return g if self.slope_deg == 0.0 else g * math.cos(math.radians(self.slope_deg))
+
+    @property
+    def gravity_forward_m_s2(self) -> float:
+        """Gravity's component along the floor (+x, the walking direction): g sin(slope), exactly 0 on level ground."""
+        return 0.0 if self.slope_deg == 0.0 else self.gravity_m_s2 * math.sin(math.radians(self.slope_deg))
+
+    @classmethod
+    def preset(cls, name: str, **changes: Any) -> "WalkerParams":
+        """A classic passive walker (``simplest``, ``compass``, ``kneed``: :mod:`mjgait.walker.presets`),
+        with ``changes`` applied on top."""
+        from mjgait.walker.presets import preset
+
+        return preset(name, **changes)
+
     @property
     def crouch_rad(self) -> float:
         return math.radians(self.crouch_deg)
@@ -351,7 +402,10 @@ def _document_fields() -> None:
     that ``help(WalkerParams)`` shows what the ``#:`` notes in the source say."""
     rows = ["", "Fields (SI units; range as allowed by validation; default):", ""]
     for f in dataclasses.fields(WalkerParams):
-        rows.append(f"{f.name} : float, {range_text(f.name)}, default {f.default:g}")
+        if f.metadata.get("bool"):
+            rows.append(f"{f.name} : bool, default {f.default}")
+        else:
+            rows.append(f"{f.name} : float, {range_text(f.name)}, default {f.default:g}")
         for line in (f.metadata.get("doc") or "").splitlines():
             rows.append(f"    {line}")
     WalkerParams.__doc__ = (WalkerParams.__doc__ or "").rstrip() + "\n" + "\n".join("    " + r if r else r

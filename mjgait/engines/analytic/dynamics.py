@@ -125,6 +125,7 @@ def _mass_force_into(Q, Qd, model, work):
     g_scale = model.g_scale
     sc = model.scalars[0]
     g = sc.gravity_m_s2
+    gx = sc.gravity_forward_m_s2  # 0 on level ground (WalkerParams.slope_deg)
     for r in range(42):
         work[r] = 0.0
     sn = work[42:48]
@@ -151,6 +152,8 @@ def _mass_force_into(Q, Qd, model, work):
             cvx -= w2 * jy[k]
             cvy += w2 * jx[k]
         fx = -m * cvx
+        if gx != 0.0:  # a slope: gravity along the floor (level ground is left bit for bit as it was)
+            fx += m * gx * g_scale[i]
         fy = -m * (g * g_scale[i] + cvy)
         for r in range(6):
             mxr = m * jx[r]
@@ -431,11 +434,15 @@ def body_kinetic_energies(Q, Qd, model):
 
 @njit(cache=True)
 def potential_energy(Q, model):
-    """Gravitational plus hip-spring potential energy, J (floor at y = 0)."""
+    """Gravitational plus hip-spring potential energy, J (floor at y = 0; on a slope, zero at x = y = 0
+    and ``m (g cos(s) y - g sin(s) x)`` per body, x along the slope)."""
     sc = model.scalars[0]
+    gx = sc.gravity_forward_m_s2
     e = 0.0
     for i in range(model.body_m.shape[0]):
         p = point_pos(Q, model.body_a[i], model.body_b[i])
         e += model.body_m[i] * sc.gravity_m_s2 * p[1]
+        if gx != 0.0:
+            e -= model.body_m[i] * gx * p[0]
     d = Q[T1] - Q[T2]
     return e + 0.5 * sc.hip_k_Nm_per_rad * d * d

@@ -72,7 +72,9 @@ def build_spec(params: WalkerParams, *, scene: bool = True, timestep_s: float | 
     """
     spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else WALKER_XML))
     p = params
-    spec.option.gravity = np.array([0.0, 0.0, -p.gravity_m_s2])
+    # gravity in the walker's frame (x forward along the floor, z up): tilted by the slope, exactly
+    # (0, 0, -g) on level ground (WalkerParams.gravity_forward_m_s2 / gravity_down_m_s2)
+    spec.option.gravity = np.array([p.gravity_forward_m_s2, 0.0, -p.gravity_down_m_s2])
     if timestep_s is not None:
         if not (0.0 < timestep_s <= 1e-3):
             raise ValueError(f"timestep_s = {timestep_s:g} is out of range: allowed (0, 1e-3] s")

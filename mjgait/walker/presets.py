@@ -1,0 +1,94 @@
+"""The classic passive walkers as special cases of :class:`~mjgait.walker.params.WalkerParams` on a slope.
+
+Each preset is the walker's body set to a published model (numbers and sources in docs/classic.md):
+
+* ``simplest``: Garcia et al. 1998, "The simplest walking model": a point mass M = 1 kg at the hip,
+  a point mass beta M at each foot (``beta``, default 1e-3), straight massless legs of length 1 m,
+  point feet; g = 9.81 m/s^2 (the paper's times are in units of sqrt(l/g): divide ours by
+  sqrt(1 m / 9.81 m/s^2) to compare them; angles and the slope are the same in both).
+* ``compass``: Goswami, Thuilot and Espiau 1998, the compass-gait biped: hip mass 10 kg, a 5 kg
+  point mass at the middle of each 1 m leg, point feet, straight legs.
+* ``kneed``: a walker with knees after McGeer 1990, "Passive walking with knees" (thigh and shank
+  masses, free swing knee, round feet); the numbers that are not certain are marked in the docs.
+
+Every preset has no push-off (``pushoff_Ns = 0``, the slope supplies the energy) and therefore a
+downhill slope (``slope_deg`` > 0). Two limits stand for what the model cannot make exactly zero:
+a body the model needs but the classic walker does not have gets :data:`TINY_KG` of mass (a point
+foot's foot, a massless leg's segments), and a point foot is an arc of radius :data:`POINT_FOOT_M`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from mjgait.walker.params import ParamError, WalkerParams
+
+__all__ = ["PRESETS", "preset", "POINT_FOOT_M", "TINY_KG", "point_foot"]
+
+#: the radius of a point foot's arc (m): small against the 1 m legs (a rolling foot of radius R
+#: moves the contact by R per radian: 1e-4 m over a 0.4 rad step, 4e-5 of the leg)
+POINT_FOOT_M = 1e-4
+#: the mass (kg) of a body the model needs but the classic walker has none of (its fields must be > 0)
+TINY_KG = 1e-9
+
+
+def point_foot() -> dict[str, float]:
+    """The foot fields of a point foot at the ankle (no foot length, no toe pivot: the arc spans
+    the half circle under its centre, so the toe and heel ends are never reached)."""
+    r = POINT_FOOT_M
+    return {"foot_length_m": 0.0, "foot_radius_m": r, "foot_centre_forward_m": 0.0, "foot_centre_up_m": r,
+            "toe_forward_m": r, "heel_back_m": r, "foot_com_down_m": 0.0, "foot_com_forward_m": 0.0,
+            "foot_inertia_kgm2": 0.0}
+
+
+def _straight(leg_m: float, knee_at: float) -> dict[str, float]:
+    """A leg of ``leg_m`` with its knee ``knee_at`` m below the hip (only where the masses sit matters
+    once the knee is locked)."""
+    return {"thigh_length_m": knee_at, "shank_length_m": leg_m - knee_at}
+
+
+def _simplest(beta: float = 1e-3) -> dict[str, Any]:
+    if not (0.0 < beta <= 0.1):
+        raise ParamError(f"beta = {beta:g} is out of range: allowed (0, 0.1] (the foot mass per hip mass)")
+    return {**point_foot(), **_straight(1.0, 0.5), "upper_body_mass_kg": 1.0, "thigh_mass_kg": TINY_KG,
+            "thigh_inertia_kgm2": 0.0, "thigh_com_m": 0.0, "shank_mass_kg": TINY_KG, "shank_inertia_kgm2": 0.0,
+            "shank_com_m": 0.0, "foot_mass_kg": beta, "straight_leg": True, "slope_deg": math.degrees(0.009)}
+
+
+def _compass() -> dict[str, Any]:
+    # the 5 kg leg mass at the leg's middle: half of it in the thigh, half in the shank, both at the
+    # knee (0.5 m below the hip), no inertia: with the knee locked a 5 kg point mass at 0.5 m
+    return {**point_foot(), **_straight(1.0, 0.5), "upper_body_mass_kg": 10.0, "thigh_mass_kg": 2.5,
+            "thigh_inertia_kgm2": 0.0, "thigh_com_m": 0.5, "shank_mass_kg": 2.5, "shank_inertia_kgm2": 0.0,
+            "shank_com_m": 0.0, "foot_mass_kg": TINY_KG, "straight_leg": True, "slope_deg": 3.0}
+
+
+def _kneed() -> dict[str, Any]:
+    # see docs/classic.md for which of these numbers are McGeer's and which are not certain
+    r = 0.3
+    return {"thigh_length_m": 0.5, "shank_length_m": 0.5, "foot_length_m": 0.0, "foot_radius_m": r,
+            "foot_centre_forward_m": 0.0, "foot_centre_up_m": r, "toe_forward_m": 0.1, "heel_back_m": 0.1,
+            "upper_body_mass_kg": 0.5, "thigh_mass_kg": 0.5, "thigh_inertia_kgm2": 0.0, "thigh_com_m": 0.125,
+            "shank_mass_kg": 0.05, "shank_inertia_kgm2": 0.0, "shank_com_m": 0.175, "foot_mass_kg": TINY_KG,
+            "foot_com_down_m": 0.0, "foot_com_forward_m": 0.0, "foot_inertia_kgm2": 0.0,
+            "slope_deg": math.degrees(0.0504)}
+
+
+#: the presets' field values (functions: ``simplest`` takes ``beta``)
+PRESETS = {"simplest": _simplest, "compass": _compass, "kneed": _kneed}
+
+
+def preset(name: str, **changes: Any) -> WalkerParams:
+    """The preset ``name`` (:data:`PRESETS`) with ``changes`` applied on top (``beta`` for ``simplest``);
+    an unknown name, or a change the preset does not take, is a one-line :class:`ParamError`."""
+    if name not in PRESETS:
+        raise ParamError(f"unknown preset {name!r}: choose from {', '.join(PRESETS)}")
+    extra = {k: changes.pop(k) for k in ("beta",) if k in changes}
+    if extra and name != "simplest":
+        raise ParamError(f"beta is a parameter of the simplest preset only, not of {name!r}")
+    values = {**PRESETS[name](**extra), "pushoff_Ns": 0.0, "crouch_deg": 0.0, "hip_k_Nm_per_rad": 0.0}
+    unknown = sorted(set(changes) - set(WalkerParams.field_names()))
+    if unknown:
+        raise ParamError(f"unknown walker parameter {unknown[0]!r}")
+    return WalkerParams(**{**values, **changes})
