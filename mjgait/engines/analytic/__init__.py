@@ -14,5 +14,5 @@ CAPABILITIES = EngineCapabilities(
     newton_tol=1e-11,
     recording=RECORD_EXACT,
     step_many=True,
-    step_options=frozenset({"pushoff_angle_rad", "floor_m", "start"}),
+    step_options=frozenset({"pushoff_angle_rad", "floor_m", "start", "gravity_scale", "hip_held", "until"}),
 )

@@ -31,13 +31,15 @@ from mjgait.walker.geometry import CENTRE_ROW, S1, S2, T1, T2, TOE_ROW, point_co
 from mjgait.walker.torques import joint_torque, torque_table
 
 __all__ = [
-    "CONTACT_ARC", "CONTACT_TOE", "CONTACT_NONE", "CompiledModel", "compiled_model", "mass_force", "constraints",
-    "rhs_into", "impulse_solve", "potential_energy", "body_kinetic_energies", "WORK_SIZE",
+    "CONTACT_ARC", "CONTACT_TOE", "CONTACT_NONE", "CONTACT_HELD", "CompiledModel", "compiled_model", "mass_force",
+    "constraints", "rhs_into", "impulse_solve", "potential_energy", "body_kinetic_energies", "WORK_SIZE",
 ]
 
 CONTACT_ARC = 0
 CONTACT_TOE = 1
 CONTACT_NONE = 2
+#: the hip and the stance leg held still: only the swing leg moves (the swing experiments)
+CONTACT_HELD = 3
 
 #: size of the scratch array of the compiled right-hand side (see _mass_force_into, rhs_into)
 WORK_SIZE = 160
@@ -306,14 +308,16 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
     Then ``(G^T M G) udd = G^T (f - M w)``, ``Qdd = G udd + w``, and the contact
     multipliers follow from the hip rows, ``lam = f[0:2] - (M Qdd)[0:2]``; the
     stance normal force is ``-lam[1]``. The stance knee is always locked. With
-    CONTACT_NONE the hip is free and ``lam`` is zero. No allocation (``work`` has
-    WORK_SIZE entries).
+    CONTACT_NONE the hip is free and ``lam`` is zero; with CONTACT_HELD only the swing
+    leg's coordinates are free (the rest keep their velocity, which the caller sets to 0)
+    and ``lam`` is zero. No allocation (``work`` has WORK_SIZE entries).
     """
     work = model.work
     _mass_force_into(Q, Qd, model, work)
     nsw = 1 if sw_locked else 2
     free_hip = contact == CONTACT_NONE
-    nu = (2 if free_hip else 0) + 1 + nsw
+    held = contact == CONTACT_HELD
+    nu = (2 if free_hip else 0) + (0 if held else 1) + nsw
     # G is 6 x nu row-major at work[66:90]; w at work[90:96]
     for r in range(66, 96):
         work[r] = 0.0
@@ -321,14 +325,16 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
     if free_hip:
         work[66 + 0 * nu + 0] = 1.0
         work[66 + 1 * nu + 1] = 1.0
-    work[66 + 2 * nu + o] = 1.0
-    work[66 + 3 * nu + o] = 1.0
-    work[66 + 4 * nu + o + 1] = 1.0
+    if not held:
+        work[66 + 2 * nu + o] = 1.0
+        work[66 + 3 * nu + o] = 1.0
+    o_sw = o if held else o + 1  # the swing leg's first column
+    work[66 + 4 * nu + o_sw] = 1.0
     if sw_locked:
-        work[66 + 5 * nu + o + 1] = 1.0
+        work[66 + 5 * nu + o_sw] = 1.0
     else:
-        work[66 + 5 * nu + o + 2] = 1.0
-    if not free_hip:
+        work[66 + 5 * nu + o_sw + 1] = 1.0
+    if not free_hip and not held:
         row = CENTRE_ROW if contact == CONTACT_ARC else TOE_ROW  # of the stance leg
         a = model.pa[row]
         b = model.pb[row]
@@ -378,7 +384,7 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
         for c in range(nu):
             acc += work[66 + r * nu + c] * udd[c]
         work[132 + r] = acc
-    if free_hip:
+    if free_hip or held:
         work[138] = 0.0
         work[139] = 0.0
     else:

@@ -28,6 +28,7 @@ import numpy as np
 from mjgait.engines.analytic import CAPABILITIES
 from mjgait.engines.analytic.impacts import StepFailure, Transition, double_support
 from mjgait.engines.analytic.step import AnalyticStep
+from mjgait.engines.automaton import HEEL_STRIKE, KNEE_STRIKE
 from mjgait.engines.base import EngineOptions, map_threads
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
@@ -44,12 +45,14 @@ class StepOptions(EngineOptions):
     record_dt_s: spacing of the recorded trajectory: the samples at k * record_dt_s come from the
         integrator's 7th-order continuous extension of each step, beside the exact states at the
         phases' starts and events; recording leaves the integration steps, and so the step map,
-        unchanged (bit for bit).
+        unchanged (bit for bit). 0: every accepted integration step is recorded instead.
+    max_step_s: the integrator's largest step (s).
     """
 
     rtol: float = 1e-10
     atol: float = 1e-12
     record_dt_s: float = 2e-3
+    max_step_s: float = 1.0
     #: "compiled" (DOP853 in numba, the default) or "scipy" (solve_ivp's DOP853 on the same
     #: compiled right-hand side: the reference driver for checks and the benchmark baseline)
     integrator: str = "compiled"
@@ -58,10 +61,13 @@ class StepOptions(EngineOptions):
 class AnalyticEngine:
     """The paper's TMT model (appendix A.2-A.7) with exact event localisation.
 
-    ``g_scale`` (7,) may scale gravity per body (upper body, stance thigh, shank,
-    foot, swing thigh, shank, foot); ``pushoff_angle_rad`` fixes the push-off
-    direction (from the vertical, + forward) instead of pointing it at the hip.
-    Both exist for the paper's discussion experiments.
+    The step options beyond the walk's (``floor_m``, ``start``) exist for the paper's discussion
+    experiments: ``pushoff_angle_rad`` fixes the push-off direction (from the vertical, + forward)
+    instead of pointing it at the hip; ``gravity_scale`` (7,) scales gravity per body (upper body,
+    stance thigh, shank, foot, swing thigh, shank, foot); ``hip_held`` holds the hip and the
+    stance leg still (only the swing leg moves); ``until="knee_strike"`` ends the step at the
+    swing knee's strike (see :meth:`step`). The swing experiments
+    (:mod:`mjgait.studies.experiments.swing`) use the last three.
     """
 
     name = "analytic"
@@ -75,7 +81,8 @@ class AnalyticEngine:
     # -- public API ---------------------------------------------------------------
     def step(self, v: np.ndarray, params: WalkerParams, *, record: bool = True,
              pushoff_angle_rad: float | None = None, floor_m: float = 0.0,
-             start: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult:
+             start: tuple[np.ndarray, np.ndarray] | None = None, gravity_scale: np.ndarray | None = None,
+             hip_held: bool = False, until: str = HEEL_STRIKE) -> StepResult:
         """One step from the reduced section state ``v`` (3,); see mjgait.results.
 
         ``floor_m``: height (m) of the floor that this step's heel strike lands on,
@@ -83,12 +90,27 @@ class AnalyticEngine:
         shifted so that the new stance contact is at (0, 0) again
         (``StepResult.state_after_swap``, (12,)). ``start``: a full start state
         (Q (6,), Qd (6,)) with the stance contact at (0, 0), instead of ``v``'s (the
-        step after a floor change, whose trailing foot is off the stance floor)."""
+        step after a floor change, whose trailing foot is off the stance floor).
+
+        ``until="knee_strike"``: single support only, until the swing knee strikes (or the time
+        limit ``options.t_max_s``); the guards are the toe, the knee strike, the stance foot's
+        lift and the fall; the result has no ``v_end``, ``extra["ended_by"]`` says what ended it
+        ("knee_strike", "knee_locked" where the knee never unlocks, "time_limit", or the failing
+        guard) and the trajectory is kept whatever the status. ``hip_held`` needs it."""
         v = np.asarray(v, dtype=float).copy()
+        if until not in (HEEL_STRIKE, KNEE_STRIKE):
+            raise ValueError(f"until must be {HEEL_STRIKE!r} or {KNEE_STRIKE!r}, got {until!r}")
+        if hip_held and until != KNEE_STRIKE:
+            raise ValueError("hip_held needs until='knee_strike' (a held hip has no heel strike)")
         res = StepResult(engine=self.name, params=params, status=Status.OK, reason="", v_start=v)
         try:
-            AnalyticStep(self.options, v, params, res, record=record, pushoff_angle_rad=pushoff_angle_rad,
-                         floor_m=float(floor_m), start=start).run()
+            step = AnalyticStep(self.options, v, params, res, record=record, pushoff_angle_rad=pushoff_angle_rad,
+                                floor_m=float(floor_m), start=start, gravity_scale=gravity_scale,
+                                hip_held=bool(hip_held), until=until)
+            if until == HEEL_STRIKE:
+                step.run()
+            else:
+                step.run_until_knee_strike()
         except StepFailure as f:
             res.status, res.reason, res.v_end = f.status, f.reason, None
         except SectionError as e:

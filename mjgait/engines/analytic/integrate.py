@@ -21,12 +21,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from mjgait.engines.analytic.dynamics import CONTACT_NONE, rhs_into
+from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE, rhs_into
 from mjgait.infra.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T2, sole_lowest
 
-__all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "integrate_phase_scipy", "phase_rhs",
-           "event_values", "phase_mode", "phase_limits"]
+__all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "phase_rhs", "event_values", "phase_mode",
+           "phase_limits"]
 
 _NS = _dop.N_STAGES  # 12
 _B = np.ascontiguousarray(_dop.B)
@@ -108,7 +108,7 @@ def _event_values(y, lam, model, contact, y_fall, y_floor):
     # re-arm a little above the floor, so that the restart right after a skipped
     # crossing (h ~ 0, of either sign after round-off) is always on the negative side
     g[3] = h - REARM_HEIGHT_M
-    g[4] = -lam[1] if contact != CONTACT_NONE else 1.0
+    g[4] = -lam[1] if contact == CONTACT_ARC or contact == CONTACT_TOE else 1.0  # no stance contact: none to lift
     g[5] = y[IY] - y_fall
     g[6] = y[6 + IX]
     g[7] = y[6 + T2] - y[6 + S2]
@@ -212,18 +212,20 @@ def _dense_at(y, F, x, out):
 
 
 @njit(cache=True)
-def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf):
+def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf, closed=False):
     """Append the grid samples k * rec_dt in (t, t_stop) (t_stop <= t + h) of the step from (t, y)
-    with continuous extension F; returns the new count."""
+    with continuous extension F, or in (t, t_stop] when ``closed`` (an accepted step that ends on
+    a grid time has that sample: the next step's interval starts after it); returns the new count."""
     k = np.floor(t / rec_dt) + 1.0
     while n_rec < rec_t.shape[0]:
         tk = k * rec_dt
-        if tk >= t_stop:
+        if tk > t_stop or (tk == t_stop and not closed):
             break
-        _dense_at(y, F, (tk - t) / h, buf)
-        rec_t[n_rec] = tk
-        rec_y[n_rec, :12] = buf[:12]
-        n_rec += 1
+        if tk > t:  # t / rec_dt may round below a grid time that t is on: that sample is the last step's
+            _dense_at(y, F, (tk - t) / h, buf)
+            rec_t[n_rec] = tk
+            rec_y[n_rec, :12] = buf[:12]
+            n_rec += 1
         k += 1.0
     return n_rec
 
@@ -430,7 +432,7 @@ def integrate_phase(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
             return t_ev, best_y, best, h, n_rec, True
         if grid:
             _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy)
-            n_rec = _record_grid(rec_t, rec_y, n_rec, t, h, t + h, rec_dt, y, F, buf)
+            n_rec = _record_grid(rec_t, rec_y, n_rec, t, h, t + h, rec_dt, y, F, buf, True)
         t += h
         y = y_new
         k0 = K[_NS].copy()
@@ -442,55 +444,3 @@ def integrate_phase(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
             return t, y, -1, h, n_rec, True
         fac = 10.0 if err == 0.0 else min(10.0, max(0.2, 0.9 * err ** (-1.0 / 8.0)))
         h = min(h * fac, h_max)
-
-
-def integrate_phase_scipy(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
-    """:func:`integrate_phase` on SciPy's ``solve_ivp`` (DOP853, Python stepping loop).
-
-    Same arguments and return value. It runs the same compiled right-hand side and
-    event functions, so it serves as an independent check of the compiled
-    integrator and as the benchmark's baseline of a straightforward SciPy driver.
-    """
-    from scipy.integrate import solve_ivp
-
-    contact, sw_locked, K0 = mode
-    rtol, atol, h_max, y_fall, y_floor, rec_dt = limits
-    rec_t, rec_y, g_min = rec
-    model.clock[1] = t0
-
-    def fun(t, y):
-        return phase_rhs(y, model, contact, sw_locked, K0)[0]
-
-    evs, idx = [], []
-    for e in range(N_EV):
-        if active[e]:
-            def ev(t, y, e=e):
-                return event_values(y, model, contact, sw_locked, K0, y_fall, y_floor)[e]
-            ev.terminal = True
-            ev.direction = float(EV_DIRECTION[e])
-            evs.append(ev)
-            idx.append(e)
-    sol = solve_ivp(fun, (t0, t_end), y0, method="DOP853", rtol=rtol, atol=atol, events=evs,
-                    first_step=min(h0, t_end - t0), max_step=h_max, dense_output=rec_dt > 0.0)
-    if sol.status < 0:
-        return t0, y0, -1, h0, n_rec, False
-    for yy in sol.y.T[:-1] if sol.status == 1 else sol.y.T:  # the accepted steps, the event state excluded
-        _lower(g_min, event_values(yy, model, contact, sw_locked, K0, y_fall, y_floor))
-    if sol.status == 1:
-        times = [(te[0], e, ye[0]) for te, e, ye in zip(sol.t_events, idx, sol.y_events, strict=True) if len(te)]
-        end = min(times, key=lambda x: x[0])
-    else:
-        end = (sol.t[-1], -1, sol.y[:, -1])
-    if rec_dt > 0.0:  # the start, the grid times inside the phase (dense output), the end
-        n_rec = _record(rec_t, rec_y, n_rec, t0, y0)
-        grid = np.arange(np.floor(t0 / rec_dt) + 1.0, np.ceil(end[0] / rec_dt) + 1.0) * rec_dt
-        for tt in grid[(grid > t0) & (grid < end[0])]:
-            n_rec = _record(rec_t, rec_y, n_rec, tt, sol.sol(tt))
-    else:
-        for tt, yy in zip(sol.t, sol.y.T, strict=True):
-            n_rec = _record(rec_t, rec_y, n_rec, tt, yy)
-    if sol.status == 1:
-        t_ev, e, y_ev = end
-        n_rec = _record(rec_t, rec_y, n_rec, t_ev, y_ev)
-        return t_ev, y_ev, e, h0, n_rec, True
-    return sol.t[-1], sol.y[:, -1], -1, h0, n_rec, True

@@ -31,18 +31,25 @@ import math
 
 import numpy as np
 
-from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE, compiled_model, constraints, potential_energy
+from mjgait.engines.analytic.dynamics import (
+    CONTACT_ARC,
+    CONTACT_HELD,
+    CONTACT_TOE,
+    compiled_model,
+    constraints,
+    potential_energy,
+)
 from mjgait.engines.analytic.impacts import StepFailure, double_support, knee_strike
 from mjgait.engines.analytic.integrate import (
     EV_NAMES,
     N_EV,
     event_values,
     integrate_phase,
-    integrate_phase_scipy,
     phase_limits,
     phase_mode,
     phase_rhs,
 )
+from mjgait.engines.analytic.integrate_scipy import integrate_phase_scipy
 from mjgait.engines.automaton import (
     HEEL_STRIKE,
     KNEE_FREE,
@@ -50,6 +57,7 @@ from mjgait.engines.automaton import (
     KNEE_PEAK,
     KNEE_STRIKE,
     SCUFF,
+    STANCE_HELD,
     STANCE_ROLLING,
     STANCE_TOE,
     TOE,
@@ -69,6 +77,8 @@ from mjgait.walker.torques import WORK_KEYS, torque_breakpoints
 __all__ = ["AnalyticStep"]
 
 EV = {name: i for i, name in enumerate(EV_NAMES)}
+#: what ends a run until the knee strike that reaches the time limit
+TIME_LIMIT = "time_limit"
 #: the legs' coordinates swapped: (hip_x, hip_y, thigh_sw, shank_sw, thigh_st, shank_st)
 SWAP = np.array([IX, IY, T2, S2, T1, S1])
 
@@ -81,14 +91,16 @@ class AnalyticStep(HybridStep):
     """
 
     def __init__(self, options, v: np.ndarray, p: WalkerParams, res: StepResult, *, record: bool,
-                 pushoff_angle_rad: float | None, floor_m: float, start) -> None:
+                 pushoff_angle_rad: float | None, floor_m: float, start, gravity_scale: np.ndarray | None = None,
+                 hip_held: bool = False, until: str = HEEL_STRIKE) -> None:
         self.o, self.v, self.p, self.res, self.record = options, v, p, res, record
         self.pushoff_angle_rad, self.floor_m, self.start = pushoff_angle_rad, floor_m, start
+        self.gravity_scale, self.hip_held, self.until = gravity_scale, hip_held, until
 
     @property
     def mode(self) -> Mode:
-        return Mode(STANCE_ROLLING if self.contact == CONTACT_ARC else STANCE_TOE,
-                    KNEE_LOCKED if self.sw_locked else KNEE_FREE)
+        stance = {CONTACT_ARC: STANCE_ROLLING, CONTACT_TOE: STANCE_TOE, CONTACT_HELD: STANCE_HELD}[self.contact]
+        return Mode(stance, KNEE_LOCKED if self.sw_locked else KNEE_FREE)
 
     def run(self) -> None:
         self.margins = self.res.margins = Margins()
@@ -97,6 +109,41 @@ class AnalyticStep(HybridStep):
         finally:
             self.guard_margins()
             self.margins.as_floats()
+
+    def run_until_knee_strike(self) -> None:
+        """Single support from the start until the swing knee strikes (``until="knee_strike"``, the
+        swing experiments): begin, then flow and the toe's reset only. ``res.extra["ended_by"]``:
+        "knee_strike", "knee_locked" (it never unlocks), "time_limit" or the failure guard's name;
+        the recorded trajectory is kept whatever the status."""
+        self.margins = self.res.margins = Margins()
+        ended = "failure"
+        try:
+            self.begin()
+            if self.sw_locked:  # the knee stays at its extension limit: the start state is the run
+                ended = "knee_locked"
+                return
+            while (ended := self.flow()) == TOE:
+                self.reset_toe()
+        except StepFailure:
+            ended = getattr(self, "failed_guard", ended)
+            raise
+        finally:
+            self.res.extra.update(ended_by=ended, t_end_s=getattr(self, "t", 0.0))
+            self.guard_margins()
+            self.margins.as_floats()
+            if hasattr(self, "rec") and self.record:
+                self.keep_record(start_only=ended == "knee_locked")
+
+    def keep_record(self, start_only: bool = False) -> None:
+        """The recorded trajectory into the result (rows beyond the record's capacity are not kept);
+        ``start_only``: the start state alone."""
+        res = self.res
+        if start_only:
+            res.t, res.q, res.qd = np.zeros(1), self.y[None, :6].copy(), self.y[None, 6:12].copy()
+            return
+        rec_t, rec_y, _ = self.rec
+        n = min(self.n_rec, rec_t.shape[0])
+        res.t, res.q, res.qd = rec_t[:n].copy(), rec_y[:n, :6].copy(), rec_y[:n, 6:12].copy()
 
     # -- margins ------------------------------------------------------------------------
     def guard_margins(self) -> None:
@@ -119,23 +166,27 @@ class AnalyticStep(HybridStep):
     def begin(self) -> None:
         o, p, res = self.o, self.p, self.res
         m = self.m = model_arrays(p)
-        model = self.model = compiled_model(m)
+        model = self.model = compiled_model(m, self.gravity_scale)
         if self.start is None:
             Q, Qd, _ = section_to_full(self.v, p)
         else:
             Q, Qd = (np.array(a, dtype=float) for a in self.start)
         Qd, self.e_unlock = knee_unlock(Q, Qd, p)
+        if self.hip_held:  # the held coordinates at rest
+            Qd = Qd.copy()
+            Qd[[IX, IY, T1, S1]] = 0.0
         # with joint torques the state carries the time and each torque's work (phase_rhs)
         self.y = np.concatenate([Q, Qd, np.zeros(4)]) if model.torque_on else np.concatenate([Q, Qd])
         self.breaks = [b for b in torque_breakpoints(model.torque) if b < o.t_max_s] if model.torque_on else []
-        self.contact, self.sw_locked = CONTACT_ARC, False
+        self.contact, self.sw_locked = (CONTACT_HELD if self.hip_held else CONTACT_ARC), False
         self.K0 = float(point_pos(Q, *m.point("centre", 0))[0] + p.foot_radius_m * Q[S1])
         self.armed, self.peak_done = True, False  # the heel guard armed; the knee peak still to come
         self.y_fall = o.fall_fraction * p.leg_length_m
-        cap = int(o.t_max_s / o.record_dt_s) + 400 if self.record else 1
+        spacing = o.record_dt_s if o.record_dt_s > 0.0 else o.max_step_s  # recorded rows at most this far apart
+        cap = int(o.t_max_s / spacing) + 400 if self.record else 1
         self.rec = (np.empty(cap), np.empty((cap, 12)), np.full(N_EV, math.inf))
         self.n_rec, self.h, self.t, self.e_ks, self.max_res = 0, 1e-3, 0.0, 0.0, 0.0
-        self.limits = phase_limits(o.rtol, o.atol, 1.0, self.y_fall, self.floor_m,
+        self.limits = phase_limits(o.rtol, o.atol, o.max_step_s, self.y_fall, self.floor_m,
                                    o.record_dt_s if self.record else 0.0)
         self.active = np.zeros(N_EV, dtype=np.int64)
         self.integrate = integrate_phase if o.integrator == "compiled" else integrate_phase_scipy
@@ -150,11 +201,16 @@ class AnalyticStep(HybridStep):
 
     # -- guards and flow ------------------------------------------------------------
     def guards(self) -> np.ndarray:
-        """The event functions watched in the current mode (1 in EV_NAMES order)."""
+        """The event functions watched in the current mode (1 in EV_NAMES order); until the knee strike
+        only the toe, the knee strike and the stance lift and fall guards."""
         a = self.active
         a[:] = 0
         a[EV["toe"]] = self.contact == CONTACT_ARC
         a[EV["knee_strike"]] = not self.sw_locked
+        if self.until == KNEE_STRIKE:
+            a[EV["stance_lift"]] = 1
+            a[EV["fall"]] = 1
+            return a
         a[EV["heel_crossing"]] = self.armed
         a[EV["heel_rearm"]] = not self.armed
         a[EV["stance_lift"]] = 1
@@ -181,6 +237,8 @@ class AnalyticStep(HybridStep):
                 self.project()
                 self.y[12] = t
                 continue
+            if ev < 0 and self.until == KNEE_STRIKE:
+                return TIME_LIMIT
             if ev < 0:
                 self.state_margins()
                 self.margins["time_to_limit_s"] = o.t_max_s - t
@@ -204,6 +262,7 @@ class AnalyticStep(HybridStep):
                 self.events.append((KNEE_PEAK, t))
             else:
                 self.state_margins()
+                self.failed_guard = name
                 self.fail(name)
             self.project()
 
@@ -226,7 +285,10 @@ class AnalyticStep(HybridStep):
         return heel_strike_allowed(xs, Q[IX], xst, self.o.heel_margin_m)
 
     def project(self) -> None:
-        """Remove the integration drift from the current mode's constraints (a phase start)."""
+        """Remove the integration drift from the current mode's constraints (a phase start; a held hip
+        has none: its coordinates keep their zero velocity exactly)."""
+        if self.contact == CONTACT_HELD:
+            return
         m = self.m
         self.y = project_drift(self.y, m.pa, m.pb, m.scalars, self.contact, self.sw_locked, self.K0)
 
@@ -317,12 +379,9 @@ class AnalyticStep(HybridStep):
             "energy_total_end_J": float(tr.ke_bodies_before.sum() + potential_energy(self.Q, self.model)),
         }
         if self.record:
-            rec_t, rec_y, _ = self.rec
-            if self.n_rec >= rec_t.shape[0]:
+            if self.n_rec >= self.rec[0].shape[0]:
                 raise StepFailure(Status.SIM_ERROR, "trajectory record overflowed")
-            res.t = rec_t[:self.n_rec].copy()
-            res.q = rec_y[:self.n_rec, :6].copy()
-            res.qd = rec_y[:self.n_rec, 6:12].copy()
+            self.keep_record()
 
 
 @njit(cache=True)

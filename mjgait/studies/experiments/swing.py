@@ -1,21 +1,20 @@
 """The swing-leg experiments of the paper's discussion (non-cyclic simulations).
 
 Both start from the *swing-start* state of a periodic gait: the state just after
-heel strike (the Poincare section, :func:`mjgait.analytic.geometry.section_to_full`),
+heel strike (the Poincare section, :func:`mjgait.walker.section.section_to_full`),
 when the trailing leg, just pushed off, begins to swing with its knee at the
-crouch angle.
+crouch angle. Both are the analytic engine's step, ended at the knee strike
+(``until="knee_strike"``, see :meth:`mjgait.engines.analytic.engine.AnalyticEngine.step`):
 
 (i) ``hip = "gait"``, ``gravity = false``: single support of the whole walker
     (stance leg rolling on its arc, then pivoting on its toe; swing knee free)
-    with gravity removed from the three swing-leg bodies only, from the cyclic
-    positions and velocities. Uses the analytic engine's compiled single-support
-    dynamics (``phase_rhs`` through ``integrate_phase``) with a per-body gravity
-    scale (``compiled_model(..., g_scale)``).
+    with gravity removed from the three swing-leg bodies only (``gravity_scale``),
+    from the cyclic positions and velocities.
 (ii) ``hip = "fixed"``, ``initial_velocity = "zero"``: the swing leg alone as a
-    double pendulum about a fixed hip, in gravity, from the cyclic positions at
-    rest. Its equations are the swing-leg block of the walker's reduced mass
-    matrix and force vector (``mass_force``) with every other coordinate held
-    still, so no second copy of the equations of motion exists.
+    double pendulum about a fixed hip (``hip_held``: the hip and the stance leg held
+    still), in gravity, from the cyclic positions at rest. Its equations are the
+    swing-leg block of the walker's reduced mass matrix and force vector, so no second
+    copy of the equations of motion exists.
 
 The simulation stops at knee strike (the swing knee extends back to the crouch
 angle), at the time limit, or at a fall / stance-foot lift. Reported: peak swing
@@ -78,114 +77,38 @@ def _result(p: WalkerParams, t: np.ndarray, Y: np.ndarray, status: str, reason: 
                     float(t[i]) if t.size else math.nan, float(t[-1]) if t.size else 0.0, ended_by, cyc)
 
 
-def _model(p: WalkerParams, gravity: bool) -> tuple[Any, Any]:
-    """The analytic model arrays of ``p`` and their compiled model, with or without gravity on
-    the swing leg."""
-    from mjgait.engines.analytic.dynamics import compiled_model
-    from mjgait.walker.geometry import model_arrays
+#: the engine's failure status -> the experiment's name for it (the guard's)
+_FAILED = {"stance_foot_lift": "stance_lift", "fall": "fall"}
 
-    m = model_arrays(p)
+
+def _run(p: WalkerParams, fixed_point: np.ndarray, Q0: np.ndarray, Qd0: np.ndarray, *, gravity: bool, held: bool,
+         duration_s: float, rtol: float, record_dt_s: float, cyc: float) -> SwingRun:
+    """One experiment: the analytic engine's single support until the knee strike
+    (``until="knee_strike"``), the swing leg's gravity scaled by 0 or 1, the hip moving or held.
+
+    The trace: every integration step of at most ``record_dt_s`` with the hip moving (the
+    event states included), the samples at k * ``record_dt_s`` with the hip held (the knee
+    strike's state left out, so that ``t_end_s`` is the last sample)."""
+    from mjgait.engines.analytic.engine import AnalyticEngine, StepOptions
+
     g_scale = np.ones(7)
     if not gravity:
         g_scale[list(_SWING_BODIES)] = 0.0
-    return m, compiled_model(m, g_scale)
-
-
-def _swing_gait_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity: bool, duration_s: float,
-                    rtol: float, record_dt_s: float, cyc: float) -> SwingRun:
-    """Experiment (i): coupled single support, swing-leg gravity scaled by 0 or 1."""
-    from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE
-    from mjgait.engines.analytic.integrate import EV_NAMES, integrate_phase, phase_limits, phase_mode, phase_rhs
-    from mjgait.walker.geometry import S1, point_pos
-
-    m, model = _model(p, gravity)
-    ev = {n: i for i, n in enumerate(EV_NAMES)}
-    y = np.concatenate([Q0, Qd0]).astype(float)
-    contact = CONTACT_ARC
-    # rolling constraint offset: the arc-centre x plus R times the foot angle is constant
-    K0 = float(point_pos(y[:6], *m.point("centre", 0))[0] + p.foot_radius_m * y[S1])
-    y_fall = 0.5 * p.leg_length_m
-    cap = int(duration_s / record_dt_s) + 400
-    rec_t, rec_y = np.empty(cap), np.empty((cap, 12))
-    rec_t[0], rec_y[0] = 0.0, y
-    n_rec, t, h = 1, 0.0, 1e-3
-    g_min = np.full(len(EV_NAMES), np.inf)
-    dy, _ = phase_rhs(y, model, contact, False, K0)
-    if dy[10] - dy[11] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd)) < 0: it stays locked
-        return _result(p, rec_t[:1], rec_y[:1], "ok", "knee stays at its extension limit", "knee_locked", cyc)
-    status, reason, ended = "ok", "", "time_limit"
-    active = np.zeros(len(EV_NAMES), dtype=np.int64)
-    while True:
-        active[:] = 0
-        active[ev["toe"]] = contact == CONTACT_ARC
-        for name in ("knee_strike", "stance_lift", "fall"):
-            active[ev[name]] = 1
-        t, y, e, h, n_rec, ok = integrate_phase(
-            y, t, duration_s, max(h, 1e-6), model, phase_mode(contact, False, K0),
-            phase_limits(rtol, rtol * 1e-2, record_dt_s, y_fall, 0.0, 0.0), active, (rec_t, rec_y, g_min), n_rec)
-        if not ok:
-            status, reason, ended = "sim_error", f"integration step size collapsed at t = {t:.4f} s", "error"
-            break
-        if e < 0:
-            break
-        name = EV_NAMES[e]
-        if name == "toe":
-            contact = CONTACT_TOE
-            K0 = float(point_pos(y[:6], *m.point("toe", 0))[0])
-            continue
-        ended = name
-        if name != "knee_strike":
-            status, reason = name, f"{name} at t = {t:.3f} s"
-        break
-    if n_rec < cap:
-        rec_t[n_rec], rec_y[n_rec] = t, y
-        n_rec += 1
-    return _result(p, rec_t[:n_rec], rec_y[:n_rec], status, reason, ended, cyc)
-
-
-def _swing_fixed_hip(p: WalkerParams, Q0: np.ndarray, Qd0: np.ndarray, *, gravity: bool, duration_s: float,
-                     rtol: float, record_dt_s: float, cyc: float) -> SwingRun:
-    """Experiment (ii): swing-leg double pendulum about a fixed hip (swing block of the walker's EOM)."""
-    from scipy.integrate import solve_ivp
-
-    from mjgait.engines.analytic.dynamics import mass_force
-
-    _, model = _model(p, gravity)
-    Qfix = np.asarray(Q0, dtype=float).copy()
-    c = p.crouch_rad
-
-    def f(_t: float, s: np.ndarray) -> np.ndarray:
-        Q = Qfix.copy()
-        Q[4:6] = s[:2]
-        Qd = np.zeros(6)
-        Qd[4:6] = s[2:]
-        M, fr = mass_force(Q, Qd, model)  # includes the hip spring
-        qdd = np.linalg.solve(M[4:6, 4:6], fr[4:6])
-        return np.concatenate([s[2:], qdd])
-
-    s0 = np.concatenate([Qfix[4:6], np.asarray(Qd0, dtype=float)[4:6]])
-    d0 = f(0.0, s0)
-    if d0[2] - d0[3] < 0.0 and abs(s0[2] - s0[3]) < 1e-12:
-        Y = np.zeros((1, 12))
-        Y[0, :6] = Qfix
-        return _result(p, np.zeros(1), Y, "ok", "knee stays at its extension limit", "knee_locked", cyc)
-
-    def knee_strike(_t: float, s: np.ndarray) -> float:
-        return s[0] - s[1] - c
-
-    knee_strike.terminal = True  # type: ignore[attr-defined]
-    knee_strike.direction = -1  # type: ignore[attr-defined]
-    # the knee starts exactly at its limit: step off it before watching for the strike
-    t_eval = np.arange(0.0, duration_s, record_dt_s)
-    sol = solve_ivp(f, (0.0, duration_s), s0, method="DOP853", rtol=rtol, atol=rtol * 1e-2,
-                    events=knee_strike, t_eval=t_eval, max_step=record_dt_s)
-    t = sol.t
-    Y = np.zeros((t.size, 12))
-    Y[:, :6] = Qfix
-    Y[:, 4:6] = sol.y[:2].T
-    ended = "knee_strike" if sol.status == 1 else "time_limit"
-    status = "ok" if sol.status >= 0 else "sim_error"
-    return _result(p, t, Y, status, "" if status == "ok" else sol.message, ended, cyc)
+    eng = AnalyticEngine(StepOptions(rtol=rtol, atol=rtol * 1e-2, t_max_s=duration_s, max_step_s=record_dt_s,
+                                     record_dt_s=record_dt_s if held else 0.0))
+    r = eng.step(fixed_point, p, start=(Q0, Qd0), gravity_scale=g_scale, hip_held=held, until="knee_strike")
+    ended = r.extra["ended_by"]
+    t, Y = r.t, np.concatenate([r.q, r.qd], axis=1)
+    if held and ended == "knee_strike" and t.size > 1:
+        t, Y = t[:-1], Y[:-1]
+    status, reason = "ok", ""
+    if ended == "knee_locked":
+        reason = "knee stays at its extension limit"
+    elif r.status != "ok":
+        status = _FAILED.get(str(r.status), str(r.status))
+        reason = f"{status} at t = {r.extra['t_end_s']:.3f} s" if status in _FAILED.values() else r.reason
+        ended = status if status in _FAILED.values() else "error"
+    return _result(p, t, Y, status, reason, ended, cyc)
 
 
 def swing_from_gait(gait: Any, *, gravity: bool, hip: str, initial_velocity: str,
@@ -202,8 +125,8 @@ def swing_from_gait(gait: Any, *, gravity: bool, hip: str, initial_velocity: str
         Qd0 = np.zeros_like(Qd0)
     dur = float(duration_s) if duration_s else float(gait.step.step_time_s)
     cyc = float(gait.measures.get("delta_kfs_deg", math.nan))
-    fn = _swing_fixed_hip if hip == "fixed" else _swing_gait_hip
-    run = fn(p, Q0, Qd0, gravity=gravity, duration_s=dur, rtol=rtol, record_dt_s=record_dt_s, cyc=cyc)
+    run = _run(p, np.asarray(gait.fixed_point, dtype=float), Q0, Qd0, gravity=gravity, held=hip == "fixed",
+               duration_s=dur, rtol=rtol, record_dt_s=record_dt_s, cyc=cyc)
     run.meta = {"gravity_on_swing_leg": gravity, "hip": hip, "initial_velocity": initial_velocity,
                 "duration_s": dur}
     return run
