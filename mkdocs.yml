@@ -19,6 +19,7 @@ nav:
   - Commands: commands.md
   - Studies: studies.md
   - Where stable walking ends: edges.md
+  - The classic passive walkers: classic.md
   - Explorer: explorer.md
   - OpenSim: opensim.md
   - Patients: patient.md

@@ -94,16 +94,33 @@ GAIT_OPTIONS = (("--crouch", "crouch_deg", "DEG", "stance knee flexion (crouch) 
 
 def add_gait_params(p: argparse.ArgumentParser) -> None:
     """``--crouch``, ``--pushoff`` and ``--hip-k``: help with the unit, the allowed range (e.g.
-    ``0 <= DEG < 60 deg``) and the default, all from WalkerParams' field metadata."""
+    ``0 <= DEG < 60 deg``) and the default, all from WalkerParams' field metadata; ``--preset``
+    (a classic passive walker, :mod:`mjgait.walker.presets`) and ``--slope``."""
     defaults = {f.name: f.default for f in dataclasses.fields(WalkerParams)}
     for flag, name, metavar, what in GAIT_OPTIONS:
         p.add_argument(flag, type=finite_float(flag), default=defaults[name], metavar=metavar,
                        help=f"{what}, {range_text(name, metavar)} (default {defaults[name]:g})")
+    from mjgait.walker.presets import PRESETS
+
+    p.add_argument("--preset", default=None, metavar="NAME",
+                   help=f"a classic passive walker on a slope: {', '.join(PRESETS)} (docs/classic.md); "
+                        "the gait options given with it change it, each only where it differs from its default")
+    p.add_argument("--slope", type=finite_float("--slope"), default=None, metavar="DEG",
+                   help=f"floor slope, downhill positive, {range_text('slope_deg', 'DEG')} "
+                        "(default 0, or the preset's)")
 
 
 def gait_params(args: argparse.Namespace) -> WalkerParams:
     """The WalkerParams of the gait options (ParamError, exit 2, when one is out of range)."""
-    return WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k)
+    preset = getattr(args, "preset", None)
+    slope = getattr(args, "slope", None)
+    extra = {} if slope is None else {"slope_deg": slope}
+    if preset is None:
+        return WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k, **extra)
+    d = WalkerParams()
+    given = {name: getattr(args, flag[2:].replace("-", "_")) for flag, name, _, _ in GAIT_OPTIONS}
+    changes = {k: v for k, v in given.items() if v != getattr(d, k)}
+    return WalkerParams.preset(preset, **changes, **extra)
 
 
 def default_workers() -> int:

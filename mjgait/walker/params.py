@@ -295,10 +295,24 @@ class WalkerParams:
     @classmethod
     def preset(cls, name: str, **changes: Any) -> "WalkerParams":
         """A classic passive walker (``simplest``, ``compass``, ``kneed``: :mod:`mjgait.walker.presets`),
-        with ``changes`` applied on top."""
-        from mjgait.walker.presets import preset
+        with ``changes`` applied on top (``beta``, the foot mass per hip mass, for ``simplest``); an unknown
+        name or field is a one-line :class:`ParamError`."""
+        from mjgait.walker.presets import PRESETS, preset_values
 
-        return preset(name, **changes)
+        options = {k: changes.pop(k) for k in ("beta",) if k in changes}
+        if options and name != "simplest":
+            raise ParamError(f"beta is a parameter of the simplest preset only, not of {name!r}")
+        if "beta" in options:
+            b = as_number("beta", options["beta"])
+            if not 0.0 < b <= 0.1:
+                raise ParamError(f"beta = {_show(b)} is out of range: allowed (0, 0.1] (foot mass per hip mass)")
+        values = preset_values(name, **options)
+        if values is None:
+            raise ParamError(f"unknown preset {name!r}: choose from {', '.join(PRESETS)}")
+        unknown = sorted(set(changes) - set(cls.field_names()))
+        if unknown:
+            raise ParamError(f"unknown walker parameter {unknown[0]!r}")
+        return cls(**{**values, **changes})
 
     @property
     def crouch_rad(self) -> float:

@@ -12,7 +12,8 @@ Each preset is the walker's body set to a published model (numbers and sources i
   masses, free swing knee, round feet); the numbers that are not certain are marked in the docs.
 
 Every preset has no push-off (``pushoff_Ns = 0``, the slope supplies the energy) and therefore a
-downhill slope (``slope_deg`` > 0). Two limits stand for what the model cannot make exactly zero:
+downhill slope (``slope_deg`` > 0). Two limits stand for what the model cannot make exactly zero
+(the module imports nothing of the package: WalkerParams.preset builds and checks the walker):
 a body the model needs but the classic walker does not have gets :data:`TINY_KG` of mass (a point
 foot's foot, a massless leg's segments), and a point foot is an arc of radius :data:`POINT_FOOT_M`.
 """
@@ -22,9 +23,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mjgait.walker.params import ParamError, WalkerParams
-
-__all__ = ["PRESETS", "preset", "POINT_FOOT_M", "TINY_KG", "point_foot"]
+__all__ = ["PRESETS", "preset_values", "POINT_FOOT_M", "TINY_KG", "point_foot"]
 
 #: the radius of a point foot's arc (m): small against the 1 m legs (a rolling foot of radius R
 #: moves the contact by R per radian: 1e-4 m over a 0.4 rad step, 4e-5 of the leg)
@@ -49,8 +48,6 @@ def _straight(leg_m: float, knee_at: float) -> dict[str, float]:
 
 
 def _simplest(beta: float = 1e-3) -> dict[str, Any]:
-    if not (0.0 < beta <= 0.1):
-        raise ParamError(f"beta = {beta:g} is out of range: allowed (0, 0.1] (the foot mass per hip mass)")
     return {**point_foot(), **_straight(1.0, 0.5), "upper_body_mass_kg": 1.0, "thigh_mass_kg": TINY_KG,
             "thigh_inertia_kgm2": 0.0, "thigh_com_m": 0.0, "shank_mass_kg": TINY_KG, "shank_inertia_kgm2": 0.0,
             "shank_com_m": 0.0, "foot_mass_kg": beta, "straight_leg": True, "slope_deg": math.degrees(0.009)}
@@ -79,16 +76,9 @@ def _kneed() -> dict[str, Any]:
 PRESETS = {"simplest": _simplest, "compass": _compass, "kneed": _kneed}
 
 
-def preset(name: str, **changes: Any) -> WalkerParams:
-    """The preset ``name`` (:data:`PRESETS`) with ``changes`` applied on top (``beta`` for ``simplest``);
-    an unknown name, or a change the preset does not take, is a one-line :class:`ParamError`."""
+def preset_values(name: str, **options: Any) -> dict[str, Any] | None:
+    """The WalkerParams field values of the preset ``name`` (``options``: ``beta`` for ``simplest``),
+    or None for an unknown name; :meth:`WalkerParams.preset` checks and builds them."""
     if name not in PRESETS:
-        raise ParamError(f"unknown preset {name!r}: choose from {', '.join(PRESETS)}")
-    extra = {k: changes.pop(k) for k in ("beta",) if k in changes}
-    if extra and name != "simplest":
-        raise ParamError(f"beta is a parameter of the simplest preset only, not of {name!r}")
-    values = {**PRESETS[name](**extra), "pushoff_Ns": 0.0, "crouch_deg": 0.0, "hip_k_Nm_per_rad": 0.0}
-    unknown = sorted(set(changes) - set(WalkerParams.field_names()))
-    if unknown:
-        raise ParamError(f"unknown walker parameter {unknown[0]!r}")
-    return WalkerParams(**{**values, **changes})
+        return None
+    return {**PRESETS[name](**options), "pushoff_Ns": 0.0, "crouch_deg": 0.0, "hip_k_Nm_per_rad": 0.0}

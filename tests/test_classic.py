@@ -1,0 +1,179 @@
+"""The classic passive walkers on a slope (docs/classic.md): slope, straight legs, point feet, presets.
+
+Published values compared (tolerances justified at each test):
+
+* compass gait (Goswami, Thuilot and Espiau 1998): first period doubling at a slope of 4.37 deg, the
+  second at 4.9 deg;
+* simplest walking model (Garcia et al. 1998): the period-one gait is stable up to 0.0151 rad.
+"""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mjgait.engines.registry import get_engine
+from mjgait.gait.continuation import find_gait
+from mjgait.gait.edges import find_edges
+from mjgait.gait.solve import solve_gait
+from mjgait.walker.geometry import model_arrays
+from mjgait.walker.params import ParamError, WalkerParams
+from mjgait.walker.presets import POINT_FOOT_M
+
+preset = WalkerParams.preset
+
+
+def test_level_ground_gravity_is_exact():
+    """At slope 0 the gravity vector is exactly (0, -g): no sin(0)/cos(0) products."""
+    p = WalkerParams()
+    assert p.gravity_forward_m_s2 == 0.0 and p.gravity_down_m_s2 == p.gravity_m_s2 == 9.81
+    sc = model_arrays(p).scalars[0]
+    assert sc["gravity_forward_m_s2"] == 0.0 and sc["gravity_m_s2"] == 9.81
+    s = WalkerParams(slope_deg=2.0)
+    assert s.gravity_forward_m_s2 == pytest.approx(9.81 * math.sin(math.radians(2.0)), rel=1e-15)
+
+
+def test_level_ground_step_bit_for_bit():
+    """slope_deg = 0 (and -0.0, and straight_leg False) leaves the nominal step map bit for bit; any slope
+    changes it (the test can fail: a slope of 1e-6 deg moves the step's end)."""
+    g = find_gait(WalkerParams())
+    # the nominal fixed point of the tree before the slope existed (same machine, same numba build)
+    assert g.fixed_point.tolist() == [0.35808861082566323, -1.4505850268387277, -0.8232546211125835]
+    eng = get_engine("analytic")
+    v = g.fixed_point
+    ref = eng.step(v, WalkerParams(), record=False).v_end
+    for p in (WalkerParams(slope_deg=0.0), WalkerParams(slope_deg=-0.0), WalkerParams(straight_leg=False)):
+        assert np.array_equal(eng.step(v, p, record=False).v_end, ref)
+        assert np.array_equal(find_gait(p).fixed_point, g.fixed_point)
+    assert not np.array_equal(eng.step(v, WalkerParams(slope_deg=1e-6), record=False).v_end, ref)
+
+
+def test_slope_supplies_energy():
+    """Downhill the walker gains energy: at the nominal fixed point, a 1 deg slope speeds the step up."""
+    eng = get_engine("analytic")
+    v = find_gait(WalkerParams()).fixed_point
+    flat = eng.step(v, WalkerParams(), record=False)
+    down = eng.step(v, WalkerParams(slope_deg=1.0), record=False)
+    assert down.v_end[1] < flat.v_end[1]  # the stance leg rotates faster (rad/s, negative forward)
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"slope_deg": 31.0}, "slope_deg = 31 is out of range"),
+    ({"slope_deg": -30.5}, "slope_deg = -30.5 is out of range"),
+    ({"straight_leg": True, "crouch_deg": 5.0}, "a straight-leg walker has no crouch"),
+    ({"pushoff_Ns": 0.0}, "pushoff_Ns = 0 is allowed on a downhill slope only"),
+    ({"pushoff_Ns": 0.0, "slope_deg": -1.0}, "pushoff_Ns = 0 is allowed on a downhill slope only"),
+    ({"straight_leg": "yes"}, "straight_leg must be true or false"),
+])
+def test_bad_input_one_line(kw, words):
+    with pytest.raises(ParamError) as err:
+        WalkerParams(**kw)
+    assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_zero_pushoff_downhill_allowed():
+    assert WalkerParams(pushoff_Ns=0.0, slope_deg=1.0).pushoff_Ns == 0.0
+
+
+def test_presets_and_bad_presets():
+    c = preset("compass")
+    assert c.straight_leg and c.pushoff_Ns == 0.0 and c.leg_length_m == 1.0 and c.foot_radius_m == POINT_FOOT_M
+    assert c.total_mass_kg == pytest.approx(20.0, abs=1e-6)
+    assert WalkerParams.preset("compass", slope_deg=4.0).slope_deg == 4.0
+    s = preset("simplest", beta=0.01)
+    assert s.foot_mass_kg == 0.01 and s.upper_body_mass_kg == 1.0
+    for name, kw, words in (("nope", {}, "unknown preset 'nope'"), ("compass", {"beta": 0.1}, "beta is a parameter"),
+                            ("compass", {"crouch_deg": 5.0}, "no crouch"), ("compass", {"slope_deg": 40.0}, "out of"),
+                            ("compass", {"nope": 1.0}, "unknown walker parameter")):
+        with pytest.raises(ParamError, match=words):
+            preset(name, **kw)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--preset", "nope"], "unknown preset"), (["--slope", "31"], "slope_deg = 31 is out of range"),
+    (["--preset", "compass", "--crouch", "5"], "a straight-leg walker has no crouch"),
+])
+def test_cli_bad_input_exit_2(args, words):
+    r = subprocess.run([sys.executable, "-m", "mjgait", "run", *args], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert words in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def compass_gait():
+    g = find_gait(preset("compass"))
+    assert g.periodic and g.stable
+    return g
+
+
+def test_compass_gait_at_3_deg(compass_gait):
+    """The compass gait at 3 deg: the swing knee stays locked from the start (a straight leg), the point foot
+    scuffs the floor in mid-swing (allowed) and the step ends in heel strike with the swing leg ahead."""
+    r = compass_gait.step
+    names = [e[0] for e in r.events]
+    assert names[0] == "knee_strike" and r.events[0][1] == 0.0 and names[-1] == "heel_strike"
+    assert "scuff" in names
+    assert compass_gait.measures["energy_J"]["knee_strike_loss"] == 0.0
+
+
+def test_compass_first_period_doubling(compass_gait):
+    """Published 4.37 deg (Goswami et al. 1998, read from their bifurcation diagram to two decimals). Ours:
+    4.3914 deg. Tolerance 0.05 deg: the published value's last digit (0.01 deg) plus the model's departures
+    from the ideal compass (a 1e-4 m rolling foot, 1e-9 kg feet: shifts of order 1e-4 relative)."""
+    es = find_edges(compass_gait.params, "slope_deg", direction=1, p_range=(3.0, 6.0), guess=compass_gait.fixed_point,
+                    ds_max=0.25, with_gaits=False)
+    pd = [e for e in es.edges if e.kind == "period_doubling"]
+    assert pd, es.branch.notes
+    assert abs(pd[0].value - 4.37) <= 0.05, pd[0].value
+
+
+@pytest.mark.slow
+def test_compass_second_period_doubling():
+    """Published 4.9 deg (the two-step gait's own period doubling). Ours: 4.9146 deg. Tolerance 0.05 deg,
+    as for the first (the published value has one decimal, so 0.05 is its rounding)."""
+    from mjgait.gait.limp import period_two
+
+    p = preset("compass")
+    g = solve_gait(p, np.array([0.271, -1.09, -0.377]), engine="analytic")
+    es = find_edges(p, "slope_deg", direction=1, p_range=(3.0, 6.0), guess=g.fixed_point, ds_max=0.25,
+                    with_gaits=False)
+    flip = next(e for e in es.edges if e.kind == "period_doubling")
+    lb = period_two(p, flip, p_range=(3.0, 6.0), samples=4, ds_max=0.1)
+    pd2 = [e for e in lb.edges if e.kind == "period_doubling"]
+    assert lb.found and pd2
+    assert abs(pd2[0].value - 4.9) <= 0.05, pd2[0].value
+
+
+def test_simplest_fixed_point_matches_garcia():
+    """Garcia et al. 1998 at gamma = 0.009 rad: theta* = 0.20031 rad, theta_dot* = -0.19983 (in units of
+    sqrt(g/l)). Ours with beta = 1e-3: 0.20018, -0.19992; tolerance 1e-3 rad and 1e-3 (the gait moves by
+    order beta = 1e-3 from the beta -> 0 limit)."""
+    p = preset("simplest")
+    eng = get_engine("analytic")
+    v = np.array([0.2003, -0.19983 * math.sqrt(9.81), -0.577])
+    for _ in range(100):  # the gait is stable (|multipliers| 0.58): iterate onto it, then Newton
+        v = eng.step(v, p, record=False).v_end
+    g = solve_gait(p, v, engine=eng, tol=1e-9)
+    assert g.periodic and g.stable, g.reason
+    assert abs(g.fixed_point[0] - 0.20031) <= 1e-3
+    assert abs(g.fixed_point[1] / math.sqrt(9.81) + 0.19983) <= 1e-3
+
+
+def test_simplest_stability_limit():
+    """Garcia et al. 1998: the period-one gait is stable for 0 < gamma < 0.0151 rad, then period doubles.
+    Ours (beta = 1e-3): 0.014937 rad. Tolerance 3e-4 rad (2 %): the published value is the beta -> 0
+    limit, ours has beta = 1e-3 and a 1e-4 m rolling point foot, and at this beta the step map's round-off
+    (1e-10) leaves the located multiplier within 2e-4 of -1 (hence multiplier_tol 1e-3)."""
+    p = preset("simplest")
+    eng = get_engine("analytic")
+    v = np.array([0.185, -0.595, -0.555])  # the location is sensitive to the start at round-off: keep this one
+    for _ in range(200):
+        v = eng.step(v, p, record=False).v_end
+    g = solve_gait(p, v, engine=eng, tol=1e-9)
+    es = find_edges(p, "slope_deg", direction=1, p_range=(p.slope_deg, 1.5), guess=g.fixed_point, ds=0.005,
+                    ds_max=0.02, with_gaits=False, tol=1e-9, multiplier_tol=1e-3)
+    pd = [e for e in es.edges if e.kind == "period_doubling"]
+    assert pd, es.branch.notes
+    assert abs(math.radians(pd[0].value) - 0.0151) <= 3e-4, math.radians(pd[0].value)
