@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from sweep_doubles import SYN
+from sweep_doubles import SAFE_STUDY, SYN
 
 from mjgait.cli import run as run
 from mjgait.cli.sweep import main
@@ -21,24 +21,7 @@ from mjgait.studies.machinery.runner import run_study
 REPO = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "tests"), str(REPO), os.environ.get("PYTHONPATH", "")]))
 
-STUDY = """
-[study]
-name = "safe"
-kind = "grid"
-[rows]
-param = "pushoff_Ns"
-start = 40.0
-min = 36.0
-max = 44.0
-step = 4.0
-[axis]
-param = "crouch_deg"
-start = 0.0
-min = 0.0
-max = 30.0
-step = 2.0
-edge_tol = 0.5
-"""
+STUDY = SAFE_STUDY
 
 
 def _file(tmp_path: Path, text: str = STUDY, name: str = "s.toml") -> Path:
