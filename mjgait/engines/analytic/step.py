@@ -3,8 +3,9 @@
 The shape is :class:`mjgait.engines.automaton.HybridStep`'s: a mode, its guards, one reset per
 event, the heel-strike transition, the leg swap and the result.
 
-* mode: the stance contact (``CONTACT_ARC`` rolling, ``CONTACT_TOE`` pivoting on the toe)
-  and whether the swing knee is locked, with the contact's x constant ``K0``: together the
+* mode: the stance contact (``CONTACT_ARC`` rolling, ``CONTACT_TOE`` pivoting on the toe;
+  ``CONTACT_HELD``, the hip and stance leg held still, in the swing experiments only) and
+  whether the swing knee is locked, with the contact's x constant ``K0``: together the
   tuple that the compiled integrator takes (:func:`~mjgait.engines.analytic.integrate.phase_mode`);
 * guards (:meth:`AnalyticStep.guards`): the event functions of
   :data:`~mjgait.engines.analytic.integrate.EV_NAMES` watched in the mode; a phase is

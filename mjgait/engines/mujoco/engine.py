@@ -159,7 +159,7 @@ class MujocoEngine:
         if pushoff_duration_s < 0.0 or not math.isfinite(pushoff_duration_s):
             raise ValueError(f"pushoff_duration_s must be >= 0, got {pushoff_duration_s!r}")
         if pushoff_duration_s > 0.0 and floor_m != 0.0:
-            raise ValueError("a floor step with a push-off with duration is not supported "
+            raise ValueError("floor_m with pushoff_duration_s is not supported "
                              "(the trailing foot stays on the old floor during the collision)")
         if start is not None:
             q, qd = (np.asarray(x, dtype=float) for x in start)
