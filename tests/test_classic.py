@@ -177,3 +177,23 @@ def test_simplest_stability_limit():
     pd = [e for e in es.edges if e.kind == "period_doubling"]
     assert pd, es.branch.notes
     assert abs(math.radians(pd[0].value) - 0.0151) <= 3e-4, math.radians(pd[0].value)
+
+
+def test_compass_sweep_is_the_preset():
+    """sweeps/compass_slope.toml is the compass preset swept in slope_deg from 3 deg (a zero push-off is
+    checked at the axis start, where the slope is downhill)."""
+    from mjgait.studies.machinery.files import SWEEPS_DIR, load_study
+
+    st = load_study(SWEEPS_DIR / "compass_slope.toml")
+    assert st.axis.param == "slope_deg" and st.axis.start == 3.0 and st.axis.min > 0.0
+    assert WalkerParams(**st.base, slope_deg=st.axis.start) == preset("compass")
+
+
+def test_mujoco_gravity_tilted():
+    """MuJoCo (x forward, z up): opt.gravity = (g sin s, 0, -g cos s); exactly (0, 0, -g) on level ground."""
+    from mjgait.engines.mujoco.model import build_spec
+
+    assert build_spec(WalkerParams(), scene=False).option.gravity.tolist() == [0.0, 0.0, -9.81]
+    s = math.radians(2.0)
+    g = build_spec(WalkerParams(slope_deg=2.0), scene=False).option.gravity
+    assert np.allclose(g, [9.81 * math.sin(s), 0.0, -9.81 * math.cos(s)], rtol=1e-15, atol=0.0)

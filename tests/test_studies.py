@@ -24,7 +24,7 @@ step = 1.0
 """
 
 # the resolution asked for in the studies issue: finest step per varied parameter
-MAX_STEP = {"crouch_deg": 1.0, "pushoff_Ns": 4.0, "hip_k_Nm_per_rad": 0.25}
+MAX_STEP = {"crouch_deg": 1.0, "pushoff_Ns": 4.0, "hip_k_Nm_per_rad": 0.25, "slope_deg": 0.25}
 EXPECTED = {"crouch", "pushoff", "pushoff_x_crouch", "hip", "hip_x_crouch", "crouch_constant_speed",
             "crouch_constant_pushoff_direction", "swing_no_gravity", "swing_fixed_hip"}
 

@@ -249,6 +249,20 @@ def _param_name(where: str, name: Any) -> str:
     return name
 
 
+def _starts(data: dict, base: dict) -> dict[str, float]:
+    """The [axis]/[rows] parameters at their start (or min) where they look valid: [base] is checked with
+    them; the tables themselves are checked in full afterwards."""
+    out = {}
+    for name in ("axis", "rows"):
+        t = data.get(name)
+        if isinstance(t, dict) and t.get("param") in WalkerParams.field_names() and t["param"] not in base:
+            x = t.get("start", t.get("min"))
+            if isinstance(x, float) and math.isfinite(x) or isinstance(x, int) and not isinstance(x, bool) \
+                    and abs(x) < 2 ** 1023:
+                out[t["param"]] = float(x)
+    return out
+
+
 def _axis(src: str, name: str, table: Any) -> Axis:
     where = f"{src}: [{name}]"
     t = _check_keys(where, table, _AXIS_KEYS, {"param", "min", "max", "step"})
@@ -334,8 +348,8 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
     base_t = data.get("base", {})
     _check_keys(f"{source}: [base]", base_t, set(WalkerParams.field_names()))
     base = {k: _num(f"{source}: [base]", k, v) for k, v in base_t.items()}
-    try:
-        WalkerParams(**base)
+    try:  # with the varied parameters at their start (a zero push-off is valid only on the slope it is swept on)
+        WalkerParams(**{**base, **_starts(data, base)})
     except ParamError as e:
         raise StudyError(f"{source}: [base] {e}") from None
 
