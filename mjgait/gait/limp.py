@@ -108,12 +108,18 @@ def solve_period_two(params: WalkerParams, field_name: str, *, engine: str | Eng
         return {"found": False, "reason": f"no period doubling between {field_name} = {p0:g} and {target:g}"}
     eng = resolve_engine(engine)
     wmap = WalkerMap(base, field_name, eng)
-    pd = switch_period_doubling(MapProblem(wmap), flip.edge, p_range=tuple(sorted((flip.value, target))),
-                                ds=default_steps(field_name)[0], ds_max=default_steps(field_name)[1])
+    ds, ds_max = default_steps(field_name)
+    # the range ends at the target (the branch lands on it) and reaches one small step past the flip on its
+    # other side: there the two-step orbit of a subcritical flip starts, and its branch ends at once
+    p_range = (flip.value - ds, target) if direction > 0 else (target, flip.value + ds)
+    pd = switch_period_doubling(MapProblem(wmap), flip.edge, p_range=p_range, ds=ds, ds_max=ds_max)
     pts = [] if pd.branch is None else pd.branch.points
     hit = next((pt for pt in pts if abs(pt.p - target) <= 1e-9 * max(1.0, abs(target))), None)
     if hit is None:
         why = pd.reason or (pd.branch.end if pd.branch is not None else "no branch")
+        if pd.branch is not None and pd.side == -direction:
+            why = f"it branches off on the other side of the flip, {field_name} {'<' if pd.side < 0 else '>'} " \
+                  f"{flip.value:.6g}"
         return {"found": False, "flip": flip.to_dict(), "reason": f"the two-step branch does not reach "
                 f"{field_name} = {target:g} ({why})"}
     steps = orbit_measures(wmap, hit.v, hit.p, 2)
