@@ -265,8 +265,8 @@ def format_period_two(obj: dict[str, Any]) -> str:
              f"hip spring {pr['hip_k_Nm_per_rad']:g} N m/rad ({obj['engine']} engine)"]
     flip = obj.get("flip")
     if flip:
-        lines.append(f"two-step gait continued in {obj['param']} past the period doubling at "
-                     f"{obj['param']} = {flip['value']:.5f}")
+        what = "two-step gait continued in {p} past the period doubling" if obj["found"] else "period doubling"
+        lines.append(f"{what.format(p=obj['param'])} at {obj['param']} = {flip['value']:.5f}")
     head = f"{'measure':<30}{'unit':<9}{'step 1':>14}{'step 2':>14}{'difference':>14}"
     lines += [head, "-" * len(head)]
     steps = obj["steps"] + [{}] * (2 - len(obj["steps"]))
