@@ -203,9 +203,11 @@ def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
     normal_impulse = float(-rho[1])
     vy_trailing = float((Jp @ Qd2)[1])
     if margins is not None:
+        sc = model.scalars[0]
         arc_angle = -float(Q[S2])  # the lowest point's arc angle (the foot angle is the shank's)
         margins.update(hip_speed_after_pushoff_m_s=float(Qd1[IX]),
-                       heel_contact_on_arc_rad=min(p.toe_arc_angle_rad - arc_angle, arc_angle - p.heel_arc_angle_rad),
+                       heel_contact_on_arc_rad=min(sc["toe_arc_angle_rad"] - arc_angle,
+                                                   arc_angle - sc["heel_arc_angle_rad"]),
                        heel_normal_impulse_Ns=normal_impulse, trailing_foot_lift_speed_m_s=vy_trailing,
                        hip_speed_after_heel_strike_m_s=float(Qd2[IX]))
     if Qd1[IX] <= 0.0:

@@ -80,6 +80,9 @@ __all__ = ["AnalyticStep"]
 EV = {name: i for i, name in enumerate(EV_NAMES)}
 #: what ends a run until the knee strike that reaches the time limit
 TIME_LIMIT = "time_limit"
+#: the margins that are failure guards' smallest values over the step: (key, event index)
+_GUARD_MARGINS = (("stance_normal_force_N", EV["stance_lift"]), ("hip_height_margin_m", EV["fall"]),
+                  ("hip_speed_m_s", EV["hip_backwards"]))
 #: the legs' coordinates swapped: (hip_x, hip_y, thigh_sw, shank_sw, thigh_st, shank_st)
 SWAP = np.array([IX, IY, T2, S2, T1, S1])
 
@@ -151,11 +154,11 @@ class AnalyticStep(HybridStep):
         """The failure guards' smallest values over the step (the integrator's minima) as margins."""
         if not hasattr(self, "rec"):
             return
-        g_min = self.rec[2]
-        for key, ev in (("stance_normal_force_N", "stance_lift"), ("hip_height_margin_m", "fall"),
-                        ("hip_speed_m_s", "hip_backwards")):
-            if math.isfinite(g_min[EV[ev]]):
-                self.margins.lower(key, g_min[EV[ev]])
+        g_min, mg = self.rec[2], self.margins
+        for key, e in _GUARD_MARGINS:
+            x = float(g_min[e])
+            if x < mg.get(key, math.inf):
+                mg[key] = x
 
     def state_margins(self) -> None:
         """The event functions at the current state (where a failure guard ended the phase), folded into
@@ -330,15 +333,17 @@ class AnalyticStep(HybridStep):
         """At heel strike: the fall and hip guards there, the heel-strike window, the time limit, and the
         borders of the mode sequence (knee strike and toe before heel strike; the event functions'
         expressions of :mod:`~mjgait.engines.analytic.integrate`)."""
-        y, mg, p = self.y, self.margins, self.p
-        mg.lower("hip_height_margin_m", y[IY] - self.y_fall)  # the fall and hip guards at this state
-        mg.lower("hip_speed_m_s", y[6 + IX])
+        y, mg, sc = self.y, self.margins, self.m.scalars[0]
+        g_min = self.rec[2]  # the fall and hip guards at this state join their minima
+        g_min[EV["fall"]] = min(g_min[EV["fall"]], y[IY] - self.y_fall)
+        g_min[EV["hip_backwards"]] = min(g_min[EV["hip_backwards"]], y[6 + IX])
         xs, xst = self.soles_x  # the heel guard's, at this state
         mg["heel_strike_window_m"] = min(xs - y[IX] - self.o.heel_margin_m, xs - xst)
         mg["time_to_limit_s"] = self.o.t_max_s - self.t
-        mg["stance_foot_past_toe_rad"] = -y[S1] - p.toe_arc_angle_rad  # the toe guard
+        mg["stance_foot_past_toe_rad"] = -y[S1] - sc["toe_arc_angle_rad"]  # the toe guard
         t_ks = self.res.t_knee_strike_s if self.sw_locked else None
-        mg["knee_strike_lead_s"] = knee_strike_lead_s(self.t, t_ks, y[T2] - y[S2] - p.crouch_rad, y[6 + T2] - y[6 + S2])
+        mg["knee_strike_lead_s"] = knee_strike_lead_s(self.t, t_ks, y[T2] - y[S2] - sc["crouch_rad"],
+                                                      y[6 + T2] - y[6 + S2])
 
     # -- leg swap and result ---------------------------------------------------------
     def swap_legs(self) -> None:
