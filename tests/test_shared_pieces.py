@@ -17,12 +17,17 @@ from mjgait.walker.params import TORQUE_JOINTS, TORQUE_TEMPLATE, WalkerParams, r
 def test_torque_fields_follow_the_template_exactly_as_written_out_before() -> None:
     """Names, order, defaults, types and metadata of every field, hashed: the value is that of the
     hand-written fields before the template (any change to one field changes it). The toe's
-    description alone was shortened since (its range, unit and default are checked here)."""
+    description alone was shortened since (its range, unit and default are checked here). The classic
+    walkers' fields (slope_deg, straight_leg) came after, and stand outside the hash, as does the push-off's
+    description, which now says when a push-off of 0 is allowed (its range, unit and default are checked)."""
     fields = dataclasses.fields(WalkerParams)
-    assert len(fields) == 52
-    rows = [(f.name, f.default, f.type, dict(f.metadata)) for f in fields if f.name != "toe_forward_m"]
+    assert len(fields) == 54 and {"slope_deg", "straight_leg"} <= {f.name for f in fields}
+    rows = [(f.name, f.default, f.type, dict(f.metadata)) for f in fields
+            if f.name not in ("toe_forward_m", "slope_deg", "straight_leg", "pushoff_Ns")]
     assert hashlib.sha256(repr(rows).encode()).hexdigest() == \
-        "0f9f6f6a71cbbbace4f245f3b1bb54e12c3aea75d561747e9d05faf8eb18810e"
+        "52b986a7bab5632a09d6f1e7ea1646baa78e2eece8576ba1da27d88cc432e1ce"
+    po = WalkerParams.__dataclass_fields__["pushoff_Ns"]
+    assert (po.default, po.metadata["range"], po.metadata["unit"]) == (40.0, (0.0, 400.0, True, False), "N s")
     toe = WalkerParams.__dataclass_fields__["toe_forward_m"]
     assert (toe.default, toe.metadata["range"], toe.metadata["unit"]) == (0.16, (-1.0, 1.0, False, False), "m")
     names = [f.name for f in fields]
