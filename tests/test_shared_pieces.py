@@ -33,7 +33,8 @@ def test_torque_fields_follow_the_template_exactly_as_written_out_before() -> No
     names = [f.name for f in fields]
     torque = [f"{j}_{suffix}" for j in TORQUE_JOINTS for suffix, *_ in TORQUE_TEMPLATE]
     i = names.index("gravity_m_s2") + 1
-    assert names[i:i + 27] == torque and names[i + 27:] == ["torque_ref_swing_s", "knee_omega0_rad_s"]
+    assert names[i:i + 27] == torque
+    assert names[i + 27:] == ["torque_ref_swing_s", "knee_omega0_rad_s", "slope_deg", "straight_leg"]
     f = WalkerParams.__dataclass_fields__["stance_hip_k_Nm_per_rad"]
     assert f.metadata == {"range": (-1000.0, 1000.0, False, False), "unit": "N m/rad",
                           "doc": "stance hip: spring -k (angle - neutral)."}
