@@ -162,3 +162,12 @@ def test_explorer_edge_is_located_and_named() -> None:
     direct = find_edges(WalkerParams(crouch_deg=26.0), "crouch_deg", direction=1, p_range=(26.0, 40.0),
                         max_events=1, tail_points=2).stable_edge
     assert abs(e["edge_deg"] - direct.value) < 1e-6  # the same fold, reached from another start
+
+
+def test_a_mode_sequence_border_does_not_end_a_sweep_branch() -> None:
+    from mjgait.studies.machinery.branches import _ends_branch
+
+    assert _ends_branch({"kind": "fold", "constraint": ""})
+    assert _ends_branch({"kind": "border", "constraint": "heel_normal_impulse_Ns"})
+    assert not _ends_branch({"kind": "border", "constraint": "knee_strike_lead_s"})  # knee strike after heel strike
+    assert not _ends_branch({"kind": "period_doubling", "constraint": ""}) and not _ends_branch(None)

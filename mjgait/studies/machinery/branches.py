@@ -115,6 +115,13 @@ class Ctx:
 #: kinds of edge past which the branch has no periodic gait nearby (past a period doubling or a
 #: Neimark-Sacker the symmetric gait goes on, unstable, and the branch marches on)
 _ENDS_BRANCH = ("fold", "border")
+#: borders of the mode sequence, not failures (knee strike after heel strike, a toe pivot that starts or
+#: ends): the gait goes on past them in another sequence of modes, so the branch marches on
+_MODE_BORDERS = ("knee_strike_lead_s", "stance_foot_past_toe_rad")
+
+
+def _ends_branch(loc: dict[str, Any] | None) -> bool:
+    return bool(loc) and loc["kind"] in _ENDS_BRANCH and loc.get("constraint") not in _MODE_BORDERS
 
 
 def _locate(ctx: Ctx, axis: Axis, fixed_vals: dict[str, float], a: float, b: float, carry: dict | None,
@@ -157,9 +164,9 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
     for v in values:
         vals = {**fixed_vals, axis.param: v}
         meta = {"role": "grid", "branch": name}
-        if fails >= axis.max_failures or (located and located["kind"] in _ENDS_BRANCH):
+        if fails >= axis.max_failures or _ends_branch(located):
             key = _key("grid", vals)
-            if located and fails < axis.max_failures:
+            if _ends_branch(located) and fails < axis.max_failures:
                 why = f"{_beyond(located)}: no periodic gait nearby on this branch"
             else:
                 why = (f"branch {name} ended after {axis.max_failures} consecutive failures "
