@@ -83,7 +83,8 @@ def test_killed_overwrite_never_leaves_a_journal_beside_other_results(tmp_path: 
         # the next run, with --overwrite, completes and leaves nothing of the old run
         oc = run_study(new_st, solver=SYN, out_dir=out, workers=1, progress=False, overwrite=True)
         assert _header(out)["study_hash"] != old_hash and oc.csv_path.read_bytes() != ref["csv"]
-        assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "points.jsonl", "results.csv", "results.json"]
+        assert sorted(p.name for p in out.iterdir()) == ["boundary.csv", "notes.txt", "points.jsonl", "results.csv",
+                                                          "results.json"]
 
 
 def test_results_without_their_journal_need_overwrite(tmp_path: Path, ref: dict,
