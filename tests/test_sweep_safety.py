@@ -266,3 +266,10 @@ def test_kill9_at_random_moments_then_resume_is_byte_identical(tmp_path: Path) -
     for i in range(10):
         mid += _kill_and_resume(tmp_path, f, ref_csv, 2 if i % 2 else 1, rng.uniform(0.4, 2.0), i)
     assert mid >= 5  # most kills hit a running sweep
+
+
+def test_a_sweep_writes_its_figure_unless_told_not_to(tmp_path: Path) -> None:
+    f = _file(tmp_path)
+    for out, extra, figures in ((tmp_path / "a", [], 1), (tmp_path / "b", ["--no-plot"], 0)):
+        assert main([str(f), "--solver", SYN, "--out", str(out), "--workers", "1", "--no-progress", *extra]) == 0
+        assert len(list(out.glob("*.png"))) == figures

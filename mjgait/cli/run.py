@@ -103,13 +103,14 @@ def format_table(results: dict[str, dict[str, Any]]) -> str:
     pr = first["params"]
     lines.append(f"crouch {pr['crouch_deg']:g} deg, push-off {pr['pushoff_Ns']:g} N s, "
                  f"hip spring {pr['hip_k_Nm_per_rad']:g} N m/rad")
-    head = f"{'measure':<30}{'unit':<9}" + "".join(f"{n:>14}" for n in names)
+    w = max(len(label) for _, label, _, _ in _ROWS) + 2  # the longest label and two spaces: columns never touch
+    head = f"{'measure':<{w}}{'unit':<9}" + "".join(f"{n:>14}" for n in names)
     if len(names) == 2:
         head += f"{'difference':>14}"
     lines += [head, "-" * len(head)]
     for key, label, unit, fmt in _ROWS:
         vals = [_get(results[n], key) for n in names]
-        row = f"{label:<30}{unit:<9}" + "".join(f"{_fmt(fmt, x):>14}" for x in vals)
+        row = f"{label:<{w}}{unit:<9}" + "".join(f"{_fmt(fmt, x):>14}" for x in vals)
         if len(names) == 2:
             d = None if None in vals else vals[1] - vals[0]
             row += f"{_fmt(fmt, d):>14}"
@@ -117,7 +118,7 @@ def format_table(results: dict[str, dict[str, Any]]) -> str:
     for label, fn in (("status", lambda r: r["status"]), ("stable", lambda r: "yes" if r["stable"] else "no"),
                       ("Floquet |multipliers|", lambda r: " ".join(f"{a:.3f}" for a in r["floquet_abs"]) or "-"),
                       ("solve time (s)", lambda r: f"{r['solve_time_s']:.2f}")):
-        lines.append(f"{label:<39}" + "".join(f"{fn(results[n]):>{max(14, len(fn(results[n])) + 2)}}"
+        lines.append(f"{label:<{w + 9}}" + "".join(f"{fn(results[n]):>{max(14, len(fn(results[n])) + 2)}}"
                                               for n in names))
     for n in names:
         if results[n]["reason"]:

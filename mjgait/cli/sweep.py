@@ -61,9 +61,10 @@ def _parser(prog: str | None = None) -> argparse.ArgumentParser:
                     help="replace the journal of an earlier run in --out (without it, such a folder is refused)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     ap.add_argument("--solver", default=DEFAULT_SOLVER, help=argparse.SUPPRESS)
-    ap.add_argument("--plot", action="store_true", help="also write the study's figure(s) into --out")
+    ap.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
+                    help="write the study's figure(s) into --out (a sweep or grid; the default; --no-plot to skip)")
     ap.add_argument("--figure-format", choices=FIGURE_FORMATS, default="png",
-                    help="format of the --plot figures (default png)")
+                    help="format of the figures (default png)")
     return ap
 
 
@@ -142,7 +143,7 @@ def _report(outcome: SweepOutcome, study: Any, args: argparse.Namespace, prog: s
         if e.get("edge") is not None:
             print(f"  edge {e['branch']}: {e['param']} = {e['edge']:g} (first failed {e['first_failed']:g}: "
                   f"{e['reason']})")
-    if args.plot:
+    if args.plot and study.kind in ("sweep", "grid") and any(r["status"] == Status.OK for r in outcome.records):
         from mjgait.studies.machinery.figures import plot_study
 
         for p in plot_study(outcome.csv_path, study, out_dir=outcome.out_dir, fmt=args.figure_format):

@@ -67,7 +67,7 @@ def format_walk(obj: dict) -> str:
         lines.append(f"{r['step']:>4} {f('speed_m_s', '{:10.4f}')} {f('delta_kfs_deg', '{:9.3f}')} "
                      f"{f('foot_clearance_mm', '{:10.3f}')} {f('step_length_m', '{:9.4f}')}")
     for c in obj["swing_floor_contacts"]:
-        lines.append(f"swing-floor contact: step {c['step'] + 1}, t {c['t_s']:.4f} s, "
+        lines.append(f"swing-floor contact: step {c['step']}, t {c['t_s']:.4f} s, "
                      f"{c['pct_cycle'] if c['pct_cycle'] is not None else float('nan'):.1f} % cycle, "
                      f"impulse {c['impulse_Ns']:.4g} N s")
     return "\n".join(lines)

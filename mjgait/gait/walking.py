@@ -138,7 +138,7 @@ def walk(params: WalkerParams, *, engine: str = "analytic", steps: int = 20, flo
         for c in r.swing_floor_contacts:
             # % of the gait cycle; a failed step's is taken on the periodic step's time
             pct = 50.0 + 50.0 * c["t_s"] / (r.step_time_s if r.ok else w.gait.step.step_time_s)
-            w.contacts.append({"step": i, **c, "pct_cycle": pct})
+            w.contacts.append({"step": i + 1, **c, "pct_cycle": pct})  # steps count from 1, as in the rows
         if not r.ok:
             w.status, w.reason = r.status, f"step {i + 1}: {r.reason or r.status}"
             break
@@ -163,7 +163,7 @@ def walk_json(w: Walk) -> dict[str, Any]:
                     "pushoff_direction_deg": r.pushoff_direction_deg,
                     "section_start": dict(zip(SECTION_NAMES, r.v_start, strict=True)),
                     "section_end": dict(zip(SECTION_NAMES, r.v_end, strict=True)),
-                    "swing_floor_contacts": [c for c in w.contacts if c["step"] == i]})
+                    "swing_floor_contacts": [c for c in w.contacts if c["step"] == i + 1]})
         per_step.append(row)
     out = {
         "engine": w.engine,
