@@ -33,7 +33,7 @@ from mjgait.cli.common import (
     run_command,
 )
 from mjgait.engines.base import ENGINE_NAMES
-from mjgait.gait.record import gait_difference, gait_json, json_safe
+from mjgait.gait.record import dotted, gait_difference, gait_json, json_safe
 from mjgait.walker.params import GAIT_PARAMS, WalkerParams
 from mjgait.walker.results import ENERGY_KEYS
 
@@ -85,12 +85,6 @@ _ROWS = [
 ] + [(f"energy_J.{k}", f"energy: {k.replace('_', ' ')}", "J", "{:.3f}") for k in ENERGY_KEYS]
 
 
-def _get(d: dict, key: str) -> Any:
-    for part in key.split("."):
-        d = d.get(part) if isinstance(d, dict) else None
-    return d
-
-
 def _fmt(fmt: str, x: Any) -> str:
     return "-" if x is None else fmt.format(x)
 
@@ -109,7 +103,7 @@ def format_table(results: dict[str, dict[str, Any]]) -> str:
         head += f"{'difference':>14}"
     lines += [head, "-" * len(head)]
     for key, label, unit, fmt in _ROWS:
-        vals = [_get(results[n], key) for n in names]
+        vals = [dotted(results[n], key) for n in names]
         row = f"{label:<{w}}{unit:<9}" + "".join(f"{_fmt(fmt, x):>14}" for x in vals)
         if len(names) == 2:
             d = None if None in vals else vals[1] - vals[0]

@@ -26,7 +26,7 @@ from mjgait.gait.periodic import final_status
 from mjgait.walker.params import GAIT_PARAMS
 from mjgait.walker.results import ENERGY_KEYS, MEASURE_KEYS, SECTION_NAMES, Status
 
-__all__ = ["as_float", "gait_record", "failed_record", "json_safe", "gait_json", "gait_difference"]
+__all__ = ["as_float", "dotted", "gait_record", "failed_record", "json_safe", "gait_json", "gait_difference"]
 
 
 def as_float(x: Any) -> float:
@@ -84,6 +84,14 @@ def failed_record(status: str, reason: str) -> dict[str, Any]:
         rec[f"energy_J.{k}"] = float("nan")
     rec.update(floquet_abs=[], fixed_point=None, knee_locked_by_impact=False, pushoff_direction_deg=float("nan"))
     return rec
+
+
+def dotted(d: dict[str, Any] | None, key: str) -> Any:
+    """``d["a"]["b"]`` for the key ``"a.b"`` (a record key such as ``energy_J.pushoff`` in a nested
+    JSON object); None where a part is missing."""
+    for part in key.split("."):
+        d = d.get(part) if isinstance(d, dict) else None
+    return d
 
 
 def json_safe(x: Any) -> Any:

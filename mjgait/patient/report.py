@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mjgait.gait.record import dotted
 from mjgait.patient.fitting import PatientFit
 from mjgait.patient.knee_curve import KneeComparison, KneeCurve, compare, model_knee_curve
 from mjgait.patient.levers import InterventionSet, work_per_step
@@ -104,12 +105,6 @@ _PRED_ROWS = (("speed_m_s", "speed", "m/s", "{:.4f}"), ("step_length_m", "step l
               ("work_J_per_step", "work put in per step", "J", "{:.3f}"))
 
 
-def _get(d: dict[str, Any] | None, key: str) -> Any:
-    for part in key.split("."):
-        d = d.get(part) if isinstance(d, dict) else None
-    return d
-
-
 def _f(fmt: str, x: Any) -> str:
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else fmt.format(x)
 
@@ -164,9 +159,9 @@ def format_text(result: PatientResult) -> str:
     head = f"{'predicted gait':<34}{'unit':<9}{'patient':>12}" + (f"{'upright ref':>13}" if ref else "")
     lines += ["", head, "-" * len(head)]
     for key, label, unit, fmt in _PRED_ROWS:
-        row = f"{label:<34}{unit:<9}{_f(fmt, _get(d['predicted'], key)):>12}"
+        row = f"{label:<34}{unit:<9}{_f(fmt, dotted(d['predicted'], key)):>12}"
         if ref:
-            row += f"{_f(fmt, _get(ref, key)):>13}"
+            row += f"{_f(fmt, dotted(ref, key)):>13}"
         lines.append(row)
     if d.get("reference"):
         r = d["reference"]
