@@ -96,7 +96,7 @@ def test_results_without_their_journal_need_overwrite(tmp_path: Path, ref: dict,
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "--overwrite" in err and "results.json" in err, err
     assert (out / "results.csv").read_bytes() == ref["csv"]  # nothing touched
-    assert main([*args, "--overwrite"]) == 0
+    assert main([*args, "--overwrite", "--no-plot"]) == 0  # no new figure: the old one must have gone
     assert (out / "results.csv").read_bytes() == ref["csv"] and not (out / "safe.png").exists()
 
 
