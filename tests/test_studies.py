@@ -75,6 +75,17 @@ def test_negative_step(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert "'step' must be > 0" in line
 
 
+def test_zero_step(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    line = _run_bad(tmp_path, GOOD.replace("step = 1.0", "step = 0.0"), capsys)
+    assert "'step' must be > 0" in line
+
+
+def test_continuation_in_a_field_that_is_not_a_number(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # straight_leg is a switch: a continuation (or a held target) cannot vary it
+    text = GOOD.replace('param = "crouch_deg"', 'param = "straight_leg"')
+    assert "'straight_leg' is not a number" in _run_bad(tmp_path, text, capsys)
+
+
 def test_unknown_parameter_and_bad_value(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "unknown walker parameter 'crouch'" in _run_bad(
         tmp_path, GOOD.replace('param = "crouch_deg"', 'param = "crouch"'), capsys)

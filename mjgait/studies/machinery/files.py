@@ -26,6 +26,7 @@ its numbers are finite floats, its grid has at most ``max_points`` points (at mo
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import tomllib
@@ -244,8 +245,14 @@ def _check_keys(where: str, table: Any, allowed: set[str], required: set[str] = 
 
 
 def _param_name(where: str, name: Any) -> str:
+    """``name`` as a numeric walker parameter: one that a continuation can vary or a target can adjust
+    (a switch such as ``straight_leg`` or a named rule is not a number)."""
     if name not in WalkerParams.field_names():
         raise StudyError(f"{where}: unknown walker parameter {_short(name)} (see mjgait.walker.params.WalkerParams)")
+    f = next(f for f in dataclasses.fields(WalkerParams) if f.name == name)
+    if f.type not in ("float", float):
+        raise StudyError(f"{where}: walker parameter {name!r} is not a number (a continuation varies, and a target "
+                         "adjusts, numeric parameters only)")
     return name
 
 
