@@ -262,6 +262,9 @@ class WalkerParams:
         if self.straight_leg and self.crouch_deg != 0.0:
             raise ParamError("a straight-leg walker has no crouch "
                              f"(straight_leg with crouch_deg = {_show(self.crouch_deg)})")
+        if self.straight_leg and self.knee_omega0_rad_s != 0.0:
+            raise ParamError("a straight-leg walker's swing knee never unlocks "
+                             f"(straight_leg with knee_omega0_rad_s = {_show(self.knee_omega0_rad_s)})")
         if abs(self.foot_radius_m - self.foot_centre_up_m - self.foot_length_m) > 1e-9:
             raise ParamError(
                 "foot_radius_m - foot_centre_up_m must equal foot_length_m (the arc's lowest point "

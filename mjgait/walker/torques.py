@@ -88,13 +88,6 @@ def joint_torques(p) -> JointTorques:
     return JointTorques(**terms, ref_swing_s=p.torque_ref_swing_s)
 
 
-#: a straight leg (WalkerParams.straight_leg): a constant knee extension torque, in units of M g L, over
-#: the whole step. It holds the swing knee against its stop from the step's start (the engines lock a
-#: knee that starts at its limit and would extend further); once locked the lock's constraint takes it,
-#: so it moves nothing and does no work: the leg is rigid.
-STRAIGHT_LEG_TORQUE_PER_MGL = -1e3
-
-
 def torque_table(p) -> np.ndarray:
     """(3, 9) table (rows :data:`TORQUE_JOINTS`, columns :data:`TABLE_COLS`) for :func:`joint_torque`."""
     jt = joint_torques(p)
@@ -105,8 +98,6 @@ def torque_table(p) -> np.ndarray:
         tab[i] = (t.const_Nm, t.const_start_pct * ref, t.const_end_pct * ref,
                   t.pulse_Nm, t.pulse_start_pct * ref, t.pulse_end_pct * ref,
                   t.k_Nm_per_rad, math.radians(t.neutral_deg), t.b_Nms_per_rad)
-    if getattr(p, "straight_leg", False):
-        tab[0, 0:3] = (STRAIGHT_LEG_TORQUE_PER_MGL * p.total_mass_kg * p.gravity_m_s2 * p.leg_length_m, 0.0, math.inf)
     return tab
 
 

@@ -196,9 +196,10 @@ class AnalyticStep(HybridStep):
         self.integrate = integrate_phase if o.integrator == "compiled" else integrate_phase_scipy
         self.events = res.events = []
         # The unlocked swing knee starts at its extension limit with zero velocity: if
-        # gravity and the hip motion would extend it further, it stays locked.
+        # gravity and the hip motion would extend it further, it stays locked. A straight
+        # leg's swing knee never unlocks (no knee_omega0: WalkerParams refuses one).
         dy, _ = phase_rhs(self.y, model, self.contact, False, self.K0)
-        if self.e_unlock == 0.0 and dy[6 + T2] - dy[6 + S2] < 0.0:  # knee flexion acceleration (dy = (Qd, Qdd))
+        if p.straight_leg or (self.e_unlock == 0.0 and dy[6 + T2] - dy[6 + S2] < 0.0):  # dy = (Qd, Qdd)
             self.sw_locked = True
             self.events.append((KNEE_STRIKE, 0.0))
             res.t_knee_strike_s = 0.0

@@ -125,9 +125,10 @@ class MujocoStep(HybridStep):
             mujoco.mj_forward(m, d)
         # The free swing knee starts at its extension limit with zero relative velocity:
         # if the dynamics would extend it further, it stays locked (as the analytic model).
-        # With a toe-off knee velocity (knee_omega0_rad_s) it is flexing: free.
+        # With a toe-off knee velocity (knee_omega0_rad_s) it is flexing: free. A straight
+        # leg's swing knee never unlocks.
         self.sw_locked = False
-        if p.knee_omega0_rad_s == 0.0 and -d.qacc[W.knee_v] < 0.0:
+        if p.straight_leg or (p.knee_omega0_rad_s == 0.0 and -d.qacc[W.knee_v] < 0.0):
             c.lock_knee(sw)
             self.sw_locked = True
             out.events.append((KNEE_STRIKE, 0.0))
