@@ -15,6 +15,7 @@ import numpy as np
 
 from mjgait.engines.base import EngineName
 from mjgait.engines.registry import resolve_engine, unsupported_option
+from mjgait.gait.passive import is_passive, passive_start
 from mjgait.gait.periodic import PeriodicGait
 from mjgait.gait.solve import cold_start, solve_gait
 from mjgait.walker.params import GAIT_PARAMS, TORQUE_JOINTS, WalkerParams
@@ -134,6 +135,15 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
         ga = find_gait(params, engine=seed, max_halvings=max_halvings, pushoff_angle_rad=pushoff_angle_rad)
         if ga.fixed_point is not None:
             gait = solve_gait(params, ga.fixed_point, engine=eng, step_options=opts, jacobian=ga.jacobian)
+            if gait.periodic:
+                gait.solve_time_s = time.perf_counter() - t0
+                return gait
+    if guess is None and is_passive(params):
+        # a passive straight-leg walker: from its small-angle estimate, iterated onto the stable gait
+        # (mjgait.gait.passive); where that fails, from the push-off walker's branch as any walker
+        start = passive_start(params, eng)
+        if start is not None:
+            gait = solve_gait(params, start, engine=eng, step_options=opts)
             if gait.periodic:
                 gait.solve_time_s = time.perf_counter() - t0
                 return gait

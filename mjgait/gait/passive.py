@@ -1,0 +1,52 @@
+"""A start for the passive straight-leg walkers' gaits (the simplest walker and its kin) on a slope.
+
+The push-off walker's branch, continued to a push-off of 0, reaches the simplest walker's unstable
+short-period gait, not its stable one. The stable gait is found instead from the small-angle
+estimate of a walker whose legs carry little mass: each step the heel strike removes a fraction of
+about (2 theta)^2 of the kinetic energy ~ theta^2 / 2 (per unit M g l), while the slope gives
+2 theta gamma, so theta^3 ~ gamma and theta = gamma^(1/3) at the section; the stance leg, an
+inverted pendulum over a step of about half the swing leg's pendulum period, leaves the section
+with d theta/dt = -theta sqrt(g/l), and the massless swing leg takes cos(2 theta) of it at heel
+strike. The stable gait attracts, so the step map is iterated from there onto it before Newton.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mjgait.engines.base import Engine
+from mjgait.walker.params import WalkerParams
+
+__all__ = ["is_passive", "passive_guess", "passive_start"]
+
+#: steps of the step map from the estimate before Newton: the simplest walker's slowest multiplier
+#: (|lambda| about 0.6 at small slopes) shrinks a start's error by 1e-13 in 60 steps
+PASSIVE_STEPS = 60
+
+
+def is_passive(p: WalkerParams) -> bool:
+    """A straight-leg walker without push-off on a downhill slope (the slope supplies the energy)."""
+    return bool(p.straight_leg) and p.pushoff_Ns == 0.0 and p.slope_deg > 0.0
+
+
+def passive_guess(p: WalkerParams) -> np.ndarray:
+    """The section state (stance shank angle, its rate, the swing thigh's rate) of the small-angle estimate."""
+    th = math.radians(p.slope_deg) ** (1.0 / 3.0)
+    w = -th * math.sqrt(p.gravity_m_s2 / p.leg_length_m)
+    return np.array([th, w, w * math.cos(2.0 * th)])
+
+
+def passive_start(p: WalkerParams, engine: Engine, steps: int = PASSIVE_STEPS) -> np.ndarray | None:
+    """The state after ``steps`` steps of the step map from :func:`passive_guess`, or None where a step fails
+    (the estimate lies outside the stable gait's basin: a walker with heavy legs, or a slope near the edge)."""
+    v = passive_guess(p)
+    for _ in range(steps):
+        try:
+            v = engine.step(v, p, record=False).v_end
+        except (ValueError, ArithmeticError):
+            return None
+        if v is None or not np.all(np.isfinite(v)):
+            return None
+    return np.asarray(v, dtype=float)
