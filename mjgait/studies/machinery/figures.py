@@ -34,6 +34,7 @@ LABELS = {
     "crouch_deg": "crouch angle (deg)",
     "pushoff_Ns": "push-off impulse (N s)",
     "hip_k_Nm_per_rad": "hip spring stiffness (N m/rad)",
+    "slope_deg": "slope, downhill (deg)",
     "delta_kfs_deg": "ΔKFS (deg)",
     "foot_clearance_mm": "foot clearance (mm)",
     "speed_m_s": "speed (m/s)",
@@ -118,6 +119,34 @@ def plot_single_sweep(rows: Sequence[dict[str, Any]], param: str, out_path: str 
         for value, label in marks:
             a.axvline(value, color="0.5", lw=0.8, ls="--")
             a.annotate(label, (value, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                       textcoords="offset points", fontsize=7, color="0.3")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return save_figure(fig, out_path)
+
+
+def plot_slope_bifurcation(rows: Sequence[dict[str, Any]], param: str, out_path: str | Path, *, title: str = "",
+                           edges: Sequence[Any] = ()) -> Path:
+    """The bifurcation diagram of a slope sweep, as the classic walkers' papers draw it: the stance angle at
+    heel strike (the section's stance shank angle, rad) and the step period (s) against the slope, stable
+    gaits solid, unstable ones dashed, the located edges marked by kind."""
+    ok = _ok_sorted(rows, param)
+    un = sorted((r for r in rows if r.get("status") == Status.UNSTABLE), key=lambda r: r[param])
+    fig = new_figure(8.0, 3.4)
+    axs = fig.subplots(1, 2)
+    for a, key, label in ((axs[0], "fixed_point.shank_st_rad", "stance angle at heel strike (rad)"),
+                          (axs[1], "step_period_s", "step period (s)")):
+        for part, style, name in ((ok, "k-", "stable"), (un, "k--", "unstable")):
+            if not part:
+                continue
+            y = (1.0 / _col(part, "step_frequency_steps_s") if key == "step_period_s" else _col(part, key))
+            a.plot(_col(part, param), y, style, marker="." if part is ok else "x", ms=3, label=name)
+        a.set_ylabel(label)
+        a.set_xlabel(LABELS.get(param, param))
+        a.legend(fontsize=8)
+        for value, mark in _edge_marks(edges):
+            a.axvline(value, color="0.5", lw=0.8, ls="--")
+            a.annotate(mark, (value, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
                        textcoords="offset points", fontsize=7, color="0.3")
     if title:
         fig.suptitle(title, fontsize=10)
@@ -254,5 +283,9 @@ def plot_study(csv_path: str | Path, study: Any, *, out_dir: str | Path | None =
     if study.kind == "grid":
         return [plot_contours(rows, study.rows.param, study.axis.param, out / f"{fig}{study.name}.{fmt}",
                               title=study.title, edges=edges)]
-    return [plot_single_sweep(rows, study.axis.param, out / f"{fig}{study.name}.{fmt}", title=study.title,
-                              edges=edges)]
+    paths = [plot_single_sweep(rows, study.axis.param, out / f"{fig}{study.name}.{fmt}", title=study.title,
+                               edges=edges)]
+    if study.axis.param == "slope_deg":  # the classic walkers: their papers' bifurcation diagram beside
+        paths.append(plot_slope_bifurcation(rows, study.axis.param, out / f"{study.name}_bifurcation.{fmt}",
+                                            title=study.title, edges=edges))
+    return paths
