@@ -21,6 +21,7 @@ from mjgait.gait.solve import solve_gait
 from mjgait.walker.geometry import model_arrays
 from mjgait.walker.params import ParamError, WalkerParams
 from mjgait.walker.presets import POINT_FOOT_M
+from mjgait.walker.results import ENERGY_KEYS
 
 preset = WalkerParams.preset
 
@@ -66,6 +67,7 @@ def test_slope_supplies_energy():
     ({"pushoff_Ns": 0.0}, "pushoff_Ns = 0 is allowed on a downhill slope only"),
     ({"pushoff_Ns": 0.0, "slope_deg": -1.0}, "pushoff_Ns = 0 is allowed on a downhill slope only"),
     ({"straight_leg": "yes"}, "straight_leg must be true or false"),
+    ({"straight_leg": True, "knee_omega0_rad_s": 1.0}, "a straight-leg walker's swing knee never unlocks"),
 ])
 def test_bad_input_one_line(kw, words):
     with pytest.raises(ParamError) as err:
@@ -163,22 +165,76 @@ def test_simplest_fixed_point_matches_garcia():
 
 def test_simplest_stability_limit():
     """Garcia et al. 1998: the period-one gait is stable for 0 < gamma < 0.0151 rad, then period doubles.
-    Ours (beta = 1e-3): 0.014937 rad. Tolerance 3e-4 rad (2 %): the published value is the beta -> 0
-    limit, ours has beta = 1e-3 and a 1e-4 m rolling point foot, and at this beta the step map's round-off
-    (1e-10) leaves the located multiplier within 2e-4 of -1 (hence multiplier_tol 1e-3)."""
+    Ours (beta = 1e-3): 0.014938 rad, from the gait find_gait gives at the preset's slope and the engine's
+    default tolerances. Tolerance 3e-4 rad (2 %): the published value is the beta -> 0 limit, ours has
+    beta = 1e-3 (the gait moves by order beta) and a 1e-4 m rolling point foot."""
     p = preset("simplest")
-    eng = get_engine("analytic")
-    v = np.array([0.185, -0.595, -0.555])  # the location is sensitive to the start at round-off: keep this one
-    for _ in range(200):
-        v = eng.step(v, p, record=False).v_end
-    g = solve_gait(p, v, engine=eng, tol=1e-9)
-    es = find_edges(p, "slope_deg", direction=1, p_range=(p.slope_deg, 1.5), guess=g.fixed_point, ds=0.005,
-                    ds_max=0.02, with_gaits=False, tol=1e-9, multiplier_tol=1e-3)
+    g = find_gait(p)
+    assert g.periodic and g.stable, g.reason
+    es = find_edges(p, "slope_deg", direction=1, p_range=(p.slope_deg, 1.5), guess=g.fixed_point, ds=0.01,
+                    ds_max=0.05, with_gaits=False)
     pd = [e for e in es.edges if e.kind == "period_doubling"]
     assert pd, es.branch.notes
     assert abs(math.radians(pd[0].value) - 0.0151) <= 3e-4, math.radians(pd[0].value)
 
 
+def test_simplest_step_map_round_off():
+    """The straight leg's swing knee never unlocks (no knee torque for a lock to cancel): at the simplest
+    walker's fixed point the step map repeats the state to round-off. Bound 1e-11 rad, rad/s: two
+    orders above the 1e-13 measured, two below the 1e-9 that the cancelled 1e3 M g L torque left."""
+    p = preset("simplest")
+    g = find_gait(p)
+    eng = get_engine("analytic")
+    v = g.fixed_point
+    for _ in range(3):
+        w = eng.step(v, p, record=False).v_end
+        assert np.max(np.abs(w - v)) < 1e-11
+        v = w
+    assert all(name != "knee_peak" for name, _ in g.step.events)  # the knee never moved
+
+
+def test_simplest_sweep(tmp_path):
+    """sweeps/simplest_slope.toml from the command line: the march from the preset's 0.009 rad finds the
+    period-one gait stable up to a located period doubling within 3e-4 rad of Garcia's 0.0151 rad (as
+    test_simplest_stability_limit), and writes the bifurcation diagram."""
+    import json
+
+    out = tmp_path / "s"
+    r = subprocess.run([sys.executable, "-m", "mjgait", "sweep", "simplest_slope", "--out", str(out), "--workers",
+                        "1", "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    edges = json.loads((out / "results.json").read_text())["edges"]
+    up = [e for e in edges if e["branch"] == "slope_deg+"]
+    assert up and up[0]["kind"] == "period_doubling"
+    assert abs(math.radians(up[0]["edge"]) - 0.0151) <= 3e-4, up[0]["edge"]
+    assert (out / "simplest_slope_bifurcation.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_simplest_walking_limit():
+    """Garcia et al. 1998: past the period doublings the simplest walker walks chaotically and, past
+    gamma of about 0.019 rad, not at all. Here the walker is walked 300 steps at each slope, its state
+    carried from the slope before (a slowly steepening ramp, from the period-one gait at 0.009 rad): it
+    walks at 0.0186 rad (a long non-repeating sequence of steps) and has fallen by 0.0194 rad (we measured
+    it walking to 0.0188 and falling at 0.0190). Tolerance: +-4e-4 rad around 0.019, the published value's
+    "about" and our slope grid of 2e-4 rad."""
+    p0 = preset("simplest")
+    eng = get_engine("analytic")
+    v = find_gait(p0).fixed_point
+    walked = None
+    for gam in np.concatenate([np.arange(0.0095, 0.0150, 0.0005), np.arange(0.0150, 0.0196, 0.0002)]):
+        p = p0.replace(slope_deg=math.degrees(gam))
+        for _ in range(300):
+            r = eng.step(v, p, record=False)
+            if r.v_end is None:
+                break
+            v = r.v_end
+        else:
+            walked = gam
+            continue
+        break
+    assert walked is not None and walked >= 0.019 - 4e-4, walked
+    assert walked < 0.019 + 4e-4, walked  # it falls within the grid
 def test_compass_sweep_is_the_preset():
     """sweeps/compass_slope.toml is the compass preset swept in slope_deg from 3 deg (a zero push-off is
     checked at the axis start, where the slope is downhill)."""
@@ -197,3 +253,27 @@ def test_mujoco_gravity_tilted():
     s = math.radians(2.0)
     g = build_spec(WalkerParams(slope_deg=2.0), scene=False).option.gravity
     assert np.allclose(g, [9.81 * math.sin(s), 0.0, -9.81 * math.cos(s)], rtol=1e-15, atol=0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p", [WalkerParams(slope_deg=2.0, pushoff_Ns=30.0, hip_k_Nm_per_rad=2.0), preset("compass")],
+                         ids=["slope_pushoff_hip", "compass"])
+def test_slope_gait_both_engines(p):
+    """A slope with the model's own push-off and hip spring, and the compass gait at 3 deg: MuJoCo's gait is
+    the analytic one within the cross-engine limits of tests/test_cross_engine.py (1 % on speed, step length
+    and frequency, 1 deg on dKFS, 1 mm on clearance, 5 % or 1e-3 J on each energy: the compass's push-off and
+    knee terms are 0 in one engine and round-off in the other), both stable; the compass's Floquet
+    multipliers within 0.01 (measured 1.1e-4 apart: MuJoCo's first-order time-step error)."""
+    an = find_gait(p, engine="analytic")
+    mj = find_gait(p, engine="mujoco")
+    assert an.periodic and an.stable, an.reason
+    assert mj.periodic and mj.stable, mj.reason
+    a, m = an.measures, mj.measures
+    for k in ("speed_m_s", "step_length_m", "step_frequency_steps_s"):
+        assert m[k] == pytest.approx(a[k], rel=1e-2), k
+    assert m["delta_kfs_deg"] == pytest.approx(a["delta_kfs_deg"], abs=1.0)
+    assert m["foot_clearance_mm"] == pytest.approx(a["foot_clearance_mm"], abs=1.0)
+    for k in ENERGY_KEYS:
+        assert m["energy_J"][k] == pytest.approx(a["energy_J"][k], rel=5e-2, abs=1e-3), k
+    if p.straight_leg:
+        assert np.allclose(np.sort(np.abs(mj.floquet)), np.sort(np.abs(an.floquet)), atol=1e-2)

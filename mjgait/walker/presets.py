@@ -23,13 +23,17 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["PRESETS", "preset_values", "POINT_FOOT_M", "TINY_KG", "point_foot"]
+__all__ = ["PRESETS", "preset_values", "POINT_FOOT_M", "TINY_KG", "COMPASS_FOOT_KG", "COMPASS_FOOT_KGM2", "point_foot"]
 
 #: the radius of a point foot's arc (m): small against the 1 m legs (a rolling foot of radius R
 #: moves the contact by R per radian: 1e-4 m over a 0.4 rad step, 4e-5 of the leg)
 POINT_FOOT_M = 1e-4
 #: the mass (kg) of a body the model needs but the classic walker has none of (its fields must be > 0)
 TINY_KG = 1e-9
+#: the compass walker's point foot's mass (kg) and inertia (kg m^2): 5e-4 of the walker's mass. MuJoCo's
+#: walker falls within the first step with a 1e-9 kg foot of no inertia at the end of a 1 m leg, and walks
+#: the analytic gait with this one; the analytic gait moves by 1.5e-4 rad between the two
+COMPASS_FOOT_KG, COMPASS_FOOT_KGM2 = 1e-2, 1e-5
 
 
 def point_foot() -> dict[str, float]:
@@ -58,7 +62,8 @@ def _compass() -> dict[str, Any]:
     # knee (0.5 m below the hip), no inertia: with the knee locked a 5 kg point mass at 0.5 m
     return {**point_foot(), **_straight(1.0, 0.5), "upper_body_mass_kg": 10.0, "thigh_mass_kg": 2.5,
             "thigh_inertia_kgm2": 0.0, "thigh_com_m": 0.5, "shank_mass_kg": 2.5, "shank_inertia_kgm2": 0.0,
-            "shank_com_m": 0.0, "foot_mass_kg": TINY_KG, "straight_leg": True, "slope_deg": 3.0}
+            "shank_com_m": 0.0, "foot_mass_kg": COMPASS_FOOT_KG, "foot_inertia_kgm2": COMPASS_FOOT_KGM2,
+            "straight_leg": True, "slope_deg": 3.0}
 
 
 def _kneed() -> dict[str, Any]:
