@@ -20,7 +20,7 @@ from mjgait.gait.edges import find_edges
 from mjgait.gait.solve import solve_gait
 from mjgait.walker.geometry import model_arrays
 from mjgait.walker.params import ParamError, WalkerParams
-from mjgait.walker.presets import POINT_FOOT_M
+from mjgait.walker.presets import COMPASS_FOOT_KG, POINT_FOOT_M
 from mjgait.walker.results import ENERGY_KEYS
 
 preset = WalkerParams.preset
@@ -82,7 +82,7 @@ def test_zero_pushoff_downhill_allowed():
 def test_presets_and_bad_presets():
     c = preset("compass")
     assert c.straight_leg and c.pushoff_Ns == 0.0 and c.leg_length_m == 1.0 and c.foot_radius_m == POINT_FOOT_M
-    assert c.total_mass_kg == pytest.approx(20.0, abs=1e-6)
+    assert c.total_mass_kg == pytest.approx(20.0 + 2 * COMPASS_FOOT_KG, abs=1e-6)  # two 1e-2 kg point feet
     assert WalkerParams.preset("compass", slope_deg=4.0).slope_deg == 4.0
     s = preset("simplest", beta=0.01)
     assert s.foot_mass_kg == 0.01 and s.upper_body_mass_kg == 1.0
@@ -256,7 +256,7 @@ def test_mujoco_gravity_tilted():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("p", [WalkerParams(slope_deg=2.0, pushoff_Ns=30.0, hip_k_Nm_per_rad=2.0), preset("compass")],
+@pytest.mark.parametrize("p", [WalkerParams(slope_deg=1.0, pushoff_Ns=35.0, hip_k_Nm_per_rad=3.0), preset("compass")],
                          ids=["slope_pushoff_hip", "compass"])
 def test_slope_gait_both_engines(p):
     """A slope with the model's own push-off and hip spring, and the compass gait at 3 deg: MuJoCo's gait is
