@@ -218,21 +218,14 @@ def test_simplest_walking_limit():
     walks at 0.0186 rad (a long non-repeating sequence of steps) and has fallen by 0.0194 rad (we measured
     it walking to 0.0188 and falling at 0.0190). Tolerance: +-4e-4 rad around 0.019, the published value's
     "about" and our slope grid of 2e-4 rad."""
+    from mjgait.gait.passive import walking_limit
+
     p0 = preset("simplest")
-    eng = get_engine("analytic")
-    v = find_gait(p0).fixed_point
-    walked = None
-    for gam in np.concatenate([np.arange(0.0095, 0.0150, 0.0005), np.arange(0.0150, 0.0196, 0.0002)]):
-        p = p0.replace(slope_deg=math.degrees(gam))
-        for _ in range(300):
-            r = eng.step(v, p, record=False)
-            if r.v_end is None:
-                break
-            v = r.v_end
-        else:
-            walked = gam
-            continue
-        break
+    slopes = np.concatenate([np.arange(0.0095, 0.0150, 0.0005), np.arange(0.0150, 0.0196, 0.0002)])
+    w = walking_limit(p0, find_gait(p0).fixed_point, slopes, get_engine("analytic"))
+    walked = w["walked"]
+    assert w["fell"] is not None and w["why"] == "stance_foot_lift", w
+    assert dict(w["distinct"])[slopes[0]] == 1  # a period-one gait at the start
     assert walked is not None and walked >= 0.019 - 4e-4, walked
     assert walked < 0.019 + 4e-4, walked  # it falls within the grid
 def test_compass_sweep_is_the_preset():
@@ -277,3 +270,26 @@ def test_slope_gait_both_engines(p):
         assert m["energy_J"][k] == pytest.approx(a["energy_J"][k], rel=5e-2, abs=1e-3), k
     if p.straight_leg:
         assert np.allclose(np.sort(np.abs(mj.floquet)), np.sort(np.abs(an.floquet)), atol=1e-2)
+
+
+def test_classic_report_section_shows_published_beside_ours():
+    """The report's "Classic walkers" section: each published value (classic_references.toml) beside ours,
+    and "within" says whether ours is inside the tolerance (a value 0.03 deg off is within 0.05 deg, one 0.5 deg
+    off is not: the test fails if the comparison is dropped). No simulation: the compass rows from a fake
+    results dict without a fixed point at the edge (so no two-step branch is followed) and MuJoCo off."""
+    from mjgait.studies.machinery.files import SWEEPS_DIR, load_study
+    from mjgait.studies.report.classic import classic_section, references
+
+    refs = references()
+    pd = refs["compass_first_period_doubling"]
+    st = {"compass_slope": load_study(SWEEPS_DIR / "compass_slope.toml")}
+    start = {"branch": "start", "fixed_point.shank_st_rad": 0.27, "floquet_abs_1": 0.58, "floquet_abs_2": 0.58,
+             "floquet_abs_3": 0.13}
+    for off, within in ((0.03, "yes"), (0.5, "no")):
+        res = {"compass_slope": {"rows": [start], "wall_s": 1.0, "edges": [
+            {"branch": "slope_deg+", "kind": "period_doubling", "value": pd["value"] + off}]}}
+        L = classic_section(["compass_slope"], st, res, mujoco=False)
+        row = next(line for line in L if line.startswith(f"| {pd['what']} |"))
+        assert f"{pd['value']:g} deg" in row and f"{pd['value'] + off:.6g} deg" in row
+        assert row.split("|")[6].strip() == within
+    assert classic_section(["crouch"], {}, {}) == []

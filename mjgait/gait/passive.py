@@ -19,7 +19,7 @@ import numpy as np
 from mjgait.engines.base import Engine
 from mjgait.walker.params import WalkerParams
 
-__all__ = ["is_passive", "passive_guess", "passive_start"]
+__all__ = ["is_passive", "passive_guess", "passive_start", "walking_limit"]
 
 #: steps of the step map from the estimate before Newton: the simplest walker's slowest multiplier
 #: (|lambda| about 0.6 at small slopes) shrinks a start's error by 1e-13 in 60 steps
@@ -50,3 +50,30 @@ def passive_start(p: WalkerParams, engine: Engine, steps: int = PASSIVE_STEPS) -
         if v is None or not np.all(np.isfinite(v)):
             return None
     return np.asarray(v, dtype=float)
+
+
+def walking_limit(p: WalkerParams, v: np.ndarray, slopes_rad: np.ndarray, engine: Engine, *, steps: int = 300,
+                  tail: int = 100) -> dict:
+    """Walk the passive walker ``p`` down a slowly steepening ramp: ``steps`` steps at each slope of
+    ``slopes_rad`` (increasing), the state carried from the slope before, from ``v`` (a gait at the first
+    slope or below). Where the period doublings' branches go unstable the walker may still walk (a period-4,
+    ..., chaotic motion that no branch followed here describes); where a step fails it has fallen. Returns
+    ``walked`` (the last slope, rad, where all the steps were taken; None if none), ``fell`` (the first slope
+    where a step failed, or None), ``why`` (that step's status), ``distinct`` (per slope walked: the number of
+    distinct stance angles, to 1e-6 rad, in the last ``tail`` steps: 1 a period-one gait, 2 a limp, ...)."""
+    out: dict = {"walked": None, "fell": None, "why": "", "distinct": []}
+    v = np.asarray(v, dtype=float)
+    for gam in slopes_rad:
+        q = p.replace(slope_deg=math.degrees(float(gam)))
+        seen = set()
+        for n in range(steps):
+            r = engine.step(v, q, record=False)
+            if r.v_end is None:
+                out.update(fell=float(gam), why=str(r.status))
+                return out
+            v = r.v_end
+            if n >= steps - tail:
+                seen.add(round(float(v[0]), 6))
+        out["walked"] = float(gam)
+        out["distinct"].append((float(gam), len(seen)))
+    return out

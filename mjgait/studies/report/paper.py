@@ -327,6 +327,7 @@ def _report(studies: dict[str, Study], names: list[str], results: dict[str, dict
     """The report's Markdown lines, section by section; ``walks``: the walk studies, their results
     and wall times."""
     from mjgait.studies.report.beyond import beyond_section
+    from mjgait.studies.report.classic import classic_section
     from mjgait.studies.report.edges import edges_section
     from mjgait.studies.report.whatif import whatif_lines  # the joint-torque what-ifs (none ran: no lines)
 
@@ -335,6 +336,7 @@ def _report(studies: dict[str, Study], names: list[str], results: dict[str, dict
     L += _nominal_lines(gaits["nominal"], gaits["crouch22"], gaits["sticks"])
     L += _edge_lines(names, results)
     L += edges_section(names, studies, results, engine=engine)
+    L += classic_section(names, studies, results, engine=engine)
     for n in names:
         L += _study_lines(n, studies[n], results[n], figures.get(n, []), timings, out)
     if gaits["fig5"] is not None:

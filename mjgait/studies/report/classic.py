@@ -1,0 +1,123 @@
+"""The report's section "Classic walkers": the classic passive walkers' published values beside ours.
+
+The slope studies (``sweeps/simplest_slope.toml``, ``sweeps/compass_slope.toml``) give the period-one
+branches' located edges and the gaits at their start slopes; this section adds what a sweep does not
+compute: the compass's second period doubling (the two-step gait's own flip, :func:`mjgait.gait.limp.period_two`
+from the located first), the simplest walker's walking limit (:func:`mjgait.gait.passive.walking_limit`) and
+the compass gait at 3 deg in MuJoCo. The published values come from ``classic_references.toml`` beside
+this module (reference data, with their sources and tolerances); each row says whether ours is within the
+tolerance. The section is empty where neither slope study ran.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["classic_section", "references"]
+
+_REFS = Path(__file__).with_name("classic_references.toml")
+
+
+def references() -> dict[str, dict[str, Any]]:
+    """The published values by key (``source``, ``what``, ``unit``, ``value``, ``tol``)."""
+    return tomllib.loads(_REFS.read_text(encoding="utf-8"))
+
+
+def _edge(results: dict[str, Any], name: str) -> dict[str, Any] | None:
+    """The located period doubling on the study's upward branch, or None."""
+    return next((e for e in results.get(name, {}).get("edges", [])
+                 if e.get("branch") == "slope_deg+" and e.get("kind") == "period_doubling"), None)
+
+
+def _start(results: dict[str, Any], name: str) -> dict[str, Any] | None:
+    return next((r for r in results.get(name, {}).get("rows", []) if r.get("branch") == "start"), None)
+
+
+def _row(ref: dict[str, Any], ours: float | None, mujoco: str = "not run", note: str = "") -> str:
+    if ours is None or not math.isfinite(ours):
+        got, ok = "not found", "no"
+    else:
+        got, ok = f"{ours:.6g} {ref['unit']}", "yes" if abs(ours - ref["value"]) <= ref["tol"] else "no"
+    return (f"| {ref['what']} | {ref['value']:g} {ref['unit']} ({ref['source']}) | {got} | {mujoco} | "
+            f"{ref['tol']:g} {ref['unit']} | {ok} | {note} |")
+
+
+def _second_pd(study: Any, edge: dict[str, Any], engine: str) -> float | None:
+    from mjgait.gait.bifurcation import Edge
+    from mjgait.gait.edges import EdgeRecord
+    from mjgait.gait.limp import period_two
+    from mjgait.walker.params import WalkerParams
+
+    p = WalkerParams(**{**study.base, "slope_deg": edge["value"]})
+    flip = EdgeRecord(Edge("period_doubling", edge["value"], edge["multiplier"], "", np.asarray(edge["fixed_point"]),
+                           edge["tol"]), "slope_deg", edge["branch"], engine)
+    lb = period_two(p, flip, engine=engine, p_range=(study.axis.min, study.axis.max), samples=4, ds_max=0.1)
+    nxt = [e for e in lb.edges if e.kind == "period_doubling"]
+    return nxt[0].value if lb.found and nxt else None
+
+
+def _compass_mujoco() -> str:
+    from mjgait.gait.continuation import find_gait
+    from mjgait.walker.params import WalkerParams
+
+    g = find_gait(WalkerParams.preset("compass"), engine="mujoco")
+    if not g.periodic:
+        return f"no gait ({g.reason})"
+    return (f"stance angle {g.fixed_point[0]:.5f} rad, |multipliers| "
+            + ", ".join(f"{x:.4f}" for x in sorted(np.abs(g.floquet), reverse=True)))
+
+
+def classic_section(names: list[str], studies: dict[str, Any], results: dict[str, dict[str, Any]], *,
+                    engine: str = "analytic", mujoco: bool = True) -> list[str]:
+    """Markdown lines of the section (none where neither slope study ran); ``mujoco``: also solve the compass
+    gait at 3 deg in MuJoCo (when the studies ran in the analytic engine)."""
+    have = [n for n in ("simplest_slope", "compass_slope") if n in names]
+    if not have:
+        return []
+    from mjgait.engines.registry import get_engine
+    from mjgait.gait.passive import walking_limit
+    from mjgait.walker.params import WalkerParams
+
+    refs, t0 = references(), time.perf_counter()
+    L = ["## Classic walkers", "",
+         f"The classic passive walkers as presets of this model (docs/classic.md), swept in slope ({engine} engine); "
+         "each published value beside ours, with the tolerance and whether ours is within it.", "",
+         f"| quantity | published | ours ({engine}) | MuJoCo | tolerance | within | note |",
+         "|---|---|---|---|---|---|---|"]
+    if "simplest_slope" in have:
+        e, s = _edge(results, "simplest_slope"), _start(results, "simplest_slope")
+        L.append(_row(refs["simplest_stability_limit"], None if e is None else math.radians(e["value"])))
+        theta = None if s is None else float(s.get("fixed_point.shank_st_rad", math.nan))
+        L.append(_row(refs["simplest_fixed_point_angle"], theta, note="beta = 1e-3"))
+        p = WalkerParams(**studies["simplest_slope"].base, slope_deg=studies["simplest_slope"].axis.start)
+        eng = get_engine("analytic")  # the walk is the analytic model's
+        v0 = np.array([s[f"fixed_point.{k}"] for k in ("shank_st_rad", "shank_st_rad_s", "thigh_sw_rad_s")]) \
+            if s is not None else None
+        if v0 is not None and np.all(np.isfinite(v0)):
+            slopes = np.concatenate([np.arange(0.0095, 0.0150, 0.0005), np.arange(0.0150, 0.0230, 0.0002)])
+            w = walking_limit(p, v0, slopes, eng)
+            note = (f"walked to {w['walked']:.4f} rad, fell at {w['fell']:.4f} rad ({w['why']}), "
+                    "300 steps per slope, analytic" if w["fell"] is not None else "did not fall in the range")
+            L.append(_row(refs["simplest_walking_limit"], w["fell"], note=note))
+    if "compass_slope" in have:
+        e = _edge(results, "compass_slope")
+        mj = _compass_mujoco() if mujoco and engine == "analytic" else "not run"
+        L.append(_row(refs["compass_first_period_doubling"], None if e is None else e["value"]))
+        second = None if e is None or not e.get("fixed_point") else _second_pd(studies["compass_slope"], e, engine)
+        L.append(_row(refs["compass_second_period_doubling"], second, note="period_two from the first"))
+        s = _start(results, "compass_slope")
+        if s is not None:
+            mult = ", ".join(f"{float(s[f'floquet_abs_{i}']):.4f}" for i in (1, 2, 3))
+            L.append(f"| compass gait at 3 deg | stable (Goswami et al. 1998) | stance angle "
+                     f"{float(s['fixed_point.shank_st_rad']):.5f} rad, |multipliers| {mult} | {mj} | - | - | "
+                     "the printed multipliers are not reproduced here (docs/classic.md) |")
+    L.append("")
+    times = ", ".join(f"{n} {results[n].get('wall_s', math.nan):.1f} s" for n in have)
+    L += [f"Study times: {times}; this section's own computations {time.perf_counter() - t0:.1f} s.", ""]
+    return L
