@@ -122,8 +122,9 @@ def test_compass_gait_at_3_deg(compass_gait):
 
 def test_compass_first_period_doubling(compass_gait):
     """Published 4.37 deg (Goswami et al. 1998, read from their bifurcation diagram to two decimals). Ours:
-    4.3914 deg. Tolerance 0.05 deg: the published value's last digit (0.01 deg) plus the model's departures
-    from the ideal compass (a 1e-4 m rolling foot, 1e-9 kg feet: shifts of order 1e-4 relative)."""
+    4.37079 deg with the preset's 1e-2 kg feet (4.39142 deg with 1e-9 kg feet). Tolerance 0.05 deg: the
+    published value's last digit (0.01 deg) plus the model's departures from the ideal compass (a 1e-4 m
+    rolling foot; the feet's mass, which moves the period doubling by 0.021 deg between the two)."""
     es = find_edges(compass_gait.params, "slope_deg", direction=1, p_range=(3.0, 6.0), guess=compass_gait.fixed_point,
                     ds_max=0.25, with_gaits=False)
     pd = [e for e in es.edges if e.kind == "period_doubling"]
@@ -133,8 +134,9 @@ def test_compass_first_period_doubling(compass_gait):
 
 @pytest.mark.slow
 def test_compass_second_period_doubling():
-    """Published 4.9 deg (the two-step gait's own period doubling). Ours: 4.9146 deg. Tolerance 0.05 deg,
-    as for the first (the published value has one decimal, so 0.05 is its rounding)."""
+    """Published 4.9 deg (the two-step gait's own period doubling). Ours: 4.89297 deg (4.91463 deg with
+    1e-9 kg feet). Tolerance 0.05 deg, as for the first (the published value has one decimal, so 0.05 is
+    its rounding; the feet move it by 0.021 deg)."""
     from mjgait.gait.limp import period_two
 
     p = preset("compass")
