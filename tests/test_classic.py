@@ -285,8 +285,7 @@ def test_classic_report_section_shows_published_beside_ours():
     refs = references()
     pd = refs["compass_first_period_doubling"]
     st = {"compass_slope": load_study(SWEEPS_DIR / "compass_slope.toml")}
-    start = {"branch": "start", "fixed_point.shank_st_rad": 0.27, "floquet_abs_1": 0.58, "floquet_abs_2": 0.58,
-             "floquet_abs_3": 0.13}
+    start = {"branch": "start", "fixed_point.shank_st_rad": 0.27, "floquet_abs": [0.58, 0.58, 0.13]}
     for off, within in ((0.03, "yes"), (0.5, "no")):
         res = {"compass_slope": {"rows": [start], "wall_s": 1.0, "edges": [
             {"branch": "slope_deg+", "kind": "period_doubling", "value": pd["value"] + off}]}}

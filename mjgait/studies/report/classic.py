@@ -69,7 +69,7 @@ def _compass_mujoco() -> str:
     g = find_gait(WalkerParams.preset("compass"), engine="mujoco")
     if not g.periodic:
         return f"no gait ({g.reason})"
-    return (f"stance angle {g.fixed_point[0]:.5f} rad, |multipliers| "
+    return (f"stance angle {g.fixed_point[0]:.5f} rad, multipliers (moduli) "
             + ", ".join(f"{x:.4f}" for x in sorted(np.abs(g.floquet), reverse=True)))
 
 
@@ -113,9 +113,9 @@ def classic_section(names: list[str], studies: dict[str, Any], results: dict[str
         L.append(_row(refs["compass_second_period_doubling"], second, note="period_two from the first"))
         s = _start(results, "compass_slope")
         if s is not None:
-            mult = ", ".join(f"{float(s[f'floquet_abs_{i}']):.4f}" for i in (1, 2, 3))
+            mult = ", ".join(f"{float(x):.4f}" for x in s.get("floquet_abs", []))
             L.append(f"| compass gait at 3 deg | stable (Goswami et al. 1998) | stance angle "
-                     f"{float(s['fixed_point.shank_st_rad']):.5f} rad, |multipliers| {mult} | {mj} | - | - | "
+                     f"{float(s['fixed_point.shank_st_rad']):.5f} rad, multipliers (moduli) {mult} | {mj} | - | - | "
                      "the printed multipliers are not reproduced here (docs/classic.md) |")
     L.append("")
     times = ", ".join(f"{n} {results[n].get('wall_s', math.nan):.1f} s" for n in have)
