@@ -294,3 +294,18 @@ def test_classic_report_section_shows_published_beside_ours():
         assert f"{pd['value']:g} deg" in row and f"{pd['value'] + off:.6g} deg" in row
         assert row.split("|")[6].strip() == within
     assert classic_section(["crouch"], {}, {}) == []
+
+
+def test_compass_gait_near_its_period_doubling(compass_gait):
+    """find_gait of the compass at 4.25 deg (0.12 deg below its first period doubling) gives the stable
+    period-one gait: the one reached by continuing the 3 deg gait in slope (slope_walk), to Newton's
+    tolerance (1e-8 on the state: both are solves of the same fixed point to a residual of 1e-10). The
+    push-off walker's branch alone, continued to a push-off of 0 at this slope, reaches an unstable gait."""
+    from mjgait.gait.passive import slope_walk
+
+    p = preset("compass", slope_deg=4.25)
+    g = find_gait(p)
+    assert g.periodic and g.stable, g.reason
+    ref = slope_walk(p, compass_gait, lambda q, v: solve_gait(q, v, engine="analytic"))
+    assert ref is not None and ref.stable
+    assert np.allclose(g.fixed_point, ref.fixed_point, rtol=0.0, atol=1e-8)

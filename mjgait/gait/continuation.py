@@ -15,7 +15,7 @@ import numpy as np
 
 from mjgait.engines.base import EngineName
 from mjgait.engines.registry import resolve_engine, unsupported_option
-from mjgait.gait.passive import is_passive, passive_start
+from mjgait.gait.passive import is_passive, passive_start, slope_walk
 from mjgait.gait.periodic import PeriodicGait
 from mjgait.gait.solve import cold_start, solve_gait
 from mjgait.walker.params import GAIT_PARAMS, TORQUE_JOINTS, WalkerParams
@@ -92,6 +92,34 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
               guess_params: WalkerParams | None = None, max_halvings: int = 8,
               pushoff_angle_rad: float | None = None, pushoff_duration_s: float = 0.0,
               guess_jacobian: np.ndarray | None = None, guess_prev: tuple | None = None) -> PeriodicGait:
+    """The periodic gait at ``params`` on the branch connected to the nominal gait (:func:`_find_gait`).
+
+    A passive straight-leg walker (:func:`mjgait.gait.passive.is_passive`) without a ``guess`` whose gait is
+    not found stable that way (near a period doubling the push-off walker's branch may not reach it, or reach
+    another gait) is walked up its slope instead, from its gait at half the slope
+    (:func:`mjgait.gait.passive.slope_walk`); the other walkers' gaits are :func:`_find_gait`'s."""
+    kw = {"engine": engine, "max_halvings": max_halvings, "pushoff_angle_rad": pushoff_angle_rad,
+          "pushoff_duration_s": pushoff_duration_s}
+    gait = _find_gait(params, guess=guess, guess_params=guess_params, guess_jacobian=guess_jacobian,
+                      guess_prev=guess_prev, **kw)
+    if guess is not None or not is_passive(params) or (gait.periodic and gait.stable):
+        return gait
+    t0 = time.perf_counter()
+    half = _find_gait(params.replace(slope_deg=0.5 * params.slope_deg), **kw)
+    if not (half.periodic and half.stable):
+        return gait
+    eng = resolve_engine(engine)
+    walked = slope_walk(params, half, lambda q, v: solve_gait(q, v, engine=eng))
+    if walked is None or not walked.periodic:
+        return gait
+    walked.solve_time_s = gait.solve_time_s + half.solve_time_s + time.perf_counter() - t0
+    return walked
+
+
+def _find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
+               guess_params: WalkerParams | None = None, max_halvings: int = 8,
+               pushoff_angle_rad: float | None = None, pushoff_duration_s: float = 0.0,
+               guess_jacobian: np.ndarray | None = None, guess_prev: tuple | None = None) -> PeriodicGait:
     """The periodic gait at ``params`` on the branch connected to the nominal gait.
 
     With ``guess`` (a fixed point at ``guess_params``, a neighbour in a sweep) the

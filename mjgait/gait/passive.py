@@ -19,7 +19,7 @@ import numpy as np
 from mjgait.engines.base import Engine
 from mjgait.walker.params import WalkerParams
 
-__all__ = ["is_passive", "passive_guess", "passive_start", "walking_limit"]
+__all__ = ["is_passive", "passive_guess", "passive_start", "slope_walk", "walking_limit", "SLOPE_STEP_DEG"]
 
 #: steps of the step map from the estimate before Newton: the simplest walker's slowest multiplier
 #: (|lambda| about 0.6 at small slopes) shrinks a start's error by 1e-13 in 60 steps
@@ -77,3 +77,27 @@ def walking_limit(p: WalkerParams, v: np.ndarray, slopes_rad: np.ndarray, engine
         out["walked"] = float(gam)
         out["distinct"].append((float(gam), len(seen)))
     return out
+
+
+#: the largest slope step (deg) of :func:`slope_walk`: the slope sweeps' step, at which every compass point
+#: converges from its neighbour
+SLOPE_STEP_DEG = 0.25
+
+
+def slope_walk(p: WalkerParams, start, solve) -> object | None:
+    """The gait at ``p`` continued in slope from ``start`` (a periodic gait of the same walker at another
+    slope): equal steps of at most :data:`SLOPE_STEP_DEG`, each Newton solve ``solve(params, guess)`` from
+    the previous fixed point extrapolated linearly (secant), retried once from the fixed point itself.
+    Returns the last solve's gait, or None where a step finds no fixed point."""
+    s0, s1 = float(start.params.slope_deg), float(p.slope_deg)
+    n = max(1, math.ceil(abs(s1 - s0) / SLOPE_STEP_DEG - 1e-9))
+    v, v_prev, g = np.asarray(start.fixed_point, dtype=float), None, start
+    for i in range(1, n + 1):
+        q = p.replace(slope_deg=s0 + (s1 - s0) * i / n) if i < n else p
+        g = solve(q, v if v_prev is None else 2.0 * v - v_prev)
+        if not g.periodic and v_prev is not None:
+            g = solve(q, v)
+        if not g.periodic:
+            return None
+        v_prev, v = v, np.asarray(g.fixed_point, dtype=float)
+    return g
