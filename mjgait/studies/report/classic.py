@@ -3,8 +3,9 @@
 The slope studies (``sweeps/simplest_slope.toml``, ``sweeps/compass_slope.toml``) give the period-one
 branches' located edges and the gaits at their start slopes; this section adds what a sweep does not
 compute: the compass's second period doubling (the two-step gait's own flip, :func:`mjgait.gait.limp.period_two`
-from the located first), the simplest walker's walking limit (:func:`mjgait.gait.passive.walking_limit`) and
-the compass gait at 3 deg in MuJoCo. The published values come from ``classic_references.toml`` beside
+from the located first), the simplest walker's walking limit (:func:`mjgait.gait.passive.walking_limit`),
+MuJoCo's first period doublings (from the analytic gaits at the last stable slopes) and the compass gait at
+3 deg in MuJoCo. The published values come from ``classic_references.toml`` beside
 this module (reference data, with their sources and tolerances); each row says whether ours is within the
 tolerance. The section is empty where neither slope study ran.
 """
@@ -62,6 +63,33 @@ def _second_pd(study: Any, edge: dict[str, Any], engine: str) -> float | None:
     return nxt[0].value if lb.found and nxt else None
 
 
+def _mujoco_edge(study: Any, results: dict[str, Any], name: str) -> float | None:
+    """MuJoCo's first period doubling up the slope: its gait solved from the analytic one at the study's last
+    stable slope going up, then continued by :func:`mjgait.gait.edges.find_edges` over two sweep steps."""
+    from mjgait.gait.edges import find_edges
+    from mjgait.gait.solve import solve_gait
+    from mjgait.walker.params import WalkerParams
+
+    up = [r for r in results[name]["rows"] if r.get("branch") in ("start", "slope_deg+") and r.get("stable")]
+    if not up:
+        return None
+    last = max(up, key=lambda r: r["slope_deg"])
+    v = np.array([last[f"fixed_point.{k}"] for k in ("shank_st_rad", "shank_st_rad_s", "thigh_sw_rad_s")])
+    p = WalkerParams(**study.base, slope_deg=last["slope_deg"])
+    g = solve_gait(p, v, engine="mujoco")
+    if not g.periodic:
+        return None
+    step = study.axis.step
+    es = find_edges(p, "slope_deg", direction=1, engine="mujoco", p_range=(p.slope_deg, p.slope_deg + 2 * step),
+                    guess=g.fixed_point, ds=step / 10, ds_max=step / 2, with_gaits=False, max_events=1)
+    pd = [e for e in es.edges if e.kind == "period_doubling"]
+    return pd[0].value if pd else None
+
+
+def _mj(x: float | None, unit: str, scale: float = 1.0) -> str:
+    return "not found" if x is None else f"{x * scale:.6g} {unit}"
+
+
 def _compass_mujoco() -> str:
     from mjgait.gait.continuation import find_gait
     from mjgait.walker.params import WalkerParams
@@ -92,7 +120,9 @@ def classic_section(names: list[str], studies: dict[str, Any], results: dict[str
          "|---|---|---|---|---|---|---|"]
     if "simplest_slope" in have:
         e, s = _edge(results, "simplest_slope"), _start(results, "simplest_slope")
-        L.append(_row(refs["simplest_stability_limit"], None if e is None else math.radians(e["value"])))
+        mj = _mj(_mujoco_edge(studies["simplest_slope"], results, "simplest_slope"), "rad", math.pi / 180.0) \
+            if mujoco and engine == "analytic" else "not run"
+        L.append(_row(refs["simplest_stability_limit"], None if e is None else math.radians(e["value"]), mj))
         theta = None if s is None else float(s.get("fixed_point.shank_st_rad", math.nan))
         L.append(_row(refs["simplest_fixed_point_angle"], theta, note="beta = 1e-3"))
         p = WalkerParams(**studies["simplest_slope"].base, slope_deg=studies["simplest_slope"].axis.start)
@@ -108,7 +138,9 @@ def classic_section(names: list[str], studies: dict[str, Any], results: dict[str
     if "compass_slope" in have:
         e = _edge(results, "compass_slope")
         mj = _compass_mujoco() if mujoco and engine == "analytic" else "not run"
-        L.append(_row(refs["compass_first_period_doubling"], None if e is None else e["value"]))
+        mj_pd = _mj(_mujoco_edge(studies["compass_slope"], results, "compass_slope"), "deg") \
+            if mujoco and engine == "analytic" else "not run"
+        L.append(_row(refs["compass_first_period_doubling"], None if e is None else e["value"], mj_pd))
         second = None if e is None or not e.get("fixed_point") else _second_pd(studies["compass_slope"], e, engine)
         L.append(_row(refs["compass_second_period_doubling"], second, note="period_two from the first"))
         s = _start(results, "compass_slope")
