@@ -195,6 +195,7 @@ def test_simplest_step_map_round_off():
     assert all(name != "knee_peak" for name, _ in g.step.events)  # the knee never moved
 
 
+@pytest.mark.slow  # about 10 s of CPU, 30 s on the shared machine: a subprocess runs the whole sweep
 def test_simplest_sweep(tmp_path):
     """sweeps/simplest_slope.toml from the command line: the march from the preset's 0.009 rad finds the
     period-one gait stable up to a located period doubling within 3e-4 rad of Garcia's 0.0151 rad (as
