@@ -20,7 +20,8 @@ from mjgait.gait.edges import find_edges
 from mjgait.gait.solve import solve_gait
 from mjgait.walker.geometry import model_arrays
 from mjgait.walker.params import ParamError, WalkerParams
-from mjgait.walker.presets import POINT_FOOT_M
+from mjgait.walker.presets import COMPASS_FOOT_KG, POINT_FOOT_M
+from mjgait.walker.results import ENERGY_KEYS
 
 preset = WalkerParams.preset
 
@@ -66,6 +67,7 @@ def test_slope_supplies_energy():
     ({"pushoff_Ns": 0.0}, "pushoff_Ns = 0 is allowed on a downhill slope only"),
     ({"pushoff_Ns": 0.0, "slope_deg": -1.0}, "pushoff_Ns = 0 is allowed on a downhill slope only"),
     ({"straight_leg": "yes"}, "straight_leg must be true or false"),
+    ({"straight_leg": True, "knee_omega0_rad_s": 1.0}, "a straight-leg walker's swing knee never unlocks"),
 ])
 def test_bad_input_one_line(kw, words):
     with pytest.raises(ParamError) as err:
@@ -80,7 +82,7 @@ def test_zero_pushoff_downhill_allowed():
 def test_presets_and_bad_presets():
     c = preset("compass")
     assert c.straight_leg and c.pushoff_Ns == 0.0 and c.leg_length_m == 1.0 and c.foot_radius_m == POINT_FOOT_M
-    assert c.total_mass_kg == pytest.approx(20.0, abs=1e-6)
+    assert c.total_mass_kg == pytest.approx(20.0 + 2 * COMPASS_FOOT_KG, abs=1e-6)  # two 1e-2 kg point feet
     assert WalkerParams.preset("compass", slope_deg=4.0).slope_deg == 4.0
     s = preset("simplest", beta=0.01)
     assert s.foot_mass_kg == 0.01 and s.upper_body_mass_kg == 1.0
@@ -120,8 +122,9 @@ def test_compass_gait_at_3_deg(compass_gait):
 
 def test_compass_first_period_doubling(compass_gait):
     """Published 4.37 deg (Goswami et al. 1998, read from their bifurcation diagram to two decimals). Ours:
-    4.3914 deg. Tolerance 0.05 deg: the published value's last digit (0.01 deg) plus the model's departures
-    from the ideal compass (a 1e-4 m rolling foot, 1e-9 kg feet: shifts of order 1e-4 relative)."""
+    4.37079 deg with the preset's 1e-2 kg feet (4.39142 deg with 1e-9 kg feet). Tolerance 0.05 deg: the
+    published value's last digit (0.01 deg) plus the model's departures from the ideal compass (a 1e-4 m
+    rolling foot; the feet's mass, which moves the period doubling by 0.021 deg between the two)."""
     es = find_edges(compass_gait.params, "slope_deg", direction=1, p_range=(3.0, 6.0), guess=compass_gait.fixed_point,
                     ds_max=0.25, with_gaits=False)
     pd = [e for e in es.edges if e.kind == "period_doubling"]
@@ -131,8 +134,9 @@ def test_compass_first_period_doubling(compass_gait):
 
 @pytest.mark.slow
 def test_compass_second_period_doubling():
-    """Published 4.9 deg (the two-step gait's own period doubling). Ours: 4.9146 deg. Tolerance 0.05 deg,
-    as for the first (the published value has one decimal, so 0.05 is its rounding)."""
+    """Published 4.9 deg (the two-step gait's own period doubling). Ours: 4.89297 deg (4.91463 deg with
+    1e-9 kg feet). Tolerance 0.05 deg, as for the first (the published value has one decimal, so 0.05 is
+    its rounding; the feet move it by 0.021 deg)."""
     from mjgait.gait.limp import period_two
 
     p = preset("compass")
@@ -163,22 +167,70 @@ def test_simplest_fixed_point_matches_garcia():
 
 def test_simplest_stability_limit():
     """Garcia et al. 1998: the period-one gait is stable for 0 < gamma < 0.0151 rad, then period doubles.
-    Ours (beta = 1e-3): 0.014937 rad. Tolerance 3e-4 rad (2 %): the published value is the beta -> 0
-    limit, ours has beta = 1e-3 and a 1e-4 m rolling point foot, and at this beta the step map's round-off
-    (1e-10) leaves the located multiplier within 2e-4 of -1 (hence multiplier_tol 1e-3)."""
+    Ours (beta = 1e-3): 0.014938 rad, from the gait find_gait gives at the preset's slope and the engine's
+    default tolerances. Tolerance 3e-4 rad (2 %): the published value is the beta -> 0 limit, ours has
+    beta = 1e-3 (the gait moves by order beta) and a 1e-4 m rolling point foot."""
     p = preset("simplest")
-    eng = get_engine("analytic")
-    v = np.array([0.185, -0.595, -0.555])  # the location is sensitive to the start at round-off: keep this one
-    for _ in range(200):
-        v = eng.step(v, p, record=False).v_end
-    g = solve_gait(p, v, engine=eng, tol=1e-9)
-    es = find_edges(p, "slope_deg", direction=1, p_range=(p.slope_deg, 1.5), guess=g.fixed_point, ds=0.005,
-                    ds_max=0.02, with_gaits=False, tol=1e-9, multiplier_tol=1e-3)
+    g = find_gait(p)
+    assert g.periodic and g.stable, g.reason
+    es = find_edges(p, "slope_deg", direction=1, p_range=(p.slope_deg, 1.5), guess=g.fixed_point, ds=0.01,
+                    ds_max=0.05, with_gaits=False)
     pd = [e for e in es.edges if e.kind == "period_doubling"]
     assert pd, es.branch.notes
     assert abs(math.radians(pd[0].value) - 0.0151) <= 3e-4, math.radians(pd[0].value)
 
 
+def test_simplest_step_map_round_off():
+    """The straight leg's swing knee never unlocks (no knee torque for a lock to cancel): at the simplest
+    walker's fixed point the step map repeats the state to round-off. Bound 1e-11 rad, rad/s: two
+    orders above the 1e-13 measured, two below the 1e-9 that the cancelled 1e3 M g L torque left."""
+    p = preset("simplest")
+    g = find_gait(p)
+    eng = get_engine("analytic")
+    v = g.fixed_point
+    for _ in range(3):
+        w = eng.step(v, p, record=False).v_end
+        assert np.max(np.abs(w - v)) < 1e-11
+        v = w
+    assert all(name != "knee_peak" for name, _ in g.step.events)  # the knee never moved
+
+
+@pytest.mark.slow  # about 10 s of CPU, 30 s on the shared machine: a subprocess runs the whole sweep
+def test_simplest_sweep(tmp_path):
+    """sweeps/simplest_slope.toml from the command line: the march from the preset's 0.009 rad finds the
+    period-one gait stable up to a located period doubling within 3e-4 rad of Garcia's 0.0151 rad (as
+    test_simplest_stability_limit), and writes the bifurcation diagram."""
+    import json
+
+    out = tmp_path / "s"
+    r = subprocess.run([sys.executable, "-m", "mjgait", "sweep", "simplest_slope", "--out", str(out), "--workers",
+                        "1", "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    edges = json.loads((out / "results.json").read_text())["edges"]
+    up = [e for e in edges if e["branch"] == "slope_deg+"]
+    assert up and up[0]["kind"] == "period_doubling"
+    assert abs(math.radians(up[0]["edge"]) - 0.0151) <= 3e-4, up[0]["edge"]
+    assert (out / "simplest_slope_bifurcation.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_simplest_walking_limit():
+    """Garcia et al. 1998: past the period doublings the simplest walker walks chaotically and, past
+    gamma of about 0.019 rad, not at all. Here the walker is walked 300 steps at each slope, its state
+    carried from the slope before (a slowly steepening ramp, from the period-one gait at 0.009 rad): it
+    walks at 0.0186 rad (a long non-repeating sequence of steps) and has fallen by 0.0194 rad (we measured
+    it walking to 0.0188 and falling at 0.0190). Tolerance: +-4e-4 rad around 0.019, the published value's
+    "about" and our slope grid of 2e-4 rad."""
+    from mjgait.gait.passive import walking_limit
+
+    p0 = preset("simplest")
+    slopes = np.concatenate([np.arange(0.0095, 0.0150, 0.0005), np.arange(0.0150, 0.0196, 0.0002)])
+    w = walking_limit(p0, find_gait(p0).fixed_point, slopes, get_engine("analytic"))
+    walked = w["walked"]
+    assert w["fell"] is not None and w["why"] == "stance_foot_lift", w
+    assert dict(w["distinct"])[slopes[0]] == 1  # a period-one gait at the start
+    assert walked is not None and walked >= 0.019 - 4e-4, walked
+    assert walked < 0.019 + 4e-4, walked  # it falls within the grid
 def test_compass_sweep_is_the_preset():
     """sweeps/compass_slope.toml is the compass preset swept in slope_deg from 3 deg (a zero push-off is
     checked at the axis start, where the slope is downhill)."""
@@ -197,3 +249,64 @@ def test_mujoco_gravity_tilted():
     s = math.radians(2.0)
     g = build_spec(WalkerParams(slope_deg=2.0), scene=False).option.gravity
     assert np.allclose(g, [9.81 * math.sin(s), 0.0, -9.81 * math.cos(s)], rtol=1e-15, atol=0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p", [WalkerParams(slope_deg=1.0, pushoff_Ns=35.0, hip_k_Nm_per_rad=3.0), preset("compass")],
+                         ids=["slope_pushoff_hip", "compass"])
+def test_slope_gait_both_engines(p):
+    """A slope with the model's own push-off and hip spring, and the compass gait at 3 deg: MuJoCo's gait is
+    the analytic one within the cross-engine limits of tests/test_cross_engine.py (1 % on speed, step length
+    and frequency, 1 deg on dKFS, 1 mm on clearance, 5 % or 1e-3 J on each energy: the compass's push-off and
+    knee terms are 0 in one engine and round-off in the other), both stable; the compass's Floquet
+    multipliers within 0.01 (measured 1.1e-4 apart: MuJoCo's first-order time-step error)."""
+    an = find_gait(p, engine="analytic")
+    mj = find_gait(p, engine="mujoco")
+    assert an.periodic and an.stable, an.reason
+    assert mj.periodic and mj.stable, mj.reason
+    a, m = an.measures, mj.measures
+    for k in ("speed_m_s", "step_length_m", "step_frequency_steps_s"):
+        assert m[k] == pytest.approx(a[k], rel=1e-2), k
+    assert m["delta_kfs_deg"] == pytest.approx(a["delta_kfs_deg"], abs=1.0)
+    assert m["foot_clearance_mm"] == pytest.approx(a["foot_clearance_mm"], abs=1.0)
+    for k in ENERGY_KEYS:
+        assert m["energy_J"][k] == pytest.approx(a["energy_J"][k], rel=5e-2, abs=1e-3), k
+    if p.straight_leg:
+        assert np.allclose(np.sort(np.abs(mj.floquet)), np.sort(np.abs(an.floquet)), atol=1e-2)
+
+
+def test_classic_report_section_shows_published_beside_ours():
+    """The report's "Classic walkers" section: each published value (classic_references.toml) beside ours,
+    and "within" says whether ours is inside the tolerance (a value 0.03 deg off is within 0.05 deg, one 0.5 deg
+    off is not: the test fails if the comparison is dropped). No simulation: the compass rows from a fake
+    results dict without a fixed point at the edge (so no two-step branch is followed) and MuJoCo off."""
+    from mjgait.studies.machinery.files import SWEEPS_DIR, load_study
+    from mjgait.studies.report.classic import classic_section, references
+
+    refs = references()
+    pd = refs["compass_first_period_doubling"]
+    st = {"compass_slope": load_study(SWEEPS_DIR / "compass_slope.toml")}
+    start = {"branch": "start", "fixed_point.shank_st_rad": 0.27, "floquet_abs": [0.58, 0.58, 0.13]}
+    for off, within in ((0.03, "yes"), (0.5, "no")):
+        res = {"compass_slope": {"rows": [start], "wall_s": 1.0, "edges": [
+            {"branch": "slope_deg+", "kind": "period_doubling", "value": pd["value"] + off}]}}
+        L = classic_section(["compass_slope"], st, res, mujoco=False)
+        row = next(line for line in L if line.startswith(f"| {pd['what']} |"))
+        assert f"{pd['value']:g} deg" in row and f"{pd['value'] + off:.6g} deg" in row
+        assert row.split("|")[6].strip() == within
+    assert classic_section(["crouch"], {}, {}) == []
+
+
+def test_compass_gait_near_its_period_doubling(compass_gait):
+    """find_gait of the compass at 4.25 deg (0.12 deg below its first period doubling) gives the stable
+    period-one gait: the one reached by continuing the 3 deg gait in slope (slope_walk), to Newton's
+    tolerance (1e-8 on the state: both are solves of the same fixed point to a residual of 1e-10). The
+    push-off walker's branch alone, continued to a push-off of 0 at this slope, reaches an unstable gait."""
+    from mjgait.gait.passive import slope_walk
+
+    p = preset("compass", slope_deg=4.25)
+    g = find_gait(p)
+    assert g.periodic and g.stable, g.reason
+    ref = slope_walk(p, compass_gait, lambda q, v: solve_gait(q, v, engine="analytic"))
+    assert ref is not None and ref.stable
+    assert np.allclose(g.fixed_point, ref.fixed_point, rtol=0.0, atol=1e-8)
