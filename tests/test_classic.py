@@ -310,3 +310,16 @@ def test_compass_gait_near_its_period_doubling(compass_gait):
     ref = slope_walk(p, compass_gait, lambda q, v: solve_gait(q, v, engine="analytic"))
     assert ref is not None and ref.stable
     assert np.allclose(g.fixed_point, ref.fixed_point, rtol=0.0, atol=1e-8)
+
+
+def test_paper_runs_the_classic_walkers_only_when_asked() -> None:
+    """``mjgait paper`` reproduces the paper: the classic walkers' slope studies (minutes, both engines) join it
+    with ``--classic`` or when ``--only`` names them, never by default."""
+    from mjgait.studies.report.paper import CLASSIC_STUDIES, _choose
+
+    default, _, _ = _choose(None, True)
+    asked, _, _ = _choose(None, True, classic=True)
+    named, _, _ = _choose(["compass_slope"], True)
+    assert not set(CLASSIC_STUDIES) & set(default)
+    assert set(CLASSIC_STUDIES) <= set(asked)
+    assert named == ["compass_slope"]

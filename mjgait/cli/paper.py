@@ -37,6 +37,9 @@ def _parser(prog: str | None) -> Parser:
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     ap.add_argument("--no-beyond", action="store_true",
                     help="skip the walk studies and the report's 'Beyond the paper' section")
+    ap.add_argument("--classic", action="store_true",
+                    help="also the classic passive walkers' slope studies (simplest, compass) and the report's "
+                         "'Classic walkers' section (both engines; minutes)")
     return ap
 
 
@@ -55,7 +58,7 @@ def _paper(args: argparse.Namespace) -> int:
     try:
         rep = run_paper(args.out, engine=args.engine, workers=args.workers or default_workers(), only=args.only,
                         resume=args.resume, progress=not args.no_progress, overwrite=args.overwrite,
-                        beyond=not args.no_beyond)
+                        beyond=not args.no_beyond, classic=args.classic)
     except InfrastructureError as e:
         raise InfrastructureError(f"{e}; rerun with --resume") from None
     print(f"wrote {rep}")

@@ -49,6 +49,9 @@ FIG5 = (("(a) crouch", "crouch", "crouch_deg", (0.0, 5.0, 10.0, 15.0, 20.0, 25.0
 
 ORDER = ("crouch", "pushoff", "hip", "pushoff_x_crouch", "hip_x_crouch", "crouch_constant_speed",
          "crouch_constant_pushoff_direction", "swing_no_gravity", "swing_fixed_hip")
+#: the classic passive walkers' slope studies: run (with the report's "Classic walkers" section) only
+#: when asked for (``classic=True``, ``mjgait paper --classic``) or named in ``only``
+CLASSIC_STUDIES = ("simplest_slope", "compass_slope")
 
 
 def _flat(gait: Any) -> dict[str, float]:
@@ -148,9 +151,10 @@ def _fmt(x: Any, nd: int = 3) -> str:
 
 def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2,
               only: list[str] | None = None, resume: bool = False, progress: bool = True,
-              overwrite: bool = False, beyond: bool = True) -> Path:
+              overwrite: bool = False, beyond: bool = True, classic: bool = False) -> Path:
     """Run the studies and write ``report.md``; returns its path. ``beyond``: also the walk
-    studies (kind "walk") and the report's "Beyond the paper" section.
+    studies (kind "walk") and the report's "Beyond the paper" section; ``classic``: also the classic
+    passive walkers' slope studies (:data:`CLASSIC_STUDIES`) and the "Classic walkers" section.
 
     The steps: choose the studies (:func:`_choose`), run them (:func:`_run_studies`), solve the
     gaits the report shows (:func:`_report_gaits`), run the walk studies
@@ -158,7 +162,7 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     from mjgait.studies.report.beyond import run_beyond
 
     t_all = time.perf_counter()
-    names, studies, walk_studies = _choose(only, beyond)
+    names, studies, walk_studies = _choose(only, beyond, classic)
     out = _out_folder(out_dir)
     results, figures, timings = _run_studies(studies, names, out, engine=engine, workers=workers, resume=resume,
                                              progress=progress, overwrite=overwrite)
@@ -177,9 +181,13 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     return rep
 
 
-def _choose(only: list[str] | None, beyond: bool) -> tuple[list[str], dict[str, Study], dict[str, Study]]:
-    """The study names in report order, the studies run here and the walk studies (``beyond``)."""
+def _choose(only: list[str] | None, beyond: bool, classic: bool = False
+            ) -> tuple[list[str], dict[str, Study], dict[str, Study]]:
+    """The study names in report order, the studies run here and the walk studies (``beyond``); the
+    classic walkers' studies only with ``classic`` or when ``only`` names them."""
     files = {p.stem: p for p in SWEEPS_DIR.glob("*.toml")}
+    if not classic and only is None:
+        files = {n: f for n, f in files.items() if n not in CLASSIC_STUDIES}
     names = [n for n in ORDER if n in files] + sorted(set(files) - set(ORDER))
     if only is not None:
         unknown = [n for n in only if n not in files]
