@@ -28,8 +28,13 @@
     cone elliptic: pyramidal cones doubled the rolling foot's slip.
     Newton solver with a tight tolerance, so reruns and finite-difference
     Jacobians of the step map are not limited by solver noise.
+    impratio 100: the friction directions' regulariser is the normal one / 100. A
+    soft friction constraint lets the rolling sole creep; with impratio 1 the creep
+    did not vanish as dt -> 0 (15 um by mid-stance at dt = 1.25e-5 s, 5 um at 1e-4)
+    and was the larger part of the MuJoCo fixed point's dt -> 0 residual; at 100
+    the sole creeps ~100 times less (docs/model.md, "MuJoCo's soft constraints").
   -->
-  <option timestep="1e-4" integrator="Euler" cone="elliptic" solver="Newton"
+  <option timestep="1e-4" integrator="Euler" cone="elliptic" solver="Newton" impratio="100"
           iterations="100" tolerance="1e-12" ls_iterations="50" gravity="0 0 -9.81"/>
 
   <default>

@@ -18,6 +18,7 @@ import pytest
 
 from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.engine import MujocoEngine, default_threads
+from mjgait.engines.mujoco.model import CONTACT_STIFFNESS_DT2
 from mjgait.gait.solve import solve_gait
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status
@@ -58,9 +59,19 @@ def engine() -> MujocoEngine:
     return MujocoEngine(threads=1)
 
 
+def former_physics(engine: MujocoEngine, p: WalkerParams) -> None:
+    """The contact settings REFERENCE was taken with (impratio 1, the rolling contact's stiffness kept
+    during the heel-strike collision): the loop is compared with its former self on the same physics."""
+    c = engine.controller(p)
+    c.model.opt.impratio = 1.0
+    c.impact_stiffness = CONTACT_STIFFNESS_DT2 / c.dt**2
+
+
 @pytest.mark.parametrize("name", sorted(REFERENCE))
-def test_step_map_is_that_of_the_former_python_loop(engine, name):
+def test_step_map_is_that_of_the_former_python_loop(name):
+    engine = MujocoEngine(threads=1)
     p, v, opts, status, n_steps, v_end, events, contacts = REFERENCE[name]
+    former_physics(engine, p)
     r = engine.step(np.array(v), p, **opts)
     assert r.status == status, r.reason
     assert r.extra["n_steps"] == n_steps

@@ -5,7 +5,7 @@ gait controller (:mod:`mjgait.engines.mujoco.controller`) builds its step from.
 
 Snapshots (:class:`Snapshot`) hold ``mj_getState`` with
 ``FULLPHYSICS | EQ_ACTIVE | QFRC_APPLIED | WARMSTART`` and the model fields the
-controller changes (``geom_contype``, ``geom_conaffinity``, ``geom_solimp``,
+controller changes (``geom_contype``, ``geom_conaffinity``, ``geom_solimp``, ``geom_solref``,
 ``eq_data``, ``opt.timestep``); restoring one and rerunning is bit-exact.
 (MuJoCo's ``FULLPHYSICS`` signature alone leaves out the equality switches and the
 solver's warm start: runs restored from it diverge.)
@@ -20,12 +20,19 @@ import numpy as np
 
 from mjgait.engines.mujoco.model import LEGS, WalkerModel, other_leg
 
-__all__ = ["SNAPSHOT_SIG", "IMPACT_SOLIMP", "Snapshot", "WalkerSim"]
+__all__ = ["SNAPSHOT_SIG", "IMPACT_SOLIMP", "IMPACT_STIFFNESS", "Snapshot", "WalkerSim"]
 
 #: foot contact impedance (dmin, dmax, width) during the heel-strike collision: the
 #: stiffest allowed, so the impact is over within one step (the XML's rolling
 #: impedance has dmin 0.5 and would spread it over several)
 IMPACT_SOLIMP = (0.9999, 0.9999, 1e-4)
+#: foot contact stiffness (the direct form's first solref number, negated) during the heel-strike
+#: collision: none, the contact acts on the velocity only. The heel strike is localised half the
+#: contact margin deep, and a stiffness k corrects that depth d within a step, a contact velocity of
+#: about k d dt; with the XML's k = 0.01/dt^2 that is 0.01 d/dt, which grows without bound as
+#: dt -> 0 (a heel thrown up by 0.4 mm/s at dt = 1.25e-5 s) and kept MuJoCo's step map off the
+#: exact plastic impact by an amount that did not vanish with the timestep
+IMPACT_STIFFNESS = 0.0
 
 #: state signature of a bit-exact snapshot (FULLPHYSICS alone leaves out the equality
 #: switches and the solver's warm start)
@@ -41,6 +48,7 @@ class Snapshot:
     geom_contype: np.ndarray
     geom_conaffinity: np.ndarray
     geom_solimp: np.ndarray
+    geom_solref: np.ndarray
     eq_data: np.ndarray
     timestep: float
 
@@ -65,11 +73,14 @@ class WalkerSim:
         self._contype0 = self.model.geom_contype.copy()
         self._conaff0 = self.model.geom_conaffinity.copy()
         self._solimp0 = self.model.geom_solimp.copy()
+        self._solref0 = self.model.geom_solref.copy()
         self._eq_data0 = self.model.eq_data.copy()
         #: contact margin of the feet (m): the contact engages below this height
         self.margin = float(self.model.geom_margin[wm.ids["right"].arc])
         #: penetration below the margin at which the rolling contact is fully stiff (m)
         self.rest_depth = float(self.model.geom_solimp[wm.ids["right"].arc, 2])
+        #: the leading foot's contact stiffness during the heel-strike collision (:data:`IMPACT_STIFFNESS`)
+        self.impact_stiffness = IMPACT_STIFFNESS
 
     # ------------------------------------------------------------ snapshots
     def snapshot(self) -> Snapshot:
@@ -78,7 +89,7 @@ class WalkerSim:
         mujoco.mj_getState(self.model, self.data, s, SNAPSHOT_SIG)
         m = self.model
         return Snapshot(s, m.geom_contype.copy(), m.geom_conaffinity.copy(), m.geom_solimp.copy(),
-                        m.eq_data.copy(), float(m.opt.timestep))
+                        m.geom_solref.copy(), m.eq_data.copy(), float(m.opt.timestep))
 
     def restore(self, snap: Snapshot) -> None:
         """Put the simulation back to ``snap`` (data state and model fields)."""
@@ -86,6 +97,7 @@ class WalkerSim:
         m.geom_contype[:] = snap.geom_contype
         m.geom_conaffinity[:] = snap.geom_conaffinity
         m.geom_solimp[:] = snap.geom_solimp
+        m.geom_solref[:] = snap.geom_solref
         m.eq_data[:] = snap.eq_data
         m.opt.timestep = snap.timestep
         mujoco.mj_setState(m, self.data, snap.state, SNAPSHOT_SIG)
@@ -132,6 +144,7 @@ class WalkerSim:
         m.geom_contype[:] = self._contype0
         m.geom_conaffinity[:] = self._conaff0
         m.geom_solimp[:] = self._solimp0
+        m.geom_solref[:] = self._solref0
         m.eq_data[:] = self._eq_data0
         m.opt.timestep = self.dt
         mujoco.mj_resetData(m, d)
