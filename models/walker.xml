@@ -132,10 +132,12 @@
                  at the arc centre; half-width 0.04 m is visual (contacts are planar) -->
             <geom name="right_arc" class="foot" type="capsule" size="0.3 0.04"
                   pos="0.05 0 0.25" zaxis="0 1 0"/>
-            <!-- the toe: a 1 mm sphere inside the arc, tangent to it at the toe
+            <!-- the toe: a 0.1 mm sphere inside the arc, tangent to it at the toe
                  point; once the capsule contact is switched off at the toe event,
-                 the foot pivots on it (the pivot drifts by 1 mm x the pivot angle) -->
-            <geom name="right_toe" class="foot" type="sphere" size="0.001" pos="0.16 0 -0.03"/>
+                 the foot pivots on it (the pivot drifts by 0.1 mm x the pivot angle;
+                 with 1 mm that drift put 2e-4 rad/s into the step map that no
+                 smaller timestep removed) -->
+            <geom name="right_toe" class="foot" type="sphere" size="0.0001" pos="0.16 0 -0.03"/>
             <site name="right_arc_centre" pos="0.05 0 0.25"/>
             <site name="right_toe_site" pos="0.16 0 -0.03"/>
             <site name="right_heel_site" pos="-0.1 0 -0.03"/>
@@ -160,7 +162,7 @@
             <site name="left_ankle_site" pos="0 0 0"/>
             <geom name="left_arc" class="foot" type="capsule" size="0.3 0.04"
                   pos="0.05 0 0.25" zaxis="0 1 0" rgba="0.25 0.25 0.4 1"/>
-            <geom name="left_toe" class="foot" type="sphere" size="0.001" pos="0.16 0 -0.03"/>
+            <geom name="left_toe" class="foot" type="sphere" size="0.0001" pos="0.16 0 -0.03"/>
             <site name="left_arc_centre" pos="0.05 0 0.25"/>
             <site name="left_toe_site" pos="0.16 0 -0.03"/>
             <site name="left_heel_site" pos="-0.1 0 -0.03"/>

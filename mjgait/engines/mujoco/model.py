@@ -42,7 +42,7 @@ WALKER_XML = MODELS_DIR / "walker.xml"
 LEGS = ("right", "left")
 
 #: radius of the toe sphere, read from the XML (the pivot of the toe phase).
-TOE_SPHERE_RADIUS_M = 0.001
+TOE_SPHERE_RADIUS_M = 0.0001
 
 
 def other_leg(leg: str) -> str:

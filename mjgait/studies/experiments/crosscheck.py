@@ -18,6 +18,10 @@ record says ``bisected``. A branch with an edge in one engine and none in the ot
 :func:`compare_rows` and :func:`compare_edges` work on the rows and edges the studies write
 (:func:`mjgait.studies.machinery.tables.read_results`, ``results.json``); :func:`agreement_tables`
 makes the Markdown and CSV of the worst point per measure and of every edge.
+
+Beside the fixed-point differences, :func:`run_crosscheck` judges the MuJoCo step map itself at each analytic
+fixed point, with the amplification ``1/(1 − λ)`` that turns its error into the fixed-point difference
+(:mod:`mjgait.studies.experiments.crosscheck_steps`).
 """
 
 from __future__ import annotations
@@ -254,8 +258,11 @@ def run_crosscheck(out: str | Path, *, studies=None, grids: bool = False, worker
                    progress: bool = False) -> dict:
     """Run (:func:`run_pair`) and compare the sweeps ``studies`` (default :data:`SWEEPS`; with
     ``grids`` also :data:`GRIDS`, thinned) in ``out``, write ``agreement.md``, ``agreement.csv``
-    and ``points.csv`` there; returns {"points", "edges", "markdown", "csv"}."""
+    and ``points.csv`` there (each point with its one-step error, amplification and ``verdict``:
+    :func:`~mjgait.studies.experiments.crosscheck_steps.add_step_errors`); returns {"points", "edges",
+    "markdown", "csv"}."""
     from mjgait.infra.outputs import write_text
+    from mjgait.studies.experiments.crosscheck_steps import add_step_errors, step_error_table
     from mjgait.studies.machinery.catalog import find_study
 
     out = Path(out)
@@ -268,10 +275,13 @@ def run_crosscheck(out: str | Path, *, studies=None, grids: bool = False, worker
             st = thinned(st)
         res = run_pair(st, out, workers=workers, progress=progress)
         (ra, ea), (rm, em) = res["analytic"], res["mujoco"]
-        points += compare_rows(ra, rm, st.name)
+        pts = compare_rows(ra, rm, st.name)
+        add_step_errors(pts, ra, rm, st)  # the MuJoCo step map at each analytic fixed point
+        points += pts
         edges += compare_edges(ea, em, st.name)
         print(f"crosscheck: {st.name}: {sum(p['study'] == st.name for p in points)} common points", flush=True)
     md, text = agreement_tables(points, edges)
+    md += "\n" + step_error_table(points)
     write_text(out / "agreement.md", md)
     write_text(out / "agreement.csv", text)
     write_text(out / "points.csv", points_csv(points))
