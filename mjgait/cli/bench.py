@@ -219,6 +219,23 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     return out
 
 
+def bench_mujoco_dt_residual() -> dict[str, float]:
+    """``mujoco_dt_residual_deg``: ΔKFS MuJoCo − analytic at push-off 15.5 N s (the lower push-off edge, where
+    the fixed point amplifies a one-step error most), extrapolated to dt → 0 from dt 2.5e-5 and 1.25e-5 s
+    (:func:`mjgait.engines.mujoco.convergence.extrapolated_residual`); ``mujoco_dt_residual_s`` its time.
+    A difference of the two models themselves (MuJoCo's soft constraints) shows here, the integrator's
+    first-order error does not (not with ``--quick``)."""
+    try:
+        from mjgait.engines.mujoco.convergence import dt_convergence, extrapolated_residual
+    except ImportError:
+        return {}
+    from mjgait.walker.params import WalkerParams
+
+    t0 = time.perf_counter()
+    rows = dt_convergence(WalkerParams(pushoff_Ns=15.5), (2.5e-5, 1.25e-5))
+    return {"mujoco_dt_residual_deg": extrapolated_residual(rows), "mujoco_dt_residual_s": time.perf_counter() - t0}
+
+
 def bench_mujoco_walk(p: Any, ga: Any, steps: int = 20, repeats: int = 3) -> dict[str, float]:
     """A MuJoCo walk of ``steps`` steps with the swing foot's floor contact, from the analytic gait
     ``ga`` at ``p``: the MuJoCo periodic gait from its fixed point and Jacobian, then the walk."""
@@ -339,6 +356,7 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     res.update(bench_render(quick))
     if not quick:
         res.update(bench_first_run())
+        res.update(bench_mujoco_dt_residual())
     from mjgait.explore import bench_explore  # warm slider move through the explorer's HTTP API
     res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
     if paper:
