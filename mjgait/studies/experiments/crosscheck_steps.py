@@ -56,6 +56,19 @@ def _fixed_point(row: dict[str, Any]) -> np.ndarray | None:
     return v if np.all(np.isfinite(v)) else None
 
 
+def _floquet_max(r: dict[str, Any]) -> float:
+    """The largest |Floquet multiplier| of a row (``floquet_abs`` a list, or the CSV's ``floquet_abs_1..3``)."""
+    raw = r.get("floquet_abs")
+    if not isinstance(raw, (list, tuple)):
+        raw = [r.get(f"floquet_abs_{i}") for i in (1, 2, 3)]
+    vals = [float(v) for v in raw if v not in (None, "") and not math.isnan(float(v))]
+    return max(vals) if vals else math.nan
+
+
+def _pt(r: dict[str, Any]) -> str:
+    return f"crouch {r['crouch_deg']:g}°, push-off {r['pushoff_Ns']:g} N s, k {r['hip_k_Nm_per_rad']:g} N m/rad"
+
+
 def _key(r: dict[str, Any]) -> tuple[float, ...]:
     return tuple(round(float(r[p]), 9) for p in _PARAMS)
 
@@ -67,8 +80,6 @@ def add_step_errors(points: list[dict[str, Any]], rows_a: list[dict[str, Any]], 
     ``engine``: the MuJoCo engine (default a new :class:`~mjgait.engines.mujoco.engine.MujocoEngine`). A point
     without an analytic fixed point, with a push-off direction other than toward the hip, or whose MuJoCo step
     fails gets NaN values and ``step_pass`` False."""
-    from mjgait.studies.experiments.crosscheck import _num
-
     if engine is None:
         from mjgait.engines.mujoco.engine import MujocoEngine
         engine = MujocoEngine()
@@ -78,7 +89,7 @@ def add_step_errors(points: list[dict[str, Any]], rows_a: list[dict[str, Any]], 
         ra, rm = by_a.get(_key(rec)), by_m.get(_key(rec))
         va = _fixed_point(ra) if ra is not None else None
         vm = _fixed_point(rm) if rm is not None else None
-        lam = _num(ra, "floquet_max") if ra is not None else math.nan
+        lam = _floquet_max(ra) if ra is not None else math.nan
         amp = 1.0 / (1.0 - lam) if lam < 1.0 else math.inf
         d = np.full(len(SECTION_NAMES), math.nan)
         if va is not None and getattr(study, "pushoff_direction", "hip") == "hip":
@@ -101,8 +112,6 @@ def step_error_table(points: list[dict[str, Any]]) -> str:
     """Markdown: per study, the worst step error (where, with its amplification and fixed-point difference)
     against :data:`STEP_LIMIT`, and how many points are ``amplified`` (outside a fixed-point limit, inside the
     step limit); then every point outside a fixed-point limit with its numbers and verdict."""
-    from mjgait.studies.experiments.crosscheck import _pt
-
     pts = [p for p in points if "step_error" in p]
     md = ["| study | common points | worst one-step error | at | 1/(1 − λ) there | fixed-point diff there | "
           "limit | outside | amplified |", "|---|---|---|---|---|---|---|---|---|"]
