@@ -103,3 +103,34 @@ def test_real_mujoco_step_error_is_inside_the_limit_at_the_nominal_gait():
     pts = compare_rows([row], [row], "crouch")
     add_step_errors(pts, [row], [row], study)
     assert 1e-6 < pts[0]["step_error"] < STEP_LIMIT / 2
+
+
+def test_run_crosscheck_reports_the_step_errors(tmp_path, monkeypatch):
+    # the wiring of run_crosscheck: every compared point gets its step error, agreement.md the table
+    import mjgait.engines.mujoco.engine as me
+    import mjgait.studies.experiments.crosscheck as cc
+    import mjgait.studies.machinery.catalog as cat
+
+    rows_a = [_row(0.0, 30.0, 0.3, V_A), _row(5.0, 30.0, 0.9, V_A)]
+    rows_m = [_row(0.0, 30.01, 0.3, V_A), _row(5.0, 30.1, 0.9, V_A)]
+    study = SimpleNamespace(name="crouch", kind="sweep", base={}, pushoff_direction="hip")
+    monkeypatch.setattr(cat, "find_study", lambda name: study)
+    monkeypatch.setattr(cc, "run_pair", lambda st, out, **kw: {"analytic": (rows_a, []), "mujoco": (rows_m, [])})
+    monkeypatch.setattr(me, "MujocoEngine", lambda: StandIn({0.0: np.full(3, 1e-4), 5.0: np.full(3, 1e-4)}))
+    res = cc.run_crosscheck(tmp_path, studies=["crouch"])
+    assert [p["verdict"] for p in res["points"]] == ["within", "amplified"]
+    md = (tmp_path / "agreement.md").read_text()
+    assert "one-step error" in md and "amplified" in md
+    assert "step_error" in (tmp_path / "points.csv").read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize(("step_pass", "code"), [(True, 0), (False, 1)])
+def test_crosscheck_exit_status_counts_the_step_error(monkeypatch, step_pass, code):
+    import argparse
+
+    from mjgait.cli import crosscheck as cli
+
+    res = {"points": [{"pass": True, "step_pass": step_pass}], "edges": [], "markdown": ""}
+    monkeypatch.setattr(cli, "run_crosscheck", lambda *a, **k: res)
+    a = argparse.Namespace(out="x", only=None, grids=False, workers=1, no_progress=True)
+    assert cli._crosscheck(a) == code
