@@ -28,13 +28,8 @@
     cone elliptic: pyramidal cones doubled the rolling foot's slip.
     Newton solver with a tight tolerance, so reruns and finite-difference
     Jacobians of the step map are not limited by solver noise.
-    impratio 100: the friction directions' regulariser is the normal one / 100. A
-    soft friction constraint lets the rolling sole creep; with impratio 1 the creep
-    did not vanish as dt -> 0 (15 um by mid-stance at dt = 1.25e-5 s, 5 um at 1e-4)
-    and was the larger part of the MuJoCo fixed point's dt -> 0 residual; at 100
-    the sole creeps ~100 times less (docs/model.md, "MuJoCo's soft constraints").
   -->
-  <option timestep="1e-4" integrator="Euler" cone="elliptic" solver="Newton" impratio="100"
+  <option timestep="1e-4" integrator="Euler" cone="elliptic" solver="Newton"
           iterations="100" tolerance="1e-12" ls_iterations="50" gravity="0 0 -9.81"/>
 
   <default>
@@ -132,12 +127,10 @@
                  at the arc centre; half-width 0.04 m is visual (contacts are planar) -->
             <geom name="right_arc" class="foot" type="capsule" size="0.3 0.04"
                   pos="0.05 0 0.25" zaxis="0 1 0"/>
-            <!-- the toe: a 0.1 mm sphere inside the arc, tangent to it at the toe
+            <!-- the toe: a 1 mm sphere inside the arc, tangent to it at the toe
                  point; once the capsule contact is switched off at the toe event,
-                 the foot pivots on it (the pivot drifts by 0.1 mm x the pivot angle;
-                 with 1 mm that drift put 2e-4 rad/s into the step map that no
-                 smaller timestep removed) -->
-            <geom name="right_toe" class="foot" type="sphere" size="0.0001" pos="0.16 0 -0.03"/>
+                 the foot pivots on it (the pivot drifts by 1 mm x the pivot angle) -->
+            <geom name="right_toe" class="foot" type="sphere" size="0.001" pos="0.16 0 -0.03"/>
             <site name="right_arc_centre" pos="0.05 0 0.25"/>
             <site name="right_toe_site" pos="0.16 0 -0.03"/>
             <site name="right_heel_site" pos="-0.1 0 -0.03"/>
@@ -162,7 +155,7 @@
             <site name="left_ankle_site" pos="0 0 0"/>
             <geom name="left_arc" class="foot" type="capsule" size="0.3 0.04"
                   pos="0.05 0 0.25" zaxis="0 1 0" rgba="0.25 0.25 0.4 1"/>
-            <geom name="left_toe" class="foot" type="sphere" size="0.0001" pos="0.16 0 -0.03"/>
+            <geom name="left_toe" class="foot" type="sphere" size="0.001" pos="0.16 0 -0.03"/>
             <site name="left_arc_centre" pos="0.05 0 0.25"/>
             <site name="left_toe_site" pos="0.16 0 -0.03"/>
             <site name="left_heel_site" pos="-0.1 0 -0.03"/>

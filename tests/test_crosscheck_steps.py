@@ -79,7 +79,7 @@ def test_amplification_and_verdicts(points):
 def test_table_names_the_worst_step_error_and_the_amplified_points(points):
     pts, _ = points
     md = step_error_table(list(pts.values()))
-    assert "| crouch | 3 | 0.003 |" in md  # the worst step error (crouch 10) and its count
+    assert f"| crouch | 3 | {3 * STEP_LIMIT:.3g} |" in md  # the worst step error (crouch 10) and its count
     assert "amplified" in md and "0.9000" in md  # the amplified point, with its λ
 
 

@@ -11,14 +11,12 @@ more than 1e-7 (and event times by more than 1e-10 s).
 from __future__ import annotations
 
 import multiprocessing
-from collections.abc import Iterator
 
 import mujoco
 import numpy as np
 import pytest
 
 from mjgait.engines.mujoco import kernel as kn
-from mjgait.engines.mujoco import model as mm
 from mjgait.engines.mujoco.engine import MujocoEngine, default_threads
 from mjgait.gait.solve import solve_gait
 from mjgait.walker.params import WalkerParams
@@ -60,30 +58,10 @@ def engine() -> MujocoEngine:
     return MujocoEngine(threads=1)
 
 
-@pytest.fixture(scope="module")
-def former_engine(tmp_path_factory) -> Iterator[MujocoEngine]:
-    """An engine with the contact settings REFERENCE was taken with: the 1 mm toe sphere (the XML
-    copied with it), impratio 1 and the rolling contact's stiffness kept during the heel-strike
-    collision. The loop is compared with its former self on the same physics."""
-    folder = tmp_path_factory.mktemp("former_model")
-    for name in ("scene.xml", "walker.xml"):
-        text = (mm.MODELS_DIR / name).read_text()
-        (folder / name).write_text(text.replace('type="sphere" size="0.0001"', 'type="sphere" size="0.001"'))
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(mm, "SCENE_XML", folder / "scene.xml")
-        mp.setattr(mm, "TOE_SPHERE_RADIUS_M", 0.001)
-        engine = MujocoEngine(threads=1)
-        for p, *_ in REFERENCE.values():
-            c = engine.controller(p)  # compiled here, from the copied XML
-            c.model.opt.impratio = 1.0
-            c.impact_stiffness = mm.CONTACT_STIFFNESS_DT2 / c.dt**2
-    yield engine
-
-
 @pytest.mark.parametrize("name", sorted(REFERENCE))
-def test_step_map_is_that_of_the_former_python_loop(former_engine, name):
+def test_step_map_is_that_of_the_former_python_loop(engine, name):
     p, v, opts, status, n_steps, v_end, events, contacts = REFERENCE[name]
-    r = former_engine.step(np.array(v), p, **opts)
+    r = engine.step(np.array(v), p, **opts)
     assert r.status == status, r.reason
     assert r.extra["n_steps"] == n_steps
     if v_end is None:

@@ -222,9 +222,10 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
 def bench_mujoco_dt_residual() -> dict[str, float]:
     """``mujoco_dt_residual_deg``: ΔKFS MuJoCo − analytic at push-off 15.5 N s (the lower push-off edge, where
     the fixed point amplifies a one-step error most), extrapolated to dt → 0 from dt 2.5e-5 and 1.25e-5 s
-    (:func:`mjgait.engines.mujoco.convergence.extrapolated_residual`); ``mujoco_dt_residual_s`` its time.
-    A difference of the two models themselves (MuJoCo's soft constraints) shows here, the integrator's
-    first-order error does not (not with ``--quick``)."""
+    (:func:`mjgait.engines.mujoco.convergence.extrapolated_residual`), with the default contact settings: the
+    difference of the two models themselves, without the integrator's first-order error;
+    ``mujoco_dt_residual_convergent_deg`` the same with ``contacts="convergent"``; ``mujoco_dt_residual_s``
+    the time of both (not with ``--quick``)."""
     try:
         from mjgait.engines.mujoco.convergence import dt_convergence, extrapolated_residual
     except ImportError:
@@ -232,8 +233,12 @@ def bench_mujoco_dt_residual() -> dict[str, float]:
     from mjgait.walker.params import WalkerParams
 
     t0 = time.perf_counter()
-    rows = dt_convergence(WalkerParams(pushoff_Ns=15.5), (2.5e-5, 1.25e-5))
-    return {"mujoco_dt_residual_deg": extrapolated_residual(rows), "mujoco_dt_residual_s": time.perf_counter() - t0}
+    out = {}
+    for key, contacts in (("mujoco_dt_residual_deg", "default"), ("mujoco_dt_residual_convergent_deg", "convergent")):
+        rows = dt_convergence(WalkerParams(pushoff_Ns=15.5), (2.5e-5, 1.25e-5), contacts=contacts)
+        out[key] = extrapolated_residual(rows)
+    out["mujoco_dt_residual_s"] = time.perf_counter() - t0
+    return out
 
 
 def bench_mujoco_walk(p: Any, ga: Any, steps: int = 20, repeats: int = 3) -> dict[str, float]:

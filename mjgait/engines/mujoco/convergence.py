@@ -2,9 +2,11 @@
 
 :func:`dt_convergence` solves one gait in the analytic engine and, at each MuJoCo timestep asked for, the
 MuJoCo one-step error at the analytic fixed point and the MuJoCo gait solved from there, and returns their
-differences. :func:`extrapolated_residual` turns the two smallest timesteps into the dt -> 0 value of a
-difference (Richardson, first order: MuJoCo's semi-implicit Euler and event localisation are first
-order in dt). docs/model.md ("MuJoCo's soft constraints") shows the table and what the residual was.
+differences (with the default contact settings the difference tends to a residual as dt -> 0; with
+``contacts="convergent"`` to zero). :func:`extrapolated_residual` turns the two smallest timesteps into
+the dt -> 0 value of a difference (Richardson, first order: MuJoCo's semi-implicit Euler and event
+localisation are first order in dt). docs/model.md ("MuJoCo's soft constraints") shows the table and
+what makes the residual.
 """
 
 from __future__ import annotations
@@ -22,11 +24,13 @@ __all__ = ["TIMESTEPS_S", "dt_convergence", "extrapolated_residual"]
 TIMESTEPS_S = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
 
 
-def dt_convergence(params: WalkerParams, timesteps_s: Sequence[float] = TIMESTEPS_S) -> list[dict[str, Any]]:
+def dt_convergence(params: WalkerParams, timesteps_s: Sequence[float] = TIMESTEPS_S, *,
+                   contacts: str = "default") -> list[dict[str, Any]]:
     """One row per timestep: ``dt_s``, ``step_error`` (the largest |component| of S_mujoco(v*) - v* at the
     analytic fixed point v*, rad and rad/s), ``fixed_point_diff`` (largest |v*_mujoco - v*|),
     ``delta_kfs_diff_deg`` (MuJoCo - analytic), ``speed_diff_rel`` (MuJoCo / analytic - 1),
-    ``floquet_max`` (MuJoCo's) and ``status`` (MuJoCo's gait). Each timestep compiles its own model."""
+    ``floquet_max`` (MuJoCo's) and ``status`` (MuJoCo's gait). Each timestep compiles its own model, with the
+    contact settings ``contacts`` (:data:`mjgait.engines.mujoco.model.CONTACTS`)."""
     from mjgait.engines.mujoco.engine import MujocoEngine
     from mjgait.gait.continuation import find_gait
     from mjgait.gait.solve import solve_gait
@@ -37,7 +41,7 @@ def dt_convergence(params: WalkerParams, timesteps_s: Sequence[float] = TIMESTEP
     va = ga.fixed_point
     rows = []
     for dt in timesteps_s:
-        eng = MujocoEngine(timestep_s=float(dt))
+        eng = MujocoEngine(timestep_s=float(dt), contacts=contacts)
         r = eng.step(va, params, record=False)
         d = np.full(3, np.nan) if r.v_end is None else r.v_end - va
         gm = solve_gait(params, va, engine=eng, jacobian=ga.jacobian)

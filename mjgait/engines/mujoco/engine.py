@@ -33,7 +33,7 @@ from mjgait.engines.mujoco import CAPABILITIES
 from mjgait.engines.mujoco.controller import ControllerOptions, GaitController
 from mjgait.engines.mujoco.kernel import timers_off, warm
 from mjgait.engines.mujoco.memo import StepMemo, unrecorded
-from mjgait.engines.mujoco.model import WalkerModel
+from mjgait.engines.mujoco.model import WalkerModel, contact_settings
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
@@ -67,10 +67,14 @@ class MujocoEngine:
     newton_tol = CAPABILITIES.newton_tol
 
     def __init__(self, options: ControllerOptions | None = None, *, timestep_s: float | None = None,
-                 cache_size: int = 8, threads: int | None = None) -> None:
+                 cache_size: int = 8, threads: int | None = None, contacts: str = "default") -> None:
         self.options = options or ControllerOptions()
         #: MuJoCo timestep (s); None: the XML's (1e-4 s)
         self.timestep_s = timestep_s
+        #: the contact settings' name (:data:`mjgait.engines.mujoco.model.CONTACTS`): ``"default"``, or
+        #: ``"convergent"`` (the MuJoCo gait converges to the analytic one as dt -> 0)
+        contact_settings(contacts)  # an unknown name fails here, not at the first step
+        self.contacts = contacts
         self._cache: dict[WalkerParams, GaitController] = {}
         self._cache_size = cache_size
         #: threads of :meth:`step_many` (None: see :func:`default_threads`)
@@ -87,7 +91,7 @@ class MujocoEngine:
         if c is None:
             if len(self._cache) >= self._cache_size:
                 self._cache.pop(next(iter(self._cache)))
-            wm = WalkerModel(params, timestep_s=self.timestep_s)  # own model: the controller edits it
+            wm = WalkerModel(params, timestep_s=self.timestep_s, contacts=self.contacts)  # own model: edited
             c = self._cache[params] = GaitController(wm, self.options)
         return c
 
@@ -109,7 +113,8 @@ class MujocoEngine:
         memo = self.memo
         if memo is None:
             return self._step(v, params, record=record, **step_options)
-        key = memo.key((repr(self.options), self.timestep_s), v, params, step_options)
+        key = memo.key((repr(self.options), self.timestep_s) + ((self.contacts,) if self.contacts != "default" else ()),
+                       v, params, step_options)
         res = memo.get(key, record)
         if res is None:  # computed recorded (at no cost), so that the entry answers both requests
             res = self._step(v, params, record=True, **step_options)
@@ -195,7 +200,7 @@ class MujocoEngine:
     def _thread_step(self, v: np.ndarray, params: WalkerParams, step_options: dict) -> StepResult:
         eng = getattr(self._local, "engine", None)
         if eng is None:  # this thread's own engine: its own controllers (models and data)
-            eng = self._local.engine = MujocoEngine(self.options, timestep_s=self.timestep_s,
+            eng = self._local.engine = MujocoEngine(self.options, timestep_s=self.timestep_s, contacts=self.contacts,
                                                     cache_size=self._cache_size, threads=1)
         eng.memo = self.memo
         return eng.step(v, params, record=False, **step_options)

@@ -32,7 +32,7 @@ from mjgait.walker.sole import sole_geometry, sole_lowest_world
 
 __all__ = [
     "MODELS_DIR", "SCENE_XML", "WALKER_XML", "LEGS", "TOE_SPHERE_RADIUS_M", "LOCK_INVWEIGHT_DIVISOR",
-    "CONTACT_DAMPING_DT", "CONTACT_STIFFNESS_DT2", "LOCK_TIMECONST_DT",
+    "CONTACT_DAMPING_DT", "CONTACT_STIFFNESS_DT2", "LOCK_TIMECONST_DT", "ContactSettings", "CONTACTS",
     "build_spec", "build_model", "unused_features", "WalkerModel", "walker_model", "other_leg",
 ]
 
@@ -42,7 +42,7 @@ WALKER_XML = MODELS_DIR / "walker.xml"
 LEGS = ("right", "left")
 
 #: radius of the toe sphere, read from the XML (the pivot of the toe phase).
-TOE_SPHERE_RADIUS_M = 0.0001
+TOE_SPHERE_RADIUS_M = 0.001
 
 
 def other_leg(leg: str) -> str:
@@ -61,15 +61,61 @@ CONTACT_STIFFNESS_DT2 = 0.01
 LOCK_TIMECONST_DT = 2.0
 
 
-def build_spec(params: WalkerParams, *, scene: bool = True, timestep_s: float | None = None) -> mujoco.MjSpec:
+@dataclass(frozen=True)
+class ContactSettings:
+    """The three contact settings that decide whether MuJoCo converges to the exact model as dt -> 0
+    (docs/model.md, "MuJoCo's soft constraints").
+
+    impratio: MuJoCo's friction-to-normal impedance ratio. A soft friction constraint lets the rolling
+        sole creep, and with 1 the creep did not shrink with dt (5 um by mid-stance at dt 1e-4 s,
+        15 um at 1.25e-5 s); 100 makes it about 100 times smaller.
+    impact_stiffness_dt2: the leading foot's contact stiffness during the heel-strike collision, times
+        dt^2 (None: the rolling contact's, :data:`CONTACT_STIFFNESS_DT2`). The heel strike is localised
+        half the contact margin deep; a stiffness k corrects that depth within a step, a contact speed
+        of about k dt x depth, which with k = 0.01/dt^2 grows as 1/dt. 0: a velocity-level plastic impact.
+    toe_radius_m: the toe sphere the foot pivots on (the pivot drifts by the radius x the pivot angle,
+        at every dt).
+    """
+
+    impratio: float = 1.0
+    impact_stiffness_dt2: float | None = None
+    toe_radius_m: float = TOE_SPHERE_RADIUS_M
+
+    def impact_stiffness(self, dt: float) -> float:
+        """The collision's contact stiffness (1/s^2) at timestep ``dt``."""
+        k = CONTACT_STIFFNESS_DT2 if self.impact_stiffness_dt2 is None else self.impact_stiffness_dt2
+        return k / dt**2
+
+
+#: named contact settings: ``"default"`` (the model every study and test uses), ``"convergent"`` (the
+#: settings under which the MuJoCo gait converges to the analytic one as dt -> 0, at first order)
+CONTACTS: dict[str, ContactSettings] = {
+    "default": ContactSettings(),
+    "convergent": ContactSettings(impratio=100.0, impact_stiffness_dt2=0.0, toe_radius_m=1e-4),
+}
+
+
+def contact_settings(contacts: str | ContactSettings) -> ContactSettings:
+    """``contacts`` as :class:`ContactSettings` (a name of :data:`CONTACTS`, or the settings themselves)."""
+    if isinstance(contacts, ContactSettings):
+        return contacts
+    if contacts not in CONTACTS:
+        raise ValueError(f"unknown contact settings {contacts!r}: choose from {', '.join(CONTACTS)}")
+    return CONTACTS[contacts]
+
+
+def build_spec(params: WalkerParams, *, scene: bool = True, timestep_s: float | None = None,
+               contacts: str | ContactSettings = "default") -> mujoco.MjSpec:
     """The walker's MjSpec with every physical number taken from ``params``.
 
     ``scene=True`` loads ``models/scene.xml`` (floor, light, camera) which includes
     ``models/walker.xml``; ``scene=False`` the walker alone (no floor).
     ``timestep_s``: override the XML's timestep; the lock and foot-contact solref
     follow it (:data:`LOCK_TIMECONST_DT`, :data:`CONTACT_DAMPING_DT`,
-    :data:`CONTACT_STIFFNESS_DT2`).
+    :data:`CONTACT_STIFFNESS_DT2`). ``contacts``: :class:`ContactSettings` or a name of
+    :data:`CONTACTS` (its impratio and toe sphere radius are set here).
     """
+    cs = contact_settings(contacts)
     spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else WALKER_XML))
     p = params
     # gravity in the walker's frame (x forward along the floor, z up): tilted by the slope, exactly
@@ -98,6 +144,11 @@ def build_spec(params: WalkerParams, *, scene: bool = True, timestep_s: float | 
     toe_r = float(spec.geom("right_toe").size[0])
     if abs(toe_r - TOE_SPHERE_RADIUS_M) > 1e-12:
         raise RuntimeError("walker.xml toe sphere radius differs from TOE_SPHERE_RADIUS_M")
+    if cs != CONTACTS["default"]:  # the default model is the XML's, bit for bit
+        spec.option.impratio = float(cs.impratio)
+        toe_r = float(cs.toe_radius_m)
+        for leg in LEGS:
+            spec.geom(f"{leg}_toe").size = np.array([toe_r, 0.0, 0.0])
     R = p.foot_radius_m
     centre = np.array([p.foot_centre_forward_m, 0.0, p.foot_centre_up_m])
     toe = np.array([*p.toe_foot_frame])
@@ -158,11 +209,11 @@ def build_spec(params: WalkerParams, *, scene: bool = True, timestep_s: float | 
 LOCK_INVWEIGHT_DIVISOR = 1000.0
 
 
-def build_model(params: WalkerParams, *, scene: bool = True,
-                timestep_s: float | None = None) -> mujoco.MjModel:
+def build_model(params: WalkerParams, *, scene: bool = True, timestep_s: float | None = None,
+                contacts: str | ContactSettings = "default") -> mujoco.MjModel:
     """Compile :func:`build_spec` (a fresh, uncached model) and stiffen the locks'
     regulariser (see :data:`LOCK_INVWEIGHT_DIVISOR`)."""
-    model = build_spec(params, scene=scene, timestep_s=timestep_s).compile()
+    model = build_spec(params, scene=scene, timestep_s=timestep_s, contacts=contacts).compile()
     for leg in LEGS:
         for joint in ("knee", "ankle"):
             j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{leg}_{joint}")
@@ -227,9 +278,12 @@ class WalkerModel:
     """
 
     def __init__(self, params: WalkerParams, model: mujoco.MjModel | None = None, *,
-                 timestep_s: float | None = None) -> None:
+                 timestep_s: float | None = None, contacts: str | ContactSettings = "default") -> None:
         self.params = params
-        self.model = model if model is not None else build_model(params, timestep_s=timestep_s)
+        #: the contact settings the model was built with (:class:`ContactSettings`)
+        self.contacts = contact_settings(contacts)
+        self.model = model if model is not None else build_model(params, timestep_s=timestep_s,
+                                                                 contacts=self.contacts)
         m = self.model
 
         def req(obj: mujoco.mjtObj, name: str) -> int:
@@ -407,9 +461,9 @@ class WalkerModel:
         return ke
 
 @functools.lru_cache(maxsize=32)
-def walker_model(params: WalkerParams, timestep_s: float | None = None) -> WalkerModel:
+def walker_model(params: WalkerParams, timestep_s: float | None = None, contacts: str = "default") -> WalkerModel:
     """A cached :class:`WalkerModel` per parameter set and timestep (compile once, reuse).
 
     The controller edits a few fields of its model while it runs and sets them back
     at every step start; use one controller per model at a time."""
-    return WalkerModel(params, timestep_s=timestep_s)
+    return WalkerModel(params, timestep_s=timestep_s, contacts=contacts)

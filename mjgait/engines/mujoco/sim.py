@@ -20,19 +20,12 @@ import numpy as np
 
 from mjgait.engines.mujoco.model import LEGS, WalkerModel, other_leg
 
-__all__ = ["SNAPSHOT_SIG", "IMPACT_SOLIMP", "IMPACT_STIFFNESS", "Snapshot", "WalkerSim"]
+__all__ = ["SNAPSHOT_SIG", "IMPACT_SOLIMP", "Snapshot", "WalkerSim"]
 
 #: foot contact impedance (dmin, dmax, width) during the heel-strike collision: the
 #: stiffest allowed, so the impact is over within one step (the XML's rolling
 #: impedance has dmin 0.5 and would spread it over several)
 IMPACT_SOLIMP = (0.9999, 0.9999, 1e-4)
-#: foot contact stiffness (the direct form's first solref number, negated) during the heel-strike
-#: collision: none, the contact acts on the velocity only. The heel strike is localised half the
-#: contact margin deep, and a stiffness k corrects that depth d within a step, a contact velocity of
-#: about k d dt; with the XML's k = 0.01/dt^2 that is 0.01 d/dt, which grows without bound as
-#: dt -> 0 (a heel thrown up by 0.4 mm/s at dt = 1.25e-5 s) and kept MuJoCo's step map off the
-#: exact plastic impact by an amount that did not vanish with the timestep
-IMPACT_STIFFNESS = 0.0
 
 #: state signature of a bit-exact snapshot (FULLPHYSICS alone leaves out the equality
 #: switches and the solver's warm start)
@@ -79,8 +72,10 @@ class WalkerSim:
         self.margin = float(self.model.geom_margin[wm.ids["right"].arc])
         #: penetration below the margin at which the rolling contact is fully stiff (m)
         self.rest_depth = float(self.model.geom_solimp[wm.ids["right"].arc, 2])
-        #: the leading foot's contact stiffness during the heel-strike collision (:data:`IMPACT_STIFFNESS`)
-        self.impact_stiffness = IMPACT_STIFFNESS
+        #: the leading foot's contact stiffness (1/s^2) during the heel-strike collision; None: the
+        #: rolling contact's, as compiled (:class:`~mjgait.engines.mujoco.model.ContactSettings`)
+        cs = wm.contacts
+        self.impact_stiffness = None if cs.impact_stiffness_dt2 is None else cs.impact_stiffness(self.dt)
 
     # ------------------------------------------------------------ snapshots
     def snapshot(self) -> Snapshot:

@@ -394,10 +394,11 @@ class MujocoStep(HybridStep):
                               f"the leading foot moves up after push-off ({vz_lead:.3g} m/s): no heel strike")
         c.set_foot_contact(sw, arc=True, toe=False)
         # the impact impedance for the collision (the rolling one is softer at tiny
-        # penetrations, see models/walker.xml) and no stiffness (a plastic impact acts on the
-        # velocity only, sim.IMPACT_STIFFNESS); reset_to puts the rolling ones back
+        # penetrations, see models/walker.xml), and the collision's stiffness where the contact
+        # settings set one (model.ContactSettings); reset_to puts the rolling ones back
         m.geom_solimp[self.W.arc, :3] = IMPACT_SOLIMP
-        m.geom_solref[self.W.arc, 0] = -c.impact_stiffness
+        if c.impact_stiffness is not None:
+            m.geom_solref[self.W.arc, 0] = -c.impact_stiffness
         for _ in range(o.settle_steps):
             mujoco.mj_step(m, d)
         mujoco.mj_forward(m, d)

@@ -36,9 +36,10 @@ from mjgait.walker.results import SECTION_NAMES
 
 __all__ = ["STEP_LIMIT", "point_params", "add_step_errors", "step_error_table"]
 
-#: the largest |S_mujoco(v*) - v*| component (rad, rad/s) a point may have: about twice the largest one
-#: in the interior of the three sweeps at the default timestep (docs/crosscheck.md)
-STEP_LIMIT = 1e-3
+#: the largest |S_mujoco(v*) - v*| component (rad, rad/s) a point may have: twice the largest one in the
+#: interior of the three sweeps at the default timestep and contact settings (1.5e-3 at 100 N s;
+#: docs/crosscheck.md)
+STEP_LIMIT = 3e-3
 
 _PARAMS = ("crouch_deg", "pushoff_Ns", "hip_k_Nm_per_rad")
 
