@@ -5,7 +5,7 @@ gait controller (:mod:`mjgait.engines.mujoco.controller`) builds its step from.
 
 Snapshots (:class:`Snapshot`) hold ``mj_getState`` with
 ``FULLPHYSICS | EQ_ACTIVE | QFRC_APPLIED | WARMSTART`` and the model fields the
-controller changes (``geom_contype``, ``geom_conaffinity``, ``geom_solimp``,
+controller changes (``geom_contype``, ``geom_conaffinity``, ``geom_solimp``, ``geom_solref``,
 ``eq_data``, ``opt.timestep``); restoring one and rerunning is bit-exact.
 (MuJoCo's ``FULLPHYSICS`` signature alone leaves out the equality switches and the
 solver's warm start: runs restored from it diverge.)
@@ -41,6 +41,7 @@ class Snapshot:
     geom_contype: np.ndarray
     geom_conaffinity: np.ndarray
     geom_solimp: np.ndarray
+    geom_solref: np.ndarray
     eq_data: np.ndarray
     timestep: float
 
@@ -65,11 +66,16 @@ class WalkerSim:
         self._contype0 = self.model.geom_contype.copy()
         self._conaff0 = self.model.geom_conaffinity.copy()
         self._solimp0 = self.model.geom_solimp.copy()
+        self._solref0 = self.model.geom_solref.copy()
         self._eq_data0 = self.model.eq_data.copy()
         #: contact margin of the feet (m): the contact engages below this height
         self.margin = float(self.model.geom_margin[wm.ids["right"].arc])
         #: penetration below the margin at which the rolling contact is fully stiff (m)
         self.rest_depth = float(self.model.geom_solimp[wm.ids["right"].arc, 2])
+        #: the leading foot's contact stiffness (1/s^2) during the heel-strike collision; None: the
+        #: rolling contact's, as compiled (:class:`~mjgait.engines.mujoco.model.ContactSettings`)
+        cs = wm.contacts
+        self.impact_stiffness = None if cs.impact_stiffness_dt2 is None else cs.impact_stiffness(self.dt)
 
     # ------------------------------------------------------------ snapshots
     def snapshot(self) -> Snapshot:
@@ -78,7 +84,7 @@ class WalkerSim:
         mujoco.mj_getState(self.model, self.data, s, SNAPSHOT_SIG)
         m = self.model
         return Snapshot(s, m.geom_contype.copy(), m.geom_conaffinity.copy(), m.geom_solimp.copy(),
-                        m.eq_data.copy(), float(m.opt.timestep))
+                        m.geom_solref.copy(), m.eq_data.copy(), float(m.opt.timestep))
 
     def restore(self, snap: Snapshot) -> None:
         """Put the simulation back to ``snap`` (data state and model fields)."""
@@ -86,6 +92,7 @@ class WalkerSim:
         m.geom_contype[:] = snap.geom_contype
         m.geom_conaffinity[:] = snap.geom_conaffinity
         m.geom_solimp[:] = snap.geom_solimp
+        m.geom_solref[:] = snap.geom_solref
         m.eq_data[:] = snap.eq_data
         m.opt.timestep = snap.timestep
         mujoco.mj_setState(m, self.data, snap.state, SNAPSHOT_SIG)
@@ -132,6 +139,7 @@ class WalkerSim:
         m.geom_contype[:] = self._contype0
         m.geom_conaffinity[:] = self._conaff0
         m.geom_solimp[:] = self._solimp0
+        m.geom_solref[:] = self._solref0
         m.eq_data[:] = self._eq_data0
         m.opt.timestep = self.dt
         mujoco.mj_resetData(m, d)
