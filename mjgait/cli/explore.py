@@ -75,6 +75,19 @@ def check_host(host: str, allow_remote: bool) -> tuple[str, str, str | None]:
     return host, host, warning
 
 
+def _open_when_started(server, url: str, timeout_s: float = 600.0) -> None:
+    """Open the page in a browser once the server answers (it warms the analytic code up first)."""
+    import time
+    import webbrowser
+
+    t0 = time.monotonic()
+    while not server.started:
+        if server.should_exit or time.monotonic() - t0 > timeout_s:
+            return
+        time.sleep(0.1)
+    webbrowser.open(url)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
@@ -105,12 +118,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     host = f"[{url_host}]" if ":" in url_host else url_host
     url = f"http://{host}:{port}/"
     print(f"mjgait explorer at {url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
-    if not args.no_browser:
-        import threading
-        import webbrowser
-
-        threading.Timer(1.0, webbrowser.open, args=(url,)).start()
     # a request still waiting for a worker at Ctrl-C or SIGTERM gets 5 s, then the workers are stopped
     server = uvicorn.Server(uvicorn.Config(create_app(), log_level="warning", timeout_graceful_shutdown=5))
+    if not args.no_browser:
+        import threading
+
+        threading.Thread(target=_open_when_started, args=(server, url), daemon=True).start()
     server.run(sockets=[sock])
     return 0

@@ -13,6 +13,10 @@ Routes::
     GET /api/maps             the ΔKFS maps (crouch x push-off, crouch x stiffness)
     GET /api/download/<kind>?crouch=&pushoff=&hip_k=  cycle.csv, cycle.mot, walker.osim, gait.mp4
     GET /api/health           the worker processes, the job queue and cache
+    GET /api/patient?crouch=&speed=&step_length=[&height=&mass=&engine=&target=&levers=]
+                              ``mjgait patient``'s JSON + the fitted gait the page draws (a worker job)
+    POST /api/patient?...&knee_name=FILE   the same, the body a knee curve file compared with the model
+    POST /api/knee-curve?name=FILE         the body read as a knee curve (.mot, .sto, .csv)
 
 Analytic gaits are solved in the server process, one at a time, each warm-started
 from the nearest solved gait. MuJoCo gaits, the edge bisection and videos run in
@@ -34,9 +38,11 @@ from typing import Any
 
 import mjgait.explore.downloads as downloads
 import mjgait.explore.maps as maps
+import mjgait.explore.patient_api as patient_api
 import mjgait.explore.service as service
 import mjgait.explore.workers as workers
 from mjgait.explore.words import STATUS_WORDS, status_words
+from mjgait.walker.params import WalkerParams
 
 __all__ = ["create_app", "ExplorerState", "start_in_thread", "plotly_js_path", "leg_colours"]
 
@@ -62,15 +68,16 @@ def leg_colours() -> dict[str, str]:
 
 
 def _warm_worker() -> bool:
-    """First thing a worker process does: load the compiled analytic code and the MuJoCo model."""
+    """First thing a worker process does: load the compiled analytic code and MuJoCo's model and
+    compiled step loop, and solve one MuJoCo gait (the page's first cross-check then costs only
+    its own step maps)."""
     import mjgait.viz.render  # noqa: F401 - sets MUJOCO_GL=egl before mujoco is imported (videos)
-    from mjgait.engines.registry import get_engine
     from mjgait.gait.continuation import find_gait
     from mjgait.walker.params import WalkerParams
 
     find_gait(WalkerParams(), engine="analytic")
     try:
-        get_engine("mujoco")
+        service.warm_mujoco()
     except ImportError:
         pass
     return True
@@ -92,10 +99,11 @@ class ExplorerState:
         self.analytic = service.AnalyticService()
         self.pool = _pool(workers, job_timeout_s, cache_size, max_queued)
 
-    async def job(self, request, fn, *args, stoppable: bool = False) -> tuple[Any, bool]:
+    async def job(self, request, fn, *args, stoppable: bool = False,
+                  timeout_s: float | None = None) -> tuple[Any, bool]:
         """(``fn(*args)`` run in a worker, whether it was cached); a client that leaves stops waiting,
-        and a job nobody waits for any more is dropped or stopped."""
-        job = self.pool.submit(fn, *args, stoppable=stoppable)
+        and a job nobody waits for any more is dropped or stopped. ``timeout_s``: the job's own limit."""
+        job = self.pool.submit(fn, *args, stoppable=stoppable, timeout_s=timeout_s)
         fut = asyncio.wrap_future(job.future)
         fut.add_done_callback(lambda f: f.cancelled() or f.exception())  # retrieved: no "never retrieved"
         try:
@@ -171,6 +179,9 @@ def create_app(state: ExplorerState | None = None):
     @asynccontextmanager
     async def lifespan(app):
         holder["state"] = state if state is not None else ExplorerState()
+        # the compiled analytic code loaded and the nominal gait solved before the first request
+        # (the workers warm up meanwhile in their own processes)
+        await run_in_threadpool(holder["state"].analytic.solve, WalkerParams())
         try:
             yield
         finally:
@@ -197,8 +208,10 @@ def create_app(state: ExplorerState | None = None):
         return out
 
     async def mujoco_payload(request, p) -> dict[str, Any]:
+        # seeded from the analytic gait at the same point: the one on the page, so a cached answer
+        g, _ = await run_in_threadpool(holder["state"].analytic.solve, p)
         out, cached = await holder["state"].job(request, service.mujoco_gait_json, p.crouch_deg, p.pushoff_Ns,
-                                                p.hip_k_Nm_per_rad)
+                                                p.hip_k_Nm_per_rad, service.analytic_seed(g))
         return dict(out, cached=cached)
 
     async def gait(request):
@@ -230,6 +243,29 @@ def create_app(state: ExplorerState | None = None):
         out, cached = await holder["state"].job(request, service.crouch_edge, p.pushoff_Ns, p.hip_k_Nm_per_rad,
                                                 stoppable=True)
         return JSONResponse(dict(out, cached=cached))
+
+    async def patient(request):
+        q = dict(request.query_params)
+        upload = {k: q.pop(k) for k in patient_api.UPLOAD_KEYS if k in q}
+        kw = patient_api.parse_patient(q)
+        curve = None
+        if request.method == "POST":
+            if "knee_name" not in upload:
+                raise service.ParamError("a knee curve upload needs knee_name (the file's name: .mot, .sto or .csv)")
+            curve = patient_api.knee_curve_upload(upload["knee_name"], await request.body())
+        out, cached = await holder["state"].job(request, patient_api.patient_json, *kw.values(),
+                                                timeout_s=patient_api.PATIENT_TIMEOUT_S)
+        if curve is not None:
+            out = await run_in_threadpool(patient_api.with_knee_curve, out, curve)
+        return JSONResponse(dict(out, cached=cached))
+
+    async def knee_curve(request):
+        q = dict(request.query_params)
+        unknown = sorted(set(q) - {"name"})
+        if unknown or "name" not in q:
+            raise service.ParamError("a knee curve upload takes one parameter, name (the file's name)")
+        curve = patient_api.knee_curve_upload(q["name"], await request.body())
+        return JSONResponse(curve.to_dict())
 
     async def maps_route(request):
         return JSONResponse(maps.load_maps())
@@ -272,16 +308,20 @@ def create_app(state: ExplorerState | None = None):
            ("/api/maps", maps_route), ("/api/download/{kind}", download), ("/api/health", health)]
     routes = [Route("/", index), Route("/vendor/plotly.min.js", plotly)]
     routes += [Route(path, _json_errors(fn)) for path, fn in api]
+    routes += [Route("/api/patient", _json_errors(patient), methods=["GET", "POST"]),
+               Route("/api/knee-curve", _json_errors(knee_curve), methods=["POST"])]
     routes.append(Mount("/static", StaticFiles(directory=STATIC), name="static"))
     return Starlette(routes=routes, lifespan=lifespan,
                      exception_handlers={HTTPException: http_error, Exception: server_error})
 
 
 def start_in_thread(*, host: str = "127.0.0.1", port: int = 0, state: ExplorerState | None = None,
-                    timeout_s: float = 30.0) -> tuple[Any, threading.Thread, str]:
+                    timeout_s: float = 300.0) -> tuple[Any, threading.Thread, str]:
     """Serve the explorer from a background thread (tests, benchmarks): (server, thread, base URL).
 
-    ``port=0`` picks a free port. Stop with ``server.should_exit = True; thread.join()``.
+    ``port=0`` picks a free port; ``timeout_s`` bounds the start, the analytic warm-up included (seconds
+    with the compiled code cached, minutes where it has to compile).
+    Stop with ``server.should_exit = True; thread.join()``.
     """
     import socket
     import time

@@ -24,7 +24,7 @@ from mjgait.walker.params import ParamError, WalkerParams
 
 __all__ = [
     "SLIDERS", "slider_specs", "parse_point", "AnalyticService", "gait_payload", "compare_payload",
-    "crouch_edge", "mujoco_gait_json", "ParamError",
+    "crouch_edge", "mujoco_gait_json", "analytic_seed", "warm_mujoco", "ParamError",
 ]
 
 #: the sliders: (query name, WalkerParams field, slider step in the field's unit)
@@ -189,12 +189,47 @@ def compare_payload(analytic: dict[str, Any], mujoco: dict[str, Any]) -> dict[st
 # --- run in the background worker process ----------------------------------------------------
 
 
-def mujoco_gait_json(crouch_deg: float, pushoff_Ns: float, hip_k_Nm_per_rad: float) -> dict[str, Any]:
-    """The MuJoCo gait's payload at one point (the worker process's job; as the CLI finds it)."""
+def mujoco_gait_json(crouch_deg: float, pushoff_Ns: float, hip_k_Nm_per_rad: float,
+                     seed: tuple | None = None) -> dict[str, Any]:
+    """The MuJoCo gait's payload at one point (the worker process's job).
+
+    ``seed``: the analytic gait at the same point as the page shows it, ``(fixed point, Jacobian)`` as
+    tuples (:func:`analytic_seed`). MuJoCo's Newton starts there with the analytic Jacobian as its first
+    estimate: what ``find_gait(engine="mujoco")`` does after solving the analytic gait itself, so the
+    worker skips that solve (a continuation from the nominal gait: tens of analytic step maps). Without
+    a seed, or where the seeded Newton fails, the gait is found as the CLI finds it.
+    """
     from mjgait.gait.continuation import find_gait
 
     p = WalkerParams(crouch_deg=crouch_deg, pushoff_Ns=pushoff_Ns, hip_k_Nm_per_rad=hip_k_Nm_per_rad)
+    if seed is not None:
+        from mjgait.gait.solve import solve_gait
+
+        t0 = time.perf_counter()
+        fp, jac = (np.asarray(x, dtype=float) for x in seed)
+        g = solve_gait(p, fp, engine="mujoco", jacobian=jac if jac.size else None)
+        if g.periodic:
+            g.solve_time_s = time.perf_counter() - t0
+            return gait_payload(g)
     return gait_payload(find_gait(p, engine="mujoco"))
+
+
+def analytic_seed(gait) -> tuple | None:
+    """``(fixed point, Jacobian)`` of an analytic gait as hashable tuples (the worker job's argument
+    and part of its cache key), or None where it has no fixed point."""
+    if gait is None or gait.fixed_point is None:
+        return None
+    jac = () if gait.jacobian is None else tuple(map(tuple, np.asarray(gait.jacobian, dtype=float).tolist()))
+    return tuple(np.asarray(gait.fixed_point, dtype=float).tolist()), jac
+
+
+def warm_mujoco() -> None:
+    """Load MuJoCo's model and compiled step loop and run one seeded MuJoCo gait (a worker's warm-up),
+    so that the page's first cross-check costs only its own step maps."""
+    from mjgait.gait.continuation import find_gait
+
+    p = WalkerParams()
+    mujoco_gait_json(p.crouch_deg, p.pushoff_Ns, p.hip_k_Nm_per_rad, analytic_seed(find_gait(p, engine="analytic")))
 
 
 def _good(g) -> bool:

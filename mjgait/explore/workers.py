@@ -103,6 +103,8 @@ class Job:
     attempts: int = 0
     started: float | None = None
     cached: bool = False
+    #: this job's run-time limit (s); None: the pool's ``timeout_s``
+    timeout_s: float | None = None
 
 
 class _Worker:
@@ -221,9 +223,11 @@ class WorkerPool:
 
     # -- the server's side (event-loop thread) --
 
-    def submit(self, fn: Callable[..., Any], *args: Any, stoppable: bool = False) -> Job:
+    def submit(self, fn: Callable[..., Any], *args: Any, stoppable: bool = False,
+               timeout_s: float | None = None) -> Job:
         """The job ``fn(*args)``: shared with an identical job already asked for, or answered from
-        the cache. The caller waits on ``job.future`` and calls :meth:`release` when done waiting."""
+        the cache. The caller waits on ``job.future`` and calls :meth:`release` when done waiting.
+        ``timeout_s``: this job's run-time limit where it is not the pool's (a longer computation)."""
         key = (fn.__module__, fn.__qualname__) + tuple(args)
         with self._lock:
             if self._closing:
@@ -238,7 +242,7 @@ class WorkerPool:
                 if sum(1 for j in self._queue if j.waiters > 0) >= self.max_queued:
                     raise Overloaded(f"the explorer is busy: {len(self._queue)} jobs are waiting for a worker; "
                                      "try again in a moment")
-                job = Job(key, fn, args, stoppable)
+                job = Job(key, fn, args, stoppable, timeout_s=timeout_s)
                 self._jobs[key] = job
                 self._queue.append(job)
             job.waiters += 1
@@ -404,10 +408,11 @@ class WorkerPool:
         now = time.monotonic()
         for w in self._slots:
             job = None if w is None else w.job
-            if job is None or job.started is None or now - job.started <= self.timeout_s:
+            limit = self.timeout_s if job is None or job.timeout_s is None else job.timeout_s
+            if job is None or job.started is None or now - job.started <= limit:
                 continue
             self._forget(job)
-            job.future.set_exception(JobTimeout(f"the job took longer than {self.timeout_s:g} s and was stopped"))
+            job.future.set_exception(JobTimeout(f"the job took longer than {limit:g} s and was stopped"))
             w.job = None
             w.process.kill()
             w.process.join(timeout=STOP_GRACE_S)
