@@ -36,6 +36,10 @@ says), with the machine's core count and the library versions:
   gait to the written file;
 * ``explore_latency_ms``: a warm slider move in the explorer (analytic, 0.5° of crouch)
   through its HTTP API;
+* ``explore_first_gait_ms``: the first ``/api/gait`` after the explorer's server is up (the page's
+  first request); ``explore_crosscheck_ms``: the explorer's MuJoCo cross-check (``/api/compare``) of
+  a point whose analytic gait is on screen, workers warmed as a started server has them, and
+  ``explore_crosscheck_maps`` (it divided by ``mujoco_bare_step_ms``: bare step maps per cross-check);
 * with ``--paper``: ``paper_total_s`` (``python -m mjgait.cli.paper``, analytic, every
   study, the walk studies of "Beyond the paper" included), ``paper_studies_s`` (the same with
   ``--no-beyond``: the paper's own studies) and ``grid_peak_rss_mib`` (peak resident memory of a
@@ -341,6 +345,10 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
         res.update(bench_first_run())
     from mjgait.explore import bench_explore  # warm slider move through the explorer's HTTP API
     res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
+    from mjgait.explore import bench_explore_start  # the first gait, the MuJoCo cross-check of the point shown
+    res.update(bench_explore_start())
+    if "explore_crosscheck_ms" in res and res.get("mujoco_bare_step_ms"):
+        res["explore_crosscheck_maps"] = res["explore_crosscheck_ms"] / res["mujoco_bare_step_ms"]
     if paper:
         res.update(bench_paper())
     return res

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-__all__ = ["main", "bench_explore"]
+__all__ = ["main", "bench_explore", "bench_explore_start"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -31,3 +31,17 @@ def bench_explore(*, moves: int = 20) -> dict[str, float]:
     from mjgait.explore.latency import bench_explore as _bench
 
     return _bench(moves=moves)
+
+
+def bench_explore_start() -> dict[str, float]:
+    """``{"explore_first_gait_ms", "explore_crosscheck_ms"}``: the first gait after the server is up and the
+    MuJoCo cross-check of the point on screen (:func:`mjgait.explore.latency.bench_explore_start`; ``{}``
+    without the ``explore`` extra)."""
+    try:
+        import starlette  # noqa: F401
+        import uvicorn  # noqa: F401
+    except ImportError:
+        return {}
+    from mjgait.explore.latency import bench_explore_start as _bench
+
+    return _bench()

@@ -1,4 +1,5 @@
-"""Benchmark of the explorer: latency of a warm slider move through the HTTP API."""
+"""Benchmarks of the explorer through its HTTP API: a warm slider move, the first gait after the server
+is up, and the MuJoCo cross-check of the point on screen."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import time
 import urllib.error
 import urllib.request
 
-__all__ = ["bench_explore", "get_json"]
+__all__ = ["bench_explore", "bench_explore_start", "get_json"]
 
 
 def get_json(url: str, *, timeout_s: float = 120.0) -> tuple[int, dict]:
@@ -43,3 +44,41 @@ def bench_explore(*, moves: int = 20, step_deg: float = 0.5) -> dict[str, float]
         server.should_exit = True
         th.join(timeout=10)
     return {"explore_latency_ms": 1e3 * statistics.median(ts)}
+
+
+def bench_explore_start(*, points: tuple[float, ...] = (10.0, 15.0, 20.0), ready_timeout_s: float = 600.0
+                        ) -> dict[str, float]:
+    """``explore_first_gait_ms``: the first ``GET /api/gait`` after the server is up (the page's first
+    request: every slider at its default), and ``explore_crosscheck_ms``: the median ``GET /api/compare``
+    (the page's "cross-check in MuJoCo") at each crouch of ``points`` once its analytic gait is on
+    screen (solved just before), with the workers warmed up as a started server has them.
+
+    The server runs as ``mjgait explore`` runs it (its default worker pool), in a background thread.
+    """
+    from mjgait.explore.server import ExplorerState, start_in_thread
+    from mjgait.explore.service import slider_specs
+
+    state = ExplorerState()
+    server, th, base = start_in_thread(state=state)
+    try:
+        first = "&".join(f"{s['query']}={s['default']:g}" for s in slider_specs())
+        t0 = time.perf_counter()
+        status, body = get_json(f"{base}/api/gait?{first}")
+        first_ms = 1e3 * (time.perf_counter() - t0)
+        if status != 200 or not body.get("periodic"):
+            raise RuntimeError(f"no gait at the page's first point: {body}")
+        if not state.pool.wait_ready(ready_timeout_s):
+            raise RuntimeError("the explorer's workers did not warm up")
+        ts = []
+        for c in points:
+            get_json(f"{base}/api/gait?crouch={c:g}")  # the gait on screen
+            t0 = time.perf_counter()
+            status, body = get_json(f"{base}/api/compare?crouch={c:g}")
+            ts.append(time.perf_counter() - t0)
+            if status != 200 or not body["mujoco"].get("periodic") or body["mujoco"].get("cached"):
+                raise RuntimeError(f"no fresh MuJoCo gait at crouch {c:g}: {body.get('error', body.get('mujoco'))}")
+    finally:
+        server.should_exit = True
+        th.join(timeout=10)
+        state.close()
+    return {"explore_first_gait_ms": first_ms, "explore_crosscheck_ms": 1e3 * statistics.median(ts)}

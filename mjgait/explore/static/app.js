@@ -31,8 +31,8 @@ const withUnit = (x, u) => `${x}${unitText(u) === "°" ? "" : " "}${unitText(u)}
 function query(v) {
   return `crouch=${v.crouch}&pushoff=${v.pushoff}&hip_k=${v.hip_k}`;
 }
-async function getJSON(url, signal) {
-  const r = await fetch(url, { signal });
+async function getJSON(url, signal, opts = {}) {
+  const r = await fetch(url, { ...opts, signal });
   let body;
   try { body = await r.json(); } catch (err) { throw new Error(`HTTP ${r.status} (not JSON)`); }
   if (!r.ok) throw new Error(body.error || `HTTP ${r.status}`);
@@ -52,14 +52,15 @@ function words(status) {
 function buildSliders() {
   const box = $("sliders");
   for (const s of S.meta.sliders) {
-    S.values[s.query] = s.default;
+    const start = urlSliderValue(s);  // patient.js: the URL's value, else the default
+    S.values[s.query] = start;
     const div = document.createElement("div");
     div.className = "slider";
     const label = LABELS[s.field] || s.field;
     div.innerHTML = `<label for="slider-${s.query}">${label} (${unitText(s.unit)})</label>
       <div class="track"><input type="range" id="slider-${s.query}" min="${s.min}" max="${s.max}" step="${s.step}"
-        value="${s.default}"><div class="shade" id="shade-${s.query}"></div></div>
-      <input type="number" id="num-${s.query}" min="${s.min}" max="${s.max}" step="${s.step}" value="${s.default}">
+        value="${start}"><div class="shade" id="shade-${s.query}"></div></div>
+      <input type="number" id="num-${s.query}" min="${s.min}" max="${s.max}" step="${s.step}" value="${start}">
       <div class="input-error" id="err-${s.query}" role="alert"></div>`;
     box.appendChild(div);
     const range = div.querySelector("input[type=range]"), num = div.querySelector("input[type=number]");
@@ -130,6 +131,7 @@ async function solve() {
     requestEdge(v);
   }
   S.last = { g, v };
+  writeUrl();
   if (g.periodic && g.trajectory) {
     S.shown = g;
     S.mujoco = null;
@@ -409,10 +411,27 @@ function drawMap(div, which, label) {
       colorbar: { title: { text: "ΔKFS °" }, thickness: 10 }, hoverongaps: false },
     { x: [v.crouch], y: [y], mode: "markers", marker: { symbol: "x", size: 13, color: "#e8364b", line: { width: 2 } },
       name: "now" },
+    boundaryTrace(mp),
   ], {
     title: { text: `ΔKFS: crouch × ${label}`, font: { size: 13 } }, margin: { l: 45, r: 10, t: 30, b: 36 },
     xaxis: { title: { text: "crouch (°)" } }, yaxis: { title: { text: `${label} (${mp.unit})` } }, showlegend: false,
   }, PLOT_CFG);
+}
+// the stable region's crouch edge at each row, located by continuation (GET /api/maps "boundary"),
+// drawn over the grid as a curve, each point marked by the edge's kind
+const EDGE_SYMBOLS = { fold: "circle", period_doubling: "square", neimark_sacker: "diamond", border: "triangle-up" };
+// (joined only between rows of the same kind: a fold curve and a border are different curves)
+function boundaryTrace(mp) {
+  const pts = [];
+  for (const b of (mp.boundary || []).filter((r) => r.edge_value != null)) {
+    if (pts.length && pts[pts.length - 1].kind !== b.kind) pts.push({ gap: true });
+    pts.push(b);
+  }
+  return { x: pts.map((b) => (b.gap ? null : b.edge_value)), y: pts.map((b) => (b.gap ? null : b.row_value)),
+    mode: "lines+markers", name: "edge", line: { color: "#111", width: 2 },
+    marker: { size: 6, color: "#111", symbol: pts.map((b) => EDGE_SYMBOLS[b.kind] || "circle") },
+    text: pts.map((b) => (b.gap ? "" : `${b.kind.replace("_", " ")}${b.constraint ? ": " + b.constraint : ""} ` +
+      `at ${b.edge_value.toFixed(2)}°`)), hoverinfo: "text" };
 }
 function drawAll() {
   drawMeasures();
@@ -509,6 +528,7 @@ async function init() {
   buildSliders();
   buildDownloads();
   updateDownloads();
+  initPatient();
   $("crosscheck").addEventListener("click", crossCheck);
   $("pause").addEventListener("click", () => { S.paused = !S.paused; $("pause").textContent = S.paused ? "play" : "pause"; });
   requestSolve();
