@@ -150,3 +150,21 @@ def test_an_error_in_a_job_comes_back_with_its_kind(pool):
         job.future.result(timeout=READY_S)
     pool.release(job)
     assert err.value.kind == "ValueError" and err.value.http_status == 500
+
+
+def test_a_job_with_its_own_time_limit(pool):
+    """A job's own ``timeout_s`` (the patient fit's, longer than the pool's) replaces the pool's for that job."""
+    pool.timeout_s = 0.5
+    try:
+        long_ok = pool.submit(time.sleep, 1.5, timeout_s=20.0)  # three times the pool's limit: it still finishes
+        assert long_ok.future.result(timeout=READY_S) is None
+        pool.release(long_ok)
+        pool.timeout_s = 20.0
+        short = pool.submit(time.sleep, 30.0, timeout_s=0.5)  # and a shorter own limit stops it
+        t0 = time.monotonic()
+        with pytest.raises(JobTimeout) as err:
+            short.future.result(timeout=10)
+        pool.release(short)
+        assert time.monotonic() - t0 < 5.0 and "0.5 s" in str(err.value)
+    finally:
+        pool.timeout_s = 20.0
