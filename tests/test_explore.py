@@ -365,3 +365,56 @@ def test_cli_help_names_the_options():
     assert r.returncode == 0
     for opt in ("--host", "--port", "--no-browser", "--allow-remote"):
         assert opt in r.stdout
+
+
+@pytest.mark.slow  # one patient fit (one lever) in the browser: ~15 s idle, about a minute on two busy cores
+def test_page_state_in_its_url_and_the_patient_panel_in_headless_browser(base_url):
+    """A shared link reopens its view: the sliders and the patient panel come from the URL, the patient is
+    fitted and shown (intervention table, fitted gait on the walker), the URL follows the page, a knee curve
+    file is read at once, and both maps carry their boundary curves."""
+    maps = get_json(f"{base_url}/api/maps")[1]
+    drv, prof = _browser()
+    solved = "document.getElementById('solved')"
+    pt = "pt_crouch=25&pt_speed=0.6&pt_step_length=0.45&pt_height=1.3&pt_mass=28&pt_levers=hip"
+    try:
+        drv.get(f"{base_url}/?crouch=12&pushoff=40&hip_k=0&{pt}")
+        _wait(drv, "const s = document.getElementById('pt-status'); return s && s.dataset.state === 'done';", 300,
+              "the patient fit")
+        assert _js(drv, "document.getElementById('slider-crouch').value") == "12"
+        assert _js(drv, "document.getElementById('pt-crouch').value") == "25"
+        assert _js(drv, "[...document.querySelectorAll('#pt-interventions tbody tr')].map((r) => r.dataset.lever)") \
+            == ["hip flexion spring"]
+        fit = get_json(f"{base_url}/api/patient?crouch=25&speed=0.6&step_length=0.45&height=1.3&mass=28&levers=hip")[1]
+        # the fitted gait is the one on the walker and in the measures (the patient's speed, 0.600 m/s)
+        assert "fitted gait" in _js(drv, "document.getElementById('status').textContent")
+        assert float(drv.find_element("id", "m-speed_m_s").get_attribute("data-value")) == \
+            pytest.approx(fit["predicted"]["speed_m_s"], rel=1e-9)
+        # each map's boundary curve: its located edges drawn (a gap between kinds adds one null point)
+        for div, which in (("map-pushoff", "pushoff"), ("map-hipk", "hip_k")):
+            xs = _js(drv, f"document.getElementById('{div}').data[2].x")
+            edges = [r["edge_value"] for r in maps[which]["boundary"] if r["edge_value"] is not None]
+            assert [x for x in xs if x is not None] == pytest.approx(edges, rel=1e-12)
+        # a slider move: the URL follows it and keeps the patient; reopening that URL gives the same view
+        _set_box(drv, "crouch", "14")
+        _wait(drv, f"return {solved}.dataset.crouch === '14' && {solved}.dataset.state === 'ok';", 60, "crouch 14")
+        url = drv.current_url
+        assert "crouch=14" in url and "pt_crouch=25" in url and "pt_levers=hip" in url, url
+        drv.get(url)
+        _wait(drv, "const s = document.getElementById('pt-status'); return s && s.dataset.state === 'done';", 120,
+              "the reopened patient view")
+        assert _js(drv, "document.getElementById('slider-crouch').value") == "14"
+        assert _js(drv, "document.getElementById('pt-mass').value") == "28"
+        assert "(cached)" in _js(drv, "document.getElementById('pt-status').textContent")
+        # a knee curve file: read (and checked) as soon as it is chosen, drawn beside the model's
+        mc = fit["model_curve"]
+        path = Path(tempfile.mkdtemp()) / "child.csv"
+        rows = zip(mc["pct"], mc["knee_deg"], strict=True)
+        path.write_text("pct,knee_deg\n" + "".join(f"{p},{k}\n" for p, k in rows))
+        drv.find_element("id", "pt-knee").send_keys(str(path))
+        _wait(drv, "return document.getElementById('pt-status').textContent.includes('child.csv');", 60, "the curve")
+        assert _js(drv, "document.getElementById('pt-knee-plot').data[0].x.length") == 101
+        logs = [e for e in drv.get_log("browser") if e.get("level") == "SEVERE"]
+        assert not logs, logs
+    finally:
+        drv.quit()
+        shutil.rmtree(prof, ignore_errors=True)
