@@ -69,8 +69,8 @@ def leg_colours() -> dict[str, str]:
 
 def _warm_worker() -> bool:
     """First thing a worker process does: load the compiled analytic code and MuJoCo's model and
-    compiled step loop, and solve one MuJoCo gait (the page's first cross-check then costs only
-    its own step maps)."""
+    compiled step loop, with one recorded MuJoCo step map (the page's first cross-check then costs
+    only its own step maps)."""
     import mjgait.viz.render  # noqa: F401 - sets MUJOCO_GL=egl before mujoco is imported (videos)
     from mjgait.gait.continuation import find_gait
     from mjgait.walker.params import WalkerParams

@@ -224,12 +224,15 @@ def analytic_seed(gait) -> tuple | None:
 
 
 def warm_mujoco() -> None:
-    """Load MuJoCo's model and compiled step loop and run one seeded MuJoCo gait (a worker's warm-up),
-    so that the page's first cross-check costs only its own step maps."""
+    """Load MuJoCo's model and compiled step loop and run one recorded MuJoCo step map from the nominal
+    analytic fixed point (a worker's warm-up: one map, so a respawned worker is soon ready), so that the
+    page's first cross-check costs only its own step maps."""
+    from mjgait.engines.registry import get_engine
     from mjgait.gait.continuation import find_gait
 
     p = WalkerParams()
-    mujoco_gait_json(p.crouch_deg, p.pushoff_Ns, p.hip_k_Nm_per_rad, analytic_seed(find_gait(p, engine="analytic")))
+    g = find_gait(p, engine="analytic")
+    get_engine("mujoco").step(g.fixed_point, p, record=True)
 
 
 def _good(g) -> bool:
