@@ -216,8 +216,8 @@ def mujoco_gait_json(crouch_deg: float, pushoff_Ns: float, hip_k_Nm_per_rad: flo
 
 def analytic_seed(gait) -> tuple | None:
     """``(fixed point, Jacobian)`` of an analytic gait as hashable tuples (the worker job's argument
-    and part of its cache key), or None where it has no fixed point."""
-    if gait is None or gait.fixed_point is None:
+    and part of its cache key), or None where it is not periodic (no seed: MuJoCo solves its own way)."""
+    if gait is None or not gait.periodic or gait.fixed_point is None:
         return None
     jac = () if gait.jacobian is None else tuple(map(tuple, np.asarray(gait.jacobian, dtype=float).tolist()))
     return tuple(np.asarray(gait.fixed_point, dtype=float).tolist()), jac
