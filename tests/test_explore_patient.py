@@ -181,3 +181,17 @@ def test_mujoco_cross_check_is_seeded_from_the_gait_on_screen(served):
     assert np.allclose(list(body["mujoco"]["fixed_point"].values()), cli.fixed_point, atol=1e-7)
     assert body["mujoco"]["delta_kfs_deg"] == pytest.approx(cli.measures["delta_kfs_deg"], abs=1e-6)
     assert math.isfinite(body["difference"]["delta_kfs_deg"])
+
+
+def test_the_seed_is_the_periodic_analytic_gait_or_nothing():
+    """The cross-check's seed: the analytic fixed point and Jacobian exactly (as tuples, a job's cache key),
+    and no seed from a gait that is not periodic (its last Newton iterate is no fixed point)."""
+    from mjgait.explore.service import analytic_seed
+    from mjgait.gait.continuation import find_gait
+
+    g = find_gait(WalkerParams(crouch_deg=10.0))
+    fp, jac = analytic_seed(g)
+    assert np.array_equal(fp, g.fixed_point) and np.array_equal(jac, g.jacobian)
+    hash((fp, jac))
+    bad = find_gait(WalkerParams(crouch_deg=45.0))  # far past the crouch edge (28.2 deg at 40 N s)
+    assert not bad.periodic and analytic_seed(bad) is None
