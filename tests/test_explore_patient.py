@@ -195,3 +195,13 @@ def test_the_seed_is_the_periodic_analytic_gait_or_nothing():
     hash((fp, jac))
     bad = find_gait(WalkerParams(crouch_deg=45.0))  # far past the crouch edge (28.2 deg at 40 N s)
     assert not bad.periodic and analytic_seed(bad) is None
+
+
+@pytest.mark.slow  # its own server and two workers, one MuJoCo cross-check: ~15 s idle, a minute loaded
+def test_bench_explore_start_reports_both_keys():
+    from mjgait.explore.latency import bench_explore_start
+
+    out = bench_explore_start(points=(12.0,))
+    assert set(out) == {"explore_first_gait_ms", "explore_crosscheck_ms"}
+    # positive and finite; an answer that took no time at all would mean it was not measured
+    assert all(0.0 < v < 600e3 for v in out.values()), out
