@@ -50,7 +50,8 @@ def test_sliding_heel_strike_is_flagged():
     """With the old friction 2 the heel slides at 15.4 N s: the MuJoCo map's stick-slip kink next
     to the fixed point is detected and reported, not passed off as a multiplier."""
     an = find_gait(LOW_PUSHOFF, engine="analytic")
-    eng = MujocoEngine()
+    # one thread: step_many's thread engines have their own models, which would keep friction 10
+    eng = MujocoEngine(threads=1)
     c = eng.controller(LOW_PUSHOFF)
     for leg in ("left", "right"):
         i = c.wm.ids[leg]

@@ -59,6 +59,9 @@ class EngineCapabilities:
         come from and go to a folder that the processes of a sweep share.
     step_options: the keyword options of ``step`` beyond ``record`` (e.g. ``pushoff_angle_rad``,
         ``floor_m``, ``start``, ``swing_floor_contact``, ``pushoff_duration_s``).
+    floquet_one_sided: where the gait search starts with a Jacobian estimate, Newton maps each iterate
+        together with its forward differences and the Floquet Jacobian is one-sided unless the map's
+        smoothness is in doubt (:mod:`mjgait.gait.onesided`): for a map whose cost is what a gait costs.
     seeded_by: the engine whose periodic gait (fixed point and Jacobian) starts this engine's
         gait search at the same parameters (:func:`mjgait.gait.continuation.find_gait`); None:
         the engine continues from its own nominal gait.
@@ -70,6 +73,7 @@ class EngineCapabilities:
     step_many: bool = False
     shared_step_maps: bool = False
     step_options: frozenset[str] = frozenset()
+    floquet_one_sided: bool = False
     seeded_by: str | None = None
 
     def supports(self, option: str) -> bool:

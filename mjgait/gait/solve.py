@@ -21,6 +21,7 @@ import numpy as np
 from mjgait.engines.base import RECORD_EXACT, RECORD_FREE, Engine, EngineName
 from mjgait.engines.registry import resolve_engine
 from mjgait.gait.newton import Evaluation, NewtonResult, newton
+from mjgait.gait.onesided import newton_floquet
 from mjgait.gait.periodic import PeriodicGait, final_status
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
@@ -164,15 +165,28 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
 
     tol = caps.newton_tol if tol is None else tol
     early = None  # (multipliers, J, mismatch) formed at the iterate of residual <= floquet_at
+    early_smooth = None  # True where one-sided differences were trusted (newton_floquet)
     floquet_at = FLOQUET_AT_RESIDUAL if caps.floquet_at_residual is None else float(caps.floquet_at_residual)
     if with_floquet and tol < floquet_at:
-        nr = newton_fixed_point(newton_step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter, strict=strict)
-        if nr.status == Status.OK and nr.residual > tol:
-            early = floquet(step, nr.x, base=nr.last.payload, step_many=step_many if many else None)
+        one = None
+        if caps.floquet_one_sided and many is not None and jacobian is not None:
+            one = newton_floquet(_section_residual(newton_step), step_many, guess, jacobian, floquet_at=floquet_at,
+                                 tol=tol, max_iter=max_iter, strict=strict)
+        if one is not None and not one.hand_over:
+            nr, early, early_smooth, fmaps = one.nr, one.floquet, one.smooth, one.maps
+        else:
+            nr = (newton_fixed_point(newton_step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter,
+                                     strict=strict) if one is None
+                  else _newton_on(newton_step, one.nr, floquet_at, max_iter, strict))
+            if nr.status == Status.OK and nr.residual > tol:
+                early = floquet(step, nr.x, base=nr.last.payload, step_many=step_many if many else None)
+                fmaps = 2 * nr.x.size
+        if early is not None:
             if early[1] is not None:
-                nr = _final_newton(final_step, nr, early[1], tol, strict)
+                if nr.residual > tol:
+                    nr = _final_newton(final_step, nr, early[1], tol, strict, fmaps)
             else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
-                early = None
+                early, early_smooth = None, None
                 nr = newton_fixed_point(newton_step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
                                         max_iter=max_iter, strict=strict)
     else:
@@ -193,7 +207,8 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
                     gait.status, periodic=True, stable=False,
                     reason="a Floquet multiplier lies outside the unit circle" if mult is not None
                     else "step failed while forming the Floquet Jacobian")
-            smooth = None if mismatch is None else mismatch <= FLOQUET_SMOOTH_TOL
+            smooth = early_smooth if early_smooth is not None else (
+                None if mismatch is None else mismatch <= FLOQUET_SMOOTH_TOL)
             if smooth is False:
                 note = (f"Floquet multipliers unreliable: the step map is not smooth at the fixed point "
                         f"(one-sided Jacobians differ by {mismatch:.2g} relative)")
@@ -219,14 +234,28 @@ FLOQUET_AT_RESIDUAL = 1e-7
 
 
 def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J: np.ndarray, tol: float,
-                  strict: bool = False) -> NewtonResult:
+                  strict: bool = False, floquet_maps: int | None = None) -> NewtonResult:
     """Newton from ``nr.x`` (with its evaluation) to ``tol`` with the Jacobian ``J``; iterations and
-    trace continue those of ``nr`` (the Floquet maps counted in ``maps``)."""
+    trace continue those of ``nr`` (the Floquet maps, ``floquet_maps``, by default ``2 n``, counted in ``maps``)."""
     n0, maps0, trace0 = nr.iterations, nr.trace[-1]["maps"], nr.trace
+    fm = 2 * nr.x.size if floquet_maps is None else floquet_maps
     nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last, strict=strict)
     nr2.iterations += n0
-    nr2.trace = trace0 + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0 + 2 * nr.x.size}
+    nr2.trace = trace0 + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0 + fm}
                           for t in nr2.trace[1:]]
+    return nr2
+
+
+def _newton_on(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, tol: float, max_iter: int,
+               strict: bool) -> NewtonResult:
+    """The plain Newton from where :func:`mjgait.gait.onesided.newton_floquet` handed over (``nr``: its
+    last accepted iterate, evaluation and Jacobian); iterations and trace continue those of ``nr``."""
+    n0, maps0 = nr.iterations, nr.trace[-1]["maps"]
+    nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
+                             max_iter=max(0, max_iter - n0), strict=strict)
+    nr2.iterations += n0
+    nr2.trace = nr.trace + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0}
+                            for t in nr2.trace[1:]]
     return nr2
 
 

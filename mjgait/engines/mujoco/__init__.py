@@ -12,7 +12,8 @@ __all__ = ["CAPABILITIES"]
 #: The Floquet Jacobian is formed at the iterate of residual 1e-6: the map's noise (~1e-10) over
 #: the difference step (1e-6) makes the central differences good to ~1e-4, far coarser than the
 #: O(1e-6) change of the Jacobian between there and the fixed point. Recording changes neither the
-#: result (bit-exact) nor the cost (~1 %). A gait search starts from the analytic gait.
+#: result (bit-exact) nor the cost (~1 %). A gait search starts from the analytic gait. A map costs what
+#: a gait costs, so Newton and Floquet take the one-sided path of :mod:`mjgait.gait.onesided`.
 CAPABILITIES = EngineCapabilities(
     newton_tol=1e-9,
     floquet_at_residual=1e-6,
@@ -20,5 +21,6 @@ CAPABILITIES = EngineCapabilities(
     step_many=True,
     shared_step_maps=True,
     step_options=frozenset({"pushoff_angle_rad", "floor_m", "start", "swing_floor_contact", "pushoff_duration_s"}),
+    floquet_one_sided=True,
     seeded_by="analytic",
 )
