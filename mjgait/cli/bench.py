@@ -15,6 +15,8 @@ says), with the machine's core count and the library versions:
   step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
   ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point and Jacobian (as
   ``find_gait(engine="mujoco")`` starts; MuJoCo's own Floquet multipliers included);
+* ``mujoco_cycle_maps``: ``mujoco_cycle_s`` over ``mujoco_bare_step_ms``, the MuJoCo gait's cost in bare step
+  maps (Floquet multipliers included), a ratio that does not depend on how fast the machine is;
 * ``mujoco_walk_20_s``: a 20-step MuJoCo walk with the swing foot's floor contact (as
   ``mjgait walk --engine mujoco --floor-contact``), from the analytic fixed point and Jacobian to
   the 20th step (the MuJoCo periodic gait solved as ``find_gait(engine="mujoco")`` does, then the
@@ -39,7 +41,9 @@ says), with the machine's core count and the library versions:
 * with ``--paper``: ``paper_total_s`` (``python -m mjgait.cli.paper``, analytic, every
   study, the walk studies of "Beyond the paper" included), ``paper_studies_s`` (the same with
   ``--no-beyond``: the paper's own studies) and ``grid_peak_rss_mib`` (peak resident memory of a
-  full 2-D grid sweep).
+  full 2-D grid sweep), and ``crosscheck_s`` (``python -m mjgait.cli.crosscheck``: the crouch, push-off and
+  hip sweeps in both engines, default workers) with ``crosscheck_exit_code`` (1 where a point is outside the
+  limits: the check's own verdict, not a failure of the run).
 """
 
 from __future__ import annotations
@@ -219,6 +223,22 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     return out
 
 
+def bench_mujoco_cycle_maps(res: dict[str, Any]) -> dict[str, float]:
+    """``mujoco_cycle_maps``: the MuJoCo gait (``mujoco_cycle_s``) in bare step maps (``mujoco_bare_step_ms``)
+    of the same run; {} where either is missing."""
+    if "mujoco_cycle_s" not in res or not res.get("mujoco_bare_step_ms"):
+        return {}
+    return {"mujoco_cycle_maps": 1e3 * res["mujoco_cycle_s"] / res["mujoco_bare_step_ms"]}
+
+
+def bench_crosscheck() -> dict[str, float]:
+    """``crosscheck_s``: ``python -m mjgait.cli.crosscheck`` (the three sweeps, both engines, default workers)
+    in a child process, and its exit code."""
+    with tempfile.TemporaryDirectory() as d:
+        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.cli.crosscheck", "--out", d, "--no-progress"])
+    return {"crosscheck_s": wall, "crosscheck_exit_code": rc}
+
+
 def bench_mujoco_walk(p: Any, ga: Any, steps: int = 20, repeats: int = 3) -> dict[str, float]:
     """A MuJoCo walk of ``steps`` steps with the swing foot's floor contact, from the analytic gait
     ``ga`` at ``p``: the MuJoCo periodic gait from its fixed point and Jacobian, then the walk."""
@@ -336,6 +356,7 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     res.update(bench_analytic(quick))
     res.update(bench_edge_locate(quick))
     res.update(bench_mujoco(quick))
+    res.update(bench_mujoco_cycle_maps(res))
     res.update(bench_render(quick))
     if not quick:
         res.update(bench_first_run())
@@ -343,6 +364,7 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
     if paper:
         res.update(bench_paper())
+        res.update(bench_crosscheck())
     return res
 
 
