@@ -151,26 +151,3 @@ def test_crosscheck_two_points_agree(tmp_path):
 def test_walk_study_is_not_a_sweep():
     with pytest.raises(StudyError, match="needs a \\[walk\\] table"):
         parse_study({"study": {"name": "x", "kind": "walk"}})
-
-
-@pytest.mark.slow
-def test_crosscheck_runs_at_once_give_the_sequential_results(tmp_path):
-    """Two two-point sweeps, every run at once on one pool of 2 workers (run_pairs) and one after another
-    (run_pair, 1 worker): the same statuses, edges and fixed points, bit for bit (each point is solved from
-    the same start, a pure function of it), in the order of the studies."""
-    from mjgait.studies.experiments.crosscheck import run_pair, run_pairs
-
-    sts = [parse_study({"study": {"name": f"cc{k}", "kind": "sweep"}, "base": {"pushoff_Ns": 40.0},
-                        "axis": {"param": param, "start": 0.0, "min": 0.0, "max": hi, "step": hi}})
-           for k, (param, hi) in enumerate((("crouch_deg", 2.0), ("hip_k_Nm_per_rad", 0.5)))]
-    at_once = run_pairs(sts, tmp_path / "at_once", workers=2)
-    serial = [run_pair(st, tmp_path / "serial", workers=1) for st in sts]
-    assert len(at_once) == 2
-    for a, b in zip(at_once, serial, strict=True):
-        for eng in ("analytic", "mujoco"):
-            (ra, ea), (rb, eb) = a[eng], b[eng]
-            assert [r["status"] for r in ra] == [r["status"] for r in rb] and len(ra) == 2
-            for x, y in zip(ra, rb, strict=True):
-                assert {k: v for k, v in x.items() if "time" not in k} == {k: v for k, v in y.items()
-                                                                           if "time" not in k}
-            assert ea == eb

@@ -26,14 +26,13 @@ import csv
 import dataclasses
 import io
 import math
-import time
 from pathlib import Path
 from typing import Any
 
 from mjgait.engines.base import ENGINE_NAMES
 
 __all__ = ["SWEEPS", "GRIDS", "LIMITS", "EDGE_LIMITS", "LOCATED_LIMITS", "edge_pair", "thinned", "run_pair",
-           "run_pairs", "compare_rows", "compare_edges", "agreement_tables", "points_csv", "run_crosscheck"]
+           "compare_rows", "compare_edges", "agreement_tables", "points_csv", "run_crosscheck"]
 
 SWEEPS = ("crouch", "pushoff", "hip")
 GRIDS = ("pushoff_x_crouch", "hip_x_crouch")
@@ -67,56 +66,9 @@ def run_pair(study, out: Path, *, workers: int = 1, resume: bool = True, progres
              ) -> dict[str, tuple[list[dict], list[dict]]]:
     """Run ``study`` with both engines into ``out/<name>_<engine>``; {engine: (rows, edges)}.
     A finished or interrupted run of the same study there is resumed, not repeated."""
-    return {eng: _run_one(study, out, eng, workers=workers, resume=resume, progress=progress) for eng in ENGINE_NAMES}
+    from mjgait.studies.experiments.paired import run_one
 
-
-def _run_one(study, out: Path, eng: str, *, workers: int = 1, resume: bool = True, progress: bool = False,
-             backend: Any = None) -> tuple[list[dict], list[dict]]:
-    """One engine's run of ``study`` (see :func:`run_pair`), on ``backend`` where one is shared."""
-    from mjgait.studies.machinery.runner import run_study
-    from mjgait.studies.machinery.tables import read_results
-
-    d = out / f"{study.name}_{eng}"
-    oc = run_study(study, engine=eng, out_dir=d, workers=workers, resume=resume and (d / "points.jsonl").exists(),
-                   progress=progress, overwrite=not resume, backend=backend)
-    if oc.interrupted:
-        raise KeyboardInterrupt
-    return list(read_results(oc.csv_path)), oc.edges
-
-
-def _pool_ready(_: Any) -> None:
-    """A worker's first task: the pool's processes are all started before any study's thread runs."""
-    time.sleep(0.2)
-
-
-def run_pairs(studies: list, out: Path, *, workers: int = 1, progress: bool = False
-              ) -> list[dict[str, tuple[list[dict], list[dict]]]]:
-    """:func:`run_pair` of every study in ``studies``, in order. With ``workers`` > 1 every run (each study in
-    each engine) is driven at once, one thread each, on one shared pool of ``workers`` processes, so the
-    workers stay busy while a sweep's branch waits on its own last point (a branch is a chain: a sweep of one
-    branch keeps one worker busy at a time). Each point is solved from the same start as when the runs go one
-    after another, so the results are the same."""
-    if workers <= 1 or len(studies) * len(ENGINE_NAMES) <= 1:
-        return [run_pair(st, out, workers=workers, progress=progress) for st in studies]
-    from concurrent.futures import ThreadPoolExecutor
-
-    from mjgait.engines.registry import get_engine
-    from mjgait.studies.machinery.executors import make_backend
-
-    get_engine("mujoco")  # loaded before the workers fork, as a study's own pool has it
-    backend = make_backend(workers=workers)
-    jobs = [(st, eng) for st in studies for eng in ENGINE_NAMES]
-    try:
-        for f in [backend.submit(_pool_ready, None) for _ in range(workers)]:
-            f.result()
-        with ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="mjgait-crosscheck") as threads:
-            futs = [threads.submit(_run_one, st, out, eng, resume=True, progress=progress, backend=backend)
-                    for st, eng in jobs]
-            done = [f.result() for f in futs]
-    finally:
-        backend.close()
-    return [dict(zip(ENGINE_NAMES, done[i:i + len(ENGINE_NAMES)], strict=True))
-            for i in range(0, len(done), len(ENGINE_NAMES))]
+    return {eng: run_one(study, out, eng, workers=workers, resume=resume, progress=progress) for eng in ENGINE_NAMES}
 
 
 def _num(r: dict, k: str) -> float:
@@ -303,6 +255,8 @@ def run_crosscheck(out: str | Path, *, studies=None, grids: bool = False, worker
     points, edges = [], []
     sts = [find_study(n) for n in names]
     sts = [thinned(st) if st.kind == "grid" else st for st in sts]
+    from mjgait.studies.experiments.paired import run_pairs
+
     for st, res in zip(sts, run_pairs(sts, out, workers=workers, progress=progress), strict=True):
         (ra, ea), (rm, em) = res["analytic"], res["mujoco"]
         points += compare_rows(ra, rm, st.name)

@@ -96,9 +96,11 @@ def package_versions() -> dict[str, str]:
 
 
 def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine: str,
-           on_record: Callable[[dict[str, Any]], None], step_memo: str | None = None) -> tuple[list[dict], int, int]:
+           on_record: Callable[[dict[str, Any]], None], step_memo: str | None = None,
+           seeds: dict[str, dict[str, Any]] | None = None) -> tuple[list[dict], int, int]:
     """Run the branch generators to completion; returns (summaries, n_solved, n_resumed).
-    ``step_memo``: the folder of step maps the points share (see points.shared_step_maps)."""
+    ``step_memo``: the folder of step maps the points share (see points.shared_step_maps). ``seeds``: see
+    :func:`run_study`."""
     done_q: queue.Queue = queue.Queue()
     active: dict[Any, tuple[Generator, Point]] = {}
     summaries: list[dict[str, Any]] = []
@@ -145,6 +147,11 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
                             Status.ERROR, "constant push-off direction: the reference gait reports no "
                                           "push-off direction (StepResult.pushoff_direction_deg)"))
                         continue
+                    seeded = (seeds or {}).get(item.key)
+                    if seeded is not None and not (item.locate or item.targets or item.kwargs):
+                        n_solved += 1
+                        value = finish(item, seeded)
+                        continue
                     task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
                             "targets": item.targets, "kwargs": item.kwargs or None, "step_memo": step_memo,
                             "locate": item.locate}
@@ -179,8 +186,13 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
 
 def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | None = None, workers: int = 2,
               dask: Any = None, resume: bool = False, solver: str = DEFAULT_SOLVER, progress: bool = True,
-              backend: Any = None, overwrite: bool = False) -> SweepOutcome:
+              backend: Any = None, overwrite: bool = False, seeds: dict[str, dict[str, Any]] | None = None
+              ) -> SweepOutcome:
     """Run a ``sweep`` or ``grid`` study and write its journal, CSV and JSON.
+
+    ``seeds``: records of points solved before, by point key (the default solver's stable gaits, e.g. the
+    MuJoCo gait solved from the analytic one at the same parameters: :mod:`mjgait.studies.experiments.crosscheck`);
+    a point whose key is there, without solver options or held targets, takes its record instead of a solve.
 
     ``dask``: a scheduler address or a ``distributed.Client``; else a local pool of
     ``workers`` processes (1: in this process). ``backend`` (from
@@ -202,7 +214,7 @@ def run_study(study: Study, *, engine: str = "analytic", out_dir: str | Path | N
     lock = lock_folder(out)
     try:
         return _run_locked(study, out, engine=engine, workers=workers, dask=dask, resume=resume, solver=solver,
-                           progress=progress, backend=backend, overwrite=overwrite)
+                           progress=progress, backend=backend, overwrite=overwrite, seeds=seeds)
     finally:
         lock.close()
 
@@ -311,7 +323,8 @@ def _remove_leftovers(out: Path) -> None:
 
 
 def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any, resume: bool, solver: str,
-                progress: bool, backend: Any, overwrite: bool) -> SweepOutcome:
+                progress: bool, backend: Any, overwrite: bool, seeds: dict[str, dict[str, Any]] | None = None
+                ) -> SweepOutcome:
     jpath = out / _JOURNAL
     if jpath.exists() and not resume and not overwrite:
         raise StudyError(f"--out {out}: holds the journal of an earlier run ({jpath.name}): "
@@ -367,7 +380,7 @@ def _run_locked(study: Study, out: Path, *, engine: str, workers: int, dask: Any
         if resuming:  # the journal is this study's: another study's results beside it go
             _set_aside(out, earlier)
         summaries, n_solved, n_resumed = _drive(study_root(ctx, reference), backend, journal, solver, engine,
-                                                on_record, memo)
+                                                on_record, memo, seeds)
     except KeyboardInterrupt:
         interrupted = True
     finally:
