@@ -125,20 +125,21 @@ def run_pairs(studies: list, out: Path, *, workers: int = 1, progress: bool = Fa
         get_engine(e)  # loaded before the workers fork, as a study's own pool has it
     backend = make_backend(workers=workers)
     runs: dict[tuple[int, str], Any] = {}
+    threads = ThreadPoolExecutor(max_workers=max(1, len(studies) * len(ENGINE_NAMES)),
+                                 thread_name_prefix="mjgait-pairs")
     try:
         for f in [backend.submit(_pool_ready, None) for _ in range(workers)]:
             f.result()
-        with ThreadPoolExecutor(max_workers=max(1, len(studies) * len(ENGINE_NAMES)),
-                                thread_name_prefix="mjgait-pairs") as threads:
-            futs = {(i, e): threads.submit(run_one, st, out, e, progress=progress, backend=backend)
-                    for i, st in enumerate(studies) for e in first}
-            runs.update({k: f.result() for k, f in futs.items()})
-            pending = {(i, e): _submit_seeds(st, out, e, runs[(i, seeding[e])].records, backend)
-                       for i, st in enumerate(studies) for e in ENGINE_NAMES if e not in first}
-            futs = {(i, e): threads.submit(run_one, studies[i], out, e, progress=progress, backend=backend,
-                                           seeds={key: r for key, f in sub if (r := f.result()) is not None})
-                    for (i, e), sub in pending.items()}
-            runs.update({k: f.result() for k, f in futs.items()})
-    finally:
+        futs = {(i, e): threads.submit(run_one, st, out, e, progress=progress, backend=backend)
+                for i, st in enumerate(studies) for e in first}
+        runs.update({k: f.result() for k, f in futs.items()})
+        pending = {(i, e): _submit_seeds(st, out, e, runs[(i, seeding[e])].records, backend)
+                   for i, st in enumerate(studies) for e in ENGINE_NAMES if e not in first}
+        futs = {(i, e): threads.submit(run_one, studies[i], out, e, progress=progress, backend=backend,
+                                       seeds={key: r for key, f in sub if (r := f.result()) is not None})
+                for (i, e), sub in pending.items()}
+        runs.update({k: f.result() for k, f in futs.items()})
+    finally:  # the pool first (an interrupt cancels its queued points), then the threads that drive it
         backend.close()
+        threads.shutdown(wait=True)
     return [{e: tuple(runs[(i, e)]) for e in ENGINE_NAMES} for i in range(len(studies))]
