@@ -70,18 +70,9 @@ def run_pair(study, out: Path, *, workers: int = 1, resume: bool = True, progres
              ) -> dict[str, tuple[list[dict], list[dict]]]:
     """Run ``study`` with both engines into ``out/<name>_<engine>``; {engine: (rows, edges)}.
     A finished or interrupted run of the same study there is resumed, not repeated."""
-    from mjgait.studies.machinery.runner import run_study
-    from mjgait.studies.machinery.tables import read_results
+    from mjgait.studies.experiments.paired import run_one
 
-    res = {}
-    for eng in ENGINE_NAMES:
-        d = out / f"{study.name}_{eng}"
-        oc = run_study(study, engine=eng, out_dir=d, workers=workers, resume=resume and (d / "points.jsonl").exists(),
-                       progress=progress, overwrite=not resume)
-        if oc.interrupted:
-            raise KeyboardInterrupt
-        res[eng] = (list(read_results(oc.csv_path)), oc.edges)
-    return res
+    return {eng: run_one(study, out, eng, workers=workers, resume=resume, progress=progress) for eng in ENGINE_NAMES}
 
 
 def _num(r: dict, k: str) -> float:
@@ -269,11 +260,11 @@ def run_crosscheck(out: str | Path, *, studies=None, grids: bool = False, worker
     out.mkdir(parents=True, exist_ok=True)
     names = list(studies or SWEEPS) + (list(GRIDS) if grids else [])
     points, edges = [], []
-    for n in names:
-        st = find_study(n)
-        if st.kind == "grid":
-            st = thinned(st)
-        res = run_pair(st, out, workers=workers, progress=progress)
+    sts = [find_study(n) for n in names]
+    sts = [thinned(st) if st.kind == "grid" else st for st in sts]
+    from mjgait.studies.experiments.paired import run_pairs
+
+    for st, res in zip(sts, run_pairs(sts, out, workers=workers, progress=progress), strict=True):
         (ra, ea), (rm, em) = res["analytic"], res["mujoco"]
         pts = compare_rows(ra, rm, st.name)
         add_step_errors(pts, ra, rm, st)  # the MuJoCo step map at each analytic fixed point
