@@ -34,6 +34,9 @@ says), with the machine's core count and the library versions:
   ``first_run_build_install_s`` (that build and install) and ``first_run_cold_cache_s`` (the same
   run with an empty numba cache: what compiling costs where nothing was precompiled); not with
   ``--quick``;
+* with ``--paper``, ``demo_fresh_s``: ``make demo`` in a fresh clone of this checkout's repository (its
+  committed state, in a temporary folder; a fresh ``.venv``, pip's cache as it is), with
+  ``demo_fresh_exit_code``;
 * ``render_fps``: frames per second of ``render_video`` (MuJoCo renderer, 640x480, H.264), from the
   gait to the written file;
 * ``explore_latency_ms``: a warm slider move in the explorer (analytic, 0.5° of crouch)
@@ -377,10 +380,33 @@ def bench_paper() -> dict[str, float]:
     return out
 
 
+def bench_demo_fresh(root: Path | None = None) -> dict[str, float]:
+    """``make demo`` in a fresh clone (``git clone`` of ``root``, default this checkout, into a temporary
+    folder): the seconds from the clone to the demo's video, and the exit code. Nothing where ``root``
+    is not a git checkout or ``git``/``make`` are missing. The interpreter that makes the clone's
+    ``.venv`` is this one's (``PY``); PYTHONPATH and NUMBA_CACHE_DIR are left out, as on a fresh machine."""
+    import shutil
+
+    root = Path(__file__).resolve().parents[2] if root is None else Path(root)
+    if not (root / ".git").exists() or shutil.which("git") is None or shutil.which("make") is None:
+        return {}
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    with tempfile.TemporaryDirectory() as d:
+        clone = Path(d) / "clone"
+        subprocess.run(["git", "clone", "--quiet", str(root), str(clone)], check=True, env=env)
+        t0 = time.perf_counter()
+        rc = subprocess.call(["make", "demo", f"PY={sys.executable}"], cwd=clone, env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+    return {"demo_fresh_s": wall, "demo_fresh_exit_code": rc}
+
+
 def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any]:
     res: dict[str, Any] = {"cores": os.cpu_count(), "versions": _versions(), "machine": platform.machine()}
     res.update(bench_analytic(quick))
     res.update(bench_edge_locate(quick))
+    if paper:  # make demo in a fresh clone (long)
+        res.update(bench_demo_fresh())
     res.update(bench_mujoco(quick))
     res.update(bench_mujoco_cycle_maps(res))
     res.update(bench_render(quick))

@@ -314,9 +314,31 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
     """
     work = model.work
     _mass_force_into(Q, Qd, model, work)
-    nsw = 1 if sw_locked else 2
     free_hip = contact == CONTACT_NONE
     held = contact == CONTACT_HELD
+    # the walking modes with constant flags, so that each inlined copy has its matrix sizes as compile-time
+    # constants: the same operations in the same order as the general copy (rhs_into_general)
+    if free_hip or held:
+        _reduced_solve(Qd, model, work, contact, sw_locked, free_hip, held)
+    elif sw_locked:
+        _reduced_solve(Qd, model, work, contact, True, False, False)
+    else:
+        _reduced_solve(Qd, model, work, contact, False, False, False)
+
+
+@njit(cache=True)
+def rhs_into_general(Q, Qd, model, contact, sw_locked, K0):
+    """:func:`rhs_into` without its mode-specialised copies (the flags at run time): the reference that
+    the tests compare it with, bit for bit."""
+    work = model.work
+    _mass_force_into(Q, Qd, model, work)
+    _reduced_solve(Qd, model, work, contact, sw_locked, contact == CONTACT_NONE, contact == CONTACT_HELD)
+
+
+@njit(cache=True, inline="always")
+def _reduced_solve(Qd, model, work, contact, sw_locked, free_hip, held):
+    """The null-space solve of :func:`rhs_into` after the mass matrix and force are in ``work``."""
+    nsw = 1 if sw_locked else 2
     nu = (2 if free_hip else 0) + (0 if held else 1) + nsw
     # G is 6 x nu row-major at work[66:90]; w at work[90:96]
     for r in range(66, 96):

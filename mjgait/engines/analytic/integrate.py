@@ -89,6 +89,24 @@ def phase_rhs(y, model, contact, sw_locked, K0):
 
 
 @njit(cache=True)
+def _rhs_row(y, model, contact, sw_locked, K0, out):
+    """dy/dt of :func:`phase_rhs` into ``out`` (n,), without allocating (the stages' inner call); the
+    contact multipliers stay in ``model.work[138:140]``."""
+    n = y.shape[0]
+    if n > 12:
+        model.clock[0] = y[12]
+    rhs_into(y[:6], y[6:12], model, contact, sw_locked, K0)
+    work = model.work
+    for i in range(6):
+        out[i] = y[6 + i]
+        out[6 + i] = work[132 + i]
+    if n > 12:
+        out[12] = 1.0
+        for i in range(3):
+            out[13 + i] = work[140 + i]
+
+
+@njit(cache=True)
 def event_values(y, model, contact, sw_locked, K0, y_fall, y_floor=0.0):
     """All event functions (N_EV,) at state y; see EV_NAMES. ``y_floor``: the height (m)
     of the floor under the swing foot (heel strike is its sole reaching it)."""
@@ -125,7 +143,7 @@ def _stages(y, h, K, s_from, s_to, model, contact, sw_locked, K0, yy):
             for j in range(s):
                 acc += _AX[s, j] * K[j, i]
             yy[i] = y[i] + h * acc
-        K[s] = phase_rhs(yy, model, contact, sw_locked, K0)[0]
+        _rhs_row(yy, model, contact, sw_locked, K0, K[s])
 
 
 @njit(cache=True)

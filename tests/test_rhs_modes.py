@@ -1,0 +1,93 @@
+"""The analytic right-hand side's mode-specialised copies against its general one (bit for bit), the parallel
+precompile step's parts and the fresh-clone demo benchmark's plumbing."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from mjgait.engines.analytic.dynamics import (
+    CONTACT_ARC,
+    CONTACT_HELD,
+    CONTACT_NONE,
+    CONTACT_TOE,
+    compiled_model,
+    rhs_into,
+    rhs_into_general,
+)
+from mjgait.gait.continuation import find_gait
+from mjgait.walker.geometry import model_arrays
+from mjgait.walker.params import WalkerParams
+
+
+@pytest.mark.parametrize("params", [WalkerParams(), WalkerParams(crouch_deg=10.0), WalkerParams(pushoff_Ns=60.0),
+                                    WalkerParams(knee_const_Nm=0.5, knee_k_Nm_per_rad=0.1)])
+def test_specialised_rhs_equals_general_bit_for_bit(params):
+    """Along a recorded gait (every contact and knee mode at every recorded state, with and without joint
+    torques) the specialised right-hand side equals the general one exactly: they run the same operations
+    in the same order, only with the matrix sizes known when compiling, so no tolerance is allowed."""
+    g = find_gait(params.replace(knee_const_Nm=0.0, knee_k_Nm_per_rad=0.0))
+    assert g.periodic, g.reason
+    model = compiled_model(model_arrays(params))
+    q, qd = g.step.q, g.step.qd
+    assert q.shape[0] > 20
+    n = 0
+    for i in range(0, q.shape[0], max(1, q.shape[0] // 40)):
+        for contact in (CONTACT_ARC, CONTACT_TOE, CONTACT_NONE, CONTACT_HELD):
+            for locked in (False, True):
+                model.clock[0] = 0.05 * i  # the torques' time (a window's inside and outside)
+                rhs_into(q[i], qd[i], model, contact, locked, 0.01)
+                fast = model.work[132:143].copy()
+                rhs_into_general(q[i], qd[i], model, contact, locked, 0.01)
+                ref = model.work[132:143].copy()
+                assert np.array_equal(fast, ref), (i, contact, locked, fast - ref)
+                n += 1
+    assert n > 100
+
+
+@pytest.mark.skipif(shutil.which("git") is None or shutil.which("make") is None, reason="needs git and make")
+def test_demo_fresh_bench_runs_make_demo_in_a_clone(tmp_path):
+    """demo_fresh_s times ``make demo`` in a clone: a repository whose demo writes a file gives exit code 0
+    and a time, and the file is written in the clone, not in the repository itself."""
+    from mjgait.cli.bench import bench_demo_fresh
+
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    (repo / "Makefile").write_text("demo:\n\techo ran > demo_marker\n")
+    for cmd in (["init", "-q"], ["add", "Makefile"],
+                ["-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "demo"]):
+        subprocess.run(["git", *cmd], cwd=repo, check=True)
+    out = bench_demo_fresh(repo)
+    assert out["demo_fresh_exit_code"] == 0
+    assert out["demo_fresh_s"] > 0.0
+    assert not (repo / "demo_marker").exists()
+    assert bench_demo_fresh(tmp_path / "not_a_repo") == {}
+
+
+def test_precompile_parts_run():
+    """Each part that the precompile step compiles in a child process runs here without error (a child's
+    failure is otherwise only seen as a slower final pass); an unknown part is refused."""
+    from mjgait.cli.precompile import PARTS, compile_part
+
+    for part in PARTS:
+        compile_part(part)
+    with pytest.raises(ValueError, match="unknown part"):
+        compile_part("nothing")
+
+
+def test_precompile_refuses_unknown_arguments():
+    from mjgait.cli.precompile import main
+
+    assert main(["--no-such-option"]) == 2
+
+
+def test_precompile_skips_the_parallel_parts_once_cached() -> None:
+    """After a warm-up the cache holds the integrator and the MuJoCo loop for these sources, which is what
+    lets ``warm_up`` skip the parallel parts (three processes that would only load the cache again)."""
+    from mjgait.cli.precompile import _already_cached, warm_up
+
+    warm_up(parallel=False)
+    assert _already_cached()
