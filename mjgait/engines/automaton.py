@@ -25,6 +25,9 @@ event              guard                                          reset
                    heel-strike window                             (:func:`mjgait.walker.sole.heel_strike_allowed`)
 ``scuff``          a floor crossing outside the window            none (the foot passes through the floor)
 ``knee_peak``      swing knee flexion velocity through 0          none (logged by the analytic engine)
+``knee_release``   ``knee_stop = "unilateral"`` only: the locked  locked -> free (no impact: the knee is at
+                   knee's stop reaction would pull                rest relative to the thigh)
+                   (:mod:`mjgait.engines.contact_rules`)
 =================  =============================================  ============================================
 
 Failure guards end the step with a status (:class:`~mjgait.walker.results.Status`): the stance
@@ -52,7 +55,7 @@ from mjgait.walker.results import Status
 
 __all__ = [
     "STANCE_ROLLING", "STANCE_TOE", "STANCE_HELD", "KNEE_FREE", "KNEE_LOCKED", "Mode",
-    "TOE", "KNEE_STRIKE", "HEEL_STRIKE", "SCUFF", "KNEE_PEAK", "EVENT_NAMES",
+    "TOE", "KNEE_STRIKE", "HEEL_STRIKE", "SCUFF", "KNEE_PEAK", "KNEE_RELEASE", "EVENT_NAMES",
     "MARGIN_KEYS", "STATUS_MARGINS", "Margins", "HybridStep", "knee_strike_lead_s",
 ]
 
@@ -60,7 +63,8 @@ STANCE_ROLLING, STANCE_TOE, STANCE_HELD = "rolling", "toe_pivot", "held"
 KNEE_FREE, KNEE_LOCKED = "free", "locked"
 
 TOE, KNEE_STRIKE, HEEL_STRIKE, SCUFF, KNEE_PEAK = "toe", "knee_strike", "heel_strike", "scuff", "knee_peak"
-EVENT_NAMES = (TOE, KNEE_STRIKE, HEEL_STRIKE, SCUFF, KNEE_PEAK)
+KNEE_RELEASE = "knee_release"
+EVENT_NAMES = (TOE, KNEE_STRIKE, HEEL_STRIKE, SCUFF, KNEE_PEAK, KNEE_RELEASE)
 
 
 class Mode(NamedTuple):

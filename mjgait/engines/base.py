@@ -62,6 +62,8 @@ class EngineCapabilities:
     seeded_by: the engine whose periodic gait (fixed point and Jacobian) starts this engine's
         gait search at the same parameters (:func:`mjgait.gait.continuation.find_gait`); None:
         the engine continues from its own nominal gait.
+    knee_stop_rules: the swing knee's stop rules (``WalkerParams.knee_stop``) the step map
+        implements (:mod:`mjgait.engines.contact_rules`).
     """
 
     newton_tol: float
@@ -71,6 +73,7 @@ class EngineCapabilities:
     shared_step_maps: bool = False
     step_options: frozenset[str] = frozenset()
     seeded_by: str | None = None
+    knee_stop_rules: frozenset[str] = frozenset({"lock"})
 
     def supports(self, option: str) -> bool:
         """Whether ``step`` takes the keyword option ``option``."""

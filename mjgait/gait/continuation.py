@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from mjgait.engines.base import EngineName
+from mjgait.engines.contact_rules import check_knee_stop
 from mjgait.engines.registry import resolve_engine, unsupported_option
 from mjgait.gait.periodic import PeriodicGait
 from mjgait.gait.solve import cold_start, solve_gait
@@ -125,6 +126,7 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     for name, x in (("pushoff_angle_rad", pushoff_angle_rad is not None), ("pushoff_duration_s", pushoff_duration_s)):
         if x and not caps.supports(name):
             raise ValueError(unsupported_option(name))
+    check_knee_stop(params.knee_stop, caps.knee_stop_rules, f"the {eng.name} engine")
     if pushoff_duration_s:
         opts["pushoff_duration_s"] = float(pushoff_duration_s)
     seed = caps.seeded_by

@@ -43,11 +43,11 @@ LEVER_TOL = 1e-4
 TARGET_MEASURES = {"delta_kfs_deg": ("delta_kfs_deg", "deg"), "clearance_mm": ("foot_clearance_mm", "mm"),
                    "foot_clearance_mm": ("foot_clearance_mm", "mm")}
 #: the swing knee's stop rules a lever with ``per_stop_rule`` runs under: name -> the parameter changes
-#: that select it. Today there is one: the swing knee stops (knee strike) at the crouch angle, the
-#: stance knee's angle. A unilateral knee stop does not exist in WalkerParams yet; when it does, add
-#: its rule here (e.g. ``"unilateral": {"<its field>": <value>}``) and the knee pulse lever runs once
-#: per rule, each row naming its rule.
-KNEE_STOP_RULES: dict[str, dict[str, float]] = {"crouch": {}}
+#: that select it (``WalkerParams.knee_stop``, :mod:`mjgait.engines.contact_rules`): the swing knee stops
+#: at the crouch angle (the stance knee's angle) and stays locked until heel strike ("crouch", the paper's
+#: rule), or the stop releases the knee when holding it would need a pull ("unilateral"). The knee pulse
+#: lever runs once per rule, each row naming its rule.
+KNEE_STOP_RULES: dict[str, dict[str, Any]] = {"crouch": {}, "unilateral": {"knee_stop": "unilateral"}}
 #: energies that are work put into the walker per step (on a periodic gait their sum equals the
 #: heel-strike and knee-strike losses)
 WORK_INPUTS = ("pushoff", "knee_unlock", "knee_torque_work", "swing_hip_torque_work", "stance_hip_torque_work")

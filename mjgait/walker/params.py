@@ -241,9 +241,20 @@ class WalkerParams:
                                                         "bool": True, "doc": (
         "the swing knee locked throughout the step (a compass walker; needs crouch_deg = 0)."
         )})
+    knee_stop: str = field(default="lock", metadata={"choices": ("lock", "unilateral"), "unit": "", "doc": (
+        "the swing knee's stop at the crouch angle: \"lock\" (the paper's rule: once locked, by\n"
+        "the knee strike or at toe-off, the knee stays locked until heel strike) or \"unilateral\"\n"
+        "(the stop holds while its reaction pushes and releases the knee when holding it would\n"
+        "need a pull: mjgait.engines.contact_rules)."
+        )})
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
+            if "choices" in f.metadata:
+                x = getattr(self, f.name)
+                if x not in f.metadata["choices"]:
+                    raise ParamError(f"unknown {f.name} {x!r}: choose from {', '.join(f.metadata['choices'])}")
+                continue
             if f.metadata.get("bool"):
                 object.__setattr__(self, f.name, _as_bool(f.name, getattr(self, f.name)))
                 continue
@@ -403,7 +414,7 @@ class WalkerParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
     @classmethod
@@ -416,7 +427,9 @@ def _document_fields() -> None:
     that ``help(WalkerParams)`` shows what the ``#:`` notes in the source say."""
     rows = ["", "Fields (SI units; range as allowed by validation; default):", ""]
     for f in dataclasses.fields(WalkerParams):
-        if f.metadata.get("bool"):
+        if "choices" in f.metadata:
+            rows.append(f"{f.name} : one of {', '.join(f.metadata['choices'])}, default {f.default}")
+        elif f.metadata.get("bool"):
             rows.append(f"{f.name} : bool, default {f.default}")
         else:
             rows.append(f"{f.name} : float, {range_text(f.name)}, default {f.default:g}")

@@ -15,4 +15,5 @@ CAPABILITIES = EngineCapabilities(
     recording=RECORD_EXACT,
     step_many=True,
     step_options=frozenset({"pushoff_angle_rad", "floor_m", "start", "gravity_scale", "hip_held", "until"}),
+    knee_stop_rules=frozenset({"lock", "unilateral"}),
 )

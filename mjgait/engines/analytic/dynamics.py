@@ -297,7 +297,8 @@ def gauss_solve(A, b):
 
 @njit(cache=True)
 def rhs_into(Q, Qd, model, contact, sw_locked, K0):
-    """Single-support accelerations into model.work[132:138], contact multipliers into model.work[138:140].
+    """Single-support accelerations into model.work[132:138], contact multipliers into model.work[138:140],
+    the locked swing knee's reaction torque into model.work[143] (0 when the knee is free).
 
     Eq. (22) is solved by the null-space method, which gives the same solution as
     the augmented system with fewer operations: the admissible velocities are
@@ -393,6 +394,15 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
             for c in range(6):
                 acc += work[6 * r + c] * work[132 + c]
             work[138 + r] = work[36 + r] - acc
+    # the locked swing knee's reaction torque (+: the stop pushes the knee towards flexion): the
+    # generalized force of its lock on the swing shank, -(M Qdd - f)[S2] (no other constraint acts there)
+    if sw_locked:
+        acc = 0.0
+        for c in range(6):
+            acc += work[6 * S2 + c] * work[132 + c]
+        work[143] = work[36 + S2] - acc
+    else:
+        work[143] = 0.0
 
 
 @njit(cache=True)

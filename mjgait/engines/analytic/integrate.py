@@ -39,10 +39,12 @@ _DX = np.ascontiguousarray(_dop.D)  # (4, 16)
 
 #: event names, by index; directions: +1 rising, -1 falling
 EV_NAMES = ("toe", "knee_strike", "heel_crossing", "heel_rearm", "stance_lift", "fall",
-            "hip_backwards", "knee_peak")
-EV_DIRECTION = np.array([1, -1, -1, 1, -1, -1, -1, -1], dtype=np.int64)
+            "hip_backwards", "knee_peak", "knee_release")
+EV_DIRECTION = np.array([1, -1, -1, 1, -1, -1, -1, -1, -1], dtype=np.int64)
 N_EV = len(EV_NAMES)
 EV_STANCE_LIFT = EV_NAMES.index("stance_lift")
+#: the locked swing knee's stop reaction falls through 0 (mjgait.engines.contact_rules: a unilateral stop)
+EV_KNEE_RELEASE = EV_NAMES.index("knee_release")
 #: height the swing foot must regain after a skipped floor crossing before heel strike is watched again
 REARM_HEIGHT_M = 1e-9
 
@@ -63,7 +65,8 @@ def phase_limits(rtol: float, atol: float, h_max: float, y_fall: float, y_floor:
 
 @njit(cache=True)
 def phase_rhs(y, model, contact, sw_locked, K0):
-    """dy/dt and contact multipliers (2,) for y = (Q, Qd) (12,) in single support.
+    """dy/dt and the multipliers (3,) for y = (Q, Qd) (12,) in single support: the stance contact's (2)
+    and the locked swing knee's reaction torque (N m, + pushing; 0 with the knee free).
 
     ``model``: a :class:`mjgait.engines.analytic.dynamics.CompiledModel` (its scratch array is used).
     With joint torques the state is y = (Q, Qd, t, W) (16,): the time since the step's start and
@@ -82,9 +85,10 @@ def phase_rhs(y, model, contact, sw_locked, K0):
         dy[12] = 1.0
         for i in range(3):
             dy[13 + i] = work[140 + i]
-    lam = np.empty(2)
+    lam = np.empty(3)
     lam[0] = work[138]
     lam[1] = work[139]
+    lam[2] = work[143]
     return dy, lam
 
 
@@ -100,7 +104,7 @@ def event_values(y, model, contact, sw_locked, K0, y_fall, y_floor=0.0):
 def _event_values(y, lam, model, contact, y_fall, y_floor):
     """Event functions at y, given the constraint multipliers lam at y."""
     sc = model.scalars[0]
-    g = np.empty(8)
+    g = np.empty(9)
     g[0] = -y[S1] - sc.toe_arc_angle_rad
     g[1] = y[T2] - y[S2] - sc.crouch_rad
     h = sole_lowest(y[:6], model.pa, model.pb, model.scalars, 1)[1] - y_floor
@@ -112,6 +116,7 @@ def _event_values(y, lam, model, contact, y_fall, y_floor):
     g[5] = y[IY] - y_fall
     g[6] = y[6 + IX]
     g[7] = y[6 + T2] - y[6 + S2]
+    g[8] = lam[2]
     return g
 
 
@@ -234,7 +239,7 @@ def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf, closed=Fa
 def _event_on_extension(e, y, F, x, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam):
     """Event function ``e`` at the step fraction x of the continuous extension F of the step from y."""
     _dense_at(y, F, x, buf)
-    if e == EV_STANCE_LIFT:  # the normal force needs the right-hand side there
+    if e == EV_STANCE_LIFT or e == EV_KNEE_RELEASE:  # the reactions need the right-hand side there
         lam = phase_rhs(buf, model, contact, sw_locked, K0)[1]
     return _event_values(buf, lam, model, contact, y_fall, y_floor)[e]
 
@@ -265,7 +270,7 @@ def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K
     time, beyond 1 s). Where that does not come about in four fresh steps, the Illinois
     iteration on fresh steps over the bracket left decides, to a bracket of that width.
     """
-    lam = np.zeros(2)
+    lam = np.zeros(3)
     tol = 1e-14 * max(1.0, abs(t))
     # 1. Illinois on the extension over the step fraction x in [0, 1]
     xa, ga, xb, gb = 0.0, g0, 1.0, g1

@@ -56,6 +56,7 @@ from mjgait.engines.automaton import (
     KNEE_FREE,
     KNEE_LOCKED,
     KNEE_PEAK,
+    KNEE_RELEASE,
     KNEE_STRIKE,
     SCUFF,
     STANCE_HELD,
@@ -67,6 +68,7 @@ from mjgait.engines.automaton import (
     Mode,
     knee_strike_lead_s,
 )
+from mjgait.engines.contact_rules import UNILATERAL, knee_stop_releases
 from mjgait.infra.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T1, T2, model_arrays, point_pos, sole_lowest
 from mjgait.walker.params import WalkerParams
@@ -185,6 +187,7 @@ class AnalyticStep(HybridStep):
         self.contact, self.sw_locked = (CONTACT_HELD if self.hip_held else CONTACT_ARC), False
         self.K0 = float(point_pos(Q, *m.point("centre", 0))[0] + p.foot_radius_m * Q[S1])
         self.armed, self.peak_done = True, False  # the heel guard armed; the knee peak still to come
+        self.unilateral = p.knee_stop == UNILATERAL and self.until == HEEL_STRIKE
         self.y_fall = o.fall_fraction * p.leg_length_m
         spacing = o.record_dt_s if o.record_dt_s > 0.0 else o.max_step_s  # recorded rows at most this far apart
         cap = int(o.t_max_s / spacing) + 400 if self.record else 1
@@ -221,6 +224,7 @@ class AnalyticStep(HybridStep):
         a[EV["fall"]] = 1
         a[EV["hip_backwards"]] = 1
         a[EV["knee_peak"]] = (not self.sw_locked) and (not self.peak_done)
+        a[EV["knee_release"]] = self.sw_locked and self.unilateral
         return a
 
     def flow(self) -> str:
@@ -264,6 +268,8 @@ class AnalyticStep(HybridStep):
             elif name == KNEE_PEAK:
                 self.peak_done = True
                 self.events.append((KNEE_PEAK, t))
+            elif name == KNEE_RELEASE:
+                self.release_knee()
             else:
                 self.state_margins()
                 self.failed_guard = name
@@ -316,6 +322,20 @@ class AnalyticStep(HybridStep):
         self.margins.lower("hip_speed_m_s", y[6 + IX])
         if y[6 + IX] <= 0.0:
             raise StepFailure(Status.HIP_BACKWARDS, f"hip moves backwards after knee strike (t = {t:.3f} s)")
+        self.project()
+        if self.unilateral and knee_stop_releases(self.p.knee_stop, self.knee_reaction_Nm()):
+            self.release_knee()  # the stop would pull at once: the knee flexes on from rest
+
+    def knee_reaction_Nm(self) -> float:
+        """The locked swing knee's stop reaction at the current state (N m, + pushing towards flexion)."""
+        _, lam = phase_rhs(self.y, self.model, self.contact, True, self.K0)
+        return float(lam[2])
+
+    def release_knee(self) -> None:
+        """A unilateral stop lets go (its reaction would pull): the swing knee is free again, at rest
+        relative to the thigh; its next knee strike locks it again."""
+        self.sw_locked = False
+        self.events.append((KNEE_RELEASE, self.t))
         self.project()
 
     def heel_strike(self) -> None:

@@ -21,4 +21,5 @@ CAPABILITIES = EngineCapabilities(
     shared_step_maps=True,
     step_options=frozenset({"pushoff_angle_rad", "floor_m", "start", "swing_floor_contact", "pushoff_duration_s"}),
     seeded_by="analytic",
+    knee_stop_rules=frozenset({"lock", "unilateral"}),
 )

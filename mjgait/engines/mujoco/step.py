@@ -32,6 +32,7 @@ from mjgait.engines.automaton import (
     HEEL_STRIKE,
     KNEE_FREE,
     KNEE_LOCKED,
+    KNEE_RELEASE,
     KNEE_STRIKE,
     SCUFF,
     STANCE_ROLLING,
@@ -42,6 +43,7 @@ from mjgait.engines.automaton import (
     Mode,
     knee_strike_lead_s,
 )
+from mjgait.engines.contact_rules import UNILATERAL, knee_stop_releases
 from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.model import other_leg
 from mjgait.engines.mujoco.outcome import StepOutcome
@@ -118,6 +120,7 @@ class MujocoStep(HybridStep):
         self.K_start = wm.arc_centre_xz(d.qpos, stance)[0] + wm._R * wm.foot_angle(d.qpos, stance)
         self.slip, self.toe_x0, self.on_toe = 0.0, 0.0, False
         self.e_before_ks, self.e_ks, self.k = 0.0, 0.0, 0
+        self.unilateral = p.knee_stop == UNILATERAL
         # --- joint torques (mjgait.walker.torques): qfrc_applied before every step
         tq = self.tq = TorqueDriver(p, S, W) if TorqueDriver.active(p) else None
         if tq is not None:
@@ -156,7 +159,8 @@ class MujocoStep(HybridStep):
                                math.inf if push is None else push.t_start, c.dt, LIFT_M, c.margin, kn.NEAR_M])
         self.args = (m._address, d._address, c._snapbuf.ctypes.data, d.qpos, d.qvel, m.geom_contype, self.rbuf,
                      ist, fst, ci, cf)
-        self.per_step = 1 if (self.tq is not None or push is not None) else 1 << 40
+        # a unilateral knee stop: its reaction is read after every step (knee_stop_check)
+        self.per_step = 1 if (self.tq is not None or push is not None or self.unilateral) else 1 << 40
 
     def rec(self) -> None:
         """A trajectory row (time, qpos, qvel) of the current state."""
@@ -198,6 +202,8 @@ class MujocoStep(HybridStep):
                 code = advance(*args, per_step, True)
             if swing is not None:
                 swing.state = kn.SWING_NAMES[int(ist[kn.I_SWING])]
+            if self.unilateral and self.sw_locked and code == kn.C_LIMIT:
+                self.knee_stop_check()
             if ist[kn.I_SCUFF]:
                 # scuffing in mid-swing is no collision (the paper lets the foot pass through
                 # the floor); the guard watches for the next downward crossing
@@ -279,6 +285,26 @@ class MujocoStep(HybridStep):
         out.events.append((KNEE_STRIKE, t))
         out.t_knee_strike = t
         self.restart_guards()
+
+    def knee_reaction_Nm(self) -> float:
+        """The locked swing knee's stop reaction over the last ``mj_step`` (N m, + pushing the knee towards
+        flexion): minus the constraint force of its equality (``efc_force``; the joint equality's
+        Jacobian is +1 on the knee's qpos, which is minus the flexion)."""
+        d = self.c.data
+        rows = (d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == self.W.knee_lock)
+        return -float(d.efc_force[rows].sum())
+
+    def knee_stop_check(self) -> None:
+        """A unilateral stop (:mod:`mjgait.engines.contact_rules`) releases the locked knee when its reaction
+        would pull; not while the knee strike's impact is still settling (its impulse is not the hold)."""
+        if int(self.ist[kn.I_KS_PENDING]) >= 0:
+            return
+        if knee_stop_releases(self.c.wm.params.knee_stop, self.knee_reaction_Nm()):
+            self.c.unlock_knee(self.sw)
+            self.ist[kn.I_SW_LOCKED] = self.sw_locked = False
+            self.ist[kn.I_KNEE_ARMED] = 0  # the knee strike's guard re-arms once the knee has flexed
+            self.out.events.append((KNEE_RELEASE, self.c.data.time))
+            self.restart_guards()
 
     def heel_strike(self) -> None:
         """Touch-down readouts and checks, the push-off, then the collision."""
