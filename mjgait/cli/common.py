@@ -108,6 +108,9 @@ def add_gait_params(p: argparse.ArgumentParser) -> None:
     p.add_argument("--slope", type=finite_float("--slope"), default=None, metavar="DEG",
                    help=f"floor slope, downhill positive, {range_text('slope_deg', 'DEG')} "
                         "(default 0, or the preset's)")
+    p.add_argument("--knee-stop", default="lock", metavar="RULE",
+                   help="the swing knee's stop: lock (the paper's: locked from knee strike to heel strike; the "
+                        "default) or unilateral (it releases the knee when holding it would need a pull)")
 
 
 def gait_params(args: argparse.Namespace) -> WalkerParams:
@@ -115,6 +118,8 @@ def gait_params(args: argparse.Namespace) -> WalkerParams:
     preset = getattr(args, "preset", None)
     slope = getattr(args, "slope", None)
     extra = {} if slope is None else {"slope_deg": slope}
+    if getattr(args, "knee_stop", "lock") != "lock":  # WalkerParams checks the rule (one line, exit 2)
+        extra["knee_stop"] = args.knee_stop
     if preset is None:
         return WalkerParams(crouch_deg=args.crouch, pushoff_Ns=args.pushoff, hip_k_Nm_per_rad=args.hip_k, **extra)
     d = WalkerParams()

@@ -151,7 +151,7 @@ class Study:
     name: str
     kind: str
     title: str
-    base: dict[str, float]
+    base: dict[str, Any]
     axis: Axis | None = None
     rows: Axis | None = None
     targets: Targets | None = None
@@ -199,6 +199,16 @@ def _num(where: str, key: str, value: Any) -> float:
     if not math.isfinite(x):
         raise StudyError(f"{where}: '{key}' must be a finite number, got {x!r}")
     return x
+
+
+def _base_value(where: str, key: str, value: Any) -> Any:
+    """A [base] value: one of its choices for a field that has them (``knee_stop``), else a number."""
+    choices = WalkerParams.__dataclass_fields__[key].metadata.get("choices")
+    if choices is None:
+        return _num(where, key, value)
+    if value not in choices:
+        raise StudyError(f"{where}: '{key}' must be one of {', '.join(map(repr, choices))}, got {_short(value)}")
+    return value
 
 
 def _short(value: Any) -> str:
@@ -347,7 +357,10 @@ def parse_study(data: dict[str, Any], *, source: str = "<study>") -> Study:
 
     base_t = data.get("base", {})
     _check_keys(f"{source}: [base]", base_t, set(WalkerParams.field_names()))
-    base = {k: _num(f"{source}: [base]", k, v) for k, v in base_t.items()}
+    base = {k: _base_value(f"{source}: [base]", k, v) for k, v in base_t.items()}
+    if kind == "swing" and base.get("knee_stop", "lock") != "lock":
+        raise StudyError(f"{source}: [base] knee_stop = {base['knee_stop']!r} is not available in a swing study "
+                         "(it ends at the knee strike, where the stop rules part later)")
     try:  # with the varied parameters at their start (a zero push-off is valid only on the slope it is swept on)
         WalkerParams(**{**base, **_starts(data, base)})
     except ParamError as e:

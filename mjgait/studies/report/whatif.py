@@ -1,6 +1,7 @@
 """The paper report's section on the treatment what-ifs (joint torques, toe-off knee velocity).
 
-:func:`whatif_lines` summarises the studies ``knee_torque_needed`` (and ``_clearance``),
+:func:`whatif_lines` summarises the studies ``knee_torque_needed`` (and ``_clearance``; each also with the
+unilateral knee stop, ``_unilateral``),
 ``knee_velocity_toe_off``, ``rectus_femoris``, ``crouch_constant_speed`` with its variants and
 ``child_crouch`` against ``crouch`` from
 their records (as :mod:`mjgait.cli.paper` holds them: a list of flat rows per study).
@@ -31,31 +32,42 @@ def _f(x: Any, fmt: str = ".3g") -> str:
     return "–" if not math.isfinite(v) else format(v, fmt)
 
 
+def _pulse_table(kd: list[dict[str, Any]] | None, kc: list[dict[str, Any]] | None, title: str,
+                 rule: str) -> list[str]:
+    """The knee pulse table of one knee stop rule (``title``, ``rule``: what the heading and the text add)."""
+    if kd is None and kc is None:
+        return []
+    by: dict[float, dict[str, Any]] = {}
+    for key, rows in (("d", kd or []), ("c", kc or [])):
+        for r in rows:
+            if r.get("role", "grid") == "grid":
+                by.setdefault(float(r["crouch_deg"]), {})[key] = r
+    L = [f"## Treatment what-ifs: knee flexion pulse needed{title}", "",
+         "Half-sine knee flexion pulse over 0-30 % of the reference swing time (0.97 s), the amplitude "
+         "solved so that ΔKFS, or the foot clearance, equals the upright gait's; work = the pulse's "
+         f"work per step. '–': no stable gait reaches the target there.{rule}", "",
+         "| crouch (deg) | pulse for ΔKFS (N m) | its work (J) | pulse for clearance (N m) | its work (J) |",
+         "|---|---|---|---|---|"]
+    for c in sorted(by):
+        cells = []
+        for key in ("d", "c"):
+            r = by[c].get(key)
+            good = r is not None and r.get("status") == "ok"
+            cells += [_f(r["knee_pulse_Nm"]) if good else "–",
+                      _f(r["energy_J.knee_torque_work"]) if good else "–"]
+        L.append(f"| {c:g} | " + " | ".join(cells) + " |")
+    L.append("")
+    return L
+
+
 def whatif_lines(rows_of: dict[str, list[dict[str, Any]]]) -> list[str]:
     """Markdown lines (empty when none of the what-if studies ran)."""
     L: list[str] = []
-    kd, kc = rows_of.get("knee_torque_needed"), rows_of.get("knee_torque_needed_clearance")
-    if kd is not None or kc is not None:
-        by = {}
-        for key, rows in (("d", kd or []), ("c", kc or [])):
-            for r in rows:
-                if r.get("role", "grid") == "grid":
-                    by.setdefault(float(r["crouch_deg"]), {})[key] = r
-        L += ["## Treatment what-ifs: knee flexion pulse needed", "",
-              "Half-sine knee flexion pulse over 0-30 % of the reference swing time (0.97 s), the amplitude "
-              "solved so that ΔKFS, or the foot clearance, equals the upright gait's; work = the pulse's "
-              "work per step. '–': no stable gait reaches the target there.", "",
-              "| crouch (deg) | pulse for ΔKFS (N m) | its work (J) | pulse for clearance (N m) | its work (J) |",
-              "|---|---|---|---|---|"]
-        for c in sorted(by):
-            cells = []
-            for key in ("d", "c"):
-                r = by[c].get(key)
-                good = r is not None and r.get("status") == "ok"
-                cells += [_f(r["knee_pulse_Nm"]) if good else "–",
-                          _f(r["energy_J.knee_torque_work"]) if good else "–"]
-            L.append(f"| {c:g} | " + " | ".join(cells) + " |")
-        L.append("")
+    for suffix, title, rule in (("", "", ""), ("_unilateral", " (unilateral knee stop)",
+                                              " The swing knee's stop releases the knee when holding it would "
+                                              "need a pull (`knee_stop = \"unilateral\"`).")):
+        L += _pulse_table(rows_of.get(f"knee_torque_needed{suffix}"),
+                          rows_of.get(f"knee_torque_needed_clearance{suffix}"), title, rule)
     runs = [(n, what, rows_of[n]) for n, what in CONSTANT_SPEED if n in rows_of]
     if runs:
         L += ["## Treatment what-ifs: crouch at constant speed", "",
