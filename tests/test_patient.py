@@ -22,6 +22,7 @@ import pytest
 
 from mjgait.gait.continuation import find_gait
 from mjgait.patient import (
+    KNEE_STOP_RULES,
     LEVERS,
     Patient,
     PatientError,
@@ -121,18 +122,23 @@ def test_each_lever_dose_against_a_direct_solve(adult_fit):
     dkfs0 = f.measures["delta_kfs_deg"]
     target = Target("delta_kfs_deg", dkfs0 + 4.0, "deg")
     iset = interventions(f, target=target, with_reference=False)
-    assert [r.lever for r in iset.rows] == [lv.name for lv in LEVERS]
-    for row, lever in zip(iset.rows, LEVERS, strict=True):
+    # a lever with per_stop_rule runs once per knee stop rule (KNEE_STOP_RULES), each row naming its rule
+    runs = [(lv, rule, changes) for lv in LEVERS
+            for rule, changes in (KNEE_STOP_RULES.items() if lv.per_stop_rule else [("", {})])]
+    names = [f"{lv.name} ({rule})" if rule else lv.name for lv, rule, _ in runs]
+    assert [r.lever for r in iset.rows] == names
+    for row, (lever, rule, changes) in zip(iset.rows, runs, strict=True):
         assert row.reached, (row.lever, row.reason)
+        assert row.stop_rule == rule
         assert row.dose * lever.sign == pytest.approx(row.value - getattr(f.params, lever.param))
-        g = find_gait(f.params.replace(**lever.fixed, **{lever.param: row.value}))
+        g = find_gait(f.params.replace(**lever.fixed, **changes, **{lever.param: row.value}))
         assert g.stable, (row.lever, g.reason)
         assert abs(g.measures["delta_kfs_deg"] - target.value) < 1e-3, row.lever
         assert row.delta_kfs_deg == pytest.approx(g.measures["delta_kfs_deg"], abs=1e-3)
         assert row.speed_m_s == pytest.approx(g.measures["speed_m_s"], rel=1e-6)
         assert row.work_J_per_step > 0.0
     frame = iset.to_frame()
-    assert list(frame["lever"]) == [lv.name for lv in LEVERS]
+    assert list(frame["lever"]) == names
 
 
 def test_clearance_target_and_the_knee_stop_hook(adult_fit, monkeypatch):
