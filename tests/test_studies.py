@@ -32,7 +32,8 @@ EXPECTED = {"crouch", "pushoff", "pushoff_x_crouch", "hip", "hip_x_crouch", "cro
 # the treatment what-ifs (joint torques issue): coarse on purpose, so that the paper still runs in
 # minutes; their finest step per varied parameter, with the studies named here
 WHATIF = {"knee_torque_needed", "knee_torque_needed_clearance", "knee_velocity_toe_off", "rectus_femoris",
-          "crouch_constant_speed_pushoff_only", "crouch_constant_speed_stiffness_only", "child_crouch"}
+          "crouch_constant_speed_pushoff_only", "crouch_constant_speed_stiffness_only", "child_crouch",
+          "knee_torque_needed_unilateral", "knee_torque_needed_clearance_unilateral"}
 WHATIF_MAX_STEP = {"crouch_deg": 22.5, "knee_omega0_rad_s": 1.0, "knee_pulse_Nm": 1.0}
 
 
