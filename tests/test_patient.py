@@ -250,10 +250,12 @@ def test_cli_outputs(adult_fit, tmp_path, capsys):
     assert d["fit"]["pushoff_Ns"] == pytest.approx(ADULT.pushoff_Ns, rel=1e-3)
     assert d["predicted"]["speed_m_s"] == pytest.approx(m.speed_m_s, rel=1e-5)
     assert d["knee_curve"]["rms_swing_deg"] < 1e-3
-    (row,) = d["interventions"]
+    # the knee pulse lever runs once per knee stop rule (KNEE_STOP_RULES), the default rule first
+    assert [r["stop_rule"] for r in d["interventions"]] == list(KNEE_STOP_RULES)
+    row = d["interventions"][0]
     assert set(row) >= {"lever", "param", "dose", "unit", "target", "reached", "delta_kfs_deg", "foot_clearance_mm",
                         "speed_m_s", "work_J_per_step", "reason"}
-    assert row["target"] == 2.5 and row["lever"] == "knee flexion pulse"
+    assert row["target"] == 2.5 and row["lever"] == "knee flexion pulse (crouch)"
     assert "knee flexion pulse" in out and "interventions" in out
     page = rep.read_text()
     assert page.startswith("<!DOCTYPE html>") and "<svg" in page and "http" not in page.split("<svg", 1)[0]

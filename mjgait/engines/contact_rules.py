@@ -26,9 +26,12 @@ the two the same number.
 
 from __future__ import annotations
 
-__all__ = ["LOCK", "UNILATERAL", "KNEE_STOP_RULES", "knee_stop_holds", "knee_stop_releases",
+__all__ = ["LOCK", "UNILATERAL", "KNEE_STOP_RULES", "IMPULSE", "HEEL_STRIKE_RULES", "knee_stop_holds", "knee_stop_releases",
            "collision_admissible", "check_knee_stop"]
 
+#: heel strike (WalkerParams.heel_strike): the sticking collision's normal impulse must push (the default)
+IMPULSE = "impulse"
+HEEL_STRIKE_RULES = (IMPULSE, "unilateral")
 #: the paper's rule: once locked, the knee stays locked until heel strike
 LOCK = "lock"
 #: a one-sided stop: it holds while its reaction pushes and releases when it would pull

@@ -247,6 +247,12 @@ class WalkerParams:
         "(the stop holds while its reaction pushes and releases the knee when holding it would\n"
         "need a pull: mjgait.engines.contact_rules)."
         )})
+    heel_strike: str = field(default="impulse", metadata={"choices": ("impulse", "unilateral"), "unit": "", "doc": (
+        "which heel strikes are admissible: \"impulse\" (the default: the sticking collision's normal\n"
+        "impulse must push; MuJoCo, whose contact cannot catch a rising foot, also needs the leading\n"
+        "point to come down after the push-off) or \"unilateral\" (both engines need both: a\n"
+        "collision only where the point approaches and its impulse pushes; mjgait.engines.contact_rules)."
+        )})
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -29,6 +29,7 @@ from mjgait.engines.analytic.dynamics import (
     impulse_solve,
     mass_force,
 )
+from mjgait.engines.contact_rules import UNILATERAL, collision_admissible
 from mjgait.infra.jit import njit
 from mjgait.walker.geometry import (
     ANKLE_ROW,
@@ -202,6 +203,12 @@ def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
     dke = ke_bodies1 - ke_bodies0
     normal_impulse = float(-rho[1])
     vy_trailing = float((Jp @ Qd2)[1])
+    # the leading sole's lowest point is below its arc centre: its normal speed after the push-off
+    # is the centre's (the rolling rows of heel_strike)
+    unilateral = p.heel_strike == UNILATERAL
+    if unilateral:
+        row = CENTRE_ROW + N_POINT_PER_LEG
+        down_speed = -float((point_jac(Q, m.pa[row], m.pb[row]) @ Qd1)[1])
     if margins is not None:
         sc = model.scalars[0]
         arc_angle = -float(Q[S2])  # the lowest point's arc angle (the foot angle is the shank's)
@@ -210,11 +217,18 @@ def double_support(Q: np.ndarray, Qd: np.ndarray, p: WalkerParams, contact: int,
                                                    arc_angle - sc["heel_arc_angle_rad"]),
                        heel_normal_impulse_Ns=normal_impulse, trailing_foot_lift_speed_m_s=vy_trailing,
                        hip_speed_after_heel_strike_m_s=float(Qd2[IX]))
+        if unilateral:
+            margins["leading_foot_down_speed_m_s"] = down_speed
     if Qd1[IX] <= 0.0:
         raise StepFailure(Status.HIP_BACKWARDS, "hip moves backwards after push-off")
     if kind != 0:
         raise StepFailure(Status.CONTACT_OFF_ARC,
                           f"heel strike contact is the {'toe' if kind == 1 else 'heel'} end, not the arc")
+    if unilateral:  # a collision only where the point approaches and its impulse pushes
+        ok, why = collision_admissible(down_speed, normal_impulse)
+        if not ok:
+            raise StepFailure(Status.HEEL_IMPULSE_TENSILE, f"no admissible heel strike: {why} (leading point down at "
+                                                           f"{down_speed:.3g} m/s, impulse {normal_impulse:.3g} N s)")
     if normal_impulse <= 0.0:
         raise StepFailure(Status.HEEL_IMPULSE_TENSILE,
                           f"leading-foot impulse would pull on the floor ({normal_impulse:.3g} N s)")
