@@ -26,8 +26,8 @@ the two the same number.
 
 from __future__ import annotations
 
-__all__ = ["LOCK", "UNILATERAL", "KNEE_STOP_RULES", "IMPULSE", "HEEL_STRIKE_RULES", "knee_stop_holds", "knee_stop_releases",
-           "collision_admissible", "check_knee_stop"]
+__all__ = ["LOCK", "UNILATERAL", "KNEE_STOP_RULES", "IMPULSE", "HEEL_STRIKE_RULES", "knee_stop_holds",
+           "knee_stop_releases", "collision_admissible", "check_knee_stop"]
 
 #: heel strike (WalkerParams.heel_strike): the sticking collision's normal impulse must push (the default)
 IMPULSE = "impulse"
