@@ -109,7 +109,7 @@ F_TIME, F_G_TOE, F_G_KNEE, F_Z_PREV, F_EVENT, F_Z_ST, F_M_FALL, F_M_BACK, F_M_LI
 # --- float constants
 (CF_LT, CF_LS, CF_R, CF_CX, CF_CY, CF_A_TOE, CF_A_HEEL, CF_TOE_F, CF_TOE_U, CF_HEEL_F, CF_HEEL_U, CF_TOE_PHI,
  CF_CROUCH, CF_HS_MARGIN, CF_Z_TOUCH, CF_Y_FALL, CF_LIFT_TOL, CF_T_LIFT_OFF, CF_DT, CF_LIFT_M, CF_CONTACT_MARGIN,
- CF_NEAR_M, N_CF) = range(23)
+ CF_NEAR_M, CF_TOE_SX, CF_TOE_SZ, CF_TOE_RAD, N_CF) = range(26)
 # --- events (I_EV) and swing-contact states (I_SWING)
 EV_NONE, EV_TOE, EV_KNEE, EV_HEEL = range(4)
 SW_OFF, SW_WAITING, SW_ARMED, SW_DONE = range(4)
@@ -142,6 +142,18 @@ def _circle_low(q, h, k, a, iz, cf):
     az = q[iz] - cf[CF_LT] * math.cos(th) - cf[CF_LS] * math.cos(shk)
     phi = shk + q[a]
     return az + cf[CF_CX] * math.sin(phi) + cf[CF_CY] * math.cos(phi) - cf[CF_R]
+
+
+@njit(cache=True, nogil=True)
+def _toe_low(q, h, k, a, iz, cf):
+    """Lowest z of the leg's toe sphere (its centre ``CF_TOE_SX``, ``CF_TOE_SZ`` in the foot frame, radius
+    ``CF_TOE_RAD``): the stance foot's point of contact while it pivots on its toe. The arc's toe end, the
+    sole's lowest point there, rises r (1 - cos phi) above it as the sphere rolls by phi."""
+    th = q[h]
+    shk = th + q[k]
+    az = q[iz] - cf[CF_LT] * math.cos(th) - cf[CF_LS] * math.cos(shk)
+    phi = shk + q[a]
+    return az + cf[CF_TOE_SX] * math.sin(phi) + cf[CF_TOE_SZ] * math.cos(phi) - cf[CF_TOE_RAD]
 
 
 @njit(cache=True, nogil=True)
@@ -285,7 +297,8 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
                 fst[F_M_BACK] = vx
             if vx < 0.0:
                 return C_BACK
-            zst = _sole(qpos, sh, sk, sa, ix, iz, cf)[1]
+            # the stance foot's contact point: the sole's lowest point, or on the toe the toe sphere's
+            zst = _toe_low(qpos, sh, sk, sa, iz, cf) if ist[I_ON_TOE] else _sole(qpos, sh, sk, sa, ix, iz, cf)[1]
             if t < cf[CF_T_LIFT_OFF] and cf[CF_LIFT_TOL] - zst < fst[F_M_LIFT]:
                 fst[F_M_LIFT] = cf[CF_LIFT_TOL] - zst
             if zst > cf[CF_LIFT_TOL] and t < cf[CF_T_LIFT_OFF]:

@@ -270,6 +270,10 @@ class WalkerModel:
         self.heel_fwd, self.heel_up = p.heel_foot_frame
         #: the sole's numbers, as :func:`mjgait.walker.sole.sole_lowest_world` takes them
         self.sole = sole_geometry(p)
+        #: the toe sphere's centre in the foot frame (forward, up), m: tangent to the arc at its toe end
+        R, a_toe = p.foot_radius_m, p.toe_arc_angle_rad
+        self.toe_sphere_xz = (p.foot_centre_forward_m + (R - TOE_SPHERE_RADIUS_M) * math.sin(a_toe),
+                              p.foot_centre_up_m - (R - TOE_SPHERE_RADIUS_M) * math.cos(a_toe))
         #: stance shank angle at which the rolling contact reaches the toe (rad, < 0)
         self.toe_shank_angle_rad = -p.toe_arc_angle_rad
         self.knee_lock_qpos = -p.crouch_rad

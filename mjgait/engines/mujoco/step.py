@@ -45,7 +45,7 @@ from mjgait.engines.automaton import (
 )
 from mjgait.engines.contact_rules import UNILATERAL, knee_stop_releases
 from mjgait.engines.mujoco import kernel as kn
-from mjgait.engines.mujoco.model import other_leg
+from mjgait.engines.mujoco.model import TOE_SPHERE_RADIUS_M, other_leg
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.engines.mujoco.perturb import LIFT_M, StepFailure, SwingFloorContact
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG
@@ -156,7 +156,8 @@ class MujocoStep(HybridStep):
         ci = np.array(c._ci[self.stance] + [n_max, o.check_every, o.record_every if self.record else 0,
                                            self.W.arc, self.W.toe, SNAPSHOT_SIG], dtype=np.int64)
         cf = np.array(c._cf + [self.z_touch_hs, self.y_fall, o.lift_tol_m,
-                               math.inf if push is None else push.t_start, c.dt, LIFT_M, c.margin, kn.NEAR_M])
+                               math.inf if push is None else push.t_start, c.dt, LIFT_M, c.margin, kn.NEAR_M,
+                               *c.wm.toe_sphere_xz, TOE_SPHERE_RADIUS_M])
         self.args = (m._address, d._address, c._snapbuf.ctypes.data, d.qpos, d.qvel, m.geom_contype, self.rbuf,
                      ist, fst, ci, cf)
         # a unilateral knee stop: its reaction is read after every step (knee_stop_check)
