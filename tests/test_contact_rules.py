@@ -155,3 +155,23 @@ def test_study_files_take_the_rule_and_swing_studies_refuse_it(tmp_path, capsys)
         rc = sweep_main([str(f), "--out", str(tmp_path / "o"), "--no-progress"])
         err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
         assert rc == 2 and len(err) == 1 and what in err[0], err
+
+
+def test_mujoco_stance_foot_on_its_toe_holds_while_the_sphere_carries_it():
+    """88 N s, 15 deg crouch: the stance foot pivots about 0.46 rad past its toe before heel strike, where
+    the analytic normal force is still hundreds of N. The arc's toe end is then r (1 - cos phi) = 0.10 mm
+    above the floor (r = 1 mm), over the 0.1 mm lift tolerance; the toe sphere itself stays on the floor
+    (its penetration is < 1e-6 m), so the lift check on the sphere passes and the one on the toe end fails."""
+    from mjgait.engines.mujoco.controller import ControllerOptions
+    from mjgait.engines.mujoco.engine import MujocoEngine
+
+    p = WalkerParams(crouch_deg=15.0, pushoff_Ns=88.0)
+    g = find_gait(p, engine="analytic")
+    ra = get_engine("analytic").step(g.fixed_point, p)
+    assert ra.status == "ok" and ra.margins["stance_normal_force_N"] > 100.0
+    assert ra.margins["stance_foot_past_toe_rad"] > 0.45
+    rm = get_engine("mujoco").step(g.fixed_point, p)
+    assert rm.status == "ok", rm.reason
+    assert rm.margins["stance_foot_lift_margin_m"] > 0.9e-4  # the sphere within 0.01 mm of the floor
+    former = MujocoEngine(ControllerOptions(toe_lift_at_sphere=False), threads=1).step(g.fixed_point, p)
+    assert former.status == "stance_foot_lift"

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from mjgait.engines.mujoco import kernel as kn
+from mjgait.engines.mujoco.controller import ControllerOptions
 from mjgait.engines.mujoco.engine import MujocoEngine, default_threads
 from mjgait.gait.solve import solve_gait
 from mjgait.walker.params import WalkerParams
@@ -53,6 +54,11 @@ REFERENCE = {
 }
 
 
+#: the cases whose stance foot lifts while on its toe: the former loop measured the arc's toe end there
+#: (ControllerOptions.toe_lift_at_sphere = False), which now measures the toe sphere's lowest point
+FORMER_TOE_LIFT = {"crouch22_swing_contact"}
+
+
 @pytest.fixture(scope="module")
 def engine() -> MujocoEngine:
     return MujocoEngine(threads=1)
@@ -61,6 +67,8 @@ def engine() -> MujocoEngine:
 @pytest.mark.parametrize("name", sorted(REFERENCE))
 def test_step_map_is_that_of_the_former_python_loop(engine, name):
     p, v, opts, status, n_steps, v_end, events, contacts = REFERENCE[name]
+    if name in FORMER_TOE_LIFT:  # a stance foot thrown while on its toe: the former loop's toe-end lift check
+        engine = MujocoEngine(ControllerOptions(toe_lift_at_sphere=False), threads=1)
     r = engine.step(np.array(v), p, **opts)
     assert r.status == status, r.reason
     assert r.extra["n_steps"] == n_steps

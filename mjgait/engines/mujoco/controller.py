@@ -69,6 +69,9 @@ class ControllerOptions(EngineOptions):
     check_every: the cheap failure checks (lift, hip backwards, time limit) run every
         this many steps.
     record_every: a trajectory row is kept every this many steps (and at each event).
+    toe_lift_at_sphere: on the toe, the lift check measures the toe sphere's lowest point, the point
+        that carries the foot (True), or the arc's toe end (False, the former check: that end rises
+        r (1 - cos phi) as the sphere rolls by phi, a "lift" of 0.1 mm at 0.45 rad past the toe).
     """
 
     settle_steps: int = 3
@@ -76,6 +79,7 @@ class ControllerOptions(EngineOptions):
     lift_tol_m: float = 1e-4
     check_every: int = 16
     record_every: int = 10
+    toe_lift_at_sphere: bool = True
 
 
 class GaitController(WalkerSim):

@@ -298,7 +298,11 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
             if vx < 0.0:
                 return C_BACK
             # the stance foot's contact point: the sole's lowest point, or on the toe the toe sphere's
-            zst = _toe_low(qpos, sh, sk, sa, iz, cf) if ist[I_ON_TOE] else _sole(qpos, sh, sk, sa, ix, iz, cf)[1]
+            # (CF_TOE_RAD < 0: the sole's there too, the former check; ControllerOptions.toe_lift_at_sphere)
+            if ist[I_ON_TOE] and cf[CF_TOE_RAD] >= 0.0:
+                zst = _toe_low(qpos, sh, sk, sa, iz, cf)
+            else:
+                zst = _sole(qpos, sh, sk, sa, ix, iz, cf)[1]
             if t < cf[CF_T_LIFT_OFF] and cf[CF_LIFT_TOL] - zst < fst[F_M_LIFT]:
                 fst[F_M_LIFT] = cf[CF_LIFT_TOL] - zst
             if zst > cf[CF_LIFT_TOL] and t < cf[CF_T_LIFT_OFF]:

@@ -157,7 +157,7 @@ class MujocoStep(HybridStep):
                                            self.W.arc, self.W.toe, SNAPSHOT_SIG], dtype=np.int64)
         cf = np.array(c._cf + [self.z_touch_hs, self.y_fall, o.lift_tol_m,
                                math.inf if push is None else push.t_start, c.dt, LIFT_M, c.margin, kn.NEAR_M,
-                               *c.wm.toe_sphere_xz, TOE_SPHERE_RADIUS_M])
+                               *c.wm.toe_sphere_xz, TOE_SPHERE_RADIUS_M if o.toe_lift_at_sphere else -1.0])
         self.args = (m._address, d._address, c._snapbuf.ctypes.data, d.qpos, d.qvel, m.geom_contype, self.rbuf,
                      ist, fst, ci, cf)
         # a unilateral knee stop: its reaction is read after every step (knee_stop_check)
