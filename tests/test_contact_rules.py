@@ -157,6 +157,7 @@ def test_study_files_take_the_rule_and_swing_studies_refuse_it(tmp_path, capsys)
         assert rc == 2 and len(err) == 1 and what in err[0], err
 
 
+@pytest.mark.slow  # the continuation to 88 N s and 15 deg, then three MuJoCo steps
 def test_mujoco_stance_foot_on_its_toe_holds_while_the_sphere_carries_it():
     """88 N s, 15 deg crouch: the stance foot pivots about 0.46 rad past its toe before heel strike, where
     the analytic normal force is still hundreds of N. The arc's toe end is then r (1 - cos phi) = 0.10 mm
