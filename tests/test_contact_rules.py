@@ -176,3 +176,20 @@ def test_mujoco_stance_foot_on_its_toe_holds_while_the_sphere_carries_it():
     assert rm.margins["stance_foot_lift_margin_m"] > 0.9e-4  # the sphere within 0.01 mm of the floor
     former = MujocoEngine(ControllerOptions(toe_lift_at_sphere=False), threads=1).step(g.fixed_point, p)
     assert former.status == "stance_foot_lift"
+
+
+def test_heel_strike_of_a_rising_point_by_each_rule():
+    """0 deg crouch, 26.5 mm down: in the walk's second step the leading point rises (about 1 mm/s) after the
+    push-off while the sticking collision's normal impulse pushes (about +33 N s). The default rule admits that
+    heel strike (the impulse alone); the unilateral rule refuses it, as MuJoCo always does."""
+    from mjgait.gait.walking import walk
+
+    with pytest.raises(ParamError, match="unknown heel_strike"):
+        WalkerParams(heel_strike="sticky")
+    p = WalkerParams(crouch_deg=0.0, pushoff_Ns=PUSHOFF)
+    g = find_gait(p, engine="analytic")
+    old = walk(p, engine="analytic", steps=3, gait=g, floor_step_m=0.0265)
+    assert not old.fell and old.steps[1].margins["heel_normal_impulse_Ns"] > 0.0
+    new = walk(p.replace(heel_strike="unilateral"), engine="analytic", steps=3, gait=g, floor_step_m=0.0265)
+    assert new.steps_completed == 1 and new.status == "heel_impulse_tensile", new.reason
+    assert "does not approach" in new.reason
