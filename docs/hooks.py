@@ -35,7 +35,10 @@ def _params_table() -> str:
     rows = ["| field | range | default | meaning |", "|---|---|---|---|"]
     for f in dataclasses.fields(WalkerParams):
         doc = " ".join((f.metadata.get("doc") or "").split()).replace("|", "\\|")
-        rows.append(f"| `{f.name}` | {range_text(f.name)} | {f.default:g} | {doc} |")
+        if "choices" in f.metadata:  # a rule by name (knee_stop, heel_strike)
+            rows.append(f"| `{f.name}` | {', '.join(f.metadata['choices'])} | {f.default} | {doc} |")
+        else:
+            rows.append(f"| `{f.name}` | {range_text(f.name)} | {f.default:g} | {doc} |")
     return "\n".join(rows)
 
 
