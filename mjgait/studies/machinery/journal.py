@@ -48,6 +48,8 @@ _STATUSES = frozenset(s.value for s in Status)
 _BOOLS = ("periodic", "stable", "knee_locked_by_impact")
 _NUMBERS = (*MEASURE_KEYS, *(f"energy_J.{k}" for k in ENERGY_KEYS), "pushoff_direction_deg")
 _PARAMS = frozenset(WalkerParams.field_names())
+#: the fields whose value is a rule's name (knee_stop, heel_strike) -> their choices
+_CHOICES = {n: f.metadata["choices"] for n, f in WalkerParams.__dataclass_fields__.items() if "choices" in f.metadata}
 
 
 def journal_header(study: Study, *, engine: str, solver: str, options: dict[str, Any]) -> dict[str, Any]:
@@ -101,7 +103,8 @@ def record_problem(obj: Any) -> str | None:
     meta, params = obj.get("meta"), obj.get("params")
     if not isinstance(meta, dict) or meta.get("role") not in _ROLES or not isinstance(meta.get("branch"), str):
         return "bad record: 'meta' needs 'role' (grid, edge or locate) and 'branch'"
-    if not isinstance(params, dict) or not all(k in _PARAMS and _is_number(v) for k, v in params.items()):
+    if not isinstance(params, dict) or not all(k in _PARAMS and (_is_number(v) or v in _CHOICES.get(k, ()))
+                                               for k, v in params.items()):
         return "bad record: 'params' must map walker parameters to numbers"
     for k in _BOOLS:
         if not isinstance(obj.get(k), bool):
