@@ -193,3 +193,17 @@ def test_heel_strike_of_a_rising_point_by_each_rule():
     new = walk(p.replace(heel_strike="unilateral"), engine="analytic", steps=3, gait=g, floor_step_m=0.0265)
     assert new.steps_completed == 1 and new.status == "heel_impulse_tensile", new.reason
     assert "does not approach" in new.reason
+
+
+def test_a_study_with_a_rule_resumes_from_its_journal():
+    """A point record of a study with knee_stop in [base] passes the journal's check (a resume keeps it);
+    an unknown rule's name does not."""
+    import json
+
+    from mjgait.studies.machinery.journal import record_problem
+
+    rec = json.loads('{"key": "grid|crouch_deg=0.0", "status": "ok", "reason": ""}')
+    good = {"meta": {"role": "grid", "branch": "b"}, "params": {"crouch_deg": 0.0, "knee_stop": "unilateral"}}
+    bad = {"meta": {"role": "grid", "branch": "b"}, "params": {"crouch_deg": 0.0, "knee_stop": "hinge"}}
+    assert "params" not in (record_problem({**rec, **good}) or "")
+    assert "params" in (record_problem({**rec, **bad}) or "")
