@@ -25,6 +25,9 @@ event              guard                                          reset
                    heel-strike window                             (:func:`mjgait.walker.sole.heel_strike_allowed`)
 ``scuff``          a floor crossing outside the window            none (the foot passes through the floor)
 ``knee_peak``      swing knee flexion velocity through 0          none (logged by the analytic engine)
+``knee_release``   ``knee_stop = "unilateral"`` only: the locked  locked -> free (no impact: the knee is at
+                   knee's stop reaction would pull                rest relative to the thigh)
+                   (:mod:`mjgait.engines.contact_rules`)
 =================  =============================================  ============================================
 
 Failure guards end the step with a status (:class:`~mjgait.walker.results.Status`): the stance
@@ -52,7 +55,7 @@ from mjgait.walker.results import Status
 
 __all__ = [
     "STANCE_ROLLING", "STANCE_TOE", "STANCE_HELD", "KNEE_FREE", "KNEE_LOCKED", "Mode",
-    "TOE", "KNEE_STRIKE", "HEEL_STRIKE", "SCUFF", "KNEE_PEAK", "EVENT_NAMES",
+    "TOE", "KNEE_STRIKE", "HEEL_STRIKE", "SCUFF", "KNEE_PEAK", "KNEE_RELEASE", "EVENT_NAMES",
     "MARGIN_KEYS", "STATUS_MARGINS", "Margins", "HybridStep", "knee_strike_lead_s",
 ]
 
@@ -60,7 +63,8 @@ STANCE_ROLLING, STANCE_TOE, STANCE_HELD = "rolling", "toe_pivot", "held"
 KNEE_FREE, KNEE_LOCKED = "free", "locked"
 
 TOE, KNEE_STRIKE, HEEL_STRIKE, SCUFF, KNEE_PEAK = "toe", "knee_strike", "heel_strike", "scuff", "knee_peak"
-EVENT_NAMES = (TOE, KNEE_STRIKE, HEEL_STRIKE, SCUFF, KNEE_PEAK)
+KNEE_RELEASE = "knee_release"
+EVENT_NAMES = (TOE, KNEE_STRIKE, HEEL_STRIKE, SCUFF, KNEE_PEAK, KNEE_RELEASE)
 
 
 class Mode(NamedTuple):
@@ -91,7 +95,8 @@ MARGIN_KEYS: dict[str, tuple[tuple[str, ...], str]] = {
     "heel_contact_on_arc_rad": (_B, "at heel strike, the arc angle by which the leading sole's lowest point lies "
                                     "inside its arc: min(a_toe - a, a - a_heel), a = -(foot angle)"),
     "heel_normal_impulse_Ns": (_A, "normal impulse of the floor on the leading foot at heel strike (pushing)"),
-    "leading_foot_down_speed_m_s": (_M, "downward speed of the leading sole's lowest point after the push-off"),
+    "leading_foot_down_speed_m_s": (_M, "downward speed of the leading sole's lowest point after the push-off "
+                                        "(the analytic engine too with heel_strike = 'unilateral')"),
     "leading_foot_settle_margin_m": (_M, "lift tolerance minus the leading sole's height after the settle steps"),
     "trailing_foot_lift_speed_m_s": (_B, "upward speed of the trailing foot's contact point after heel strike"),
     "swing_clearance_at_window_m": (_M, "with swing_floor_contact: the swing sole's height above the contact "

@@ -23,4 +23,5 @@ CAPABILITIES = EngineCapabilities(
     step_options=frozenset({"pushoff_angle_rad", "floor_m", "start", "swing_floor_contact", "pushoff_duration_s"}),
     floquet_one_sided=True,
     seeded_by="analytic",
+    knee_stop_rules=frozenset({"lock", "unilateral"}),
 )
