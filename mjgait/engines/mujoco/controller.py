@@ -44,8 +44,10 @@ from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.model import WalkerModel, other_leg
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.engines.mujoco.perturb import LateStancePushoff, StepFailure, predicted_heel_strike
+from mjgait.engines.mujoco.push_kernel import KernelPushoff, contact_views
 from mjgait.engines.mujoco.sim import WalkerSim
 from mjgait.engines.mujoco.step import MujocoStep
+from mjgait.engines.mujoco.torque_driver import TorqueDriver
 from mjgait.walker.results import Status
 from mjgait.walker.sole import sole_lowest_world
 
@@ -80,6 +82,9 @@ class ControllerOptions(EngineOptions):
 
 class GaitController(WalkerSim):
     """Runs steps of the walker (the gait state machine) on a :class:`WalkerSim`."""
+
+    #: run a push-off with duration through the reference Python hook (a test switch)
+    _python_pushoff = False
 
     def __init__(self, wm: WalkerModel, options: ControllerOptions | None = None) -> None:
         super().__init__(wm)
@@ -140,13 +145,22 @@ class GaitController(WalkerSim):
                     t_pred = predicted_heel_strike(self, qpos, qvel, stance, pushoff_Ns, floor_m=floor_m,
                                                    pushoff_direction=pushoff_direction,
                                                    swing_floor_contact=swing_floor_contact)
-                    self._push = LateStancePushoff(self, stance, pushoff_Ns, pushoff_duration_s,
-                                                   max(t_pred - pushoff_duration_s, 0.0), pushoff_direction,
-                                                   momentum)
                     out.extra["pushoff_phase"] = {"t_predicted_heel_strike_s": t_pred}
                 self.reset_to(qpos, qvel, stance)
+                if pushoff_duration_s > 0.0:
+                    self._push = self._pushoff(stance, pushoff_Ns, pushoff_duration_s,
+                                               max(t_pred - pushoff_duration_s, 0.0), pushoff_direction, momentum)
                 self._perturb = (float(floor_m), bool(swing_floor_contact))
                 MujocoStep(self, out, stance, pushoff_Ns, record, pushoff_direction).run()
+            if isinstance(self._push, KernelPushoff) and self._push.overflowed:  # more contacts than its views
+                self._python_pushoff = True
+                try:
+                    return self.run_step(qpos, qvel, stance, pushoff_Ns, record=record,
+                                         pushoff_direction=pushoff_direction, floor_m=floor_m,
+                                         swing_floor_contact=swing_floor_contact,
+                                         pushoff_duration_s=pushoff_duration_s, momentum=momentum)
+                finally:
+                    del self._python_pushoff
         except StepFailure as f:
             out.status, out.reason = f.status, f.reason
         if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
@@ -157,6 +171,20 @@ class GaitController(WalkerSim):
                     out.status, out.reason = Status.SIM_ERROR, f"MuJoCo warning raised {n} times"
                     break
         return out
+
+    def _pushoff(self, stance: str, pushoff_Ns: float, duration_s: float, t_start_s: float,
+                 direction: np.ndarray | None, momentum: bool):
+        """The push-off with duration of a step (after reset_to): in the compiled loop (KernelPushoff),
+        or as the reference Python hook (LateStancePushoff) with the momentum readouts, with joint
+        torques (their hook sets qfrc_applied too), where the contact views cannot be used, or while
+        ``_python_pushoff`` is set (tests compare the two)."""
+        views = getattr(self, "_contact_views", None)
+        if views is None or not KernelPushoff.usable(self, views):
+            views = self._contact_views = contact_views(self.data, self.model)
+        if (momentum or self._python_pushoff or TorqueDriver.active(self.wm.params)
+                or not KernelPushoff.usable(self, views)):
+            return LateStancePushoff(self, stance, pushoff_Ns, duration_s, t_start_s, direction, momentum)
+        return KernelPushoff(self, stance, pushoff_Ns, duration_s, t_start_s, direction, views)
 
     def _rec_buffer(self, max_steps: int, every: int) -> np.ndarray:
         """The (reused) buffer of trajectory rows for a step of at most ``max_steps`` steps."""

@@ -9,8 +9,9 @@ while its foot is far from the floor, and the failure checks. It calls MuJoCo's 
 ``mujoco`` package ships), with the GIL released, and returns to the controller only
 when Python has work to do (see the ``C_*`` codes): an event to localise, a knee-strike
 loss to read, a scuff to log, a failure, the swing foot near the
-floor, or ``max_steps`` steps done (1 while joint torques or a push-off with duration act:
-their Python hooks run around every step).
+floor, or ``max_steps`` steps done (1 while joint torques act: their Python hooks run around
+every step). A push-off with duration runs inside the loop
+(:mod:`~mjgait.engines.mujoco.push_kernel`).
 
 The guards are the same float expressions as before (and :func:`sole_lowest_world`, the
 one sole geometry), evaluated in the same order, so the step map is unchanged bit for bit;
@@ -29,34 +30,23 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import glob
 import math
 import os
 import threading
 from collections.abc import Iterator
 
-import llvmlite.binding as llvm
-import mujoco
 import numpy as np
-from numba import types
 
+from mjgait.engines.mujoco import push_kernel as pk
+from mjgait.engines.mujoco.mjlib import library_path
+from mjgait.engines.mujoco.mjlib import mj_getState as _mj_getState
+from mjgait.engines.mujoco.mjlib import mj_step as _mj_step
 from mjgait.infra.jit import njit
 from mjgait.walker.sole import sole_lowest_world
 
-__all__ = ["advance", "library_path", "timers_off", "warm"]
+__all__ = ["advance", "library_path", "no_push", "timers_off", "warm"]
 
 
-def library_path() -> str:
-    """The MuJoCo shared library of the ``mujoco`` package (the one its bindings use)."""
-    here = os.path.dirname(mujoco.__file__)
-    for pat in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
-        hits = sorted(glob.glob(os.path.join(here, pat)))
-        if hits:
-            return hits[0]
-    raise ImportError(f"no MuJoCo shared library next to {mujoco.__file__}")
-
-
-llvm.load_library_permanently(library_path())
 #: MuJoCo's timer callback: the Python bindings install one (reading a clock about 16 times per
 #: mj_step, 17 % of the walker's step); NULL switches MuJoCo's profiling timers (``MjData.timer``) off
 _TIME_CALLBACK = ctypes.c_void_p.in_dll(ctypes.CDLL(library_path()), "mjcb_time")
@@ -91,9 +81,6 @@ def timers_off() -> Iterator[None]:
             _timers["depth"] -= 1
             if _timers["depth"] == 0:
                 _TIME_CALLBACK.value = _timers["saved"]
-# by symbol (not a ctypes pointer): the compiled code can be cached on disk
-_mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
-_mj_getState = types.ExternalFunction("mj_getState", types.void(types.intp, types.intp, types.intp, types.int32))
 
 # --- return codes
 C_LIMIT, C_DONE, C_SWING, C_FALL, C_BACK, C_LIFT, C_NO_HS, C_TRIPPED = range(8)
@@ -167,13 +154,17 @@ def _guard(g, gp, f_event, ev, code, ist):
 
 
 @njit(cache=True, nogil=True)
-def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_steps, post):
+def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, push, max_steps, post):
     """Run steps until Python has work (returns a ``C_*`` code); ``post``: finish the current
     step from the heel guard on (after Python's swing-contact step, ``C_SWING``). Every
     ``record_every`` steps a row (time, qpos, qvel) goes into ``rbuf[ist[I_NREC]]``.
-    ``max_steps`` 0: nothing (:func:`warm`)."""
+    ``push``: the arguments of :func:`~mjgait.engines.mujoco.push_kernel.push_before` after the
+    time (:class:`~mjgait.engines.mujoco.push_kernel.KernelPushoff`'s ``args``), its force applied
+    before every step when on. ``max_steps`` 0: nothing (:func:`warm`)."""
     if max_steps <= 0:
         return C_LIMIT
+    _, _, qfrc, xpos, xmat, ncon, cons_f, cons_i, pst, pis, pcf = push
+    push_on = pis[pk.Q_ON] != 0
     sh, sk, sa = ci[CI_SH], ci[CI_SK], ci[CI_SA]
     wh, wk, wa = ci[CI_WH], ci[CI_WK], ci[CI_WA]
     ix, iz = ci[CI_IX], ci[CI_IZ]
@@ -187,6 +178,8 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
         if not post:
             swing = ist[I_SWING]
             low_prev = _circle_low(qpos, wh, wk, wa, iz, cf) if swing == SW_ARMED else 1.0
+            if push_on:  # the push-off with duration: this step's force (before the snapshot)
+                pk.push_before(mp, dp, t, qpos, qvel, qfrc, xpos, xmat, ncon, cons_f, cons_i, pst, pis, pcf)
             if ist[I_TAKE_SNAP]:
                 _mj_getState(mp, dp, snap_ptr, ci[CI_SIG])
                 ist[I_SNAP_K] = k
@@ -311,9 +304,16 @@ def advance(mp, dp, snap_ptr, qpos, qvel, contype, rbuf, ist, fst, ci, cf, max_s
             return C_LIMIT
 
 
+def no_push() -> tuple:
+    """``advance``'s ``push`` argument when no push-off with duration acts (off, with the types of
+    :class:`~mjgait.engines.mujoco.push_kernel.KernelPushoff`'s ``args``)."""
+    f, f2, i4 = np.zeros(1), np.zeros((1, 1)), np.zeros(1, dtype=np.int32)
+    return (f, f, f, f2, f2, i4, f, i4, f, np.zeros(pk.N_PIS, dtype=np.int64), f)
+
+
 def warm() -> None:
     """Load the compiled loop now (from numba's cache, or compile it), with the argument types of
     the controller's calls: a process that then forks workers (a sweep's pool) hands it on to them."""
     f, i = np.zeros(1), np.zeros(1, dtype=np.int64)
-    advance(0, 0, 0, f, f, np.zeros(1, dtype=np.int32), np.zeros((1, 1)), i, f, i, f, 0, False)
+    advance(0, 0, 0, f, f, np.zeros(1, dtype=np.int32), np.zeros((1, 1)), i, f, i, f, no_push(), 0, False)
     sole_lowest_world(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.1, -0.1, 0.0, 0.0, 0.0, 0.0)

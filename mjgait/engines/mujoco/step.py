@@ -45,7 +45,7 @@ from mjgait.engines.automaton import (
 from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.model import other_leg
 from mjgait.engines.mujoco.outcome import StepOutcome
-from mjgait.engines.mujoco.perturb import LIFT_M, StepFailure, SwingFloorContact
+from mjgait.engines.mujoco.perturb import LIFT_M, LateStancePushoff, StepFailure, SwingFloorContact
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG
 from mjgait.engines.mujoco.torque_driver import TorqueDriver
 from mjgait.walker.results import Status
@@ -154,9 +154,11 @@ class MujocoStep(HybridStep):
                                            self.W.arc, self.W.toe, SNAPSHOT_SIG], dtype=np.int64)
         cf = np.array(c._cf + [self.z_touch_hs, self.y_fall, o.lift_tol_m,
                                math.inf if push is None else push.t_start, c.dt, LIFT_M, c.margin, kn.NEAR_M])
+        # the push-off with duration: in the compiled loop (KernelPushoff) or, the reference, a Python hook
+        self.push_hook = push if isinstance(push, LateStancePushoff) else None
         self.args = (m._address, d._address, c._snapbuf.ctypes.data, d.qpos, d.qvel, m.geom_contype, self.rbuf,
-                     ist, fst, ci, cf)
-        self.per_step = 1 if (self.tq is not None or push is not None) else 1 << 40
+                     ist, fst, ci, cf, kn.no_push() if push is None or self.push_hook is not None else push.args)
+        self.per_step = 1 if (self.tq is not None or self.push_hook is not None) else 1 << 40
 
     def rec(self) -> None:
         """A trajectory row (time, qpos, qvel) of the current state."""
@@ -172,12 +174,12 @@ class MujocoStep(HybridStep):
     def flow(self) -> str:
         """The compiled loop (kernel.advance) runs the steps and their guards; Python handles what it
         returns: events, knee-strike losses, scuffs, failures and the swing foot near the floor
-        (SwingFloorContact), and, with joint torques or a push-off with duration, their hooks
-        around every step."""
+        (SwingFloorContact), and, with joint torques or the reference push-off with duration
+        (LateStancePushoff), their hooks around every step."""
         c, out = self.c, self.out
         d, o, dt = c.data, c.options, c.dt
         ist, fst, args, per_step = self.ist, self.fst, self.args, self.per_step
-        tq, push, swing = self.tq, self.push, self.swing
+        tq, push, swing = self.tq, self.push_hook, self.swing
         qpos = d.qpos
         advance = kn.advance
         while True:
