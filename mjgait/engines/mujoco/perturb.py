@@ -19,8 +19,9 @@ Each contact (from the first step with a contact force to the last) is logged:
 ``t_s`` (start, s from the step's start), ``duration_s``, ``impulse_Ns`` (normal
 impulse, the integral of the normal force).
 
-**Push-off with duration** (:class:`LateStancePushoff`). ``T > 0``: the push-off is a
-force of magnitude ``P / T`` in late stance, over ``[t_hs* - T, t_hs]``, ending at heel
+**Push-off with duration** (:class:`LateStancePushoff`, the reference; the controller runs the
+same force and readouts inside its compiled loop, :mod:`mjgait.engines.mujoco.push_kernel`).
+``T > 0``: the push-off is a force of magnitude ``P / T`` in late stance, over ``[t_hs* - T, t_hs]``, ending at heel
 strike, as in human gait:
 
 * ``t_hs*``, the predicted heel-strike time, is that of the *impulsive* step (T = 0)

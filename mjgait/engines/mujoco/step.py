@@ -6,9 +6,10 @@ The shape is :class:`mjgait.engines.automaton.HybridStep`'s, the same as the ana
   knee's lock (``data.eq_active``), mirrored in the compiled loop's state (``I_ON_TOE``,
   ``I_SW_LOCKED``);
 * guards: evaluated after every ``mj_step`` in the compiled loop
-  (:func:`mjgait.engines.mujoco.kernel.advance`); :meth:`MujocoStep.flow` runs it, with the
-  Python hooks of joint torques, a push-off with duration and the swing foot's floor contact,
-  until an event, which it localises by sub-stepping
+  (:func:`mjgait.engines.mujoco.kernel.advance`, which also applies a push-off with duration);
+  :meth:`MujocoStep.flow` runs it, with the Python hooks of joint torques (and of the reference
+  push-off, :class:`~mjgait.engines.mujoco.perturb.LateStancePushoff`) and of the swing foot's
+  floor contact, until an event, which it localises by sub-stepping
   (:meth:`mjgait.engines.mujoco.sim.WalkerSim._localise`); scuffs and the knee strike's settled
   loss are read on the way, and the failure checks raise
   :class:`~mjgait.engines.mujoco.perturb.StepFailure`;
