@@ -316,4 +316,6 @@ def warm() -> None:
     the controller's calls: a process that then forks workers (a sweep's pool) hands it on to them."""
     f, i = np.zeros(1), np.zeros(1, dtype=np.int64)
     advance(0, 0, 0, f, f, np.zeros(1, dtype=np.int32), np.zeros((1, 1)), i, f, i, f, no_push(), 0, False)
+    _, _, _, xpos, xmat, ncon, cons_f, cons_i, pst, pis, _ = no_push()
+    pk.push_settle(0, 0, 0.0, f, xpos, xmat, ncon, cons_f, cons_i, pst, pis)  # nothing pending: returns
     sole_lowest_world(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.1, -0.1, 0.0, 0.0, 0.0, 0.0)
