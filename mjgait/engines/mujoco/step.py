@@ -6,9 +6,10 @@ The shape is :class:`mjgait.engines.automaton.HybridStep`'s, the same as the ana
   knee's lock (``data.eq_active``), mirrored in the compiled loop's state (``I_ON_TOE``,
   ``I_SW_LOCKED``);
 * guards: evaluated after every ``mj_step`` in the compiled loop
-  (:func:`mjgait.engines.mujoco.kernel.advance`); :meth:`MujocoStep.flow` runs it, with the
-  Python hooks of joint torques, a push-off with duration and the swing foot's floor contact,
-  until an event, which it localises by sub-stepping
+  (:func:`mjgait.engines.mujoco.kernel.advance`, which also applies a push-off with duration);
+  :meth:`MujocoStep.flow` runs it, with the Python hooks of joint torques (and of the reference
+  push-off, :class:`~mjgait.engines.mujoco.perturb.LateStancePushoff`) and of the swing foot's
+  floor contact, until an event, which it localises by sub-stepping
   (:meth:`mjgait.engines.mujoco.sim.WalkerSim._localise`); scuffs and the knee strike's settled
   loss are read on the way, and the failure checks raise
   :class:`~mjgait.engines.mujoco.perturb.StepFailure`;
@@ -47,7 +48,7 @@ from mjgait.engines.contact_rules import UNILATERAL, knee_stop_releases
 from mjgait.engines.mujoco import kernel as kn
 from mjgait.engines.mujoco.model import TOE_SPHERE_RADIUS_M, other_leg
 from mjgait.engines.mujoco.outcome import StepOutcome
-from mjgait.engines.mujoco.perturb import LIFT_M, StepFailure, SwingFloorContact
+from mjgait.engines.mujoco.perturb import LIFT_M, LateStancePushoff, StepFailure, SwingFloorContact
 from mjgait.engines.mujoco.sim import IMPACT_SOLIMP, SNAPSHOT_SIG
 from mjgait.engines.mujoco.torque_driver import TorqueDriver
 from mjgait.walker.results import Status
@@ -159,10 +160,13 @@ class MujocoStep(HybridStep):
         cf = np.array(c._cf + [self.z_touch_hs, self.y_fall, o.lift_tol_m,
                                math.inf if push is None else push.t_start, c.dt, LIFT_M, c.margin, kn.NEAR_M,
                                *c.wm.toe_sphere_xz, TOE_SPHERE_RADIUS_M if o.toe_lift_at_sphere else -1.0])
+        # the push-off with duration: in the compiled loop (KernelPushoff) or, the reference, a Python hook
+        self.push_hook = push if isinstance(push, LateStancePushoff) else None
         self.args = (m._address, d._address, c._snapbuf.ctypes.data, d.qpos, d.qvel, m.geom_contype, self.rbuf,
-                     ist, fst, ci, cf)
-        # a unilateral knee stop: its reaction is read after every step (knee_stop_check)
-        self.per_step = 1 if (self.tq is not None or push is not None or self.unilateral) else 1 << 40
+                     ist, fst, ci, cf, kn.no_push() if push is None or self.push_hook is not None else push.args)
+        # joint torques and the reference push-off hook run in Python around every step; a unilateral knee
+        # stop's reaction is read after every step (knee_stop_check)
+        self.per_step = 1 if (self.tq is not None or self.push_hook is not None or self.unilateral) else 1 << 40
 
     def rec(self) -> None:
         """A trajectory row (time, qpos, qvel) of the current state."""
@@ -178,12 +182,12 @@ class MujocoStep(HybridStep):
     def flow(self) -> str:
         """The compiled loop (kernel.advance) runs the steps and their guards; Python handles what it
         returns: events, knee-strike losses, scuffs, failures and the swing foot near the floor
-        (SwingFloorContact), and, with joint torques or a push-off with duration, their hooks
-        around every step."""
+        (SwingFloorContact), and, with joint torques or the reference push-off with duration
+        (LateStancePushoff), their hooks around every step."""
         c, out = self.c, self.out
         d, o, dt = c.data, c.options, c.dt
         ist, fst, args, per_step = self.ist, self.fst, self.args, self.per_step
-        tq, push, swing = self.tq, self.push, self.swing
+        tq, push, swing = self.tq, self.push_hook, self.swing
         qpos = d.qpos
         advance = kn.advance
         while True:
