@@ -115,7 +115,10 @@ def test_run_crosscheck_reports_the_step_errors(tmp_path, monkeypatch):
     rows_m = [_row(0.0, 30.01, 0.3, V_A), _row(5.0, 30.1, 0.9, V_A)]
     study = SimpleNamespace(name="crouch", kind="sweep", base={}, pushoff_direction="hip")
     monkeypatch.setattr(cat, "find_study", lambda name: study)
-    monkeypatch.setattr(cc, "run_pair", lambda st, out, **kw: {"analytic": (rows_a, []), "mujoco": (rows_m, [])})
+    import mjgait.studies.experiments.paired as paired
+
+    monkeypatch.setattr(paired, "run_pairs",
+                        lambda sts, out, **kw: [{"analytic": (rows_a, []), "mujoco": (rows_m, [])} for _ in sts])
     monkeypatch.setattr(me, "MujocoEngine", lambda: StandIn({0.0: np.full(3, 1e-4), 5.0: np.full(3, 1e-4)}))
     res = cc.run_crosscheck(tmp_path, studies=["crouch"])
     assert [p["verdict"] for p in res["points"]] == ["within", "amplified"]

@@ -43,7 +43,8 @@ def test_specialised_rhs_equals_general_bit_for_bit(params):
                 fast = model.work[132:143].copy()
                 rhs_into_general(q[i], qd[i], model, contact, locked, 0.01)
                 ref = model.work[132:143].copy()
-                assert np.array_equal(fast, ref), (i, contact, locked, fast - ref)
+                # entries a mode leaves unset (NaN in both) compare equal; every value bit for bit
+                assert np.array_equal(fast, ref, equal_nan=True), (i, contact, locked, fast - ref)
                 n += 1
     assert n > 100
 
