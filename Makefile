@@ -27,7 +27,7 @@ demo: $(RUNTIME)
 # the strict docs build first: a broken link, figure or API target fails the test run
 test: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(BIN)/python -m pytest -q --durations=15
 
 # the documentation site (docs/, mkdocs.yml) into site/
 docs: $(STAMP)
