@@ -48,8 +48,8 @@ BORDER_STEPS = 10.0
 def combine_differences(base: StepResult, rps: list[StepResult], rms: list[StepResult] | None, eps: float
                         ) -> tuple[np.ndarray | None, np.ndarray | None, float | None]:
     """Multipliers, Jacobian and one-sided mismatch from the forward maps ``rps`` and (when given)
-    the backward maps ``rms`` at ``eps`` around ``base`` (the arithmetic of
-    :func:`mjgait.gait.solve.floquet`; forward differences alone when ``rms`` is None: mismatch None)."""
+    the backward maps ``rms`` at ``eps`` around ``base`` (:func:`mjgait.gait.solve.floquet`'s central
+    differences are this with both; forward differences alone when ``rms`` is None: mismatch None)."""
     n = len(rps)
     J = np.empty((n, n))
     mismatch: float | None = 0.0 if rms is not None else None

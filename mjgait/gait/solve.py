@@ -21,7 +21,7 @@ import numpy as np
 from mjgait.engines.base import RECORD_EXACT, RECORD_FREE, Engine, EngineName
 from mjgait.engines.registry import resolve_engine
 from mjgait.gait.newton import Evaluation, NewtonResult, newton
-from mjgait.gait.onesided import newton_floquet
+from mjgait.gait.onesided import combine_differences, newton_floquet
 from mjgait.gait.periodic import PeriodicGait, final_status
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
@@ -99,27 +99,10 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
         base = step(v)
     if not base.ok:
         return None, None, None
-    J = np.empty((n, n))
-    mismatch: float | None = 0.0
-    diff = np.zeros((n, n))
     dvs = [eps * np.eye(n)[j] for j in range(n)]
     vs = [x for dv in dvs for x in (v + dv, v - dv)]
     rs = list(step_many(vs)) if step_many is not None else [step(x) for x in vs]
-    for j in range(n):
-        rp, rm = rs[2 * j], rs[2 * j + 1]
-        if rp.ok and rm.ok:
-            jf = (rp.v_end - base.v_end) / eps
-            jb = (base.v_end - rm.v_end) / eps
-            J[:, j] = 0.5 * (jf + jb)
-            diff[:, j] = jf - jb
-        elif rp.ok or rm.ok:
-            J[:, j] = (rp.v_end - base.v_end) / eps if rp.ok else (base.v_end - rm.v_end) / eps
-            mismatch = None
-        else:
-            return None, None, None
-    if mismatch is not None:
-        mismatch = float(np.max(np.abs(diff)) / max(1.0, float(np.max(np.abs(J)))))
-    return np.linalg.eigvals(J), J, mismatch
+    return combine_differences(base, rs[0::2], rs[1::2], eps)
 
 
 # --- periodic gaits ---------------------------------------------------------------------
