@@ -72,19 +72,9 @@ def phase_rhs(y, model, contact, sw_locked, K0):
     With joint torques the state is y = (Q, Qd, t, W) (16,): the time since the step's start and
     the work done by each joint's torque (mjgait.walker.torques), whose rates are 1 and the joint powers.
     """
-    n = y.shape[0]
-    if n > 12:
-        model.clock[0] = y[12]
-    rhs_into(y[:6], y[6:12], model, contact, sw_locked, K0)
+    dy = np.empty(y.shape[0])
+    _rhs_row(y, model, contact, sw_locked, K0, dy)
     work = model.work
-    dy = np.empty(n)
-    for i in range(6):
-        dy[i] = y[6 + i]
-        dy[6 + i] = work[132 + i]
-    if n > 12:
-        dy[12] = 1.0
-        for i in range(3):
-            dy[13 + i] = work[140 + i]
     lam = np.empty(3)
     lam[0] = work[138]
     lam[1] = work[139]

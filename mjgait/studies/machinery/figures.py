@@ -77,6 +77,14 @@ def _edge_marks(edges: Sequence[Any]) -> list[tuple[float, str]]:
     return out
 
 
+def _draw_edge_marks(a: Any, marks: Sequence[tuple[float, str]]) -> None:
+    """Each edge of :func:`_edge_marks` as a dashed vertical line labelled at the top of the axes ``a``."""
+    for value, label in marks:
+        a.axvline(value, color="0.5", lw=0.8, ls="--")
+        a.annotate(label, (value, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
+                   textcoords="offset points", fontsize=7, color="0.3")
+
+
 def plot_single_sweep(rows: Sequence[dict[str, Any]], param: str, out_path: str | Path, *, title: str = "",
                       edges: Sequence[Any] = ()) -> Path:
     """Figs 4/6/8 from one sweep's rows: stable gaits solid, unstable ones (where the sweep solved them, past a
@@ -116,10 +124,7 @@ def plot_single_sweep(rows: Sequence[dict[str, Any]], param: str, out_path: str 
     marks = _edge_marks(edges)
     for a in axs:
         a.set_xlabel(LABELS.get(param, param))
-        for value, label in marks:
-            a.axvline(value, color="0.5", lw=0.8, ls="--")
-            a.annotate(label, (value, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
-                       textcoords="offset points", fontsize=7, color="0.3")
+        _draw_edge_marks(a, marks)
     if title:
         fig.suptitle(title, fontsize=10)
     return save_figure(fig, out_path)
@@ -144,10 +149,7 @@ def plot_slope_bifurcation(rows: Sequence[dict[str, Any]], param: str, out_path:
         a.set_ylabel(label)
         a.set_xlabel(LABELS.get(param, param))
         a.legend(fontsize=8)
-        for value, mark in _edge_marks(edges):
-            a.axvline(value, color="0.5", lw=0.8, ls="--")
-            a.annotate(mark, (value, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
-                       textcoords="offset points", fontsize=7, color="0.3")
+        _draw_edge_marks(a, _edge_marks(edges))
     if title:
         fig.suptitle(title, fontsize=10)
     return save_figure(fig, out_path)
