@@ -8,8 +8,8 @@ Each preset is the walker's body set to a published model (numbers and sources i
   sqrt(1 m / 9.81 m/s^2) to compare them; angles and the slope are the same in both).
 * ``compass``: Goswami, Thuilot and Espiau 1998, the compass-gait biped: hip mass 10 kg, a 5 kg
   point mass at the middle of each 1 m leg, point feet, straight legs.
-* ``kneed``: a walker with knees after McGeer 1990, "Passive walking with knees" (thigh and shank
-  masses, free swing knee, round feet); the numbers that are not certain are marked in the docs.
+* ``kneed``: McGeer 1990, "Passive walking with knees" (Fig. 2): thigh and shank masses, a free swing
+  knee whose stop holds the shank at a knee offset angle, round feet, 1 m legs and a 1 kg walker.
 
 Every preset has no push-off (``pushoff_Ns = 0``, the slope supplies the energy) and therefore a
 downhill slope (``slope_deg`` > 0). Two limits stand for what the model cannot make exactly zero
@@ -23,7 +23,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["PRESETS", "preset_values", "POINT_FOOT_M", "TINY_KG", "COMPASS_FOOT_KG", "COMPASS_FOOT_KGM2", "point_foot"]
+__all__ = ["PRESETS", "preset_values", "MCGEER_KNEED", "POINT_FOOT_M", "TINY_KG", "COMPASS_FOOT_KG",
+           "COMPASS_FOOT_KGM2", "point_foot"]
 
 #: the radius of a point foot's arc (m): small against the 1 m legs (a rolling foot of radius R
 #: moves the contact by R per radian: 1e-4 m over a 0.4 rad step, 4e-5 of the leg)
@@ -66,15 +67,36 @@ def _compass() -> dict[str, Any]:
             "straight_leg": True, "slope_deg": 3.0}
 
 
+#: McGeer 1990's kneed walker (Fig. 2), lengths per leg length l = 1 m, masses per total mass 1 kg:
+#: thigh (mass, radius of gyration, hip to knee, CoM below the hip), shank (mass, radius of gyration,
+#: knee to the bottom of the foot, CoM below the knee, CoM off the shank's line), foot radius,
+#: knee offset angle (rad) and slope (rad)
+MCGEER_KNEED = {"m_t": 0.1, "r_t": 0.135, "l_t": 0.46, "c_t": 0.20, "m_s": 0.062, "r_s": 0.186, "l_s": 0.54,
+                "c_s": 0.24, "w_s": 0.01, "R": 0.20, "eps_k": 0.2, "slope": 0.0456}
+
+
 def _kneed() -> dict[str, Any]:
-    # see docs/classic.md for which of these numbers are McGeer's and which are not certain
-    r = 0.3
-    return {"thigh_length_m": 0.5, "shank_length_m": 0.5, "foot_length_m": 0.0, "foot_radius_m": r,
-            "foot_centre_forward_m": 0.0, "foot_centre_up_m": r, "toe_forward_m": 0.1, "heel_back_m": 0.1,
-            "upper_body_mass_kg": 0.5, "thigh_mass_kg": 0.5, "thigh_inertia_kgm2": 0.0, "thigh_com_m": 0.125,
-            "shank_mass_kg": 0.05, "shank_inertia_kgm2": 0.0, "shank_com_m": 0.175, "foot_mass_kg": TINY_KG,
-            "foot_com_down_m": 0.0, "foot_com_forward_m": 0.0, "foot_inertia_kgm2": 0.0,
-            "slope_deg": math.degrees(0.0504)}
+    # McGeer's knee stop holds the shank's line (knee to foot centre) rotated forward by eps_k from the
+    # thigh's line: the locked knee sits behind the line from the hip to the foot centre. His shank CoM
+    # lies c_s along that line and w_s off it, towards the thigh's side (behind it: the reading under
+    # which the gait exists; docs/classic.md). The model's knee locks with the shank frame along the
+    # thigh, so the shank frame here is McGeer's shank line turned back by eps_k, and the foot centre and
+    # the shank's CoM lie ahead of the frame's axis; the frame's "ankle" is the axis point level with the
+    # foot centre. The shank's CoM is off the axis, which only the foot body's CoM can be: the foot body
+    # (rigid with the shank) carries the shank's mass and inertia, the shank body TINY_KG at the knee
+    g = MCGEER_KNEED
+    e, k, R = g["eps_k"], g["l_s"] - g["R"], g["R"]
+    cx, ankle = k * math.sin(e), k * math.cos(e)
+    com_fwd = g["c_s"] * math.sin(e) - g["w_s"] * math.cos(e)
+    com_down = g["c_s"] * math.cos(e) + g["w_s"] * math.sin(e)
+    reach = 0.9 * R  # the arc's ends, 64 deg either side of its lowest point: never the contact
+    return {"thigh_length_m": g["l_t"], "thigh_mass_kg": g["m_t"], "thigh_inertia_kgm2": g["m_t"] * g["r_t"] ** 2,
+            "thigh_com_m": g["c_t"], "shank_length_m": ankle, "shank_mass_kg": TINY_KG, "shank_inertia_kgm2": 0.0,
+            "shank_com_m": 0.0, "foot_mass_kg": g["m_s"], "foot_inertia_kgm2": g["m_s"] * g["r_s"] ** 2,
+            "foot_com_forward_m": com_fwd, "foot_com_down_m": com_down - ankle, "foot_length_m": R,
+            "foot_radius_m": R, "foot_centre_forward_m": cx, "foot_centre_up_m": 0.0, "toe_forward_m": cx + reach,
+            "heel_back_m": reach - cx, "upper_body_mass_kg": 1.0 - 2.0 * (g["m_t"] + g["m_s"] + TINY_KG),
+            "slope_deg": math.degrees(g["slope"])}
 
 
 #: the presets' field values (functions: ``simplest`` takes ``beta``)
