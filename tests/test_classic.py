@@ -290,7 +290,7 @@ def test_classic_report_section_shows_published_beside_ours():
     for off, within in ((0.03, "yes"), (0.5, "no")):
         res = {"compass_slope": {"rows": [start], "wall_s": 1.0, "edges": [
             {"branch": "slope_deg+", "kind": "period_doubling", "value": pd["value"] + off}]}}
-        L = classic_section(["compass_slope"], st, res, mujoco=False)
+        L = classic_section(["compass_slope"], st, res, mujoco=False, kneed=False)
         row = next(line for line in L if line.startswith(f"| {pd['what']} |"))
         assert f"{pd['value']:g} deg" in row and f"{pd['value'] + off:.6g} deg" in row
         assert row.split("|")[6].strip() == within

@@ -116,3 +116,20 @@ def test_cli_runs_the_kneed_preset():
     assert r.returncode == 0, r.stderr
     stable = next(line for line in r.stdout.splitlines() if line.startswith("stable"))
     assert stable.split()[-1] == "yes"
+
+
+def test_report_rows_show_mcgeer_beside_ours(monkeypatch):
+    """The report's kneed rows (mjgait.studies.report.classic): McGeer's value, ours and whether ours is within
+    the reference's tolerance. No simulation: the modes are stubbed with a real mode 0.005 from the published
+    (within 0.012) and a pair of modulus 0.2 (outside 0.03) at the published phase (within)."""
+    import mjgait.studies.report.classic as classic
+
+    pair = 0.2 * np.exp(1j * PUBLISHED_PAIR_PHASE_RAD)
+    monkeypatch.setattr(classic, "_kneed_modes", lambda engine: (PUBLISHED_REAL + 0.005, pair, ""))
+    refs = classic.references()
+    rows = classic._kneed_rows(refs, "analytic", mujoco=False)
+    within = {key: row.split("|")[6].strip() for key, row in zip(("kneed_real_mode", "kneed_pair_modulus",
+                                                                   "kneed_pair_phase"), rows, strict=True)}
+    assert within == {"kneed_real_mode": "yes", "kneed_pair_modulus": "no", "kneed_pair_phase": "yes"}
+    assert refs["kneed_real_mode"]["value"] == PUBLISHED_REAL and refs["kneed_real_mode"]["tol"] == REAL_TOL
+    assert f"{PUBLISHED_REAL + 0.005:.6g}" in rows[0] and "McGeer 1990" in rows[0]

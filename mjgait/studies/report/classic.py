@@ -5,7 +5,8 @@ branches' located edges and the gaits at their start slopes; this section adds w
 compute: the compass's second period doubling (the two-step gait's own flip, :func:`mjgait.gait.limp.period_two`
 from the located first), the simplest walker's walking limit (:func:`mjgait.gait.passive.walking_limit`),
 MuJoCo's first period doublings (from the analytic gaits at the last stable slopes) and the compass gait at
-3 deg in MuJoCo. The published values come from ``classic_references.toml`` beside
+3 deg in MuJoCo, and McGeer's kneed walker's step-to-step eigenvalues (the ``kneed`` preset in both engines).
+The published values come from ``classic_references.toml`` beside
 this module (reference data, with their sources and tolerances); each row says whether ours is within the
 tolerance. The section is empty where neither slope study ran.
 """
@@ -102,9 +103,10 @@ def _compass_mujoco() -> str:
 
 
 def classic_section(names: list[str], studies: dict[str, Any], results: dict[str, dict[str, Any]], *,
-                    engine: str = "analytic", mujoco: bool = True) -> list[str]:
+                    engine: str = "analytic", mujoco: bool = True, kneed: bool = True) -> list[str]:
     """Markdown lines of the section (none where neither slope study ran); ``mujoco``: also solve the compass
-    gait at 3 deg in MuJoCo (when the studies ran in the analytic engine)."""
+    gait at 3 deg in MuJoCo (when the studies ran in the analytic engine); ``kneed``: also McGeer's kneed
+    walker's step-to-step eigenvalues (the ``kneed`` preset's gait, solved here: no study sweeps it)."""
     have = [n for n in ("simplest_slope", "compass_slope") if n in names]
     if not have:
         return []
@@ -149,7 +151,42 @@ def classic_section(names: list[str], studies: dict[str, Any], results: dict[str
             L.append(f"| compass gait at 3 deg | stable (Goswami et al. 1998) | stance angle "
                      f"{float(s['fixed_point.shank_st_rad']):.5f} rad, multipliers (moduli) {mult} | {mj} | - | - | "
                      "the printed multipliers are not reproduced here (docs/classic.md) |")
+    if kneed:
+        L += _kneed_rows(refs, engine, mujoco=mujoco and engine == "analytic")
     L.append("")
     times = ", ".join(f"{n} {results[n].get('wall_s', math.nan):.1f} s" for n in have)
     L += [f"Study times: {times}; this section's own computations {time.perf_counter() - t0:.1f} s.", ""]
     return L
+
+
+def _kneed_modes(engine: str) -> tuple[float | None, complex | None, str]:
+    """The ``kneed`` preset's gait at McGeer's slope in ``engine``: its real multiplier, its complex one of
+    positive imaginary part (None where the gait or the mode is missing) and a reason where there is no gait."""
+    from mjgait.gait.continuation import find_gait
+    from mjgait.walker.params import WalkerParams
+
+    g = find_gait(WalkerParams.preset("kneed"), engine=engine)
+    if not g.periodic:
+        return None, None, f"no gait ({g.reason})"
+    f = np.asarray(g.floquet)
+    real = [float(x.real) for x in f if abs(x.imag) <= 1e-9]
+    pair = [complex(x) for x in f if x.imag > 1e-9]
+    return (real[0] if len(real) == 1 else None), (pair[0] if len(pair) == 1 else None), ""
+
+
+def _kneed_rows(refs: dict[str, dict[str, Any]], engine: str, *, mujoco: bool) -> list[str]:
+    """McGeer's kneed walker (the ``kneed`` preset, not swept): its step-to-step eigenvalues in ``engine``
+    (and, with ``mujoco``, in MuJoCo) beside Table 1's."""
+    real, pair, why = _kneed_modes(engine)
+    if mujoco:
+        mr, mp, mwhy = _kneed_modes("mujoco")
+    cols = {"kneed_real_mode": (real, None if not mujoco else mr),
+            "kneed_pair_modulus": (None if pair is None else abs(pair), None if not mujoco or mp is None else abs(mp)),
+            "kneed_pair_phase": (None if pair is None else float(np.angle(pair)),
+                                 None if not mujoco or mp is None else float(np.angle(mp)))}
+    rows = []
+    for key, (ours, theirs) in cols.items():
+        ref = refs[key]
+        mj = "not run" if not mujoco else (mwhy or _mj(theirs, ref["unit"]))
+        rows.append(_row(ref, ours, mj, note=why or "McGeer's 4-D section's fourth mode (-0.001) has no counterpart"))
+    return rows
