@@ -25,14 +25,14 @@ from mjgait.walker.presets import MCGEER_KNEED
 PUBLISHED_REAL = 0.073
 PUBLISHED_PAIR_MODULUS, PUBLISHED_PAIR_PHASE_RAD = 0.447, 0.947
 
-#: Tolerances from the rounding of the printed walker. Each of McGeer's numbers is printed to its last digit
-#: (lengths to 0.01, radii of gyration and masses to 0.001); moving one by half a unit of that digit moves the
-#: real mode by at most 0.003 (measured: the shank length, the foot radius), and all of them together, except
-#: the shank's offset w_s, by 0.011 (the sum of the single effects): hence 0.012 on the real mode. w_s (0.01,
-#: one significant digit) matters most: +-0.0025 moves the real mode by +-0.012 and the pair's phase by
-#: +-0.47 rad; it is left out of the tolerances (docs/classic.md gives the gait over its rounding interval).
+#: Tolerances from the rounding of the printed walker: each of McGeer's numbers moved by 0.005 (lengths, eps_k) or
+#: 0.0005 (radii of gyration, masses), half a unit in the last place of a two- or three-decimal number, moves the
+#: real mode by at most 0.003 (measured: the shank length, the foot radius) and all of them together, except the
+#: shank's offset w_s, by 0.012 (the sum of the single effects): hence 0.012 on the real mode. w_s (0.01, one
+#: significant digit) matters most: +-0.0025 moves the real mode by +-0.012 and the pair's phase by +-0.47 rad;
+#: it is left out of the tolerances (docs/classic.md gives the gait over its rounding interval).
 REAL_TOL = 0.012
-#: the same sums for the complex pair (all parameters but w_s): 0.025 on the modulus, 0.37 rad on the phase
+#: the same sums for the complex pair (all parameters but w_s): 0.026 on the modulus, 0.39 rad on the phase
 PAIR_MODULUS_TOL, PAIR_PHASE_TOL_RAD = 0.03, 0.4
 
 
@@ -96,7 +96,7 @@ def test_kneed_gait_complex_pair_matches_mcgeer(kneed_gait):
 def test_kneed_gait_both_engines(kneed_gait):
     """MuJoCo's gait, solved from the analytic one (find_gait's route for MuJoCo), within the cross-engine limits
     of tests/test_cross_engine.py (1 % on speed, step length and frequency, 1 deg on dKFS, 1 mm on clearance), its
-    section state within 1e-3 (rad, rad/s; measured 3.4e-4) and its multipliers' moduli within 0.01 of the analytic
+    section state within 1e-3 (rad, rad/s; measured 3.3e-4) and its multipliers' moduli within 0.01 of the analytic
     (measured 1.3e-4 apart: MuJoCo's first-order time-step error), stable."""
     mj = find_gait(WalkerParams.preset("kneed"), engine="mujoco")
     assert mj.periodic and mj.stable, mj.reason

@@ -184,9 +184,11 @@ def _kneed_rows(refs: dict[str, dict[str, Any]], engine: str, *, mujoco: bool) -
             "kneed_pair_modulus": (None if pair is None else abs(pair), None if not mujoco or mp is None else abs(mp)),
             "kneed_pair_phase": (None if pair is None else float(np.angle(pair)),
                                  None if not mujoco or mp is None else float(np.angle(mp)))}
+    notes = {"kneed_real_mode": "his 4-D section's fourth mode (-0.001) has no counterpart in our 3-D one",
+             "kneed_pair_modulus": "", "kneed_pair_phase": "+- phase of the conjugate pair"}
     rows = []
     for key, (ours, theirs) in cols.items():
         ref = refs[key]
         mj = "not run" if not mujoco else (mwhy or _mj(theirs, ref["unit"]))
-        rows.append(_row(ref, ours, mj, note=why or "McGeer's 4-D section's fourth mode (-0.001) has no counterpart"))
+        rows.append(_row(ref, ours, mj, note=why or notes[key]))
     return rows
