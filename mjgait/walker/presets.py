@@ -78,12 +78,13 @@ MCGEER_KNEED = {"m_t": 0.1, "r_t": 0.135, "l_t": 0.46, "c_t": 0.20, "m_s": 0.062
 def _kneed() -> dict[str, Any]:
     # McGeer's knee stop holds the shank's line (knee to foot centre) rotated forward by eps_k from the
     # thigh's line: the locked knee sits behind the line from the hip to the foot centre. His shank CoM
-    # lies c_s along that line and w_s off it, towards the thigh's side (behind it: the reading under
-    # which the gait exists; docs/classic.md). The model's knee locks with the shank frame along the
-    # thigh, so the shank frame here is McGeer's shank line turned back by eps_k, and the foot centre and
-    # the shank's CoM lie ahead of the frame's axis; the frame's "ankle" is the axis point level with the
-    # foot centre. The shank's CoM is off the axis, which only the foot body's CoM can be: the foot body
-    # (rigid with the shank) carries the shank's mass and inertia, the shank body TINY_KG at the knee
+    # lies c_s along that line and w_s off it, towards the thigh's side (behind it, still ahead of the
+    # thigh's line: of the readings of w_s tried, the one with a stable gait; docs/classic.md). The
+    # model's knee locks with the shank frame along the thigh, so the shank frame here is McGeer's shank
+    # line turned back by eps_k, and the foot centre and the shank's CoM lie ahead of the frame's axis;
+    # the frame's "ankle" is the axis point level with the foot centre. The shank's CoM is off the axis,
+    # which only the foot body's CoM can be: the foot body (rigid with the shank) carries the shank's
+    # mass and inertia, the shank body TINY_KG at the knee
     g = MCGEER_KNEED
     e, k, R = g["eps_k"], g["l_s"] - g["R"], g["R"]
     cx, ankle = k * math.sin(e), k * math.cos(e)
