@@ -67,6 +67,9 @@ class EngineCapabilities:
         the engine continues from its own nominal gait.
     knee_stop_rules: the swing knee's stop rules (``WalkerParams.knee_stop``) the step map
         implements (:mod:`mjgait.engines.contact_rules`).
+    smooth_map: the step map is smooth to round-off between the borders it reports (no contact
+        switching inside a step that a margin does not name), so branch continuation may take
+        forward differences at its nodes (:class:`mjgait.gait.arclength.MapProblem` ``smooth``).
     """
 
     newton_tol: float
@@ -78,6 +81,7 @@ class EngineCapabilities:
     floquet_one_sided: bool = False
     seeded_by: str | None = None
     knee_stop_rules: frozenset[str] = frozenset({"lock"})
+    smooth_map: bool = False
 
     def supports(self, option: str) -> bool:
         """Whether ``step`` takes the keyword option ``option``."""

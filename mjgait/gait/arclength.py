@@ -13,7 +13,11 @@ Maps are the cost (about 1 ms each analytically, 40 ms in MuJoCo), so the Jacobi
 reused by the corrector (with Broyden updates), a fresh one is formed once per accepted point (it gives the
 multipliers and test functions there, and is needed anyway), and :attr:`MapProblem.maps` counts every step.
 The Jacobian is the problem's ``jacobian`` hook or central differences (which also give the margins' gradients
-and the forward/backward mismatch that tells where the map is not smooth).
+and the forward/backward mismatch that tells where the map is not smooth). A problem marked ``smooth`` (a map
+smooth to round-off between its borders: the analytic engine's) takes forward differences at the branch's
+nodes, where they only have to show which test functions change sign (n + 1 maps instead of 2 (n + 1)), and
+central ones wherever a value is located; its predictor steps are cut at once when the corrector does not
+contract with the last node's Jacobian, instead of forming a fresh one at the far-off predicted point.
 
 Why our own and not pycont-lite (0.6.0): its matrix-free corrector spends a map per Krylov iteration, it needs
 every map to return an array (a failed step has nothing to give, no partial branch comes back), and it watches
@@ -54,7 +58,7 @@ class StepEval:
 class Linearization:
     """``dS^k/dv`` (n, n), ``dS^k/dp`` (n,), the margins' gradients in (v, p) (central differences only), and
     ``kink``: the largest forward/backward difference-quotient mismatch relative to the column's scale (0 for the
-    analytic hook): O(eps) where the map is smooth, O(1) across a kink."""
+    analytic hook, NaN for forward differences: not checked): O(eps) where the map is smooth, O(1) across a kink."""
 
     Jv: np.ndarray
     Jp: np.ndarray
@@ -72,12 +76,15 @@ class MapProblem:
 
     step(v, p) -> StepEval. jacobian(v, p) -> (dS/dv, dS/dp) of one step, optional: without it, central
     differences with relative step ``eps`` (one-sided where one side fails). maps counts step evaluations.
-    Period k composes k steps; its margins are the minimum of each margin over the k steps."""
+    Period k composes k steps; its margins are the minimum of each margin over the k steps. smooth: the map is
+    smooth to round-off between its borders, so the branch's nodes take forward differences and a predictor
+    step whose corrector does not contract is cut without a fresh Jacobian (see the module docstring)."""
 
     step: Callable[[np.ndarray, float], StepEval]
     jacobian: Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray]] | None = None
     eps: float = 1e-6
     maps: int = 0
+    smooth: bool = False
 
     def compose(self, v: np.ndarray, p: float, period: int = 1) -> tuple[StepEval, list[np.ndarray]]:
         """``S^period(v, p)`` and the states visited: v, S(v), ... up to the last one reached."""
@@ -99,10 +106,11 @@ class MapProblem:
     def evaluate(self, v: np.ndarray, p: float, period: int = 1) -> StepEval:
         return self.compose(v, p, period)[0]
 
-    def linearize(self, v: np.ndarray, p: float, period: int = 1,
-                  base: StepEval | None = None) -> tuple[Linearization | None, str]:
+    def linearize(self, v: np.ndarray, p: float, period: int = 1, base: StepEval | None = None,
+                  forward: bool = False) -> tuple[Linearization | None, str]:
         """The Jacobians of ``S^period`` at (v, p) (base: the evaluation there, when known), or (None, the
-        failure key) where a step failed."""
+        failure key) where a step failed. forward: forward differences (backward for a column whose forward
+        step fails), no kink check (``kink`` NaN)."""
         if self.jacobian is not None:
             e, states = self.compose(v, p, period - 1)
             if not e.ok:
@@ -112,21 +120,25 @@ class MapProblem:
                 A, b = self.jacobian(x, p)
                 Jv, Jp = np.asarray(A, dtype=float) @ Jv, np.asarray(A, dtype=float) @ Jp + np.asarray(b, float)
             return Linearization(Jv, Jp), ""
-        return self._differences(np.append(v, p), period, base)
+        return self._differences(np.append(v, p), period, base, forward)
 
-    def _differences(self, x: np.ndarray, period: int, base: StepEval | None) -> tuple[Linearization | None, str]:
-        """Central differences of the state and the margins in each of (v, p); one-sided for a column where one
-        side fails; (None, the failure key) where both do."""
+    def _differences(self, x: np.ndarray, period: int, base: StepEval | None,
+                     forward: bool = False) -> tuple[Linearization | None, str]:
+        """Central differences of the state and the margins in each of (v, p) (``forward``: one-sided only);
+        one-sided for a column where one side fails; (None, the failure key) where both do."""
         base = base if base is not None else self.evaluate(x[:-1], x[-1], period)
         if not base.ok:
             return None, base.failure
         keys, n = list(base.margins), base.v_next.size
         f0 = np.append(base.v_next, [base.margins[k] for k in keys])
-        D, kink = np.empty((f0.size, x.size)), 0.0
+        D, kink = np.empty((f0.size, x.size)), (math.nan if forward else 0.0)
         for j in range(x.size):
             h = self.eps * max(1.0, abs(x[j]))
             dx = h * np.eye(x.size)[j]
-            ends = [self.evaluate(xt[:-1], xt[-1], period) for xt in (x + dx, x - dx)]
+            ends = [self.evaluate(xt[:-1], xt[-1], period) for xt in ((x + dx,) if forward else (x + dx, x - dx))]
+            if forward:  # the backward step only where the forward one fails
+                ends.append(self.evaluate(x[:-1] - dx[:-1], x[-1] - dx[-1], period) if not ends[0].ok
+                            else StepEval(None, {}, ""))
             plus, minus = (np.append(e.v_next, [e.margins.get(k, np.nan) for k in keys]) if e.ok else None
                            for e in ends)
             if plus is None and minus is None:
@@ -227,9 +239,10 @@ class Solve:
 
 
 def correct(prob: MapProblem, x0: np.ndarray, c: np.ndarray, b: float, A: np.ndarray, *, period: int, tol: float,
-            max_iter: int) -> Solve:
+            max_iter: int, refresh: bool = True) -> Solve:
     """Newton on ``[S^k(v, p) - v ; c . x - b] = 0`` from x0, with A (``d(S^k - v)/d(v, p)`` at a nearby point)
-    Broyden-updated after each accepted step, and one fresh Jacobian when a step fails to halve the residual.
+    Broyden-updated after each accepted step, and one fresh Jacobian when a step fails to halve the residual
+    (``refresh``; without it such a step ends the correction: not converged).
     Returns x = None with the failure key when a step failed, or with "" when Newton did not converge."""
     x = np.array(x0, dtype=float)
     e = prob.evaluate(x[:-1], x[-1], period)
@@ -253,7 +266,7 @@ def correct(prob: MapProblem, x0: np.ndarray, c: np.ndarray, b: float, A: np.nda
         rn = en.v_next - xn[:-1]
         resn = float(np.max(np.abs(rn)))
         if resn > 0.5 * res and resn > tol:
-            if fresh:
+            if fresh or not refresh:
                 break
             lin, why = prob.linearize(x[:-1], x[-1], period, e)
             if lin is None:
@@ -282,7 +295,7 @@ def branch_tangent(A: np.ndarray, ref: np.ndarray) -> np.ndarray:
 
 def _node(prob: MapProblem, sol: Solve, ref: np.ndarray, s: float, cfg: _Settings) -> tuple[_Node | None, str]:
     """A branch node at a corrected point: its fresh Jacobian, tangent and test functions."""
-    lin, why = prob.linearize(sol.x[:-1], sol.x[-1], cfg.period, sol.e)
+    lin, why = prob.linearize(sol.x[:-1], sol.x[-1], cfg.period, sol.e, forward=prob.smooth)
     if lin is None:
         return None, why
     t = branch_tangent(lin.matrix(), ref)
@@ -331,7 +344,7 @@ def _advance(prob: MapProblem, a: _Node, ds: float, cfg: _Settings) -> tuple[_No
     key "" when Newton did not converge). A step whose tangent turns by more than about 37 degrees is refused
     (it may have jumped to another branch)."""
     xp = a.x + ds * a.t
-    sol = correct(prob, xp, a.t, float(a.t @ xp), a.lin.matrix(), **cfg.solver())
+    sol = correct(prob, xp, a.t, float(a.t @ xp), a.lin.matrix(), **cfg.solver(), refresh=not prob.smooth)
     if sol.x is None:
         return None, sol
     node, why = _node(prob, sol, a.t, a.s + float(np.linalg.norm(sol.x - a.x)), cfg)

@@ -93,6 +93,11 @@ class WalkerMap:
     def at(self, p: float) -> WalkerParams:
         return self.params.replace(**{self.field: float(p)})
 
+    def problem(self) -> MapProblem:
+        """This map as a continuation problem, differenced as the engine's smoothness allows
+        (``capabilities.smooth_map``)."""
+        return MapProblem(self, smooth=bool(getattr(self.engine.capabilities, "smooth_map", False)))
+
     def __call__(self, v: np.ndarray, p: float) -> StepEval:
         try:
             q = self.at(p)
@@ -228,7 +233,7 @@ def find_edges(params: WalkerParams, field_name: str, *, direction: int = 1, eng
         guess = g.fixed_point
     d0, d1 = default_steps(field_name)
     wmap = WalkerMap(params, field_name, eng, dict(step_options or {}))
-    prob = MapProblem(wmap)
+    prob = wmap.problem()
     ds, ds_max = (d0 if ds is None else ds), (d1 if ds_max is None else ds_max)
     br = continue_branch(prob, np.asarray(guess, dtype=float), p0, p_range=(lo, hi), ds=ds, ds_max=ds_max,
                          direction=direction, max_points=max_points, **continue_kw)

@@ -17,7 +17,6 @@ import numpy as np
 
 from mjgait.engines.base import Engine
 from mjgait.engines.registry import resolve_engine
-from mjgait.gait.arclength import MapProblem
 from mjgait.gait.bifurcation import json_complex, json_number
 from mjgait.gait.branch_switch import switch_period_doubling
 from mjgait.gait.edges import EdgeRecord, WalkerMap, default_steps, field_range, find_edges, orbit_measures
@@ -39,11 +38,14 @@ class LimpBranch:
     end: str = ""
     maps: int = 0
     reason: str = ""
+    #: the parameter at every point of the branch where the two-step gait is stable
+    stable_p: list[float] = field(default_factory=list)
 
     @property
     def stable_range(self) -> tuple[float, float] | None:
-        """The range of the parameter over which the sampled two-step gait is stable (None if nowhere)."""
-        ps = [r["p"] for r in self.rows if r["stable"]]
+        """The range of the parameter over which the two-step gait's branch points are stable (None if nowhere;
+        the sampled rows where the branch points are not kept)."""
+        ps = self.stable_p or [r["p"] for r in self.rows if r["stable"]]
         return (min(ps), max(ps)) if ps else None
 
     def to_dict(self) -> dict[str, Any]:
@@ -73,13 +75,14 @@ def period_two(params: WalkerParams, flip: EdgeRecord, *, engine: str | Engine =
     lo, hi = p_range if p_range is not None else field_range(fname)
     wmap = WalkerMap(params, fname, eng)
     d0, d1 = default_steps(fname)
-    pd = switch_period_doubling(MapProblem(wmap), flip.edge, p_range=(lo, hi), ds=d0, ds_max=ds_max or d1,
+    pd = switch_period_doubling(wmap.problem(), flip.edge, p_range=(lo, hi), ds=d0, ds_max=ds_max or d1,
                                 max_points=max_points)
     out = LimpBranch(flip, pd.orbit is not None, pd.side, maps=pd.maps, reason=pd.reason)
     if pd.branch is None:
         return out
     out.end = pd.branch.end
     pts = pd.branch.points
+    out.stable_p = [float(pt.p) for pt in pts if pt.stable]
     for pt in pts[::max(1, len(pts) // samples)] + pts[-1:]:
         steps = orbit_measures(wmap, pt.v, pt.p, 2)
         out.rows.append({"p": json_number(pt.p), "stable": bool(pt.stable),
@@ -112,7 +115,7 @@ def solve_period_two(params: WalkerParams, field_name: str, *, engine: str | Eng
     # the range ends at the target (the branch lands on it) and reaches one small step past the flip on its
     # other side: there the two-step orbit of a subcritical flip starts, and its branch ends at once
     p_range = (flip.value - ds, target) if direction > 0 else (target, flip.value + ds)
-    pd = switch_period_doubling(MapProblem(wmap), flip.edge, p_range=p_range, ds=ds, ds_max=ds_max)
+    pd = switch_period_doubling(wmap.problem(), flip.edge, p_range=p_range, ds=ds, ds_max=ds_max)
     pts = [] if pd.branch is None else pd.branch.points
     hit = next((pt for pt in pts if abs(pt.p - target) <= 1e-9 * max(1.0, abs(target))), None)
     if hit is None:

@@ -132,7 +132,7 @@ def locate_edge(task: dict[str, Any]) -> dict[str, Any]:
         span = hi - lo
         es = find_edges(p, loc["param"], direction=int(loc["direction"]), engine=task["engine"],
                         p_range=(lo, hi), guess=carry.get("fixed_point"), ds=span / 20.0, ds_max=span / 4.0,
-                        max_points=60, step_options=task.get("kwargs") or None, max_events=1, tail_points=2)
+                        max_points=60, step_options=task.get("kwargs") or None, max_events=1)
     except (ParamError, ValueError, ArithmeticError) as e:
         rec.update(status=Status.ERROR, reason=f"edge not located: {type(e).__name__}: {e}")
         rec["located"] = None
