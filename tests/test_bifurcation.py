@@ -164,6 +164,28 @@ def test_hook_uses_fewer_maps_than_differences():
     assert counts[1][0] < counts[0][0] and counts[1][1] < counts[0][1]
 
 
+@pytest.mark.parametrize("case", ["fold", "flip", "neimark_sacker", "border"])
+def test_smooth_problem_locates_the_same_edges_in_fewer_maps(case):
+    """A map declared smooth (forward differences at the branch points, no fresh Jacobian for a predictor step
+    that does not contract) locates each edge to the same tolerances as central differences, in fewer maps."""
+    step, v0, p0, rng, direction, kind, exact = {
+        "fold": (fold_map, [0.5, 0.5], 0.25, (-1.0, 0.5), -1, "fold", 0.0),
+        "flip": (logistic, [1.0 - 1.0 / 2.5], 2.5, (2.5, 3.2), 1, "period_doubling", 3.0),
+        "neimark_sacker": (delayed_logistic_3d, [1 / 3, 1 / 3, 1 / 6.3], 1.5, (1.5, 2.3), 1, "neimark_sacker", 2.0),
+        "border": (guarded_map(True), [0.0, 0.0], 0.0, (-1.0, 2.0), 1, "border", (math.sqrt(2.2) - 1.0) / 1.2),
+    }[case]
+    runs = {}
+    for smooth in (False, True):
+        runs[smooth] = continue_branch(MapProblem(step, smooth=smooth), v0, p0, p_range=rng, ds=0.05, ds_max=0.1,
+                                       direction=direction)
+    for br in runs.values():
+        edge = only(br.events, kind)
+        assert abs(edge.value - exact) <= P_TOL
+        if kind != "border":
+            assert abs(edge.multiplier - 1.0) <= LAM_TOL or abs(edge.multiplier + 1.0) <= LAM_TOL
+    assert runs[True].maps < runs[False].maps
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_neimark_sacker_of_the_delayed_logistic_map(dim):
     step, v0 = (delayed_logistic, [1 / 3, 1 / 3]) if dim == 2 else (delayed_logistic_3d, [1 / 3, 1 / 3, 1 / 6.3])

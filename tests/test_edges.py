@@ -127,7 +127,11 @@ def test_sweep_names_its_edge_and_skips_past_a_fold(tmp_path) -> None:
     assert edge["kind"] == "fold" and abs(edge["multiplier"] - 1.0) < 1e-3
     assert edge["last_stable"] < edge["value"] < edge["first_failed"]
     rows = {r["params"]["crouch_deg"]: r for r in oc.records}
-    assert rows[edge["first_failed"]]["status"] != "ok"  # the one failed point that found the edge
+    # the first value past the fold: the fast start from 28 deg gave no stable gait, so the edge was located
+    # first (the record carries it) and the value skipped, with no failing Newton solve
+    first = rows[edge["first_failed"]]
+    assert first["status"] == "skipped" and "beyond the fold" in first["reason"]
+    assert first["located"]["kind"] == "fold" and first["located"]["value"] == edge["value"]
     past = [r for c, r in rows.items() if c > edge["first_failed"]]
     assert past and all(r["status"] == "skipped" and "beyond the fold" in r["reason"] for r in past)
     saved = json.loads(oc.json_path.read_text())["edges"]

@@ -47,7 +47,8 @@ says), with the machine's core count and the library versions:
   ``explore_crosscheck_maps`` (it divided by ``mujoco_bare_step_ms``: bare step maps per cross-check);
 * with ``--paper``: ``paper_total_s`` (``python -m mjgait.cli.paper``, analytic, every
   study, the walk studies of "Beyond the paper" included), ``paper_studies_s`` (the same with
-  ``--no-beyond``: the paper's own studies) and ``grid_peak_rss_mib`` (peak resident memory of a
+  ``--no-beyond``: the sweeps and grids, the paper's and the what-if ones), ``paper_own_studies_s`` (only
+  the paper's own studies, ``mjgait.studies.report.paper.ORDER``) and ``grid_peak_rss_mib`` (peak resident memory of a
   full 2-D grid sweep), and ``crosscheck_s`` (``python -m mjgait.cli.crosscheck``: the crouch, push-off and
   hip sweeps in both engines, default workers) with ``crosscheck_exit_code`` (1 where a point is outside the
   limits: the check's own verdict, not a failure of the run).
@@ -365,6 +366,12 @@ def bench_paper() -> dict[str, float]:
         wall, _, rc = _run_child([sys.executable, "-m", "mjgait.cli.paper", "--out", d, "--no-progress",
                                   "--no-beyond"])
         out["paper_studies_s"] = wall
+    from mjgait.studies.report.paper import ORDER
+
+    with tempfile.TemporaryDirectory() as d:  # the studies of the paper itself (no what-if studies)
+        wall, _, rc = _run_child([sys.executable, "-m", "mjgait.cli.paper", "--out", d, "--no-progress",
+                                  "--no-beyond", "--only", *ORDER])
+        out["paper_own_studies_s"] = wall
     grid = root / "sweeps" / "pushoff_x_crouch.toml"
     if grid.exists():
         with tempfile.TemporaryDirectory() as d:

@@ -92,8 +92,13 @@ def _secant(v: np.ndarray, jac: np.ndarray | None, a: np.ndarray, b: np.ndarray,
 def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
               guess_params: WalkerParams | None = None, max_halvings: int = 8,
               pushoff_angle_rad: float | None = None, pushoff_duration_s: float = 0.0,
-              guess_jacobian: np.ndarray | None = None, guess_prev: tuple | None = None) -> PeriodicGait:
+              guess_jacobian: np.ndarray | None = None, guess_prev: tuple | None = None,
+              fast_only: bool = False) -> PeriodicGait | None:
     """The periodic gait at ``params`` on the branch connected to the nominal gait (:func:`_find_gait`).
+
+    ``fast_only``: from a neighbour's guess with a predicted start (its Jacobian or the point before it), only
+    the fast path: None where it gives no stable gait (the caller decides whether the plain search is worth its
+    cost, e.g. a sweep that first locates the edge it may have crossed); without such a start it has no effect.
 
     A passive straight-leg walker (:func:`mjgait.gait.passive.is_passive`) without a ``guess`` whose gait is
     not found stable that way (near a period doubling the push-off walker's branch may not reach it, or reach
@@ -102,8 +107,8 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
     kw = {"engine": engine, "max_halvings": max_halvings, "pushoff_angle_rad": pushoff_angle_rad,
           "pushoff_duration_s": pushoff_duration_s}
     gait = _find_gait(params, guess=guess, guess_params=guess_params, guess_jacobian=guess_jacobian,
-                      guess_prev=guess_prev, **kw)
-    if guess is not None or not is_passive(params) or (gait.periodic and gait.stable):
+                      guess_prev=guess_prev, fast_only=fast_only, **kw)
+    if gait is None or guess is not None or not is_passive(params) or (gait.periodic and gait.stable):
         return gait
     t0 = time.perf_counter()
     half = _find_gait(params.replace(slope_deg=0.5 * params.slope_deg), **kw)
@@ -120,8 +125,10 @@ def find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: n
 def _find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: np.ndarray | None = None,
                guess_params: WalkerParams | None = None, max_halvings: int = 8,
                pushoff_angle_rad: float | None = None, pushoff_duration_s: float = 0.0,
-               guess_jacobian: np.ndarray | None = None, guess_prev: tuple | None = None) -> PeriodicGait:
-    """The periodic gait at ``params`` on the branch connected to the nominal gait.
+               guess_jacobian: np.ndarray | None = None, guess_prev: tuple | None = None,
+               fast_only: bool = False) -> PeriodicGait | None:
+    """The periodic gait at ``params`` on the branch connected to the nominal gait (``fast_only``: see
+    :func:`find_gait`).
 
     With ``guess`` (a fixed point at ``guess_params``, a neighbour in a sweep) the
     continuation starts there; otherwise it starts at the nominal gait of the same
@@ -217,6 +224,8 @@ def _find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: 
             gait = solve_gait(params, v if pred is None else pred, engine=eng, step_options=opts,
                               jacobian=pred_jac, max_iter=FAST_PATH_MAX_ITER, strict=True)
             if gait.status != Status.OK:
+                if fast_only:
+                    return None
                 gait = None
         if gait is None:
             gait = solve_gait(params, v, engine=eng, step_options=opts)

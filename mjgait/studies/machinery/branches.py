@@ -8,12 +8,13 @@ A branch yields :class:`Point` (solve this; the driver sends back its record),
   up and down, each point warm-started from the last stable fixed point of its
   branch. A failed point is recorded and the branch goes on past it; after
   ``max_failures`` consecutive failures the branch ends and its remaining values
-  are recorded as ``skipped``. At the first failure after a stable point the edge
-  between them is located by continuation (role ``locate``, :func:`mjgait.gait.edges.find_edges`)
-  and named (fold, period doubling, Neimark-Sacker, border); past a fold or a border the
-  branch's remaining values are skipped without a solve. Where no edge is located (other
-  solvers, held targets), the edge is bisected to ``edge_tol`` (role ``edge``;
-  :func:`mjgait.gait.bisect.bisection`).
+  are recorded as ``skipped``. Where the solver's fast path from a stable point gives no stable
+  gait at the next value, the edge between them is located by continuation
+  (:func:`mjgait.gait.edges.find_edges`, in the same task) and named (fold, period doubling,
+  Neimark-Sacker, border) before the value is solved in full; past a fold or a border that value
+  and the branch's remaining ones are skipped without a solve. A solver without a fast path locates
+  at the first failure instead (role ``locate``). Where no edge is located (other solvers, held
+  targets), the edge is bisected to ``edge_tol`` (role ``edge``; :func:`mjgait.gait.bisect.bisection`).
 * ``grid``: a continuation along ``rows`` at ``axis.start`` seeds one independent
   continuation along ``axis`` per row value.
 """
@@ -28,7 +29,7 @@ from typing import Any
 from mjgait.gait.bisect import bisection
 from mjgait.gait.record import as_float, failed_record
 from mjgait.studies.machinery.files import Axis, Study
-from mjgait.studies.machinery.points import PUSHOFF_OPTION
+from mjgait.studies.machinery.points import PUSHOFF_OPTION, beyond_edge, ends_branch
 from mjgait.walker.results import Status
 
 __all__ = ["Ctx", "Emit", "Point", "Spawn", "study_root"]
@@ -46,6 +47,9 @@ class Point:
     kwargs: dict[str, Any] | None = None
     #: not a gait to solve but the edge to locate between two values (see points.locate_edge)
     locate: dict[str, Any] | None = None
+    #: solve the gait, but where the fast path from the neighbour fails, locate the edge between the neighbour
+    #: and this point first, and skip the point when the branch ends before it (see points._probe)
+    probe: dict[str, Any] | None = None
 
 
 @dataclass
@@ -112,16 +116,7 @@ class Ctx:
         return p
 
 
-#: kinds of edge past which the branch has no periodic gait nearby (past a period doubling or a
-#: Neimark-Sacker the symmetric gait goes on, unstable, and the branch marches on)
-_ENDS_BRANCH = ("fold", "border")
-#: borders of the mode sequence, not failures (knee strike after heel strike, a toe pivot that starts or
-#: ends): the gait goes on past them in another sequence of modes, so the branch marches on
-_MODE_BORDERS = ("knee_strike_lead_s", "stance_foot_past_toe_rad")
-
-
-def _ends_branch(loc: dict[str, Any] | None) -> bool:
-    return bool(loc) and loc["kind"] in _ENDS_BRANCH and loc.get("constraint") not in _MODE_BORDERS
+_ends_branch = ends_branch
 
 
 def _locate(ctx: Ctx, axis: Axis, fixed_vals: dict[str, float], a: float, b: float, carry: dict | None,
@@ -137,11 +132,6 @@ def _locate(ctx: Ctx, axis: Axis, fixed_vals: dict[str, float], a: float, b: flo
     return loc if loc and min(a, b) <= loc["value"] <= max(a, b) else None
 
 
-def _beyond(loc: dict[str, Any]) -> str:
-    c = f" ({loc['constraint']})" if loc.get("constraint") else ""
-    return f"beyond the {loc['kind'].replace('_', ' ')}{c} at {loc['param']} = {loc['value']:.6g}"
-
-
 def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, float], carry: dict | None,
             name: str, fails: int = 0,
             on_point: Callable[[float, dict, dict | None], Iterable] | None = None
@@ -150,10 +140,13 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
 
     ``carry`` warm-starts the first point; ``fails`` counts failures already seen
     (a failed seed). ``on_point(value, record, last_stable_carry)`` may yield more
-    items (spawns). At the first failure after a stable point the edge between them is located by
-    continuation (:func:`_locate`); past a fold or a border the branch has no gait nearby, so its
-    remaining values are recorded as skipped without a solve. Where no edge is located, the edge is
-    bisected as before. Returns a summary with the edge found.
+    items (spawns). Each point after a stable one is a probe (:func:`mjgait.studies.machinery.points._probe`):
+    where the fast path from its neighbour gives no stable gait, the edge between the two is located by
+    continuation before the point is solved in full, and the point itself is skipped when the branch ends
+    (a fold, a border) before it: no Newton solve fails past the edge. Past a fold or a border the branch has
+    no gait nearby, so its remaining values are recorded as skipped without a solve. A failure with no probe
+    behind it (a solver without a fast path) locates the edge then (:func:`_locate`). Where no edge is
+    located, the edge is bisected as before. Returns a summary with the edge found.
     """
     last_ok_v: float | None = None
     last_ok_carry = carry
@@ -167,7 +160,7 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
         if fails >= axis.max_failures or _ends_branch(located):
             key = _key("grid", vals)
             if _ends_branch(located) and fails < axis.max_failures:
-                why = f"{_beyond(located)}: no periodic gait nearby on this branch"
+                why = f"{beyond_edge(located)}: no periodic gait nearby on this branch"
             else:
                 why = (f"branch {name} ended after {axis.max_failures} consecutive failures "
                        f"(last at {axis.param}={stopped_at:g}: {last_fail_reason})")
@@ -177,8 +170,16 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
             if on_point:
                 yield from on_point(v, rec, last_ok_carry)
             continue
+        probe = None
+        if ctx.locate_edges and ctx.targets is None and located is None and last_ok_v is not None \
+                and first_fail_after_ok is None and last_ok_carry is not None:
+            probe = {"param": axis.param, "direction": 1 if v > last_ok_v else -1, "p_range": [last_ok_v, v]}
         rec = yield Point(_key("grid", vals), ctx.params(vals, last_ok_carry), last_ok_carry, meta,
-                           ctx.targets, ctx.kwargs)
+                          ctx.targets, ctx.kwargs, probe=probe)
+        probed = probe is not None and "located" in rec
+        if probed and located is None:
+            loc = rec.get("located")
+            located = loc if loc and min(last_ok_v, v) <= loc["value"] <= max(last_ok_v, v) else None
         if _ok(rec):
             last_ok_v, last_ok_carry, fails, first_fail_after_ok = v, _carry_of(rec, last_ok_carry), 0, None
         else:
@@ -186,7 +187,7 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
             stopped_at, last_fail_reason = v, rec.get("reason", "")
             if first_fail_after_ok is None and last_ok_v is not None:
                 first_fail_after_ok = v
-                if located is None:
+                if located is None and not probed:
                     located = yield from _locate(ctx, axis, fixed_vals, last_ok_v, v, last_ok_carry, name)
         if on_point:
             yield from on_point(v, rec, last_ok_carry)

@@ -87,6 +87,10 @@ def call_solver(solver: str, engine: str, params: dict[str, float], guess: list[
         gait = fn(p, engine=engine, **kw)
     except Exception as e:  # a solver crash is one failed point, never the end of the sweep
         return failed_record(Status.ERROR, f"{type(e).__name__}: {e}")
+    if gait is None:  # fast_only: the fast path gave no stable gait, nothing else was tried
+        rec = failed_record(Status.NOT_CONVERGED, "the fast path from the neighbour gave no stable gait")
+        rec["fast_failed"] = True
+        return rec
     rec = gait_record(gait)
     jac = getattr(gait, "jacobian", None)
     if rec.get("fixed_point") is not None and jac is not None and np.all(np.isfinite(jac)):
@@ -143,6 +147,48 @@ def locate_edge(task: dict[str, Any]) -> dict[str, Any]:
     return rec
 
 
+def beyond_edge(loc: dict[str, Any]) -> str:
+    """Where a point lies: "beyond the <kind> (<constraint>) at <param> = <value>" of a located edge."""
+    c = f" ({loc['constraint']})" if loc.get("constraint") else ""
+    return f"beyond the {loc['kind'].replace('_', ' ')}{c} at {loc['param']} = {loc['value']:.6g}"
+
+
+#: kinds of edge past which a branch has no periodic gait nearby (past a period doubling or a Neimark-Sacker the
+#: symmetric gait goes on, unstable)
+ENDS_BRANCH = ("fold", "border")
+#: borders of the mode sequence, not failures (knee strike after heel strike, a toe pivot that starts or ends):
+#: the gait goes on past them in another sequence of modes
+MODE_BORDERS = ("knee_strike_lead_s", "stance_foot_past_toe_rad")
+
+
+def ends_branch(loc: dict[str, Any] | None) -> bool:
+    """Whether a located edge (an edge record's dict) leaves its branch without a periodic gait nearby."""
+    return bool(loc) and loc["kind"] in ENDS_BRANCH and loc.get("constraint") not in MODE_BORDERS
+
+
+def _probe(task: dict[str, Any], call: Callable[[dict[str, Any] | None], dict[str, Any]]) -> dict[str, Any]:
+    """A point that may lie past its branch's edge (``task["probe"]``: the locate of :func:`locate_edge` from the
+    last stable point to this one): the solver's fast path first; where it gives no stable gait, the edge is
+    located before anything else, and the point is skipped when the branch ends (a fold, a border) before it,
+    else solved in full. The record carries ``located`` whenever the edge was looked for."""
+    kw = dict(task.get("kwargs") or {})
+    if "fast_only" not in resolve_solver(task["solver"])[1]:  # a solver without a fast path: solved in full
+        return call(task.get("kwargs"))
+    rec = call({**kw, "fast_only": True})
+    if not rec.get("fast_failed"):
+        return rec
+    carry = task.get("carry") or {}
+    loc_task = {**task, "locate": task["probe"], "params": {**task["params"], **(carry.get("params") or {})}}
+    located = locate_edge(loc_task).get("located")
+    lo, hi = sorted(task["probe"]["p_range"])
+    if ends_branch(located) and lo <= located["value"] <= hi:
+        rec = failed_record(Status.SKIPPED, f"{beyond_edge(located)}: no periodic gait nearby on this branch")
+    else:
+        rec = call(task.get("kwargs"))
+    rec["located"] = located
+    return rec
+
+
 def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     """Solve one point (runs in a worker process or on a Dask worker).
 
@@ -158,6 +204,9 @@ def solve_point(task: dict[str, Any]) -> dict[str, Any]:
     with shared_step_maps(task["engine"], task.get("step_memo")):
         if task.get("locate"):
             rec = locate_edge(task)
+        elif task.get("probe") and not task.get("targets"):
+            rec = _probe(task, lambda kw: call_solver(task["solver"], task["engine"], task["params"],
+                                                      carry.get("fixed_point"), carry.get("params"), kw, carry))
         elif task.get("targets"):
             def call(pv: dict[str, float], guess: list[float] | None, gparams: dict[str, float] | None) -> dict:
                 return call_solver(task["solver"], task["engine"], pv, guess, gparams, kwargs)

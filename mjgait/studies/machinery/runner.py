@@ -154,7 +154,7 @@ def _drive(root: Generator, backend: Any, journal: Journal, solver: str, engine:
                         continue
                     task = {"solver": solver, "engine": engine, "params": item.params, "carry": item.carry,
                             "targets": item.targets, "kwargs": item.kwargs or None, "step_memo": step_memo,
-                            "locate": item.locate}
+                            "locate": item.locate, "probe": item.probe}
                     try:
                         fut = backend.submit(solve_point, task)
                     except (RuntimeError, OSError) as e:  # a broken pool, a closed client

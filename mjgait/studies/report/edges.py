@@ -14,6 +14,26 @@ def _num(x: Any, nd: int = 5) -> str:
     return "-" if x is None else f"{float(x):.{nd}f}"
 
 
+def limp_jobs(name: str, study: Any, edges: list[dict[str, Any]], engine: str) -> list[tuple[str, Any, dict, str]]:
+    """The two-step gaits the section describes for one study: ``(name, study, edge, engine)`` per period
+    doubling of a sweep (not a grid, not a held-target study) whose gait is known; :func:`limp_lines` of each
+    can run in a worker process while other studies are still running."""
+    if study.kind == "grid" or study.targets is not None:
+        return []
+    return [(name, study, e, engine) for e in edges if e.get("kind") == "period_doubling" and e.get("fixed_point")]
+
+
+def limp_key(name: str, edge: dict[str, Any]) -> tuple[str, str]:
+    """The key of one two-step gait's lines: the study and the branch of its period doubling."""
+    return name, str(edge.get("branch"))
+
+
+def limp_lines(job: tuple[str, Any, dict, str]) -> list[str]:
+    """The lines of one job of :func:`limp_jobs` (a picklable function of one argument, for the worker pool)."""
+    _, study, edge, engine = job
+    return _limp_lines(study, edge, engine)
+
+
 def _limp_lines(study: Any, edge: dict[str, Any], engine: str) -> list[str]:
     """The two-step gait past a period doubling of a sweep (found by branch switching)."""
     import numpy as np
@@ -51,16 +71,18 @@ def _limp_lines(study: Any, edge: dict[str, Any], engine: str) -> list[str]:
 
 
 def edges_section(names: list[str], studies: dict[str, Any], results: dict[str, dict[str, Any]], *,
-                  engine: str = "analytic", limp: bool = True) -> list[str]:
+                  engine: str = "analytic", limp: bool = True,
+                  limps: dict[tuple[str, str], list[str]] | None = None) -> list[str]:
     """Markdown lines: one row per located edge of the one-parameter sweeps, a line per grid, and the two-step
-    gait past each period doubling of a sweep (``limp``)."""
+    gait past each period doubling of a sweep (``limp``; ``limps``: lines already made by :func:`limp_lines`,
+    by :func:`limp_key`, the others are made here)."""
     L = ["## Where and why stable walking ends", "",
          "Each edge is located by continuation of the periodic gait and classified: LP a fold (a stable and an "
          "unstable gait merge and vanish, a Floquet multiplier at +1), PD a period doubling (a multiplier at "
          "-1), NS a Neimark-Sacker (a complex pair on the unit circle), B a border of the hybrid model.", "",
          "| study | branch | kind | value | critical multiplier | constraint | what it means |",
          "|---|---|---|---|---|---|---|"]
-    limps: list[str] = []
+    limp_out: list[str] = []
     grids: list[str] = []
     for n in names:
         st, edges = studies[n], results[n].get("edges", [])
@@ -79,9 +101,12 @@ def edges_section(names: list[str], studies: dict[str, Any], results: dict[str, 
             L.append(f"| {n} | {e['branch']} | {EDGE_LABELS.get(e['kind'], '?')} ({e['kind'].replace('_', ' ')}) | "
                      f"`{e['param']}` = {_num(e['value'])} | {_num(e.get('multiplier'), 6)} | "
                      f"{e.get('constraint') or '-'} | {e.get('meaning', '')} |")
-            if limp and e["kind"] == "period_doubling" and e.get("fixed_point") and st.targets is None:
-                limps += _limp_lines(st, e, engine)
+    if limp:
+        for n in names:
+            for job in limp_jobs(n, studies[n], results[n].get("edges", []), engine):
+                made = (limps or {}).get(limp_key(n, job[2]))
+                limp_out += made if made is not None else limp_lines(job)
     L.append("")
     if grids:
         L += ["The grids' boundaries (each row branch's located edge):", "", *grids, ""]
-    return L + limps
+    return L + limp_out

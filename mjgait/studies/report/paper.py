@@ -164,8 +164,8 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     t_all = time.perf_counter()
     names, studies, walk_studies = _choose(only, beyond, classic)
     out = _out_folder(out_dir)
-    results, figures, timings = _run_studies(studies, names, out, engine=engine, workers=workers, resume=resume,
-                                             progress=progress, overwrite=overwrite)
+    results, figures, timings, limps = _run_studies(studies, names, out, engine=engine, workers=workers,
+                                                    resume=resume, progress=progress, overwrite=overwrite)
     t0 = time.perf_counter()
     gaits = _report_gaits(results, out, engine)
     timings["gaits_and_fig5"] = time.perf_counter() - t0
@@ -174,7 +174,7 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     wall = time.perf_counter() - t_all
     rep = out / "report.md"
     lines = _report(studies, names, results, figures, timings, gaits, (walk_studies, beyond_res, beyond_t), out,
-                    engine=engine, workers=workers, wall=wall)
+                    engine=engine, workers=workers, wall=wall, limps=limps)
     rep.write_text("\n".join(lines) + "\n", encoding="utf-8")
     (out / "paper.json").write_text(json.dumps({"wall_s": wall, "timings_s": timings, "engine": engine,
                                                 "workers": workers}, indent=2) + "\n")
@@ -215,19 +215,23 @@ def _out_folder(out_dir: str | Path) -> Path:
 
 def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engine: str, workers: int,
                  resume: bool, progress: bool, overwrite: bool
-                 ) -> tuple[dict[str, dict[str, Any]], dict[str, list[Path]], dict[str, float]]:
-    """Run every sweep, grid and swing study; (results, figures, wall times) by name.
+                 ) -> tuple[dict[str, dict[str, Any]], dict[str, list[Path]], dict[str, float], dict[tuple, list[str]]]:
+    """Run every sweep, grid and swing study; (results, figures, wall times) by name, and the report's lines on
+    the two-step gaits past the sweeps' period doublings (:func:`mjgait.studies.report.edges.limp_lines`).
 
     One work queue for all studies: every sweep and grid runs at once on its own driver thread,
     all feeding the shared worker pool (a study's tail, a lone branch or an edge bisection, no
     longer leaves cores idle); the swing experiments run here once the crouch study is done, and
-    each study's figures are drawn as it finishes."""
+    each study's figures are drawn as it finishes. The two-step gaits past a sweep's period doublings go to
+    the same pool as soon as the sweep is done, while the other studies run."""
     from mjgait.studies.machinery.executors import make_backend
     from mjgait.studies.machinery.figures import plot_study
     from mjgait.studies.machinery.runner import run_study
     from mjgait.studies.machinery.tables import read_results
+    from mjgait.studies.report.edges import limp_jobs, limp_key, limp_lines
 
     results: dict[str, dict[str, Any]] = {}
+    limp_futs: dict[tuple[str, str], Any] = {}
     figures: dict[str, list[Path]] = {}
     timings: dict[str, float] = {}
     backend = make_backend(workers=workers)
@@ -257,6 +261,8 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
                 if oc.interrupted:
                     raise KeyboardInterrupt
                 results[n] = {"rows": read_results(oc.csv_path), "edges": oc.edges, "wall_s": oc.wall_s}
+                for job in limp_jobs(n, studies[n], oc.edges, engine):
+                    limp_futs[limp_key(n, job[2])] = backend.submit(limp_lines, job)
                 figures[n] = plot_study(oc.csv_path, studies[n], out_dir=out)
                 timings[n] = dt
 
@@ -272,6 +278,9 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             collect(done)
+        t0 = time.perf_counter()
+        limps = {k: f.result() for k, f in limp_futs.items()}
+        timings["two_step_gaits_wait"] = time.perf_counter() - t0
     except BaseException:
         drivers.shutdown(wait=False, cancel_futures=True)
         raise
@@ -279,7 +288,7 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
         drivers.shutdown(wait=True)
     finally:
         backend.close()
-    return results, figures, timings
+    return results, figures, timings, limps
 
 
 def _run_swing(st: Study, results: dict[str, dict[str, Any]], out: Path, engine: str) -> dict[str, Any]:
@@ -331,7 +340,7 @@ def _report_gaits(results: dict[str, dict[str, Any]], out: Path, engine: str) ->
 def _report(studies: dict[str, Study], names: list[str], results: dict[str, dict[str, Any]],
             figures: dict[str, list[Path]], timings: dict[str, float], gaits: dict[str, Any],
             walks: tuple[dict[str, Study], dict[str, dict], dict[str, float]], out: Path, *, engine: str,
-            workers: int, wall: float) -> list[str]:
+            workers: int, wall: float, limps: dict[tuple, list[str]] | None = None) -> list[str]:
     """The report's Markdown lines, section by section; ``walks``: the walk studies, their results
     and wall times."""
     from mjgait.studies.report.beyond import beyond_section
@@ -343,7 +352,7 @@ def _report(studies: dict[str, Study], names: list[str], results: dict[str, dict
     L += [f"Total wall time: {wall:.1f} s on {os.cpu_count()} cores, {workers} worker processes.", ""]
     L += _nominal_lines(gaits["nominal"], gaits["crouch22"], gaits["sticks"])
     L += _edge_lines(names, results)
-    L += edges_section(names, studies, results, engine=engine)
+    L += edges_section(names, studies, results, engine=engine, limps=limps)
     L += classic_section(names, studies, results, engine=engine)
     for n in names:
         L += _study_lines(n, studies[n], results[n], figures.get(n, []), timings, out)
