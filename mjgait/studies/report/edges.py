@@ -58,7 +58,7 @@ def _limp_lines(study: Any, edge: dict[str, Any], engine: str) -> list[str]:
     steps = row["steps"]
     out = [f"Past the period doubling at {edge['param']} = {edge['value']:.5f} a two-step gait (a limp) branches "
            f"off on the {'upper' if limp.side > 0 else 'lower'} side; "
-           + (f"it is stable from {rng[0]:.4f} to {rng[1]:.4f} (sampled), " if rng else "it is unstable, ")
+           + (f"it is stable from {rng[0]:.4f} to {rng[1]:.4f} (at its branch points), " if rng else "it is unstable, ")
            + f"its branch ends: {limp.end}."]
     if len(steps) == 2:
         a, b = steps
