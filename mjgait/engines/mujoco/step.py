@@ -46,6 +46,7 @@ from mjgait.engines.automaton import (
 )
 from mjgait.engines.contact_rules import UNILATERAL, knee_stop_releases
 from mjgait.engines.mujoco import kernel as kn
+from mjgait.engines.mujoco.friction import contact_stick_margin_rad
 from mjgait.engines.mujoco.model import TOE_SPHERE_RADIUS_M, other_leg
 from mjgait.engines.mujoco.outcome import StepOutcome
 from mjgait.engines.mujoco.perturb import LIFT_M, LateStancePushoff, StepFailure, SwingFloorContact
@@ -412,7 +413,9 @@ class MujocoStep(HybridStep):
 
     def collide(self) -> None:
         """The heel collision through MuJoCo's contact (the leading foot's contacts on), over
-        ``settle_steps`` steps; the leading foot must end on the floor, the trailing foot off it."""
+        ``settle_steps`` steps; the leading foot must end on the floor, the trailing foot off it. The leading
+        contact's friction-cone margin over those steps (:mod:`~mjgait.engines.mujoco.friction`): the model's
+        heel strike sticks, and where MuJoCo's heel slides instead the margin is negative."""
         c, out, sw = self.c, self.out, self.sw
         wm, m, d, o = c.wm, c.model, c.data, c.options
         e_after_po = c.total_energy()
@@ -431,8 +434,12 @@ class MujocoStep(HybridStep):
         m.geom_solimp[self.W.arc, :3] = IMPACT_SOLIMP
         if c.impact_stiffness is not None:
             m.geom_solref[self.W.arc, 0] = -c.impact_stiffness
+        arc = self.W.arc
         for _ in range(o.settle_steps):
             mujoco.mj_step(m, d)
+            g = contact_stick_margin_rad(m, d, arc)  # read from this step's solve: changes nothing
+            if g is not None:
+                mg.lower("heel_friction_cone_margin_rad", g)
         mujoco.mj_forward(m, d)
         out.energy_J["heel_strike_loss"] = e_after_po - wm.total_energy(d)
         zl = c.sole_xz(d.qpos.tolist(), *self.idx[3:])[1]
