@@ -28,11 +28,14 @@ import numpy as np
 __all__ = ["stick_margin_rad", "contact_stick_margin_rad"]
 
 
+_ELLIPTIC = int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)
+
+
 def stick_margin_rad(jar: np.ndarray, mu: float, friction: np.ndarray) -> float:
     """The sticking-zone margin (rad) of one elliptic contact from its ``dim`` residual accelerations ``jar``
     (normal first), its regularised friction ``mu`` and its ``dim - 1`` friction coefficients."""
     u0 = mu * float(jar[0])
-    ut = math.sqrt(sum((float(f) * float(j)) ** 2 for f, j in zip(friction, jar[1:], strict=True)))
+    ut = math.sqrt(float(np.dot(friction * jar[1:], friction * jar[1:])))
     return math.atan(mu) - math.atan2(ut, -u0)
 
 
@@ -40,19 +43,24 @@ def contact_stick_margin_rad(m: mujoco.MjModel, d: mujoco.MjData, geom: int) -> 
     """The smallest :func:`stick_margin_rad` of the elliptic contacts of ``geom`` in the last ``mj_step``
     (None when it had none in the solver). Uses the step's ``efc_*`` arrays and ``qacc``: read it before the
     next ``mj_forward``."""
-    best = None
-    jar = None
-    for c in range(d.ncon):
-        con = d.contact[c]
-        a, dim = int(con.efc_address), int(con.dim)
-        if a < 0 or dim < 2 or geom not in (int(con.geom[0]), int(con.geom[1])):
+    n = d.ncon
+    if n == 0:
+        return None
+    con = d.contact
+    adr, dims, geoms = con.efc_address.tolist(), con.dim.tolist(), con.geom.tolist()
+    best, jar, efc_type = None, None, None
+    for c in range(n):
+        a, dim = adr[c], dims[c]
+        if a < 0 or dim < 2 or geom not in geoms[c]:
             continue
-        if d.efc_type[a] != mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC:
+        if efc_type is None:
+            efc_type = d.efc_type
+        if efc_type[a] != _ELLIPTIC:
             continue
         if jar is None:
             jar = np.empty(d.nefc)
             mujoco.mj_mulJacVec(m, d, jar, d.qacc)
             jar -= d.efc_aref
-        g = stick_margin_rad(jar[a:a + dim], float(con.mu), con.friction[:dim - 1])
-        best = g if best is None else min(best, g)
+        g = stick_margin_rad(jar[a:a + dim], float(con.mu[c]), con.friction[c, :dim - 1])
+        best = g if best is None or g < best else best
     return best
