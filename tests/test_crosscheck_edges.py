@@ -40,6 +40,19 @@ def test_same_kind_within_the_limit_passes(param, kind, a, m):
     assert rec["diff"] == pytest.approx(m - a, abs=1e-12) and rec["limit"] == LOCATED_LIMITS[param]
 
 
+def test_borders_of_different_checks_compare_by_kind_and_value():
+    """The lower push-off edge: the analytic heel impulse turns tensile, MuJoCo's heel reaches its friction cone
+    (docs/edges.md); both are borders, located, 0.0943 N s apart against 0.25, each with its own constraint."""
+    rec = one(located("pushoff_Ns-", "pushoff_Ns", "border", 15.12692, "heel_normal_impulse_Ns"),
+              located("pushoff_Ns-", "pushoff_Ns", "border", 15.22126, "heel_friction_cone_margin_rad"))
+    assert rec["pass"] and rec["basis"] == "located" and rec["limit"] == LOCATED_LIMITS["pushoff_Ns"]
+    assert rec["constraint.analytic"] == "heel_normal_impulse_Ns"
+    assert rec["constraint.mujoco"] == "heel_friction_cone_margin_rad"
+    md, _ = agreement_tables([], [{"study": "pushoff", "branch": "pushoff_Ns-", **rec}])
+    assert ("| border (heel_normal_impulse_Ns) | border (heel_friction_cone_margin_rad) | 15.12692 | 15.22126 | "
+            "+0.09434 |") in md
+
+
 def test_a_different_kind_fails_even_at_the_same_value():
     rec = one(located("pushoff_Ns+", "pushoff_Ns", "period_doubling", 103.39826),
               located("pushoff_Ns+", "pushoff_Ns", "fold", 103.39826))
@@ -58,7 +71,8 @@ def test_a_located_value_beyond_the_limit_fails(param):
 
 
 def test_a_bisected_edge_falls_back_to_the_bracket_rule():
-    # MuJoCo's lower push-off edge is not located (its corrector stops at 15.18 N s): bisected there
+    # an edge that one engine's continuation does not locate (as MuJoCo's lower push-off edge was, its corrector
+    # stopping at 15.18 N s, before its friction-cone margin named the border): bisected there
     rec = one(located("pushoff_Ns-", "pushoff_Ns", "border", 15.12692, "heel_impulse_tensile"),
               bisected("pushoff_Ns-", "pushoff_Ns", 15.18))
     assert rec["pass"] and rec["basis"] == "bisected" and rec["kind.mujoco"] == "bisected"

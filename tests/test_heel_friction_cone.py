@@ -10,11 +10,12 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjgait.engines.automaton import MARGIN_KEYS
 from mjgait.engines.mujoco import step as mj_step_module
 from mjgait.engines.mujoco.friction import contact_stick_margin_rad, stick_margin_rad
 from mjgait.engines.registry import get_engine
 from mjgait.gait.continuation import find_gait
-from mjgait.gait.edges import find_edges
+from mjgait.gait.edges import edge_words, find_edges
 from mjgait.walker.params import WalkerParams
 
 KEY = "heel_friction_cone_margin_rad"
@@ -111,17 +112,20 @@ def test_margin_positive_at_16_Ns_and_read_only(monkeypatch):
 
 @pytest.mark.slow
 def test_mujoco_lower_pushoff_branch_ends_at_the_friction_border_at_its_kink():
-    """find_edges from the 15.229 N s gait down ends at the friction border, located (1e-8) where the step map
-    has its kink: at the border state v_b the map's one-sided differences in the push-off (h = 2e-4 N s) disagree
-    at p_b by far more than 1e-3 N s to either side, where each side is smooth (more than 100 times: the
-    differences' own mismatch there is round-off, about 1e-9, the kink's is the slide's change of slope)."""
+    """find_edges from the 15.229 N s gait down (short steps: the border is 8 mN s away) ends at the friction
+    border, located (to 1e-6 N s: the differences below resolve 2e-4) where the step map has its kink: at the
+    border state v_b the map's one-sided differences in the push-off (h = 2e-4 N s) disagree at p_b by far more
+    than 1e-3 N s to either side, where each side is smooth (more than 100 times: the differences' own mismatch
+    there is round-off, about 1e-9; the kink's is the slide's change of slope, about 1e-4). So the border is
+    within 1e-3 N s of the kink."""
     es = find_edges(BASE.replace(pushoff_Ns=P_15229), "pushoff_Ns", direction=-1, engine="mujoco",
-                    p_range=(15.0, P_15229), guess=V_15229, with_gaits=False)
+                    p_range=(15.15, P_15229), guess=V_15229, ds=0.01, ds_max=0.02, with_gaits=False,
+                    locate_tol=1e-6)
     assert es.branch.end == f"border: {KEY}"
     st = es.stable_edge
     assert st is not None and st.kind == "border" and st.edge.constraint == KEY
     vb, pb = np.asarray(st.edge.v), st.edge.value
-    assert 15.0 < pb < P_15229
+    assert 15.15 < pb < P_15229
     eng = get_engine("mujoco")
 
     def S(p: float) -> np.ndarray:
@@ -135,3 +139,9 @@ def test_mujoco_lower_pushoff_branch_ends_at_the_friction_border_at_its_kink():
 
     at, below, above = mismatch(pb), mismatch(pb - 1e-3), mismatch(pb + 1e-3)
     assert at > 100.0 * max(below, above)
+
+
+def test_the_border_has_words():
+    assert MARGIN_KEYS[KEY][0] == ("mujoco",)
+    words = edge_words("border", KEY)
+    assert "friction cone" in words and "slides" in words

@@ -59,13 +59,23 @@ def default_steps(field_name: str) -> tuple[float, float]:
     return 0.1 * ds_max, ds_max
 
 
+#: the border of a margin that no failure status names, in words (else MARGIN_KEYS's description is used)
+BORDER_WORDS: dict[str, str] = {
+    "heel_friction_cone_margin_rad": "the impulse that would make the leading foot stick at heel strike leaves "
+                                     "the friction cone: past it MuJoCo's heel slides in the collision",
+}
+
+
 def edge_words(kind: str, constraint: str = "") -> str:
     """The physical meaning of an edge in a sentence. A border's constraint is a failure status or a margin
-    key of the hybrid model (:data:`mjgait.engines.automaton.MARGIN_KEYS`): the status's message names it."""
+    key of the hybrid model (:data:`mjgait.engines.automaton.MARGIN_KEYS`): the status's message names it,
+    or :data:`BORDER_WORDS` for a margin without a status."""
     if kind != "border":
         return KIND_WORDS[kind]
     if constraint == "param_range":
         return "the parameter's allowed range ends here"
+    if constraint in BORDER_WORDS:
+        return f"{KIND_WORDS['border']}: {BORDER_WORDS[constraint]}"
     from mjgait.engines import automaton
 
     status = next((st for st, keys in getattr(automaton, "STATUS_MARGINS", {}).items() if constraint in keys),
