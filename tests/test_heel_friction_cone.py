@@ -12,6 +12,7 @@ import pytest
 
 from mjgait.engines.automaton import MARGIN_KEYS
 from mjgait.engines.mujoco import step as mj_step_module
+from mjgait.engines.mujoco.engine import MujocoEngine
 from mjgait.engines.mujoco.friction import contact_stick_margin_rad, stick_margin_rad
 from mjgait.engines.registry import get_engine
 from mjgait.gait.continuation import find_gait
@@ -77,12 +78,15 @@ def _recorded(monkeypatch) -> list[tuple[float, list[int]]]:
     return seen
 
 
+@pytest.mark.parametrize("contacts", ["default", "convergent"])
 @pytest.mark.parametrize("v, p", [(V_15229, P_15229), (V_15201, P_15201)])
-def test_margin_sign_is_the_solvers_stick_or_slide(monkeypatch, v, p):
+def test_margin_sign_is_the_solvers_stick_or_slide(monkeypatch, v, p, contacts):
     """At each settle step the margin is positive exactly where every contact of the leading arc is in the
-    solver's sticking (quadratic) state; the step's margin is the smallest of them."""
+    solver's sticking (quadratic) state; the step's margin is the smallest of them. Also with the convergent
+    contact settings (impratio 100: the regularised mu is not the friction coefficient)."""
     seen = _recorded(monkeypatch)
-    r = get_engine("mujoco").step(v, BASE.replace(pushoff_Ns=p), record=False)
+    eng = get_engine("mujoco") if contacts == "default" else MujocoEngine(contacts=contacts)
+    r = eng.step(v, BASE.replace(pushoff_Ns=p), record=False)
     assert r.ok and len(seen) == 3
     for g, states in seen:
         assert states and (g > 0.0) == all(s == mujoco.mjtConstraintState.mjCNSTRSTATE_QUADRATIC for s in states)
