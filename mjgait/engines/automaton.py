@@ -99,7 +99,8 @@ MARGIN_KEYS: dict[str, tuple[tuple[str, ...], str]] = {
                                         "(the analytic engine too with heel_strike = 'unilateral')"),
     "heel_friction_cone_margin_rad": (_M, "smallest, over the heel collision's steps, of the friction cone's "
                                           "half-angle minus the angle from the normal of the force that keeps the "
-                                          "leading contact sticking (mujoco.friction): < 0 the heel slides"),
+                                          "leading contact sticking (mujoco.friction): < 0 the heel slides (or "
+                                          "lets go)"),
     "leading_foot_settle_margin_m": (_M, "lift tolerance minus the leading sole's height after the settle steps"),
     "trailing_foot_lift_speed_m_s": (_B, "upward speed of the trailing foot's contact point after heel strike"),
     "swing_clearance_at_window_m": (_M, "with swing_floor_contact: the swing sole's height above the contact "
