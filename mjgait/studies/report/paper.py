@@ -68,6 +68,15 @@ def _noop(i: int) -> int:
     return i
 
 
+def _plot(job: tuple[str, Study, str]) -> list[Path]:
+    """One study's figures (:func:`mjgait.studies.machinery.figures.plot_study`) from ``(csv path, study,
+    output folder)``: a task of the worker pool, so that drawing never holds up the study drivers."""
+    from mjgait.studies.machinery.figures import plot_study
+
+    csv_path, study, out = job
+    return plot_study(Path(csv_path), study, out_dir=Path(out))
+
+
 def _nearest_ok(rows: list[dict[str, Any]], param: str, value: float) -> dict[str, Any] | None:
     ok = [r for r in rows if r["status"] == "ok"]
     return min(ok, key=lambda r: abs(r[param] - value)) if ok else None
@@ -222,16 +231,17 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
     One work queue for all studies: every sweep and grid runs at once on its own driver thread,
     all feeding the shared worker pool (a study's tail, a lone branch or an edge bisection, no
     longer leaves cores idle); the swing experiments run here once the crouch study is done, and
-    each study's figures are drawn as it finishes. The two-step gaits past a sweep's period doublings go to
-    the same pool as soon as the sweep is done, while the other studies run."""
+    each study's figures are drawn as it finishes. The figures and the two-step gaits past a sweep's period
+    doublings are tasks of the same pool, given to it as soon as their study is done (drawing in this process
+    would hold up the driver threads that keep the workers busy)."""
     from mjgait.studies.machinery.executors import make_backend
-    from mjgait.studies.machinery.figures import plot_study
     from mjgait.studies.machinery.runner import run_study
     from mjgait.studies.machinery.tables import read_results
     from mjgait.studies.report.edges import limp_jobs, limp_key, limp_lines
 
     results: dict[str, dict[str, Any]] = {}
     limp_futs: dict[tuple[str, str], Any] = {}
+    fig_futs: dict[str, Any] = {}
     figures: dict[str, list[Path]] = {}
     timings: dict[str, float] = {}
     backend = make_backend(workers=workers)
@@ -263,7 +273,7 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
                 results[n] = {"rows": read_results(oc.csv_path), "edges": oc.edges, "wall_s": oc.wall_s}
                 for job in limp_jobs(n, studies[n], oc.edges, engine):
                     limp_futs[limp_key(n, job[2])] = backend.submit(limp_lines, job)
-                figures[n] = plot_study(oc.csv_path, studies[n], out_dir=out)
+                fig_futs[n] = backend.submit(_plot, (str(oc.csv_path), studies[n], str(out)))
                 timings[n] = dt
 
         crouch_f = next((f for f, n in futs.items() if n == "crouch"), None)
@@ -280,7 +290,8 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
             collect(done)
         t0 = time.perf_counter()
         limps = {k: f.result() for k, f in limp_futs.items()}
-        timings["two_step_gaits_wait"] = time.perf_counter() - t0
+        figures.update({n: f.result() for n, f in fig_futs.items()})
+        timings["figures_and_two_step_gaits_wait"] = time.perf_counter() - t0
     except BaseException:
         drivers.shutdown(wait=False, cancel_futures=True)
         raise
