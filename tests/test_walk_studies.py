@@ -151,3 +151,31 @@ def test_crosscheck_two_points_agree(tmp_path):
 def test_walk_study_is_not_a_sweep():
     with pytest.raises(StudyError, match="needs a \\[walk\\] table"):
         parse_study({"study": {"name": "x", "kind": "walk"}})
+
+
+def test_duration_series_ends_after_consecutive_failures(monkeypatch):
+    """The push-off duration series of one crouch stops searching after DURATION_MAX_FAILURES durations in a
+    row without a periodic gait (a longer duration is a smaller force, doing less work): the longer ones are
+    recorded as skipped without a solve. A stub solver stands in for MuJoCo: gaits up to 25 ms, none after."""
+    from types import SimpleNamespace
+
+    import mjgait.gait.continuation as cont
+    from mjgait.studies.experiments import walks
+
+    calls = []
+
+    def fake_find_gait(p, engine, pushoff_duration_s=0.0, **kw):
+        calls.append(pushoff_duration_s)
+        return SimpleNamespace(periodic=pushoff_duration_s <= 0.025, fixed_point=[0.0, 0.0, 0.0])
+
+    monkeypatch.setattr(cont, "find_gait", fake_find_gait)
+    monkeypatch.setattr(walks, "_gait_row", lambda g: {"periodic": g.periodic, "stable": g.periodic})
+    task = {"measure": "pushoff_duration", "engine": "mujoco", "base": {}, "crouch_deg": 0.0, "pushoff_Ns": 40.0,
+            "duration_ms": [0.0, 10.0, 25.0, 50.0, 75.0, 100.0, 150.0]}
+    rows = walks._run_task(task)
+    assert [r["duration_ms"] for r in rows] == task["duration_ms"]
+    assert [r["periodic"] for r in rows] == [True, True, True, False, False, False, False]
+    skipped = [r for r in rows if r.get("gait_status") == "skipped"]
+    assert [r["duration_ms"] for r in skipped] == [100.0, 150.0]
+    assert all("after 2 consecutive" in r["reason"] and "75 ms" in r["reason"] for r in skipped)
+    assert max(calls) == pytest.approx(0.075)  # nothing solved past the two failures

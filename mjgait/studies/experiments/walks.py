@@ -17,7 +17,8 @@ A walk study's ``[walk]`` table (validated by :func:`mjgait.studies.experiments.
 ``measure = "pushoff_duration"`` (MuJoCo)
     periodic gaits with the push-off a constant force over each of ``duration_ms`` of late
     stance, ending at heel strike (:mod:`mjgait.engines.mujoco.perturb`), continued in T
-    from the impulsive gait:
+    from the impulsive gait (after :data:`DURATION_MAX_FAILURES` consecutive durations without a gait
+    the longer ones are skipped):
     ΔKFS, clearance, speed, stability and whether the Floquet estimate saw a smooth map.
 
 Files in ``--out``: ``results.csv`` (one row per point), ``results.json`` (the study as read,
@@ -56,6 +57,18 @@ def _gait_row(g) -> dict[str, Any]:
             "speed_m_s": rec["speed_m_s"], "gait_status": rec["status"], "reason": rec["reason"]}
 
 
+#: the duration series of one crouch ends after this many consecutive durations without a periodic gait (as a
+#: sweep's branch does): a longer duration spreads the same impulse as a smaller force, which does less work
+#: on the walker, so a gait that is lost does not come back; the rest are recorded as skipped
+DURATION_MAX_FAILURES = 2
+
+
+def _skipped_row(key: dict[str, Any], T: float, why: str) -> dict[str, Any]:
+    return {**key, "duration_ms": T, "periodic": False, "stable": False, "floquet_max": math.nan,
+            "floquet_smooth": None, "delta_kfs_deg": math.nan, "foot_clearance_mm": math.nan, "speed_m_s": math.nan,
+            "gait_status": "skipped", "reason": why, "wall_s": 0.0}
+
+
 def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
     """One task: the rows of one (engine, push-off, crouch), or one crouch's duration series."""
     from mjgait.gait.continuation import find_gait
@@ -66,8 +79,13 @@ def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
     p = WalkerParams(**{**task["base"], "crouch_deg": task["crouch_deg"], "pushoff_Ns": task["pushoff_Ns"]})
     key = {"engine": e, "crouch_deg": p.crouch_deg, "pushoff_Ns": p.pushoff_Ns}
     if m == "pushoff_duration":
-        rows, prev = [], None
+        rows, prev, fails, last_fail = [], None, 0, math.nan
         for T in task["duration_ms"]:
+            if fails >= DURATION_MAX_FAILURES:
+                rows.append(_skipped_row(key, T, f"the continuation in the duration ended after {fails} "
+                                                 f"consecutive durations without a periodic gait (last at "
+                                                 f"{last_fail:g} ms)"))
+                continue
             t0 = time.perf_counter()
             g = find_gait(p, engine=e, pushoff_duration_s=T * 1e-3,
                           guess=None if prev is None else prev.fixed_point, guess_params=None if prev is None else p)
@@ -75,6 +93,7 @@ def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
                 g = find_gait(p, engine=e, pushoff_duration_s=T * 1e-3)
             if g.periodic:
                 prev = g
+            fails, last_fail = (0, last_fail) if g.periodic else (fails + 1, T)
             rows.append({**key, "duration_ms": T, **_gait_row(g), "wall_s": time.perf_counter() - t0})
         return rows
     t0 = time.perf_counter()
