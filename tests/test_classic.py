@@ -323,3 +323,94 @@ def test_paper_runs_the_classic_walkers_only_when_asked() -> None:
     assert not set(CLASSIC_STUDIES) & set(default)
     assert set(CLASSIC_STUDIES) <= set(asked)
     assert named == ["compass_slope"]
+
+
+def test_mujoco_two_step_compass_gait():
+    """MuJoCo has the compass's two-step gait (a limp) between its period doublings: at 4.5 deg, Newton on two
+    steps (the arclength corrector at a fixed slope, period 2) from the analytic limp converges in MuJoCo to an
+    orbit whose two steps differ (the limp, not the period-one gait, which is also a fixed point of two steps),
+    stable, next to the analytic one. The seed: the analytic step map iterated at 4.5 deg from near the period-one
+    gait of 4.25 deg (the limp attracts, |multipliers| 0.37). Bounds: the two section states differ by 0.05
+    (measured); a fall back onto the period-one orbit would leave 1e-10, so > 1e-2 tells them apart. MuJoCo's
+    orbit within 2e-3 of the analytic (measured 3.2e-4; its period-one gait is 1.5e-4 rad apart, and the limp's
+    amplitude grows as the root of the distance to the flip, which MuJoCo puts 0.0022 deg later), its
+    multipliers' moduli within 0.05 (measured 0.387, 0.211 against 0.375, 0.218)."""
+    from mjgait.gait.arclength import MapProblem, continue_branch
+    from mjgait.gait.edges import WalkerMap
+
+    p = preset("compass", slope_deg=4.5)
+    an = get_engine("analytic")
+    v = np.array([0.3078, -1.1518, -0.1641])
+    for _ in range(80):
+        v = an.step(v, p, record=False).v_end
+    orbits = {}
+    for name in ("analytic", "mujoco"):  # MuJoCo from the analytic orbit
+        prob = MapProblem(WalkerMap(p, "slope_deg", get_engine(name)))
+        br = continue_branch(prob, v, 4.5, p_range=(4.4, 4.6), period=2, max_points=1, detect=False)
+        assert br.points, (name, br.end)
+        pt = br.points[0]
+        partner = prob.evaluate(pt.v, pt.p, 1).v_next
+        assert pt.stable and np.max(np.abs(partner - pt.v)) > 1e-2, name
+        orbits[name] = pt
+        v = pt.v
+    a, m = orbits["analytic"], orbits["mujoco"]
+    assert np.max(np.abs(m.v - a.v)) <= 2e-3
+    assert np.allclose(np.sort(np.abs(m.multipliers)), np.sort(np.abs(a.multipliers)), rtol=0.0, atol=0.05)
+
+
+def test_walking_limit_carries_on():
+    """walking_limit returns the last state reached: a walk split in two (the second part from the first's
+    ``v``) is the walk in one, bit for bit (the same steps in the same order); ``steps`` may differ per part."""
+    from mjgait.gait.passive import passive_start, walking_limit
+
+    p = preset("simplest")
+    eng = get_engine("analytic")
+    v0 = passive_start(p, eng)
+    slopes = np.array([0.0095, 0.0100, 0.0105])
+    whole = walking_limit(p, v0, slopes, eng, steps=20, tail=10)
+    a = walking_limit(p, v0, slopes[:1], eng, steps=20, tail=10)
+    b = walking_limit(p, a["v"], slopes[1:], eng, steps=20, tail=10)
+    assert np.array_equal(b["v"], whole["v"]) and a["distinct"] + b["distinct"] == whole["distinct"]
+    assert not np.array_equal(a["v"], whole["v"])  # the second part moved on
+    short = walking_limit(p, a["v"], slopes[1:], eng, steps=5, tail=5)
+    assert not np.array_equal(short["v"], b["v"])
+
+
+@pytest.mark.slow  # about 30 s on the shared machine: the analytic flip located, then the two-step branch
+def test_period_two_mujoco_settings_analytic():
+    """The settings the report gives period_two in MuJoCo (seed 1e-2 off the flip, arclength steps of at most
+    0.02, ended past the first edge) find, in the analytic engine, the second period doubling the defaults
+    find: within 1e-6 deg (measured 9e-9: both locate it to the continuation's locate tolerance), the branch
+    leaving on the steeper side and ending at that edge ("max_events") instead of the end of the range."""
+    from mjgait.gait.limp import period_two
+    from mjgait.studies.report.classic import MUJOCO_SWITCH
+
+    p = preset("compass")
+    g = solve_gait(p.replace(slope_deg=4.25), np.array([0.3078, -1.1518, -0.1641]), engine="analytic")
+    es = find_edges(g.params, "slope_deg", direction=1, p_range=(4.25, 6.0), guess=g.fixed_point, ds_max=0.05,
+                    with_gaits=False, max_events=1)
+    flip = next(e for e in es.edges if e.kind == "period_doubling")
+    pd2 = {}
+    for name, kw in (("mujoco settings", MUJOCO_SWITCH), ("defaults", {"ds_max": 0.1})):
+        lb = period_two(p, flip, p_range=(3.0, 6.0), samples=4, **kw)
+        assert lb.found and lb.side == 1, name
+        pd2[name] = next(e.value for e in lb.edges if e.kind == "period_doubling")
+        if "max_events" in kw:
+            assert lb.end == "max_events"
+    assert abs(pd2["mujoco settings"] - pd2["defaults"]) <= 1e-6, pd2
+
+
+@pytest.mark.slow  # 50 s on the shared machine under load: an analytic walk of about 4000 steps
+def test_mujoco_ramp_schedule_analytic():
+    """The report's MuJoCo ramp (60 steps a slope up to 0.0171 rad, 300 from there, from the gait at the simplest
+    sweep's last stable slope) in the analytic engine falls where its walk of 300 steps a slope from 0.009 rad
+    does (test_simplest_walking_limit: within 4e-4 rad of 0.019), on the stance foot lifting, after walking a
+    two-step gait at 0.0170 rad: the shorter settling does not move the limit."""
+    from mjgait.studies.report.classic import mujoco_ramp
+
+    g = find_gait(preset("simplest", slope_deg=0.816))
+    assert g.periodic and g.stable, g.reason
+    w = mujoco_ramp(g, get_engine("analytic"))
+    assert w["fell"] is not None and w["why"] == "stance_foot_lift", w
+    assert abs(w["fell"] - 0.019) <= 4e-4 and w["walked"] < w["fell"]
+    assert dict((round(s, 4), n) for s, n in w["distinct"])[0.017] == 2

@@ -63,9 +63,14 @@ def _asymmetry(steps: list[dict[str, Any]]) -> dict[str, Any]:
 
 def period_two(params: WalkerParams, flip: EdgeRecord, *, engine: str | Engine = "analytic",
                p_range: tuple[float, float] | None = None, samples: int = 12, max_points: int = 150,
-               ds_max: float | None = None) -> LimpBranch:
+               ds_max: float | None = None, max_events: int | None = None, h: float = 1e-3) -> LimpBranch:
     """Switch to the two-step branch at the located flip ``flip`` (of :func:`mjgait.gait.edges.find_edges` in
-    ``flip.param``) and follow it; measure both steps at about ``samples`` points along it."""
+    ``flip.param``) and follow it; measure both steps at about ``samples`` points along it. ``max_events``: end
+    the branch at the point past its first that many edges (MuJoCo's maps cost tens of ms each: the two-step
+    branch's own period doubling is then the last thing computed), else it runs to the end of ``p_range``. ``h``:
+    the seed's distance from the flip along its eigenvector (:func:`mjgait.gait.branch_switch.switch_period_doubling`):
+    the two-step orbit there lies O(h^2) off the flip in the parameter, which must exceed the map's noise for the
+    side to come out right (MuJoCo's soft contacts: 1e-2, see docs/classic.md)."""
     if flip.kind != "period_doubling":
         raise ValueError(f"a two-step gait branches off at a period_doubling edge, not a {flip.kind}")
     eng = resolve_engine(engine)
@@ -73,8 +78,9 @@ def period_two(params: WalkerParams, flip: EdgeRecord, *, engine: str | Engine =
     lo, hi = p_range if p_range is not None else field_range(fname)
     wmap = WalkerMap(params, fname, eng)
     d0, d1 = default_steps(fname)
-    pd = switch_period_doubling(MapProblem(wmap), flip.edge, p_range=(lo, hi), ds=d0, ds_max=ds_max or d1,
-                                max_points=max_points)
+    d1 = ds_max or d1
+    pd = switch_period_doubling(MapProblem(wmap), flip.edge, p_range=(lo, hi), ds=min(d0, d1), ds_max=d1,
+                                max_points=max_points, max_events=max_events, h=h)
     out = LimpBranch(flip, pd.orbit is not None, pd.side, maps=pd.maps, reason=pd.reason)
     if pd.branch is None:
         return out

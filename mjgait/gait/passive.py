@@ -60,8 +60,9 @@ def walking_limit(p: WalkerParams, v: np.ndarray, slopes_rad: np.ndarray, engine
     ..., chaotic motion that no branch followed here describes); where a step fails it has fallen. Returns
     ``walked`` (the last slope, rad, where all the steps were taken; None if none), ``fell`` (the first slope
     where a step failed, or None), ``why`` (that step's status), ``distinct`` (per slope walked: the number of
-    distinct stance angles, to 1e-6 rad, in the last ``tail`` steps: 1 a period-one gait, 2 a limp, ...)."""
-    out: dict = {"walked": None, "fell": None, "why": "", "distinct": []}
+    distinct stance angles, to 1e-6 rad, in the last ``tail`` steps: 1 a period-one gait, 2 a limp, ...) and
+    ``v`` (the last state reached: a later call carries the walk on from it, with other ``steps``)."""
+    out: dict = {"walked": None, "fell": None, "why": "", "distinct": [], "v": None}
     v = np.asarray(v, dtype=float)
     for gam in slopes_rad:
         q = p.replace(slope_deg=math.degrees(float(gam)))
@@ -69,13 +70,14 @@ def walking_limit(p: WalkerParams, v: np.ndarray, slopes_rad: np.ndarray, engine
         for n in range(steps):
             r = engine.step(v, q, record=False)
             if r.v_end is None:
-                out.update(fell=float(gam), why=str(r.status))
+                out.update(fell=float(gam), why=str(r.status), v=v, steps_at_fall=n)
                 return out
             v = r.v_end
             if n >= steps - tail:
                 seen.add(round(float(v[0]), 6))
         out["walked"] = float(gam)
         out["distinct"].append((float(gam), len(seen)))
+    out["v"] = v
     return out
 
 

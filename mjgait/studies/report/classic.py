@@ -49,24 +49,39 @@ def _row(ref: dict[str, Any], ours: float | None, mujoco: str = "not run", note:
             f"{ref['tol']:g} {ref['unit']} | {ok} | {note} |")
 
 
-def _second_pd(study: Any, edge: dict[str, Any], engine: str) -> float | None:
+def _flip_record(edge: dict[str, Any], engine: str) -> Any:
+    """The study's located flip (a results dict) as the :class:`mjgait.gait.edges.EdgeRecord` period_two starts from."""
     from mjgait.gait.bifurcation import Edge
     from mjgait.gait.edges import EdgeRecord
+
+    return EdgeRecord(Edge("period_doubling", edge["value"], edge["multiplier"], "", np.asarray(edge["fixed_point"]),
+                           edge["tol"]), "slope_deg", edge["branch"], engine)
+
+
+def _second_pd(study: Any, flip: Any, engine: str, **kw: Any) -> Any:
+    """The two-step branch from the located flip (:func:`mjgait.gait.limp.period_two`) over the study's range;
+    ``kw``: MuJoCo's seed distance and its stop after the first edge (docs/classic.md)."""
     from mjgait.gait.limp import period_two
     from mjgait.walker.params import WalkerParams
 
-    p = WalkerParams(**{**study.base, "slope_deg": edge["value"]})
-    flip = EdgeRecord(Edge("period_doubling", edge["value"], edge["multiplier"], "", np.asarray(edge["fixed_point"]),
-                           edge["tol"]), "slope_deg", edge["branch"], engine)
-    lb = period_two(p, flip, engine=engine, p_range=(study.axis.min, study.axis.max), samples=4, ds_max=0.1)
+    p = WalkerParams(**{**study.base, "slope_deg": flip.value})
+    return period_two(p, flip, engine=engine, p_range=(study.axis.min, study.axis.max), **{"samples": 4, "ds_max": 0.1,
+                                                                                          **kw})
+
+
+#: period_two in MuJoCo: the seed 1e-2 off the flip (at 1e-3 the two-step orbit lies 2e-4 deg past the flip, below
+#: MuJoCo's noise, and came out on the wrong side), arclength steps of at most 0.02 (at 0.1 the corrector fell back
+#: onto the period-one branch), ended past the first edge
+MUJOCO_SWITCH = {"h": 1e-2, "ds_max": 0.02, "max_events": 1}
+
+
+def _next_pd(lb: Any) -> float | None:
     nxt = [e for e in lb.edges if e.kind == "period_doubling"]
     return nxt[0].value if lb.found and nxt else None
 
 
-def _mujoco_edge(study: Any, results: dict[str, Any], name: str) -> float | None:
-    """MuJoCo's first period doubling up the slope: its gait solved from the analytic one at the study's last
-    stable slope going up, then continued by :func:`mjgait.gait.edges.find_edges` over two sweep steps."""
-    from mjgait.gait.edges import find_edges
+def _mujoco_start(study: Any, results: dict[str, Any], name: str) -> Any:
+    """MuJoCo's gait at the study's last stable slope going up, solved from the analytic one there (or None)."""
     from mjgait.gait.solve import solve_gait
     from mjgait.walker.params import WalkerParams
 
@@ -75,19 +90,56 @@ def _mujoco_edge(study: Any, results: dict[str, Any], name: str) -> float | None
         return None
     last = max(up, key=lambda r: r["slope_deg"])
     v = np.array([last[f"fixed_point.{k}"] for k in ("shank_st_rad", "shank_st_rad_s", "thigh_sw_rad_s")])
-    p = WalkerParams(**study.base, slope_deg=last["slope_deg"])
-    g = solve_gait(p, v, engine="mujoco")
-    if not g.periodic:
+    g = solve_gait(WalkerParams(**study.base, slope_deg=last["slope_deg"]), v, engine="mujoco")
+    return g if g.periodic else None
+
+
+def _mujoco_edge(study: Any, start: Any) -> Any:
+    """MuJoCo's first period doubling up the slope (an EdgeRecord, or None): its gait ``start`` continued by
+    :func:`mjgait.gait.edges.find_edges` over two sweep steps."""
+    from mjgait.gait.edges import find_edges
+
+    if start is None:
         return None
-    step = study.axis.step
+    p, step = start.params, study.axis.step
     es = find_edges(p, "slope_deg", direction=1, engine="mujoco", p_range=(p.slope_deg, p.slope_deg + 2 * step),
-                    guess=g.fixed_point, ds=step / 10, ds_max=step / 2, with_gaits=False, max_events=1)
-    pd = [e for e in es.edges if e.kind == "period_doubling"]
-    return pd[0].value if pd else None
+                    guess=start.fixed_point, ds=step / 10, ds_max=step / 2, with_gaits=False, max_events=1)
+    return next((e for e in es.edges if e.kind == "period_doubling"), None)
+
+
+#: MuJoCo's ramp walk of the simplest walker (rad): from its gait at the sweep's last stable slope, 60 steps a
+#: slope at the multiples of MUJOCO_RAMP_STEP up to MUJOCO_RAMP_SPLIT (its period-one and stable two-step gaits,
+#: which settle within that away from the flips), 300 steps a slope from there (where the period-4 and chaotic
+#: walking begin) to MUJOCO_RAMP_END. The analytic walk with this schedule falls where its walk of 300 steps a
+#: slope from 0.009 rad does (docs/classic.md); 300 throughout would take MuJoCo twice as long.
+MUJOCO_RAMP_STEP, MUJOCO_RAMP_SPLIT, MUJOCO_RAMP_END = 2e-4, 0.0171, 0.0197
+
+
+def mujoco_ramp(start: Any, engine: Any) -> dict[str, Any]:
+    """The simplest walker's ramp walk in ``engine`` from the gait ``start`` (see MUJOCO_RAMP_STEP): the
+    :func:`mjgait.gait.passive.walking_limit` dict of both parts, ``distinct`` joined."""
+    from mjgait.gait.passive import walking_limit
+
+    p, k0 = start.params, math.floor(math.radians(start.params.slope_deg) / MUJOCO_RAMP_STEP + 1e-9) + 1
+    grid = MUJOCO_RAMP_STEP * np.arange(k0, round(MUJOCO_RAMP_END / MUJOCO_RAMP_STEP) + 1)
+    first, later = grid[grid <= MUJOCO_RAMP_SPLIT], grid[grid > MUJOCO_RAMP_SPLIT]
+    a = walking_limit(p, start.fixed_point, first, engine, steps=60, tail=30)
+    if a["fell"] is not None:
+        return a
+    b = walking_limit(p, a["v"], later, engine, steps=300, tail=100)
+    return {**b, "walked": b["walked"] if b["walked"] is not None else a["walked"],
+            "distinct": a["distinct"] + b["distinct"]}
 
 
 def _mj(x: float | None, unit: str, scale: float = 1.0) -> str:
     return "not found" if x is None else f"{x * scale:.6g} {unit}"
+
+
+def _walk_words(w: dict[str, Any]) -> str:
+    """A ramp walk in words for the MuJoCo column: where it fell and why, or that it did not."""
+    if w["fell"] is None:
+        return f"walked to {w['walked']:.4f} rad, did not fall"
+    return f"falls at {w['fell']:.4f} rad ({w['why']}; walks at {w['walked']:.4f})"
 
 
 def _compass_mujoco() -> str:
@@ -118,14 +170,17 @@ def classic_section(names: list[str], studies: dict[str, Any], results: dict[str
          "each published value beside ours, with the tolerance and whether ours is within it.", "",
          f"| quantity | published | ours ({engine}) | MuJoCo | tolerance | within | note |",
          "|---|---|---|---|---|---|---|"]
+    run_mj = mujoco and engine == "analytic"
     if "simplest_slope" in have:
+        st = studies["simplest_slope"]
         e, s = _edge(results, "simplest_slope"), _start(results, "simplest_slope")
-        mj = _mj(_mujoco_edge(studies["simplest_slope"], results, "simplest_slope"), "rad", math.pi / 180.0) \
-            if mujoco and engine == "analytic" else "not run"
+        mj_start = _mujoco_start(st, results, "simplest_slope") if run_mj else None
+        mj_flip = _mujoco_edge(st, mj_start)
+        mj = _mj(None if mj_flip is None else mj_flip.value, "rad", math.pi / 180.0) if run_mj else "not run"
         L.append(_row(refs["simplest_stability_limit"], None if e is None else math.radians(e["value"]), mj))
         theta = None if s is None else float(s.get("fixed_point.shank_st_rad", math.nan))
         L.append(_row(refs["simplest_fixed_point_angle"], theta, note="beta = 1e-3"))
-        p = WalkerParams(**studies["simplest_slope"].base, slope_deg=studies["simplest_slope"].axis.start)
+        p = WalkerParams(**st.base, slope_deg=st.axis.start)
         eng = get_engine("analytic")  # the walk is the analytic model's
         v0 = np.array([s[f"fixed_point.{k}"] for k in ("shank_st_rad", "shank_st_rad_s", "thigh_sw_rad_s")]) \
             if s is not None else None
@@ -134,15 +189,23 @@ def classic_section(names: list[str], studies: dict[str, Any], results: dict[str
             w = walking_limit(p, v0, slopes, eng)
             note = (f"walked to {w['walked']:.4f} rad, fell at {w['fell']:.4f} rad ({w['why']}), "
                     "300 steps per slope, analytic" if w["fell"] is not None else "did not fall in the range")
-            L.append(_row(refs["simplest_walking_limit"], w["fell"], note=note))
+            mj_walk = "not run" if not run_mj else "no MuJoCo gait to start from" if mj_start is None else \
+                _walk_words(mujoco_ramp(mj_start, get_engine("mujoco")))
+            L.append(_row(refs["simplest_walking_limit"], w["fell"], mj_walk, note=note))
     if "compass_slope" in have:
+        st = studies["compass_slope"]
         e = _edge(results, "compass_slope")
-        mj = _compass_mujoco() if mujoco and engine == "analytic" else "not run"
-        mj_pd = _mj(_mujoco_edge(studies["compass_slope"], results, "compass_slope"), "deg") \
-            if mujoco and engine == "analytic" else "not run"
+        mj = _compass_mujoco() if run_mj else "not run"
+        mj_flip = _mujoco_edge(st, _mujoco_start(st, results, "compass_slope")) if run_mj else None
+        mj_pd = _mj(None if mj_flip is None else mj_flip.value, "deg") if run_mj else "not run"
         L.append(_row(refs["compass_first_period_doubling"], None if e is None else e["value"], mj_pd))
-        second = None if e is None or not e.get("fixed_point") else _second_pd(studies["compass_slope"], e, engine)
-        L.append(_row(refs["compass_second_period_doubling"], second, note="period_two from the first"))
+        second = None if e is None or not e.get("fixed_point") else \
+            _next_pd(_second_pd(st, _flip_record(e, engine), engine))
+        mj_second = "not run"
+        if run_mj:
+            lb = None if mj_flip is None else _second_pd(st, mj_flip, "mujoco", **MUJOCO_SWITCH)
+            mj_second = _mj(None if lb is None else _next_pd(lb), "deg")
+        L.append(_row(refs["compass_second_period_doubling"], second, mj_second, note="period_two from the first"))
         s = _start(results, "compass_slope")
         if s is not None:
             mult = ", ".join(f"{float(x):.4f}" for x in s.get("floquet_abs", []))
