@@ -414,3 +414,47 @@ def test_mujoco_ramp_schedule_analytic():
     assert w["fell"] is not None and w["why"] == "stance_foot_lift", w
     assert abs(w["fell"] - 0.019) <= 4e-4 and w["walked"] < w["fell"]
     assert dict((round(s, 4), n) for s, n in w["distinct"])[0.017] == 2
+
+
+def test_classic_report_mujoco_column(monkeypatch):
+    """The report's MuJoCo column carries the compass's second period doubling (period_two from MuJoCo's own
+    located flip, with the MuJoCo settings) and the simplest walker's ramp walk in MuJoCo, each in its row. No
+    simulation: every computation is a stand-in returning a marked value (the test fails if a row drops it)."""
+    from types import SimpleNamespace
+
+    import mjgait.gait.passive as passive
+    from mjgait.studies.machinery.files import SWEEPS_DIR, load_study
+    from mjgait.studies.report import classic
+
+    refs, calls = classic.references(), []
+    monkeypatch.setattr(classic, "_mujoco_start", lambda st, res, name: SimpleNamespace(name=name))
+    monkeypatch.setattr(classic, "_mujoco_edge", lambda st, start: SimpleNamespace(
+        kind="period_doubling", value=4.3731 if start.name == "compass_slope" else 0.8586))
+
+    def second(st, flip, engine, **kw):
+        calls.append((engine, flip.value, kw))
+        return SimpleNamespace(found=True, edges=[SimpleNamespace(kind="period_doubling",
+                                                                  value=4.8812 if engine == "mujoco" else 4.8929)])
+
+    monkeypatch.setattr(classic, "_second_pd", second)
+    monkeypatch.setattr(classic, "mujoco_ramp", lambda start, eng: {"walked": 0.0186, "fell": 0.0188,
+                                                                    "why": "tripped", "distinct": []})
+    monkeypatch.setattr(passive, "walking_limit", lambda *a, **k: {"walked": 0.0188, "fell": 0.0190,
+                                                                   "why": "stance_foot_lift", "distinct": []})
+    monkeypatch.setattr(classic, "_compass_mujoco", lambda: "mujoco gait")
+    names = ["simplest_slope", "compass_slope"]
+    st = {n: load_study(SWEEPS_DIR / f"{n}.toml") for n in names}
+    fp = {"fixed_point.shank_st_rad": 0.2, "fixed_point.shank_st_rad_s": -0.6, "fixed_point.thigh_sw_rad_s": -0.6}
+    edge = {"branch": "slope_deg+", "kind": "period_doubling", "multiplier": -1.0, "fixed_point": [0.3, -1.1, -0.2],
+            "tol": 1e-8}
+    res = {"simplest_slope": {"rows": [{"branch": "start", **fp}], "edges": [{**edge, "value": 0.8559}]},
+           "compass_slope": {"rows": [{"branch": "start", **fp}], "edges": [{**edge, "value": 4.3708}]}}
+    L = classic.classic_section(names, st, res)
+
+    def mujoco_cell(key):
+        return next(line for line in L if line.startswith(f"| {refs[key]['what']} |")).split("|")[4].strip()
+
+    assert mujoco_cell("compass_second_period_doubling") == "4.8812 deg"
+    assert mujoco_cell("compass_first_period_doubling") == "4.3731 deg"
+    assert mujoco_cell("simplest_walking_limit").startswith("falls at 0.0188 rad (tripped")
+    assert ("mujoco", 4.3731, classic.MUJOCO_SWITCH) in calls and any(c[0] == "analytic" for c in calls)
