@@ -3,9 +3,10 @@
 The slope studies (``sweeps/simplest_slope.toml``, ``sweeps/compass_slope.toml``) give the period-one
 branches' located edges and the gaits at their start slopes; this section adds what a sweep does not
 compute: the compass's second period doubling (the two-step gait's own flip, :func:`mjgait.gait.limp.period_two`
-from the located first), the simplest walker's walking limit (:func:`mjgait.gait.passive.walking_limit`),
-MuJoCo's first period doublings (from the analytic gaits at the last stable slopes) and the compass gait at
-3 deg in MuJoCo. The published values come from ``classic_references.toml`` beside
+from the located first), the simplest walker's walking limit (:func:`mjgait.gait.passive.walking_limit`), and in
+MuJoCo the first period doublings (from the analytic gaits at the last stable slopes), the compass's second (from
+MuJoCo's own first, :data:`MUJOCO_SWITCH`), the simplest walker's ramp walk (:func:`mujoco_ramp`) and the compass
+gait at 3 deg. The published values come from ``classic_references.toml`` beside
 this module (reference data, with their sources and tolerances); each row says whether ours is within the
 tolerance. The section is empty where neither slope study ran.
 """
