@@ -376,7 +376,7 @@ def test_walking_limit_carries_on():
     assert not np.array_equal(short["v"], b["v"])
 
 
-@pytest.mark.slow  # about 30 s on the shared machine: the analytic flip located, then the two-step branch
+@pytest.mark.slow  # 17 s on the shared machine under load: the analytic flip located, then the two-step branch
 def test_period_two_mujoco_settings_analytic():
     """The settings the report gives period_two in MuJoCo (seed 1e-2 off the flip, arclength steps of at most
     0.02, ended past the first edge) find, in the analytic engine, the second period doubling the defaults
