@@ -376,7 +376,7 @@ def test_walking_limit_carries_on():
     assert not np.array_equal(short["v"], b["v"])
 
 
-@pytest.mark.slow  # 17 s on the shared machine under load: the analytic flip located, then the two-step branch
+@pytest.mark.slow  # 9 s unloaded, 17 s under load: the analytic flip located, then the two-step branch
 def test_period_two_mujoco_settings_analytic():
     """The settings the report gives period_two in MuJoCo (seed 1e-2 off the flip, arclength steps of at most
     0.02, ended past the first edge) find, in the analytic engine, the second period doubling the defaults
@@ -400,7 +400,7 @@ def test_period_two_mujoco_settings_analytic():
     assert abs(pd2["mujoco settings"] - pd2["defaults"]) <= 1e-6, pd2
 
 
-@pytest.mark.slow  # 50 s on the shared machine under load: an analytic walk of about 4000 steps
+@pytest.mark.slow  # 7 s unloaded, 50 s on the shared machine under load: an analytic walk of about 4000 steps
 def test_mujoco_ramp_schedule_analytic():
     """The report's MuJoCo ramp (60 steps a slope up to 0.0171 rad, 300 from there, from the gait at the simplest
     sweep's last stable slope) in the analytic engine falls where its walk of 300 steps a slope from 0.009 rad
