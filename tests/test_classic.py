@@ -13,6 +13,7 @@ import sys
 
 import numpy as np
 import pytest
+from engine_limits import assert_measures_agree
 
 from mjgait.engines.registry import get_engine
 from mjgait.gait.continuation import find_gait
@@ -21,7 +22,6 @@ from mjgait.gait.solve import solve_gait
 from mjgait.walker.geometry import model_arrays
 from mjgait.walker.params import ParamError, WalkerParams
 from mjgait.walker.presets import COMPASS_FOOT_KG, POINT_FOOT_M
-from mjgait.walker.results import ENERGY_KEYS
 
 preset = WalkerParams.preset
 
@@ -264,13 +264,7 @@ def test_slope_gait_both_engines(p):
     mj = find_gait(p, engine="mujoco")
     assert an.periodic and an.stable, an.reason
     assert mj.periodic and mj.stable, mj.reason
-    a, m = an.measures, mj.measures
-    for k in ("speed_m_s", "step_length_m", "step_frequency_steps_s"):
-        assert m[k] == pytest.approx(a[k], rel=1e-2), k
-    assert m["delta_kfs_deg"] == pytest.approx(a["delta_kfs_deg"], abs=1.0)
-    assert m["foot_clearance_mm"] == pytest.approx(a["foot_clearance_mm"], abs=1.0)
-    for k in ENERGY_KEYS:
-        assert m["energy_J"][k] == pytest.approx(a["energy_J"][k], rel=5e-2, abs=1e-3), k
+    assert_measures_agree(an.measures, mj.measures, energy_rel=5e-2, energy_abs=1e-3)
     if p.straight_leg:
         assert np.allclose(np.sort(np.abs(mj.floquet)), np.sort(np.abs(an.floquet)), atol=1e-2)
 

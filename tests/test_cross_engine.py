@@ -12,11 +12,11 @@ moves these by degrees or tens of percent).
 
 import numpy as np
 import pytest
+from engine_limits import assert_measures_agree
 
 from mjgait.gait.continuation import find_gait
 from mjgait.gait.measures import cycle_angles
 from mjgait.walker.params import WalkerParams
-from mjgait.walker.results import ENERGY_KEYS
 
 
 @pytest.mark.slow
@@ -28,14 +28,8 @@ def test_mujoco_gait_agrees_with_analytic(kw):
     mj = find_gait(p, engine="mujoco")
     assert an.periodic and an.stable, an.reason
     assert mj.periodic and mj.stable, mj.reason
-    a, m = an.measures, mj.measures
-    for k in ("speed_m_s", "step_length_m", "step_frequency_steps_s"):
-        assert m[k] == pytest.approx(a[k], rel=1e-2), k
-    for k in ("delta_kfs_deg", "peak_knee_flexion_deg"):
-        assert m[k] == pytest.approx(a[k], abs=1.0), k
-    assert m["foot_clearance_mm"] == pytest.approx(a["foot_clearance_mm"], abs=1.0)
-    for k in ENERGY_KEYS:
-        assert m["energy_J"][k] == pytest.approx(a["energy_J"][k], rel=5e-2), k
+    assert_measures_agree(an.measures, mj.measures, knee_keys=("delta_kfs_deg", "peak_knee_flexion_deg"),
+                          energy_rel=5e-2)
     ca, cm = cycle_angles(an.step), cycle_angles(mj.step)
     for k in ("thigh_deg", "shank_deg", "knee_deg"):
         assert float(np.sqrt(np.mean((ca[k] - cm[k]) ** 2))) <= 1.0, k

@@ -16,6 +16,7 @@ import sys
 
 import numpy as np
 import pytest
+from engine_limits import assert_measures_agree
 
 from mjgait.gait.continuation import find_gait
 from mjgait.walker.params import WalkerParams
@@ -102,11 +103,7 @@ def test_kneed_gait_both_engines(kneed_gait):
     assert mj.periodic and mj.stable, mj.reason
     assert np.allclose(mj.fixed_point, kneed_gait.fixed_point, atol=1e-3, rtol=0.0)
     assert np.allclose(np.sort(np.abs(mj.floquet)), np.sort(np.abs(kneed_gait.floquet)), atol=1e-2, rtol=0.0)
-    a, m = kneed_gait.measures, mj.measures
-    for k in ("speed_m_s", "step_length_m", "step_frequency_steps_s"):
-        assert m[k] == pytest.approx(a[k], rel=1e-2), k
-    assert m["delta_kfs_deg"] == pytest.approx(a["delta_kfs_deg"], abs=1.0)
-    assert m["foot_clearance_mm"] == pytest.approx(a["foot_clearance_mm"], abs=1.0)
+    assert_measures_agree(kneed_gait.measures, mj.measures)
 
 
 def test_cli_runs_the_kneed_preset():
