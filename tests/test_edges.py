@@ -169,7 +169,7 @@ def test_explorer_edge_is_located_and_named() -> None:
 
 
 def test_a_mode_sequence_border_does_not_end_a_sweep_branch() -> None:
-    from mjgait.studies.machinery.branches import _ends_branch
+    from mjgait.studies.machinery.points import ends_branch as _ends_branch
 
     assert _ends_branch({"kind": "fold", "constraint": ""})
     assert _ends_branch({"kind": "border", "constraint": "heel_normal_impulse_Ns"})

@@ -116,9 +116,6 @@ class Ctx:
         return p
 
 
-_ends_branch = ends_branch
-
-
 def _locate(ctx: Ctx, axis: Axis, fixed_vals: dict[str, float], a: float, b: float, carry: dict | None,
             name: str) -> Generator[Any, Any, dict[str, Any] | None]:
     """Locate the edge between the stable value ``a`` and the failed value ``b`` (its record's ``located``,
@@ -157,9 +154,9 @@ def _branch(ctx: Ctx, axis: Axis, values: list[float], fixed_vals: dict[str, flo
     for v in values:
         vals = {**fixed_vals, axis.param: v}
         meta = {"role": "grid", "branch": name}
-        if fails >= axis.max_failures or _ends_branch(located):
+        if fails >= axis.max_failures or ends_branch(located):
             key = _key("grid", vals)
-            if _ends_branch(located) and fails < axis.max_failures:
+            if ends_branch(located) and fails < axis.max_failures:
                 why = f"{beyond_edge(located)}: no periodic gait nearby on this branch"
             else:
                 why = (f"branch {name} ended after {axis.max_failures} consecutive failures "

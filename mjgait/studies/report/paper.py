@@ -230,10 +230,10 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
 
     One work queue for all studies: every sweep and grid runs at once on its own driver thread,
     all feeding the shared worker pool (a study's tail, a lone branch or an edge bisection, no
-    longer leaves cores idle); the swing experiments run here once the crouch study is done, and
-    each study's figures are drawn as it finishes. The figures and the two-step gaits past a sweep's period
-    doublings are tasks of the same pool, given to it as soon as their study is done (drawing in this process
-    would hold up the driver threads that keep the workers busy)."""
+    longer leaves cores idle); the swing experiments run here once the crouch study is done. Each study's
+    figures and the two-step gaits past a sweep's period doublings are tasks of the same pool, given to it as
+    soon as their study is done (drawing in this process would hold up the driver threads that keep the
+    workers busy)."""
     from mjgait.studies.machinery.executors import make_backend
     from mjgait.studies.machinery.runner import run_study
     from mjgait.studies.machinery.tables import read_results
