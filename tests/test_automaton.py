@@ -70,8 +70,11 @@ def gaits():
 
 @pytest.mark.parametrize("key", list(SWING_BEFORE))
 def test_swing_experiments_are_unchanged(gaits, key):
-    """Bit for bit but for the toe event's drift projection, which the engine makes and the former loop
-    did not: it moves the peak by 1.4e-14 deg at 22.5 deg without swing gravity; 1e-12 deg allowed."""
+    """The same numbers as before, to rounding: the toe event's drift projection, which the engine makes and
+    the former loop did not, moves the peak by 1.4e-14 deg at 22.5 deg without swing gravity (1e-12 deg
+    allowed). The times were bit for bit on the machine that recorded them; numba compiles for the host CPU
+    (fused multiply-adds, vector width), and on another CPU they moved by up to 5e-16 s, so 1e-13 s is
+    allowed: 200 times that, and far below the recording step of 1 ms or any change of the event logic."""
     from mjgait.studies.experiments.swing import swing_from_gait
 
     c, gravity, hip = key
@@ -79,7 +82,8 @@ def test_swing_experiments_are_unchanged(gaits, key):
     peak, t_peak, t_end, ended = SWING_BEFORE[key]
     assert run.status == "ok" and run.ended_by == ended
     assert run.peak_knee_flexion_deg == pytest.approx(peak, abs=1e-12)
-    assert (run.t_peak_s, run.t_end_s) == (t_peak, t_end)
+    assert run.t_peak_s == pytest.approx(t_peak, abs=1e-13)
+    assert run.t_end_s == pytest.approx(t_end, abs=1e-13)
 
 
 def test_held_hip_moves_the_swing_leg_only(gaits):

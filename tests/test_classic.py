@@ -38,10 +38,14 @@ def test_level_ground_gravity_is_exact():
 
 def test_level_ground_step_bit_for_bit():
     """slope_deg = 0 (and -0.0, and straight_leg False) leaves the nominal step map bit for bit; any slope
-    changes it (the test can fail: a slope of 1e-6 deg moves the step's end)."""
+    changes it (the test can fail: a slope of 1e-6 deg moves the step's end). The stored fixed point is the
+    tree's before the slope existed, recorded on one machine: numba compiles for the host CPU, and on another
+    CPU its last bits moved (by 1.9e-15 rad/s), so it is compared to 1e-13; the comparisons within this run
+    are exact."""
     g = find_gait(WalkerParams())
-    # the nominal fixed point of the tree before the slope existed (same machine, same numba build)
-    assert g.fixed_point.tolist() == [0.35808861082566323, -1.4505850268387277, -0.8232546211125835]
+    # the nominal fixed point of the tree before the slope existed
+    assert g.fixed_point.tolist() == pytest.approx([0.35808861082566323, -1.4505850268387277, -0.8232546211125835],
+                                                   abs=1e-13)
     eng = get_engine("analytic")
     v = g.fixed_point
     ref = eng.step(v, WalkerParams(), record=False).v_end
