@@ -160,15 +160,20 @@ def test_duration_series_ends_after_consecutive_failures(monkeypatch):
     from types import SimpleNamespace
 
     import mjgait.gait.continuation as cont
+    import mjgait.gait.solve as solve
     from mjgait.studies.experiments import walks
 
     calls = []
 
     def fake_find_gait(p, engine, pushoff_duration_s=0.0, **kw):
         calls.append(pushoff_duration_s)
-        return SimpleNamespace(periodic=pushoff_duration_s <= 0.025, fixed_point=[0.0, 0.0, 0.0])
+        return SimpleNamespace(periodic=pushoff_duration_s <= 0.025, fixed_point=[0.0, 0.0, 0.0], jacobian=None)
+
+    def fake_solve_gait(p, v, engine, step_options=None, **kw):  # the retry from the impulsive gait
+        return fake_find_gait(p, engine, **(step_options or {}))
 
     monkeypatch.setattr(cont, "find_gait", fake_find_gait)
+    monkeypatch.setattr(solve, "solve_gait", fake_solve_gait)
     monkeypatch.setattr(walks, "_gait_row", lambda g: {"periodic": g.periodic, "stable": g.periodic})
     task = {"measure": "pushoff_duration", "engine": "mujoco", "base": {}, "crouch_deg": 0.0, "pushoff_Ns": 40.0,
             "duration_ms": [0.0, 10.0, 25.0, 50.0, 75.0, 100.0, 150.0]}

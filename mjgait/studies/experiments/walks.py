@@ -17,8 +17,9 @@ A walk study's ``[walk]`` table (validated by :func:`mjgait.studies.experiments.
 ``measure = "pushoff_duration"`` (MuJoCo)
     periodic gaits with the push-off a constant force over each of ``duration_ms`` of late
     stance, ending at heel strike (:mod:`mjgait.engines.mujoco.perturb`), continued in T
-    from the impulsive gait (after :data:`DURATION_MAX_FAILURES` consecutive durations without a gait
-    the longer ones are skipped):
+    from the impulsive gait (where a duration's Newton from the gait before it fails, it is retried from the
+    impulsive gait; after :data:`DURATION_MAX_FAILURES` consecutive durations without a gait the longer ones
+    are skipped):
     ΔKFS, clearance, speed, stability and whether the Floquet estimate saw a smooth map.
 
 Files in ``--out``: ``results.csv`` (one row per point), ``results.json`` (the study as read,
@@ -73,6 +74,7 @@ def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
     """One task: the rows of one (engine, push-off, crouch), or one crouch's duration series."""
     from mjgait.gait.continuation import find_gait
     from mjgait.gait.robustness import gait_sensitivity_norm, largest_floor_step
+    from mjgait.gait.solve import solve_gait
     from mjgait.gait.walking import walk
 
     m, e = task["measure"], task["engine"]
@@ -80,6 +82,7 @@ def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
     key = {"engine": e, "crouch_deg": p.crouch_deg, "pushoff_Ns": p.pushoff_Ns}
     if m == "pushoff_duration":
         rows, prev, fails, last_fail = [], None, 0, math.nan
+        impulse = None  # this crouch's impulsive gait (T = 0), where the continuation in T restarts
         for T in task["duration_ms"]:
             if fails >= DURATION_MAX_FAILURES:
                 rows.append(_skipped_row(key, T, f"the continuation in the duration ended after {fails} "
@@ -89,10 +92,17 @@ def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
             t0 = time.perf_counter()
             g = find_gait(p, engine=e, pushoff_duration_s=T * 1e-3,
                           guess=None if prev is None else prev.fixed_point, guess_params=None if prev is None else p)
-            if not g.periodic and prev is not None:  # the continuation in T lost it: try from the impulse
-                g = find_gait(p, engine=e, pushoff_duration_s=T * 1e-3)
+            if not g.periodic and prev is not None and prev is not impulse:
+                # the continuation in T lost it: Newton from the impulsive gait of the same walker, with its
+                # Jacobian (what find_gait would start from, less its walk from the nominal gait with this
+                # duration, which repeats the same failing solves at every crouch on its way)
+                g = (solve_gait(p, impulse.fixed_point, engine=e, jacobian=impulse.jacobian,
+                                step_options={"pushoff_duration_s": T * 1e-3})
+                     if impulse is not None else find_gait(p, engine=e, pushoff_duration_s=T * 1e-3))
             if g.periodic:
                 prev = g
+                if T == 0.0:
+                    impulse = g
             fails, last_fail = (0, last_fail) if g.periodic else (fails + 1, T)
             rows.append({**key, "duration_ms": T, **_gait_row(g), "wall_s": time.perf_counter() - t0})
         return rows
