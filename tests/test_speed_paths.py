@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import shutil
 
 import numpy as np
@@ -52,7 +53,7 @@ def test_threaded_maps_equal_serial_maps(nominal, monkeypatch) -> None:
 
 
 def _child_threads(q) -> None:
-    q.put(parallel_threads())
+    q.put((parallel_threads(), parallel_threads(interactive=True)))
 
 
 def test_worker_processes_map_serially(monkeypatch) -> None:
@@ -61,7 +62,11 @@ def test_worker_processes_map_serially(monkeypatch) -> None:
     pr = multiprocessing.get_context("fork").Process(target=_child_threads, args=(q,))
     pr.start()
     pr.join(30)
-    assert q.get(timeout=5) == 1  # a sweep's worker: both cores are busy with processes already
+    pool_worker, interactive = q.get(timeout=5)
+    assert pool_worker == 1  # a sweep's worker: both cores are busy with processes already
+    # the explorer's worker answers one request at a time: the cores of a main process
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    assert interactive == max(1, min(2, cores))
     monkeypatch.setenv("MJGAIT_THREADS", "1")
     assert parallel_threads() == 1
     assert map_threads(lambda x: x * x, [1, 2, 3]) == [1, 4, 9]

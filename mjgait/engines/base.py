@@ -113,12 +113,14 @@ _POOL_PID = 0  # the process that made _POOL (a forked child has its object but 
 _POOL_LOCK = threading.Lock()
 
 
-def parallel_threads() -> int:
+def parallel_threads(*, interactive: bool = False) -> int:
     """Threads an engine may use for independent step maps (e.g. the Floquet perturbations).
 
     ``MJGAIT_THREADS`` (an integer) sets it; otherwise the cores this process may run on, at
     most 2, but 1 inside a worker process (a sweep's local pool or a Dask worker already keeps
-    every core busy with one process each) and 1 on a one-core machine.
+    every core busy with one process each) and 1 on a one-core machine. ``interactive``: a worker
+    process that answers one request at a time while a user waits (the explorer's) counts the cores
+    as a main process does: its maps are the only work most of the time.
     """
     env = os.environ.get("MJGAIT_THREADS", "").strip()
     if env:
@@ -126,7 +128,7 @@ def parallel_threads() -> int:
             return max(1, int(env))
         except ValueError:
             return 1
-    if multiprocessing.parent_process() is not None:
+    if multiprocessing.parent_process() is not None and not interactive:
         return 1
     try:
         cores = len(os.sched_getaffinity(0))

@@ -77,7 +77,11 @@ def _warm_worker() -> bool:
 
     find_gait(WalkerParams(), engine="analytic")
     try:
-        service.warm_mujoco()
+        from mjgait.engines.base import parallel_threads
+
+        # a cross-check's Floquet maps on threads, as in a main process (parallel_threads: a worker's
+        # default is one thread, for pools that keep every core busy with one process each)
+        service.warm_mujoco(threads=parallel_threads(interactive=True))
     except ImportError:
         pass
     return True

@@ -223,16 +223,22 @@ def analytic_seed(gait) -> tuple | None:
     return tuple(np.asarray(gait.fixed_point, dtype=float).tolist()), jac
 
 
-def warm_mujoco() -> None:
+def warm_mujoco(threads: int = 1) -> None:
     """Load MuJoCo's model and compiled step loop and run one recorded MuJoCo step map from the nominal
     analytic fixed point (a worker's warm-up: one map, so a respawned worker is soon ready), so that the
-    page's first cross-check costs only its own step maps."""
+    page's first cross-check costs only its own step maps. ``threads`` > 1: the engine's
+    :meth:`~mjgait.engines.mujoco.engine.MujocoEngine.step_many` then runs on that many threads, each of
+    which is warmed the same way (one map each, at once)."""
     from mjgait.engines.registry import get_engine
     from mjgait.gait.continuation import find_gait
 
     p = WalkerParams()
     g = find_gait(p, engine="analytic")
-    get_engine("mujoco").step(g.fixed_point, p, record=True)
+    eng = get_engine("mujoco")
+    eng.step(g.fixed_point, p, record=True)
+    if threads > 1:
+        eng.threads = threads
+        eng.step_many([g.fixed_point] * threads, p)
 
 
 def _good(g) -> bool:
