@@ -184,3 +184,39 @@ def test_duration_series_ends_after_consecutive_failures(monkeypatch):
     assert [r["duration_ms"] for r in skipped] == [100.0, 150.0]
     assert all("after 2 consecutive" in r["reason"] and "75 ms" in r["reason"] for r in skipped)
     assert max(calls) == pytest.approx(0.075)  # nothing solved past the two failures
+
+
+def test_walk_studies_on_a_shared_pool_match_their_own_run(tmp_path):
+    """The paper runs its walk studies' tasks on the pool its sweeps share (run_beyond with a backend):
+    the rows, summaries and files are those of each study run on its own (run_walk_study), whatever
+    order the tasks ran in (only the wall times differ); resume then reuses the finished runs."""
+    import tomllib
+
+    from mjgait.studies.experiments.walks import task_cost_order, walk_tasks
+    from mjgait.studies.machinery.executors import make_backend
+    from mjgait.studies.report.beyond import run_beyond
+
+    gsn = parse_study(tomllib.loads(WALK.replace('measure = "floor_step"', 'measure = "gsn"').replace(
+        "crouch_deg = [0.0]", "crouch_deg = [0.0, 10.0, 20.0]").split("steps =")[0]), source="gsn")
+    step = parse_study(tomllib.loads(WALK.replace('name = "w"', 'name = "s"')), source="step")
+    studies = {"w": gsn, "s": step}
+    tasks = walk_tasks(gsn) + walk_tasks(step)
+    order = sorted(tasks, key=task_cost_order)
+    assert [t["measure"] for t in order] == ["floor_step", "gsn", "gsn", "gsn"]  # the costlier kind first
+    assert [t["crouch_deg"] for t in order[1:]] == [20.0, 10.0, 0.0]  # near the edge first
+
+    alone, _ = run_beyond(studies, tmp_path / "alone", workers=1)
+    backend = make_backend(workers=2)
+    try:
+        shared, walls = run_beyond(studies, tmp_path / "shared", workers=2, backend=backend)
+        again, walls_again = run_beyond(studies, tmp_path / "shared", workers=2, backend=backend, resume=True)
+    finally:
+        backend.close()
+    for n in studies:
+        def strip(res):
+            return [{k: v for k, v in r.items() if k != "wall_s"} for r in res["rows"]]
+
+        assert strip(shared[n]) == strip(alone[n]) and len(strip(alone[n])) == len(walk_tasks(studies[n]))
+        assert shared[n]["summary"] == alone[n]["summary"]
+        assert Path(shared[n]["figure"]).is_file() and (tmp_path / "shared" / n / "results.csv").is_file()
+        assert again[n]["wall_s"] == shared[n]["wall_s"] and walls_again[n] == 0.0 < walls[n]

@@ -43,7 +43,8 @@ from mjgait.gait.record import gait_record, json_safe
 from mjgait.studies.experiments.walk_spec import WalkSpec
 from mjgait.walker.params import WalkerParams
 
-__all__ = ["walk_tasks", "run_walk_study", "summarize"]
+__all__ = ["walk_tasks", "run_walk_study", "summarize", "walk_out_dir", "reused_results", "write_walk_study",
+           "task_cost_order"]
 
 # ---- points -------------------------------------------------------------------------------
 
@@ -138,6 +139,19 @@ def walk_tasks(study) -> list[dict[str, Any]]:
             for e in sp.engines for P in sp.pushoff_Ns for c in sp.crouch_deg]
 
 
+#: the measures in the order :func:`task_cost_order` gives their tasks to a shared pool
+_COST_RANK = {"pushoff_duration": 0, "trip": 1, "floor_step": 2, "gsn": 3}
+
+
+def task_cost_order(task: dict[str, Any]) -> tuple:
+    """Sort key putting the costlier walk tasks first where they share a worker pool with other work
+    (longest first, so that the end of a run does not wait on one long task started late): a duration
+    series (one MuJoCo gait after another) before a trip walk, before a floor-step bisection, before a
+    gait sensitivity norm; within a measure, the larger crouch and push-off first (gaits near the crouch
+    edge, and searches past it that find none, cost the most maps)."""
+    return (_COST_RANK.get(task["measure"], len(_COST_RANK)), -task["crouch_deg"], -task["pushoff_Ns"])
+
+
 def summarize(spec: WalkSpec, rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The study's headline numbers (what the paper's report tables show)."""
     if spec.measure == "trip":
@@ -182,24 +196,9 @@ def run_walk_study(study, *, out_dir: str | Path | None = None, workers: int = 1
     ``reuse``: return the ``results.json`` already in ``out_dir`` when it holds this very
     study (the same parsed tables) from this package version, without running anything.
     """
-    from mjgait._version import __version__
-    from mjgait.infra.outputs import write_text
-    from mjgait.studies.experiments.walk_figures import plot_walk_study
-    from mjgait.studies.machinery.files import StudyError
-
-    if study.kind != "walk" or study.walk is None:
-        raise StudyError(f"{study.source}: not a walk study")
-    out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
-    out.mkdir(parents=True, exist_ok=True)
-    res_path = out / "results.json"
-    definition = json_safe(study.to_dict())
-    if reuse and res_path.is_file():
-        try:
-            old = json.loads(res_path.read_text())
-        except (OSError, ValueError):
-            old = None
-        if old and old.get("study") == definition and old.get("version") == __version__:
-            return old
+    out = walk_out_dir(study, out_dir)
+    if reuse and (old := reused_results(study, out)) is not None:
+        return old
     t0 = time.perf_counter()
     tasks = walk_tasks(study)
     if workers > 1 and len(tasks) > 1:
@@ -211,15 +210,57 @@ def run_walk_study(study, *, out_dir: str | Path | None = None, workers: int = 1
             parts.append(_run_task(t))
             if progress:
                 print(f"  {study.name}: {i + 1}/{len(tasks)}", flush=True)
-    rows = [r for part in parts for r in part]
+    return write_walk_study((study, str(out), parts, time.perf_counter() - t0, workers, fmt))
+
+
+def walk_out_dir(study, out_dir: str | Path | None) -> Path:
+    """The study's output folder (``sweep_out/<name>`` by default), created; a study that is not a walk
+    study is refused here."""
+    from mjgait.studies.machinery.files import StudyError
+
+    if study.kind != "walk" or study.walk is None:
+        raise StudyError(f"{study.source}: not a walk study")
+    out = Path(out_dir) if out_dir is not None else Path("sweep_out") / study.name
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def reused_results(study, out: Path) -> dict[str, Any] | None:
+    """The ``results.json`` in ``out`` where it holds this very study (the same parsed tables) from this
+    package version; None otherwise."""
+    from mjgait._version import __version__
+
+    res_path = out / "results.json"
+    if not res_path.is_file():
+        return None
+    try:
+        old = json.loads(res_path.read_text())
+    except (OSError, ValueError):
+        return None
+    if old and old.get("study") == json_safe(study.to_dict()) and old.get("version") == __version__:
+        return old
+    return None
+
+
+def write_walk_study(job: tuple) -> dict[str, Any]:
+    """Write a walk study's files from the rows of its tasks and return its results object; ``job``:
+    ``(study, out folder, parts, wall_s, workers, fmt)``, ``parts`` the lists of rows that
+    :func:`_run_task` returned for :func:`walk_tasks`, in their order (one argument: a task of a worker
+    pool, which draws the figure away from the threads of the process that runs the pool)."""
+    from mjgait._version import __version__
+    from mjgait.infra.outputs import write_text
+    from mjgait.studies.experiments.walk_figures import plot_walk_study
     from mjgait.studies.machinery.runner import package_versions
 
-    res = {"study": definition, "name": study.name, "measure": study.walk.measure, "version": __version__,
-           "rows": rows, "summary": summarize(study.walk, rows), "wall_s": time.perf_counter() - t0,
+    study, out, parts, wall_s, workers, fmt = job
+    out = Path(out)
+    rows = [r for part in parts for r in part]
+    res = {"study": json_safe(study.to_dict()), "name": study.name, "measure": study.walk.measure,
+           "version": __version__, "rows": rows, "summary": summarize(study.walk, rows), "wall_s": wall_s,
            "workers": workers, "versions": package_versions()}
     res = json_safe(res)
     write_text(out / "results.csv", _csv(rows))
     fig = plot_walk_study(study, rows, out / f"{study.name}.{fmt}")
     res["figure"] = str(fig)
-    write_text(res_path, json.dumps(res, indent=2) + "\n")
+    write_text(out / "results.json", json.dumps(res, indent=2) + "\n")
     return res

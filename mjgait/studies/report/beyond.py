@@ -15,17 +15,81 @@ from typing import Any
 __all__ = ["run_beyond", "beyond_section"]
 
 
-def run_beyond(studies: dict[str, Any], out: Path, *, workers: int = 2, resume: bool = False
-               ) -> tuple[dict[str, dict], dict[str, float]]:
-    """Run each walk study; returns (results by name, wall times by name)."""
+def run_beyond(studies: dict[str, Any], out: Path, *, workers: int = 2, resume: bool = False,
+               backend: Any = None) -> tuple[dict[str, dict], dict[str, float]]:
+    """Run each walk study; returns (results by name, wall times by name).
+
+    ``backend`` (a task backend of :mod:`mjgait.studies.machinery.executors`, e.g. the paper's shared worker
+    pool): the tasks of all the walk studies are given to it, costliest first
+    (:func:`mjgait.studies.experiments.walks.task_cost_order`) and at most ``workers`` at a time, so that
+    work others give the same pool meanwhile (the paper's sweeps) is not queued behind them all; each
+    study's files are written by a task of the pool once its last task is done. A study's wall time is
+    then from its first task given to the pool to its files written. Without ``backend``, one study after
+    the other, each on its own pool of ``workers`` processes (:func:`run_walk_study`)."""
     from mjgait.studies.experiments.walks import run_walk_study
 
-    results, timings = {}, {}
+    if backend is None:
+        results, timings = {}, {}
+        for n, st in studies.items():
+            t0 = time.perf_counter()
+            results[n] = run_walk_study(st, out_dir=out / n, workers=workers, reuse=resume)
+            timings[n] = time.perf_counter() - t0
+        return results, timings
+    return _run_on(backend, studies, out, workers=workers, resume=resume)
+
+
+def _run_on(backend: Any, studies: dict[str, Any], out: Path, *, workers: int, resume: bool
+            ) -> tuple[dict[str, dict], dict[str, float]]:
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from mjgait.studies.experiments.walks import (
+        _run_task, reused_results, task_cost_order, walk_out_dir, walk_tasks, write_walk_study)
+
+    results: dict[str, dict] = {}
+    timings: dict[str, float] = {}
+    parts: dict[str, list] = {}
+    folders: dict[str, Path] = {}
+    queue: list[tuple[tuple, str, int, dict]] = []
     for n, st in studies.items():
-        t0 = time.perf_counter()
-        results[n] = run_walk_study(st, out_dir=out / n, workers=workers, reuse=resume)
-        timings[n] = time.perf_counter() - t0
-    return results, timings
+        folders[n] = walk_out_dir(st, out / n)
+        if resume and (old := reused_results(st, folders[n])) is not None:
+            results[n], timings[n] = old, 0.0
+            continue
+        tasks = walk_tasks(st)
+        parts[n] = [None] * len(tasks)
+        queue += [(task_cost_order(t), n, i, t) for i, t in enumerate(tasks)]
+    queue.sort(key=lambda q: q[0])  # stable: equal keys keep the studies' and tasks' order
+    started: dict[str, float] = {}
+    left = {n: len(p) for n, p in parts.items()}
+    running: dict[Any, tuple[str, int]] = {}
+    finishing: dict[Any, str] = {}
+    for n in [n for n, k in left.items() if k == 0]:  # no tasks: the files at once
+        started[n] = time.perf_counter()
+        finishing[backend.submit(write_walk_study, (studies[n], str(folders[n]), [], 0.0, workers, "png"))] = n
+    try:
+        while queue or running or finishing:
+            while queue and len(running) < max(1, workers):
+                _, n, i, t = queue.pop(0)
+                started.setdefault(n, time.perf_counter())
+                running[backend.submit(_run_task, t)] = (n, i)
+            done, _ = wait(set(running) | set(finishing), return_when=FIRST_COMPLETED)
+            for f in done:
+                if f in finishing:
+                    n = finishing.pop(f)
+                    results[n], timings[n] = f.result(), time.perf_counter() - started[n]
+                    continue
+                n, i = running.pop(f)
+                parts[n][i] = f.result()
+                left[n] -= 1
+                if left[n] == 0:
+                    wall = time.perf_counter() - started[n]
+                    finishing[backend.submit(write_walk_study, (studies[n], str(folders[n]), parts[n], wall,
+                                                                workers, "png"))] = n
+    except BaseException:
+        for f in list(running) + list(finishing):
+            f.cancel()
+        raise
+    return {n: results[n] for n in studies}, {n: timings[n] for n in studies}
 
 
 def _f(x: Any, nd: int = 3) -> str:

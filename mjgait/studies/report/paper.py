@@ -165,20 +165,18 @@ def run_paper(out_dir: str | Path, *, engine: str = "analytic", workers: int = 2
     studies (kind "walk") and the report's "Beyond the paper" section; ``classic``: also the classic
     passive walkers' slope studies (:data:`CLASSIC_STUDIES`) and the "Classic walkers" section.
 
-    The steps: choose the studies (:func:`_choose`), run them (:func:`_run_studies`), solve the
-    gaits the report shows (:func:`_report_gaits`), run the walk studies
-    (:func:`mjgait.studies.report.beyond.run_beyond`) and write the report (:func:`_report`)."""
-    from mjgait.studies.report.beyond import run_beyond
-
+    The steps: choose the studies (:func:`_choose`), run them, the walk studies with the others
+    (:func:`_run_studies`), solve the gaits the report shows (:func:`_report_gaits`) and write the report
+    (:func:`_report`)."""
     t_all = time.perf_counter()
     names, studies, walk_studies = _choose(only, beyond, classic)
     out = _out_folder(out_dir)
-    results, figures, timings, limps = _run_studies(studies, names, out, engine=engine, workers=workers,
-                                                    resume=resume, progress=progress, overwrite=overwrite)
+    results, figures, timings, limps, (beyond_res, beyond_t) = _run_studies(
+        studies, names, out, engine=engine, workers=workers, resume=resume, progress=progress,
+        overwrite=overwrite, walk_studies=walk_studies)
     t0 = time.perf_counter()
     gaits = _report_gaits(results, out, engine)
     timings["gaits_and_fig5"] = time.perf_counter() - t0
-    beyond_res, beyond_t = run_beyond(walk_studies, out, workers=workers, resume=resume)
     timings.update(beyond_t)
     wall = time.perf_counter() - t_all
     rep = out / "report.md"
@@ -223,20 +221,25 @@ def _out_folder(out_dir: str | Path) -> Path:
 
 
 def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engine: str, workers: int,
-                 resume: bool, progress: bool, overwrite: bool
-                 ) -> tuple[dict[str, dict[str, Any]], dict[str, list[Path]], dict[str, float], dict[tuple, list[str]]]:
-    """Run every sweep, grid and swing study; (results, figures, wall times) by name, and the report's lines on
-    the two-step gaits past the sweeps' period doublings (:func:`mjgait.studies.report.edges.limp_lines`).
+                 resume: bool, progress: bool, overwrite: bool, walk_studies: dict[str, Study] | None = None
+                 ) -> tuple[dict[str, dict[str, Any]], dict[str, list[Path]], dict[str, float], dict[tuple, list[str]],
+                            tuple[dict[str, dict], dict[str, float]]]:
+    """Run every sweep, grid and swing study, and the walk studies ``walk_studies``; (results, figures, wall
+    times) by name, the report's lines on the two-step gaits past the sweeps' period doublings
+    (:func:`mjgait.studies.report.edges.limp_lines`) and the walk studies' (results, wall times) by name.
 
     One work queue for all studies: every sweep and grid runs at once on its own driver thread,
     all feeding the shared worker pool (a study's tail, a lone branch or an edge bisection, no
-    longer leaves cores idle); the swing experiments run here once the crouch study is done. Each study's
+    longer leaves cores idle), and so do the walk studies, on one more driver thread
+    (:func:`mjgait.studies.report.beyond.run_beyond`, costliest tasks first, a few at a time, so the sweeps'
+    points are not queued behind them all); the swing experiments run here once the crouch study is done. Each study's
     figures and the two-step gaits past a sweep's period doublings are tasks of the same pool, given to it as
     soon as their study is done (drawing in this process would hold up the driver threads that keep the
     workers busy)."""
     from mjgait.studies.machinery.executors import make_backend
     from mjgait.studies.machinery.runner import run_study
     from mjgait.studies.machinery.tables import read_results
+    from mjgait.studies.report.beyond import run_beyond
     from mjgait.studies.report.edges import limp_jobs, limp_key, limp_lines
 
     results: dict[str, dict[str, Any]] = {}
@@ -259,10 +262,12 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
     # from a process running the driver threads
     for f in [backend.submit(_noop, i) for i in range(max(1, workers))]:
         f.result()
-    drivers = ThreadPoolExecutor(max_workers=max(1, len(sweep_names)), thread_name_prefix="mjgait-study")
+    drivers = ThreadPoolExecutor(max_workers=max(1, len(sweep_names) + 1), thread_name_prefix="mjgait-study")
     try:
         futs = {drivers.submit(one, n): n for n in sweep_names}
         pending = set(futs)
+        walks_f = drivers.submit(run_beyond, walk_studies or {}, out, workers=workers, resume=resume,
+                                 backend=backend)
 
         def collect(done: set) -> None:
             for f in sorted(done, key=lambda f: names.index(futs[f])):
@@ -292,6 +297,9 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
         limps = {k: f.result() for k, f in limp_futs.items()}
         figures.update({n: f.result() for n, f in fig_futs.items()})
         timings["figures_and_two_step_gaits_wait"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        walks = walks_f.result()
+        timings["walk_studies_wait"] = time.perf_counter() - t0
     except BaseException:
         drivers.shutdown(wait=False, cancel_futures=True)
         raise
@@ -299,7 +307,7 @@ def _run_studies(studies: dict[str, Study], names: list[str], out: Path, *, engi
         drivers.shutdown(wait=True)
     finally:
         backend.close()
-    return results, figures, timings, limps
+    return results, figures, timings, limps, walks
 
 
 def _run_swing(st: Study, results: dict[str, dict[str, Any]], out: Path, engine: str) -> dict[str, Any]:
