@@ -117,6 +117,31 @@ def test_json_safe_strings_keys_and_numpy() -> None:
     assert type(out["a"][0]) is int and type(out["a"][1]) is bool
 
 
+def test_json_safe_arrays_in_one_pass_equal_element_by_element() -> None:
+    """Numeric arrays take a one-pass path (tolist); it must give what the element-by-element rule gives:
+    the same nesting, values and Python types, non-finite floats as None."""
+    import math
+
+    from mjgait.gait.record import json_safe
+
+    def one_by_one(x):
+        if isinstance(x, (list, tuple, np.ndarray)):
+            return [one_by_one(v) for v in x]
+        if isinstance(x, (np.floating, float)):
+            return float(x) if math.isfinite(float(x)) else None
+        return int(x) if isinstance(x, np.integer) else bool(x) if isinstance(x, np.bool_) else x
+
+    def types(x):
+        return [types(v) for v in x] if isinstance(x, list) else type(x)
+
+    a = np.random.default_rng(1).normal(size=(5, 4))
+    a[1, 2], a[3, 0], a[4, 3] = np.nan, np.inf, -np.inf
+    for x in (a, a.astype(np.float32), a[:, 0], np.arange(6).reshape(2, 3), np.arange(3, dtype=np.uint8),
+              np.array([True, False]), np.zeros((0, 3)), a[np.isfinite(a)]):
+        got, want = json_safe(x), one_by_one(x)
+        assert got == want and types(got) == types(want), x
+
+
 def test_save_figure_is_atomic(tmp_path: Path) -> None:
     from matplotlib.figure import Figure
 

@@ -99,6 +99,11 @@ def json_safe(x: Any) -> Any:
     tuples to lists, dict keys to strings (as JSON has them, so a copy read back compares equal)."""
     if isinstance(x, dict):
         return {k if isinstance(k, str) else str(k): json_safe(v) for k, v in x.items()}
+    if isinstance(x, np.ndarray) and x.ndim > 0 and x.dtype.kind in "fiub":
+        # the same as element by element, in one pass: tolist() gives Python floats, ints and bools
+        if x.dtype.kind == "f" and not np.isfinite(x).all():
+            return np.where(np.isfinite(x), x, None).tolist()
+        return x.tolist()
     if isinstance(x, (list, tuple, np.ndarray)):
         return [json_safe(v) for v in x]
     if isinstance(x, (np.floating, float)):
