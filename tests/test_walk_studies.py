@@ -177,7 +177,7 @@ def test_duration_series_ends_after_consecutive_failures(monkeypatch):
     monkeypatch.setattr(walks, "_gait_row", lambda g: {"periodic": g.periodic, "stable": g.periodic})
     task = {"measure": "pushoff_duration", "engine": "mujoco", "base": {}, "crouch_deg": 0.0, "pushoff_Ns": 40.0,
             "duration_ms": [0.0, 10.0, 25.0, 50.0, 75.0, 100.0, 150.0]}
-    rows = walks._run_task(task)
+    rows = walks.run_walk_task(task)
     assert [r["duration_ms"] for r in rows] == task["duration_ms"]
     assert [r["periodic"] for r in rows] == [True, True, True, False, False, False, False]
     skipped = [r for r in rows if r.get("gait_status") == "skipped"]

@@ -43,8 +43,8 @@ from mjgait.gait.record import gait_record, json_safe
 from mjgait.studies.experiments.walk_spec import WalkSpec
 from mjgait.walker.params import WalkerParams
 
-__all__ = ["walk_tasks", "run_walk_study", "summarize", "walk_out_dir", "reused_results", "write_walk_study",
-           "task_cost_order"]
+__all__ = ["walk_tasks", "run_walk_task", "run_walk_study", "summarize", "walk_out_dir", "reused_results",
+           "write_walk_study", "task_cost_order"]
 
 # ---- points -------------------------------------------------------------------------------
 
@@ -71,7 +71,7 @@ def _skipped_row(key: dict[str, Any], T: float, why: str) -> dict[str, Any]:
             "gait_status": "skipped", "reason": why, "wall_s": 0.0}
 
 
-def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
+def run_walk_task(task: dict[str, Any]) -> list[dict[str, Any]]:
     """One task: the rows of one (engine, push-off, crouch), or one crouch's duration series."""
     from mjgait.gait.continuation import find_gait
     from mjgait.gait.robustness import gait_sensitivity_norm, largest_floor_step
@@ -130,7 +130,7 @@ def _run_task(task: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def walk_tasks(study) -> list[dict[str, Any]]:
-    """The study's independent tasks (see :func:`_run_task`)."""
+    """The study's independent tasks (see :func:`run_walk_task`)."""
     sp: WalkSpec = study.walk
     base = {k: v for k, v in study.base.items() if k not in ("crouch_deg", "pushoff_Ns")}
     common = {"measure": sp.measure, "base": base, "steps": sp.steps, "tol_mm": sp.tol_mm, "max_mm": sp.max_mm,
@@ -203,11 +203,11 @@ def run_walk_study(study, *, out_dir: str | Path | None = None, workers: int = 1
     tasks = walk_tasks(study)
     if workers > 1 and len(tasks) > 1:
         with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("fork")) as ex:
-            parts = list(ex.map(_run_task, tasks))
+            parts = list(ex.map(run_walk_task, tasks))
     else:
         parts = []
         for i, t in enumerate(tasks):
-            parts.append(_run_task(t))
+            parts.append(run_walk_task(t))
             if progress:
                 print(f"  {study.name}: {i + 1}/{len(tasks)}", flush=True)
     return write_walk_study((study, str(out), parts, time.perf_counter() - t0, workers, fmt))
@@ -245,7 +245,7 @@ def reused_results(study, out: Path) -> dict[str, Any] | None:
 def write_walk_study(job: tuple) -> dict[str, Any]:
     """Write a walk study's files from the rows of its tasks and return its results object; ``job``:
     ``(study, out folder, parts, wall_s, workers, fmt)``, ``parts`` the lists of rows that
-    :func:`_run_task` returned for :func:`walk_tasks`, in their order (one argument: a task of a worker
+    :func:`run_walk_task` returned for :func:`walk_tasks`, in their order (one argument: a task of a worker
     pool, which draws the figure away from the threads of the process that runs the pool)."""
     from mjgait._version import __version__
     from mjgait.infra.outputs import write_text

@@ -43,7 +43,13 @@ def _run_on(backend: Any, studies: dict[str, Any], out: Path, *, workers: int, r
     from concurrent.futures import FIRST_COMPLETED, wait
 
     from mjgait.studies.experiments.walks import (
-        _run_task, reused_results, task_cost_order, walk_out_dir, walk_tasks, write_walk_study)
+        reused_results,
+        run_walk_task,
+        task_cost_order,
+        walk_out_dir,
+        walk_tasks,
+        write_walk_study,
+    )
 
     results: dict[str, dict] = {}
     timings: dict[str, float] = {}
@@ -71,7 +77,7 @@ def _run_on(backend: Any, studies: dict[str, Any], out: Path, *, workers: int, r
             while queue and len(running) < max(1, workers):
                 _, n, i, t = queue.pop(0)
                 started.setdefault(n, time.perf_counter())
-                running[backend.submit(_run_task, t)] = (n, i)
+                running[backend.submit(run_walk_task, t)] = (n, i)
             done, _ = wait(set(running) | set(finishing), return_when=FIRST_COMPLETED)
             for f in done:
                 if f in finishing:
