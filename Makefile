@@ -8,11 +8,13 @@ RUNTIME := $(VENV)/.runtime
 
 .PHONY: demo test docs bench paper renders clean
 
+# --no-compile: pip would byte-compile all ~8000 modules of the dependencies (26 s on 2 cores);
+# precompile --bytecode writes the .pyc of the ~1650 that mjgait's commands import (3 s)
 $(RUNTIME): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[explore]'
-	$(BIN)/python -m mjgait.cli.precompile
+	$(BIN)/python -m pip install -q --no-compile -e '.[explore]'
+	$(BIN)/python -m mjgait.cli.precompile --bytecode
 	touch $(RUNTIME)
 
 # OpenSim wheels exist for some Python versions and platforms only; without one, tests/test_opensim.py skips

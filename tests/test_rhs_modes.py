@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -156,3 +157,28 @@ def test_precompile_skips_the_parallel_parts_once_cached() -> None:
 
     warm_up(parallel=False)
     assert _already_cached()
+
+
+def test_precompile_writes_the_bytecode_of_what_it_imports(tmp_path, monkeypatch) -> None:
+    """``write_bytecode`` (``precompile --bytecode``, after ``pip install --no-compile``) writes the .pyc of a
+    module it imports that has none, and leaves an up-to-date one as it is; a name that does not import is
+    skipped, not an error."""
+    import importlib.util
+    import sys
+
+    from mjgait.cli.precompile import write_bytecode
+
+    src = tmp_path / "mjgait_bytecode_probe.py"
+    src.write_text("VALUE = 3\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)  # as under PYTHONDONTWRITEBYTECODE=1: import writes none
+    pyc = importlib.util.cache_from_source(str(src))
+    try:
+        n = write_bytecode(("mjgait_bytecode_probe", "no_such_module_for_mjgait"))
+        assert n > 1  # the probe and the modules already loaded
+        assert (tmp_path / "__pycache__").is_dir() and Path(pyc).is_file()
+        stamp = Path(pyc).stat().st_mtime_ns
+        write_bytecode(("mjgait_bytecode_probe",))
+        assert Path(pyc).stat().st_mtime_ns == stamp  # up to date: not written again
+    finally:
+        sys.modules.pop("mjgait_bytecode_probe", None)

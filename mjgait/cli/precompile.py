@@ -13,6 +13,12 @@ writing its functions to the cache; the final pass in this process then loads th
 whatever no part covered. ``--serial`` (or ``MJGAIT_PRECOMPILE_SERIAL=1``) does all of it in this
 process only. Where the cache already holds the compiled code for these sources, the parallel parts
 are skipped (they would only load it again).
+
+``--bytecode`` also writes Python's bytecode (``.pyc``) for every module that mjgait's commands import
+(:func:`write_bytecode`), for an install made with ``pip install --no-compile``, as ``make`` makes
+it: pip byte-compiles every module of every dependency (some 8000 files, about 26 s of a 39 s install on
+2 cores), of which a run imports about 1650 (about 3 s). Where ``PYTHONDONTWRITEBYTECODE`` is unset, Python
+writes the ``.pyc`` of a module it imports anyway; where it is set, this is what keeps imports fast.
 """
 
 from __future__ import annotations
@@ -22,10 +28,20 @@ import subprocess
 import sys
 import time
 
-__all__ = ["warm_up", "compile_part", "PARTS", "main"]
+__all__ = ["warm_up", "write_bytecode", "compile_part", "PARTS", "BYTECODE_IMPORTS", "main"]
 
 #: the parts compiled in parallel processes before the final pass (see :func:`compile_part`)
 PARTS = ("integrator", "step", "mujoco")
+
+#: what :func:`write_bytecode` imports besides a run's analytic and MuJoCo code: the command lines, the
+#: figures and videos, the explorer's server and web framework, the cluster backend (those missing, an
+#: extra not installed, are left out)
+BYTECODE_IMPORTS = (
+    "mjgait.cli", "mjgait.run", "mjgait.cli.paper", "mjgait.cli.sweep", "mjgait.cli.crosscheck", "mjgait.studies",
+    "mjgait.viz.render", "mjgait.viz.plots", "mjgait.viz.stick", "mediapy", "matplotlib.pyplot", "tqdm",
+    "mjgait.explore.server", "starlette.applications", "starlette.responses", "starlette.routing",
+    "starlette.staticfiles", "uvicorn", "uvicorn.main", "dask.distributed",
+)
 
 
 def compile_part(part: str) -> None:
@@ -122,11 +138,33 @@ def warm_up(parallel: bool = True) -> float:
     return time.perf_counter() - t0
 
 
+def write_bytecode(imports: tuple[str, ...] = BYTECODE_IMPORTS) -> int:
+    """Import ``imports`` (those that fail to import are skipped), then write the bytecode of every module
+    this process has loaded from a ``.py`` file whose ``.pyc`` is missing or out of date (``compileall``'s
+    check: the source's time stamp and size). Call it after :func:`warm_up`, which imports the engines.
+    Returns the number of modules looked at."""
+    import compileall
+    import importlib
+
+    for name in imports:
+        try:
+            importlib.import_module(name)
+        except Exception:  # noqa: BLE001 - an optional extra that is not installed, a backend that cannot load
+            continue
+    files = sorted({f for m in list(sys.modules.values())
+                    if isinstance(f := getattr(m, "__file__", None), str) and f.endswith(".py")})
+    for f in files:
+        compileall.compile_file(f, quiet=2)
+    return len(files)
+
+
 def _check(argv: list[str] | None, prog: str | None):
     from mjgait.cli.common import Parser, prog_name
 
     ap = Parser(prog=prog_name("mjgait.cli.precompile", prog), description=__doc__.split("\n")[0])
     ap.add_argument("--serial", action="store_true", help="compile in this process only (no parallel parts)")
+    ap.add_argument("--bytecode", action="store_true",
+                    help="also write the .pyc of every module a run imports (after pip install --no-compile)")
     return ap.parse_args(argv)
 
 
@@ -134,6 +172,10 @@ def _compile(prog: str, args) -> int:
     serial = args.serial or os.environ.get("MJGAIT_PRECOMPILE_SERIAL", "").strip() not in ("", "0")
     dt = warm_up(parallel=not serial)
     print(f"{prog}: compiled code ready in {dt:.1f} s", file=sys.stderr)
+    if args.bytecode:
+        t0 = time.perf_counter()
+        n = write_bytecode()
+        print(f"{prog}: bytecode of {n} modules ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 
 
