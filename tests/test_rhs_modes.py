@@ -52,6 +52,42 @@ def test_specialised_rhs_equals_general_bit_for_bit(params):
     assert n > 100
 
 
+@pytest.mark.parametrize("params", [WalkerParams(), WalkerParams(crouch_deg=15.0, hip_k_Nm_per_rad=2.0),
+                                    WalkerParams(slope_deg=3.0),
+                                    WalkerParams(knee_const_Nm=0.5, knee_k_Nm_per_rad=0.1)])
+def test_state_form_rhs_equals_rhs_into_bit_for_bit(params):
+    """The integrator's stages take the right-hand side in its state form (the walker's numbers as one flat
+    array, the velocities read from the state at offset 6): the same numbers and operations as
+    ``rhs_into`` on the tuple and the sliced state, so equal bit for bit, in every contact and knee mode,
+    on level ground and a slope, with the hip spring and with joint torques (their form on the tuple)."""
+    from mjgait.engines.analytic.dynamics import rhs_state_into, rhs_state_torques_into
+
+    g = find_gait(WalkerParams())
+    assert g.periodic, g.reason
+    model = compiled_model(model_arrays(params))
+    fl = model.flat
+    # the flat copy holds the tuple's numbers
+    assert np.array_equal(fl[0:42], model.body_a.ravel()) and np.array_equal(fl[42:84], model.body_b.ravel())
+    assert np.array_equal(fl[84:91], model.body_m) and np.array_equal(fl[98:105], model.body_ang)
+    q, qd = g.step.q, g.step.qd
+    n = 0
+    for i in range(0, q.shape[0], max(1, q.shape[0] // 20)):
+        y = np.concatenate([q[i], qd[i]])
+        for contact in (CONTACT_ARC, CONTACT_TOE, CONTACT_NONE, CONTACT_HELD):
+            for locked in (False, True):
+                model.clock[0] = 0.05 * i
+                rhs_into(q[i], qd[i], model, contact, locked, 0.01)
+                ref = model.work[132:144].copy()
+                rhs_state_torques_into(y, model, contact, locked)
+                assert np.array_equal(model.work[132:144], ref, equal_nan=True), (i, contact, locked)
+                if not model.torque_on:
+                    rhs_state_into(y, fl, model.work, contact, locked)
+                    assert np.array_equal(model.work[132:140], ref[:8], equal_nan=True), (i, contact, locked)
+                    assert np.array_equal(model.work[143:144], ref[11:12], equal_nan=True)
+                n += 1
+    assert n > 100
+
+
 def _dense_sums(work, nu):
     """The reduced solve's products M G, G^T M G and G^T (f - M w) from ``work`` (its M, f, G and w) with
     every term of every sum, zeros included, in the order of the sums: plain Python floats, the same IEEE

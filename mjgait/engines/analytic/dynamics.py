@@ -14,25 +14,38 @@ through the augmented system of eq. (22)::
 so the generalized constraint force is ``-D^T lam``. Impulses use the same blocks
 (eqs. 28 and 31).
 
-The compiled functions take the walker as a :class:`CompiledModel` (a named tuple of
-arrays, which numba compiles as a struct: field access costs nothing) or, for the
-geometric ones, as its point table and scalars record.
+The compiled functions take the walker as a :class:`~mjgait.engines.analytic.compiled.CompiledModel`
+(a named tuple of arrays, which numba compiles as a struct), the right-hand side as its flat array of
+numbers (:attr:`CompiledModel.flat`, on why), or, for the geometric ones, as its point table and
+scalars record.
 """
 
 from __future__ import annotations
 
-import threading
-from typing import NamedTuple
-
 import numpy as np
 
+from mjgait.engines.analytic.compiled import (  # noqa: F401 - CompiledModel, compiled_model: their home
+    _F_A,
+    _F_ANG,
+    _F_B,
+    _F_CENTRE,
+    _F_G,
+    _F_I,
+    _F_M,
+    _F_SC,
+    _F_TOE,
+    WORK_SIZE,
+    CompiledModel,
+    compiled_model,
+)
 from mjgait.infra.jit import njit
 from mjgait.walker.geometry import CENTRE_ROW, S1, S2, T1, T2, TOE_ROW, point_conv, point_jac, point_pos
-from mjgait.walker.torques import joint_torque, torque_table
+from mjgait.walker.torques import joint_torque
 
 __all__ = [
     "CONTACT_ARC", "CONTACT_TOE", "CONTACT_NONE", "CONTACT_HELD", "CompiledModel", "compiled_model", "mass_force",
-    "constraints", "rhs_into", "impulse_solve", "potential_energy", "body_kinetic_energies", "WORK_SIZE",
+    "constraints", "rhs_into", "rhs_state_into", "rhs_state_torques_into", "impulse_solve", "potential_energy",
+    "body_kinetic_energies", "WORK_SIZE",
 ]
 
 CONTACT_ARC = 0
@@ -40,65 +53,6 @@ CONTACT_TOE = 1
 CONTACT_NONE = 2
 #: the hip and the stance leg held still: only the swing leg moves (the swing experiments)
 CONTACT_HELD = 3
-
-#: size of the scratch array of the compiled right-hand side (see _mass_force_into, rhs_into)
-WORK_SIZE = 160
-
-
-class CompiledModel(NamedTuple):
-    """The walker as the compiled functions take it (arrays of :class:`mjgait.walker.geometry.ModelArrays`).
-
-    ``g_scale`` (7,) multiplies gravity per body (1 everywhere for the walker; the
-    discussion experiments switch gravity off on the swing leg). ``work`` is the
-    right-hand side's scratch array: the compiled functions are not re-entrant on one
-    ``work``, so do not share a CompiledModel between threads (:func:`compiled_model`
-    gives each thread its own).
-
-    Joint torques (:mod:`mjgait.walker.torques`): ``torque`` (3, 9) their table, ``torque_on`` whether
-    any term is non-zero (if not, the compiled code skips them: a zero torque changes nothing),
-    ``clock`` (2,) the time of the evaluation (set by ``phase_rhs`` from the state's time entry)
-    and the start of the integration segment (set by ``integrate_phase``); the joint powers of
-    the last right-hand side are left in ``work[140:143]``.
-    """
-
-    body_a: np.ndarray
-    body_b: np.ndarray
-    body_m: np.ndarray
-    body_I: np.ndarray
-    body_ang: np.ndarray
-    pa: np.ndarray
-    pb: np.ndarray
-    scalars: np.ndarray
-    g_scale: np.ndarray
-    work: np.ndarray
-    torque: np.ndarray
-    torque_on: bool
-    clock: np.ndarray
-
-
-def compiled_model(m, g_scale: np.ndarray | None = None) -> CompiledModel:
-    """The :class:`CompiledModel` of the ModelArrays ``m`` for the calling thread.
-
-    Built once per (``m``, ``g_scale``, thread) and kept on ``m`` (ModelArrays are cached per
-    WalkerParams): the torque table and the arrays are the same for every step of one walker, and
-    the scratch arrays (``work``, ``clock``) are only ever used by one thread at a time, inside one
-    compiled call, so a thread may reuse its own.
-    """
-    g = None if g_scale is None else np.ascontiguousarray(g_scale, dtype=float)
-    cache = m.__dict__.setdefault("_compiled", {})
-    key = (threading.get_ident(), None if g is None else g.tobytes())  # None: gravity on every body
-    cm = cache.get(key)
-    if cm is None:
-        if g is None:
-            g = np.ones(7)
-        if len(cache) > 64:  # threads come and go (a thread pool, a server): keep the cache small
-            cache.clear()
-        tab = torque_table(m.params)
-        cm = cache[key] = CompiledModel(m.body_a, m.body_b, m.body_m, m.body_I, m.body_ang, m.pa, m.pb,
-                                        m.scalars, g, np.empty(WORK_SIZE), tab,
-                                        bool(np.any(tab[:, [0, 3, 6, 8]] != 0.0)), np.zeros(2))
-    return cm
-
 
 @njit(cache=True)
 def mass_force(Q, Qd, model):
@@ -111,90 +65,87 @@ def mass_force(Q, Qd, model):
     scaled per body by ``model.g_scale``.
     """
     work = np.empty(WORK_SIZE)
-    _mass_force_into(Q, Qd, model, work)
+    _mass_force_into(Q, Qd, 0, model.flat, work)
+    if model.torque_on:
+        _add_joint_torques(Q, Qd, 0, model, work)
     return work[0:36].reshape((6, 6)).copy(), work[36:42].copy()
 
 
 @njit(cache=True)
-def _mass_force_into(Q, Qd, model, work):
-    """mass_force writing M into work[0:36] (row-major 6x6) and f into work[36:42].
+def _mass_force_into(Q, Qd, od, fl, work):
+    """mass_force writing M into work[0:36] (row-major 6x6) and f into work[36:42], without the joint
+    torques (:func:`_add_joint_torques`, added next by the callers where ``model.torque_on``).
+
+    ``fl``: the walker's :attr:`CompiledModel.flat`. The velocities are ``Qd[od:od + 6]``: the
+    integrator passes its state y = (Q, Qd) as both ``Q`` and ``Qd`` with ``od = 6``.
 
     Scratch use: work[42:66]. No allocation: this runs ~13 times per integration step.
     """
-    body_a = model.body_a
-    body_b = model.body_b
-    body_m = model.body_m
-    body_I = model.body_I
-    body_ang = model.body_ang
-    g_scale = model.g_scale
-    sc = model.scalars[0]
-    g = sc.gravity_m_s2
-    gx = sc.gravity_forward_m_s2  # 0 on level ground (WalkerParams.slope_deg)
+    g = fl[_F_SC]
+    gx = fl[_F_SC + 1]  # 0 on level ground (WalkerParams.slope_deg)
     for r in range(42):
         work[r] = 0.0
-    sn = work[42:48]
-    cs = work[48:54]
-    jx = work[54:60]
-    jy = work[60:66]
+    # sines at work[42:48], cosines at work[48:54], a body's Jacobian rows at work[54:60] (x), work[60:66] (y)
     for k in range(2, 6):
-        sn[k] = np.sin(Q[k])
-        cs[k] = np.cos(Q[k])
-    jx[0] = 1.0
-    jx[1] = 0.0
-    jy[0] = 0.0
-    jy[1] = 1.0
-    for i in range(body_m.shape[0]):
-        m = body_m[i]
+        work[42 + k] = np.sin(Q[k])
+        work[48 + k] = np.cos(Q[k])
+    work[54] = 1.0
+    work[55] = 0.0
+    work[60] = 0.0
+    work[61] = 1.0
+    for i in range(7):
+        m = fl[_F_M + i]
         cvx = 0.0
         cvy = 0.0
         for k in range(2, 6):
-            ak = body_a[i, k]
-            bk = body_b[i, k]
-            jx[k] = ak * cs[k] - bk * sn[k]
-            jy[k] = ak * sn[k] + bk * cs[k]
-            w2 = Qd[k] * Qd[k]
-            cvx -= w2 * jy[k]
-            cvy += w2 * jx[k]
+            ak = fl[_F_A + 6 * i + k]
+            bk = fl[_F_B + 6 * i + k]
+            jxk = ak * work[48 + k] - bk * work[42 + k]
+            jyk = ak * work[42 + k] + bk * work[48 + k]
+            work[54 + k] = jxk
+            work[60 + k] = jyk
+            w2 = Qd[od + k] * Qd[od + k]
+            cvx -= w2 * jyk
+            cvy += w2 * jxk
+        gs = fl[_F_G + i]
         fx = -m * cvx
         if gx != 0.0:  # a slope: gravity along the floor (level ground is left bit for bit as it was)
-            fx += m * gx * g_scale[i]
-        fy = -m * (g * g_scale[i] + cvy)
+            fx += m * gx * gs
+        fy = -m * (g * gs + cvy)
         for r in range(6):
-            mxr = m * jx[r]
-            myr = m * jy[r]
+            mxr = m * work[54 + r]
+            myr = m * work[60 + r]
             for c in range(r, 6):
-                work[6 * r + c] += mxr * jx[c] + myr * jy[c]
-            work[36 + r] += jx[r] * fx + jy[r] * fy
-        ai = body_ang[i]
+                work[6 * r + c] += mxr * work[54 + c] + myr * work[60 + c]
+            work[36 + r] += work[54 + r] * fx + work[60 + r] * fy
+        ai = int(fl[_F_ANG + i])
         if ai >= 0:
-            work[7 * ai] += body_I[i]
+            work[7 * ai] += fl[_F_I + i]
     for r in range(6):
         for c in range(r + 1, 6):
             work[6 * c + r] = work[6 * r + c]
-    k = sc.hip_k_Nm_per_rad
+    k = fl[_F_SC + 2]
     if k != 0.0:
         tq = -k * (Q[T1] - Q[T2])
         work[36 + T1] += tq
         work[36 + T2] -= tq
-    if model.torque_on:
-        _add_joint_torques(Q, Qd, model, work)
 
 
 @njit(cache=True)
-def _add_joint_torques(Q, Qd, model, work):
+def _add_joint_torques(Q, Qd, od, model, work):
     """Add the joint torques (mjgait.walker.torques) to f (work[36:42]); their powers into work[140:143]."""
     tab = model.torque
     t = model.clock[0]
     ts = model.clock[1]
-    tk = joint_torque(tab, 0, t, ts, Q[T2] - Q[S2], Qd[T2] - Qd[S2])  # swing knee flexion
-    th = joint_torque(tab, 1, t, ts, Q[T2] - Q[T1], Qd[T2] - Qd[T1])  # swing hip (between the legs)
-    ta = joint_torque(tab, 2, t, ts, Q[T1], Qd[T1])  # stance hip (stance thigh vs upright trunk)
+    tk = joint_torque(tab, 0, t, ts, Q[T2] - Q[S2], Qd[od + T2] - Qd[od + S2])  # swing knee flexion
+    th = joint_torque(tab, 1, t, ts, Q[T2] - Q[T1], Qd[od + T2] - Qd[od + T1])  # swing hip (between the legs)
+    ta = joint_torque(tab, 2, t, ts, Q[T1], Qd[od + T1])  # stance hip (stance thigh vs upright trunk)
     work[36 + T2] += tk + th
     work[36 + S2] -= tk
     work[36 + T1] += ta - th
-    work[140] = tk * (Qd[T2] - Qd[S2])
-    work[141] = th * (Qd[T2] - Qd[T1])
-    work[142] = ta * Qd[T1]
+    work[140] = tk * (Qd[od + T2] - Qd[od + S2])
+    work[141] = th * (Qd[od + T2] - Qd[od + T1])
+    work[142] = ta * Qd[od + T1]
 
 
 @njit(cache=True)
@@ -316,17 +267,45 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
     and ``lam`` is zero. No allocation (``work`` has WORK_SIZE entries).
     """
     work = model.work
-    _mass_force_into(Q, Qd, model, work)
+    _mass_force_into(Q, Qd, 0, model.flat, work)
+    if model.torque_on:
+        _add_joint_torques(Q, Qd, 0, model, work)
+    _solve_modes(Qd, 0, model.flat, work, contact, sw_locked)
+
+
+@njit(cache=True)
+def rhs_state_into(y, fl, work, contact, sw_locked):
+    """:func:`rhs_into` without joint torques at the state ``y = (Q, Qd)`` (12,), given the walker's
+    :attr:`CompiledModel.flat` and scratch ``work`` instead of the tuple (the integrator's stages: see
+    :class:`CompiledModel` on why), into ``work`` as there."""
+    _mass_force_into(y, y, 6, fl, work)
+    _solve_modes(y, 6, fl, work, contact, sw_locked)
+
+
+@njit(cache=True)
+def rhs_state_torques_into(y, model, contact, sw_locked):
+    """:func:`rhs_into` at the state ``y = (Q, Qd, ...)``, joint torques included where the walker has them
+    (their clock, ``model.clock``, set by the caller)."""
+    work = model.work
+    _mass_force_into(y, y, 6, model.flat, work)
+    if model.torque_on:
+        _add_joint_torques(y, y, 6, model, work)
+    _solve_modes(y, 6, model.flat, work, contact, sw_locked)
+
+
+@njit(cache=True)
+def _solve_modes(Qd, od, fl, work, contact, sw_locked):
+    """:func:`_reduced_solve` for the walking modes with constant flags, so that each inlined copy has its
+    matrix sizes as compile-time constants: the same operations in the same order as the general copy
+    (rhs_into_general). One compiled function, which both forms of the right-hand side call."""
     free_hip = contact == CONTACT_NONE
     held = contact == CONTACT_HELD
-    # the walking modes with constant flags, so that each inlined copy has its matrix sizes as compile-time
-    # constants: the same operations in the same order as the general copy (rhs_into_general)
     if free_hip or held:
-        _reduced_solve(Qd, model, work, contact, sw_locked, free_hip, held)
+        _reduced_solve(Qd, od, fl, work, contact, sw_locked, free_hip, held)
     elif sw_locked:
-        _reduced_solve(Qd, model, work, contact, True, False, False)
+        _reduced_solve(Qd, od, fl, work, contact, True, False, False)
     else:
-        _reduced_solve(Qd, model, work, contact, False, False, False)
+        _reduced_solve(Qd, od, fl, work, contact, False, False, False)
 
 
 @njit(cache=True)
@@ -334,19 +313,22 @@ def rhs_into_general(Q, Qd, model, contact, sw_locked, K0):
     """:func:`rhs_into` without its mode-specialised copies (the flags at run time): the reference that
     the tests compare it with, bit for bit."""
     work = model.work
-    _mass_force_into(Q, Qd, model, work)
-    _reduced_solve(Qd, model, work, contact, sw_locked, contact == CONTACT_NONE, contact == CONTACT_HELD)
+    _mass_force_into(Q, Qd, 0, model.flat, work)
+    if model.torque_on:
+        _add_joint_torques(Q, Qd, 0, model, work)
+    _reduced_solve(Qd, 0, model.flat, work, contact, sw_locked, contact == CONTACT_NONE, contact == CONTACT_HELD)
 
 
 @njit(cache=True, inline="always")
-def _reduced_solve(Qd, model, work, contact, sw_locked, free_hip, held):
-    """The null-space solve of :func:`rhs_into` after the mass matrix and force are in ``work``."""
+def _reduced_solve(Qd, od, fl, work, contact, sw_locked, free_hip, held):
+    """The null-space solve of :func:`rhs_into` after the mass matrix and force are in ``work`` (velocities
+    ``Qd[od:od + 6]``, the walker's numbers ``fl``: see :func:`_mass_force_into`)."""
     nsw = 1 if sw_locked else 2
     nu = (2 if free_hip else 0) + (0 if held else 1) + nsw
     # G is 6 x nu row-major at work[66:90]; w at work[90:96]
     for r in range(66, 96):
         work[r] = 0.0
-    o = 2 if free_hip else 0
+    o = 2 if free_hip else 0  # the stance leg's column
     if free_hip:
         work[66 + 0 * nu + 0] = 1.0
         work[66 + 1 * nu + 1] = 1.0
@@ -360,22 +342,20 @@ def _reduced_solve(Qd, model, work, contact, sw_locked, free_hip, held):
     else:
         work[66 + 5 * nu + o_sw + 1] = 1.0
     if not free_hip and not held:
-        row = CENTRE_ROW if contact == CONTACT_ARC else TOE_ROW  # of the stance leg
-        a = model.pa[row]
-        b = model.pb[row]
-        R = model.scalars[0].radius_m
+        pt = _F_CENTRE if contact == CONTACT_ARC else _F_TOE  # the stance leg's contact point
+        R = fl[_F_SC + 3]
         cvx = 0.0
         cvy = 0.0
         for k in range(2, 6):
-            ak = a[k]
-            bk = b[k]
+            ak = fl[pt + k]
+            bk = fl[pt + 6 + k]
             sk = work[42 + k]
             ck = work[48 + k]
             jxk = ak * ck - bk * sk
             jyk = ak * sk + bk * ck
             if contact == CONTACT_ARC and k == S1:
                 jxk += R
-            w2 = Qd[k] * Qd[k]
+            w2 = Qd[od + k] * Qd[od + k]
             cvx -= w2 * (ak * sk + bk * ck)
             cvy += w2 * (ak * ck - bk * sk)
             for c in range(nu):

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE, rhs_into
+from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE, rhs_state_into, rhs_state_torques_into
 from mjgait.infra.jit import njit
 from mjgait.walker.geometry import IX, IY, S1, S2, T2, sole_lowest
 
@@ -87,10 +87,10 @@ def _rhs_row(y, model, contact, sw_locked, K0, out):
     """dy/dt of :func:`phase_rhs` into ``out`` (n,), without allocating (the stages' inner call); the
     contact multipliers stay in ``model.work[138:140]``."""
     n = y.shape[0]
+    work = model.work
     if n > 12:
         model.clock[0] = y[12]
-    rhs_into(y[:6], y[6:12], model, contact, sw_locked, K0)
-    work = model.work
+    rhs_state_torques_into(y, model, contact, sw_locked)
     for i in range(6):
         out[i] = y[6 + i]
         out[6 + i] = work[132 + i]
@@ -130,15 +130,28 @@ def _event_values(y, lam, model, contact, y_fall, y_floor):
 
 @njit(cache=True)
 def _stages(y, h, K, s_from, s_to, model, contact, sw_locked, K0, yy):
-    """Stages s_from..s_to-1 of DOP853 (its extended tableau) into K, from the stages before them."""
+    """Stages s_from..s_to-1 of DOP853 (its extended tableau) into K, from the stages before them.
+
+    Without joint torques each stage's right-hand side is :func:`rhs_state_into` on the walker's flat
+    array (what :func:`_rhs_row` computes, without passing the walker's tuple of arrays once per stage:
+    see :class:`mjgait.engines.analytic.dynamics.CompiledModel`)."""
     n = y.shape[0]
+    flat = n == 12 and not model.torque_on
+    fl = model.flat
+    work = model.work
     for s in range(s_from, s_to):
         for i in range(n):
             acc = 0.0
             for j in range(s):
                 acc += _AX[s, j] * K[j, i]
             yy[i] = y[i] + h * acc
-        _rhs_row(yy, model, contact, sw_locked, K0, K[s])
+        if flat:
+            rhs_state_into(yy, fl, work, contact, sw_locked)
+            for i in range(6):
+                K[s, i] = yy[6 + i]
+                K[s, 6 + i] = work[132 + i]
+        else:
+            _rhs_row(yy, model, contact, sw_locked, K0, K[s])
 
 
 @njit(cache=True)
