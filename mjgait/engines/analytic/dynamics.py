@@ -266,11 +266,7 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
     leg's coordinates are free (the rest keep their velocity, which the caller sets to 0)
     and ``lam`` is zero. No allocation (``work`` has WORK_SIZE entries).
     """
-    work = model.work
-    _mass_force_into(Q, Qd, 0, model.flat, work)
-    if model.torque_on:
-        _add_joint_torques(Q, Qd, 0, model, work)
-    _solve_modes(Qd, 0, model.flat, work, contact, sw_locked)
+    _rhs_tuple(Q, Qd, 0, model, contact, sw_locked)
 
 
 @njit(cache=True)
@@ -286,11 +282,17 @@ def rhs_state_into(y, fl, work, contact, sw_locked):
 def rhs_state_torques_into(y, model, contact, sw_locked):
     """:func:`rhs_into` at the state ``y = (Q, Qd, ...)``, joint torques included where the walker has them
     (their clock, ``model.clock``, set by the caller)."""
+    _rhs_tuple(y, y, 6, model, contact, sw_locked)
+
+
+@njit(cache=True, inline="always")
+def _rhs_tuple(Q, Qd, od, model, contact, sw_locked):
+    """The right-hand side from the walker's tuple (velocities ``Qd[od:od + 6]``), joint torques included."""
     work = model.work
-    _mass_force_into(y, y, 6, model.flat, work)
+    _mass_force_into(Q, Qd, od, model.flat, work)
     if model.torque_on:
-        _add_joint_torques(y, y, 6, model, work)
-    _solve_modes(y, 6, model.flat, work, contact, sw_locked)
+        _add_joint_torques(Q, Qd, od, model, work)
+    _solve_modes(Qd, od, model.flat, work, contact, sw_locked)
 
 
 @njit(cache=True)
