@@ -65,16 +65,22 @@ def mass_force(Q, Qd, model):
     scaled per body by ``model.g_scale``.
     """
     work = np.empty(WORK_SIZE)
-    _mass_force_into(Q, Qd, 0, model.flat, work)
-    if model.torque_on:
-        _add_joint_torques(Q, Qd, 0, model, work)
+    _mass_force_torques(Q, Qd, 0, model, work)
     return work[0:36].reshape((6, 6)).copy(), work[36:42].copy()
+
+
+@njit(cache=True, inline="always")
+def _mass_force_torques(Q, Qd, od, model, work):
+    """:func:`_mass_force_into` from the walker's tuple, then its joint torques where it has them."""
+    _mass_force_into(Q, Qd, od, model.flat, work)
+    if model.torque_on:
+        _add_joint_torques(Q, Qd, od, model, work)
 
 
 @njit(cache=True)
 def _mass_force_into(Q, Qd, od, fl, work):
     """mass_force writing M into work[0:36] (row-major 6x6) and f into work[36:42], without the joint
-    torques (:func:`_add_joint_torques`, added next by the callers where ``model.torque_on``).
+    torques (:func:`_add_joint_torques`, added next by :func:`_mass_force_torques`).
 
     ``fl``: the walker's :attr:`CompiledModel.flat`. The velocities are ``Qd[od:od + 6]``: the
     integrator passes its state y = (Q, Qd) as both ``Q`` and ``Qd`` with ``od = 6``.
@@ -133,7 +139,8 @@ def _mass_force_into(Q, Qd, od, fl, work):
 
 @njit(cache=True)
 def _add_joint_torques(Q, Qd, od, model, work):
-    """Add the joint torques (mjgait.walker.torques) to f (work[36:42]); their powers into work[140:143]."""
+    """Add the joint torques (mjgait.walker.torques) to f (work[36:42]); their powers into work[140:143]
+    (velocities ``Qd[od:od + 6]``, as in :func:`_mass_force_into`)."""
     tab = model.torque
     t = model.clock[0]
     ts = model.clock[1]
@@ -289,9 +296,7 @@ def rhs_state_torques_into(y, model, contact, sw_locked):
 def _rhs_tuple(Q, Qd, od, model, contact, sw_locked):
     """The right-hand side from the walker's tuple (velocities ``Qd[od:od + 6]``), joint torques included."""
     work = model.work
-    _mass_force_into(Q, Qd, od, model.flat, work)
-    if model.torque_on:
-        _add_joint_torques(Q, Qd, od, model, work)
+    _mass_force_torques(Q, Qd, od, model, work)
     _solve_modes(Qd, od, model.flat, work, contact, sw_locked)
 
 
@@ -315,9 +320,7 @@ def rhs_into_general(Q, Qd, model, contact, sw_locked, K0):
     """:func:`rhs_into` without its mode-specialised copies (the flags at run time): the reference that
     the tests compare it with, bit for bit."""
     work = model.work
-    _mass_force_into(Q, Qd, 0, model.flat, work)
-    if model.torque_on:
-        _add_joint_torques(Q, Qd, 0, model, work)
+    _mass_force_torques(Q, Qd, 0, model, work)
     _reduced_solve(Qd, 0, model.flat, work, contact, sw_locked, contact == CONTACT_NONE, contact == CONTACT_HELD)
 
 

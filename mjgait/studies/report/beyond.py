@@ -69,9 +69,14 @@ def _run_on(backend: Any, studies: dict[str, Any], out: Path, *, workers: int, r
     left = {n: len(p) for n, p in parts.items()}
     running: dict[Any, tuple[str, int]] = {}
     finishing: dict[Any, str] = {}
+
+    def write_files(n: str, wall_s: float) -> None:  # a study's files, by a task of the pool
+        finishing[backend.submit(write_walk_study, (studies[n], str(folders[n]), parts[n], wall_s, workers,
+                                                    "png"))] = n
+
     for n in [n for n, k in left.items() if k == 0]:  # no tasks: the files at once
         started[n] = time.perf_counter()
-        finishing[backend.submit(write_walk_study, (studies[n], str(folders[n]), [], 0.0, workers, "png"))] = n
+        write_files(n, 0.0)
     try:
         while queue or running or finishing:
             while queue and len(running) < max(1, workers):
@@ -88,9 +93,7 @@ def _run_on(backend: Any, studies: dict[str, Any], out: Path, *, workers: int, r
                 parts[n][i] = f.result()
                 left[n] -= 1
                 if left[n] == 0:
-                    wall = time.perf_counter() - started[n]
-                    finishing[backend.submit(write_walk_study, (studies[n], str(folders[n]), parts[n], wall,
-                                                                workers, "png"))] = n
+                    write_files(n, time.perf_counter() - started[n])
     except BaseException:
         for f in list(running) + list(finishing):
             f.cancel()
