@@ -12,7 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mjgait.walker.geometry import CENTRE_ROW, TOE_ROW
+from mjgait.walker.geometry import ANKLE_ROW, CENTRE_ROW, N_POINT_PER_LEG, TOE_ROW
+from mjgait.walker.sole import SoleGeometry
 from mjgait.walker.torques import torque_table
 
 __all__ = ["CompiledModel", "compiled_model", "WORK_SIZE"]
@@ -30,7 +31,11 @@ _F_G = 105  # g_scale (7,)
 _F_SC = 112  # gravity, gravity along the floor, hip stiffness, foot arc radius
 _F_CENTRE = 116  # pa, pb of the stance arc's centre (6 + 6)
 _F_TOE = 128  # pa, pb of the stance toe (6 + 6)
-_F_SIZE = 140
+_F_ANKLE_SW = 140  # pa, pb of the swing ankle (6 + 6): the event functions' swing sole
+_F_SOLE = 152  # the sole's numbers in SoleGeometry's order (9), then the crouch angle (rad)
+_F_SIZE = 162
+
+SWING_ANKLE_ROW = ANKLE_ROW + N_POINT_PER_LEG  # the swing leg's rows follow the stance leg's
 
 
 class CompiledModel(NamedTuple):
@@ -48,13 +53,14 @@ class CompiledModel(NamedTuple):
     and the start of the integration segment (set by ``integrate_phase``); the joint powers of
     the last right-hand side are left in ``work[140:143]``.
 
-    ``flat`` (140,): copies of the numbers that the right-hand side reads (the bodies' chain
-    coefficients, masses, inertias and angle columns, ``g_scale``, gravity, the hip stiffness, the
-    arc radius, the stance contact points' rows), in one array. numba counts references to the
-    arrays a compiled function is given, with an atomic increment on entry and a decrement on
-    leaving, for every array of this tuple; the right-hand side runs ~650 times a step, so its
-    mass matrix and solve take this one array instead of the tuple's thirteen (the same numbers:
-    results bit for bit the same; an analytic step map about 40 % faster).
+    ``flat`` (162,): copies of the numbers that the right-hand side and the event functions read (the
+    bodies' chain coefficients, masses, inertias and angle columns, ``g_scale``, gravity, the hip
+    stiffness, the arc radius, the stance contact points' rows, the swing ankle's row, the sole's
+    geometry and the crouch angle), in one array. numba counts references to the arrays a compiled
+    function is given, with an atomic increment on entry and a decrement on leaving, for every array
+    of this tuple; the right-hand side runs ~650 times a step and the event functions ~100 times, so
+    they take this one array instead of the tuple's thirteen (the same numbers: results bit for bit
+    the same; an analytic step map about 40 % faster).
     """
 
     body_a: np.ndarray
@@ -104,7 +110,9 @@ def _flat(m, g_scale: np.ndarray) -> np.ndarray:
     flat = np.concatenate([
         np.ravel(m.body_a), np.ravel(m.body_b), m.body_m, m.body_I, m.body_ang.astype(float), g_scale,
         [sc["gravity_m_s2"], sc["gravity_forward_m_s2"], sc["hip_k_Nm_per_rad"], sc["radius_m"]],
-        m.pa[CENTRE_ROW], m.pb[CENTRE_ROW], m.pa[TOE_ROW], m.pb[TOE_ROW]]).astype(float)
+        m.pa[CENTRE_ROW], m.pb[CENTRE_ROW], m.pa[TOE_ROW], m.pb[TOE_ROW],
+        m.pa[SWING_ANKLE_ROW], m.pb[SWING_ANKLE_ROW], [sc[name] for name in SoleGeometry._fields],
+        [sc["crouch_rad"]]]).astype(float)
     if flat.shape != (_F_SIZE,) or m.body_m.shape != (7,):
         raise ValueError(f"walker arrays of unexpected size for the compiled right-hand side: {flat.shape}")
     return flat

@@ -38,6 +38,7 @@ from mjgait.engines.analytic.compiled import (  # noqa: F401 - CompiledModel, co
     CompiledModel,
     compiled_model,
 )
+from mjgait.engines.analytic.linsolve import gauss_solve, gauss_solve_work, impulse_solve  # noqa: F401 - re-exported
 from mjgait.infra.jit import njit
 from mjgait.walker.geometry import CENTRE_ROW, S1, S2, T1, T2, TOE_ROW, point_conv, point_jac, point_pos
 from mjgait.walker.torques import joint_torque
@@ -77,7 +78,7 @@ def _mass_force_torques(Q, Qd, od, model, work):
         _add_joint_torques(Q, Qd, od, model, work)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _mass_force_into(Q, Qd, od, fl, work):
     """mass_force writing M into work[0:36] (row-major 6x6) and f into work[36:42], without the joint
     torques (:func:`_add_joint_torques`, added next by :func:`_mass_force_torques`).
@@ -204,58 +205,6 @@ def constraints(Q, Qd, pa, pb, scalars, contact, sw_locked, st_locked, K0):
 
 
 @njit(cache=True)
-def _augmented(M, D):
-    n = M.shape[0]
-    nc = D.shape[0]
-    A = np.zeros((n + nc, n + nc))
-    A[:n, :n] = M
-    A[n:, :n] = D
-    A[:n, n:] = D.T
-    return A
-
-
-@njit(cache=True)
-def gauss_solve(A, b):
-    """Solve A x = b for a small dense system in place (partial pivoting); returns x (= b).
-
-    For the (6 + nc)-square augmented systems this is several times faster than a
-    LAPACK call through numba, whose fixed overhead dominates at this size.
-    """
-    n = b.shape[0]
-    for col in range(n):
-        piv = col
-        best = abs(A[col, col])
-        for r in range(col + 1, n):
-            v = abs(A[r, col])
-            if v > best:
-                best = v
-                piv = r
-        if best == 0.0:
-            raise np.linalg.LinAlgError("singular augmented system")
-        if piv != col:
-            for c in range(col, n):
-                tmp = A[col, c]
-                A[col, c] = A[piv, c]
-                A[piv, c] = tmp
-            tmp = b[col]
-            b[col] = b[piv]
-            b[piv] = tmp
-        inv = 1.0 / A[col, col]
-        for r in range(col + 1, n):
-            fac = A[r, col] * inv
-            if fac != 0.0:
-                for c in range(col + 1, n):
-                    A[r, c] -= fac * A[col, c]
-                b[r] -= fac * b[col]
-    for r in range(n - 1, -1, -1):
-        acc = b[r]
-        for c in range(r + 1, n):
-            acc -= A[r, c] * b[c]
-        b[r] = acc / A[r, r]
-    return b
-
-
-@njit(cache=True)
 def rhs_into(Q, Qd, model, contact, sw_locked, K0):
     """Single-support accelerations into model.work[132:138], contact multipliers into model.work[138:140],
     the locked swing knee's reaction torque into model.work[143] (0 when the knee is free).
@@ -276,7 +225,7 @@ def rhs_into(Q, Qd, model, contact, sw_locked, K0):
     _rhs_tuple(Q, Qd, 0, model, contact, sw_locked)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rhs_state_into(y, fl, work, contact, sw_locked):
     """:func:`rhs_into` without joint torques at the state ``y = (Q, Qd)`` (12,), given the walker's
     :attr:`CompiledModel.flat` and scratch ``work`` instead of the tuple (the integrator's stages: see
@@ -300,7 +249,7 @@ def _rhs_tuple(Q, Qd, od, model, contact, sw_locked):
     _solve_modes(Qd, od, model.flat, work, contact, sw_locked)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _solve_modes(Qd, od, fl, work, contact, sw_locked):
     """:func:`_reduced_solve` for the walking modes with constant flags, so that each inlined copy has its
     matrix sizes as compile-time constants: the same operations in the same order as the general copy
@@ -398,12 +347,11 @@ def _reduced_solve(Qd, od, fl, work, contact, sw_locked, free_hip, held):
             if dense or gk != 0.0:
                 acc += gk * work[144 + k]
         work[129 + c] = acc
-    A = work[120:120 + nu * nu].reshape((nu, nu))
-    udd = gauss_solve(A, work[129:129 + nu])
+    gauss_solve_work(work, 120, 129, nu)
     for r in range(6):
         acc = work[90 + r]
         for c in range(nu):
-            acc += work[66 + r * nu + c] * udd[c]
+            acc += work[66 + r * nu + c] * work[129 + c]
         work[132 + r] = acc
     if free_hip or held:
         work[138] = 0.0
@@ -423,25 +371,6 @@ def _reduced_solve(Qd, od, fl, work, contact, sw_locked, free_hip, held):
         work[143] = work[36 + S2] - acc
     else:
         work[143] = 0.0
-
-
-@njit(cache=True)
-def impulse_solve(M, D, Qd_minus, gen_impulse):
-    """Velocity after an impulse with constraints D held (eqs. 28, 31 with e = 0).
-
-    Solves ``[[M, D^T], [D, 0]] [Qd+; rho] = [M Qd- + gen_impulse; 0]``.
-    Returns (Qd+ (6,), rho (nc,)); the constraint impulse on the walker is ``-D^T rho``.
-    """
-    nc = D.shape[0]
-    A = _augmented(M, D)
-    b = np.zeros(6 + nc)
-    for r in range(6):
-        acc = gen_impulse[r]
-        for c in range(6):
-            acc += M[r, c] * Qd_minus[c]
-        b[r] = acc
-    x = gauss_solve(A, b)
-    return x[:6].copy(), x[6:].copy()
 
 
 @njit(cache=True)

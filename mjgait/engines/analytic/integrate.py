@@ -21,9 +21,19 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from mjgait.engines.analytic.dynamics import CONTACT_ARC, CONTACT_TOE, rhs_state_into, rhs_state_torques_into
+from mjgait.engines.analytic.dynamics import rhs_state_into, rhs_state_torques_into
+from mjgait.engines.analytic.events import (  # noqa: F401 - the event names: re-exported, their home is events
+    EV_DIRECTION,
+    EV_KNEE_RELEASE,
+    EV_NAMES,
+    EV_STANCE_LIFT,
+    N_EV,
+    REARM_HEIGHT_M,
+    events_into,
+    is_before,
+    lower,
+)
 from mjgait.infra.jit import njit
-from mjgait.walker.geometry import IX, IY, S1, S2, T2, sole_lowest
 
 __all__ = ["EV_NAMES", "EV_DIRECTION", "N_EV", "integrate_phase", "phase_rhs", "event_values", "phase_mode",
            "phase_limits"]
@@ -37,16 +47,6 @@ _AX = np.ascontiguousarray(_dop.A)
 _CX = np.ascontiguousarray(_dop.C)
 _DX = np.ascontiguousarray(_dop.D)  # (4, 16)
 
-#: event names, by index; directions: +1 rising, -1 falling
-EV_NAMES = ("toe", "knee_strike", "heel_crossing", "heel_rearm", "stance_lift", "fall",
-            "hip_backwards", "knee_peak", "knee_release")
-EV_DIRECTION = np.array([1, -1, -1, 1, -1, -1, -1, -1, -1], dtype=np.int64)
-N_EV = len(EV_NAMES)
-EV_STANCE_LIFT = EV_NAMES.index("stance_lift")
-#: the locked swing knee's stop reaction falls through 0 (mjgait.engines.contact_rules: a unilateral stop)
-EV_KNEE_RELEASE = EV_NAMES.index("knee_release")
-#: height the swing foot must regain after a skipped floor crossing before heel strike is watched again
-REARM_HEIGHT_M = 1e-9
 
 
 def phase_mode(contact: int, sw_locked: bool, K0: float) -> tuple[int, bool, float]:
@@ -102,33 +102,15 @@ def _rhs_row(y, model, contact, sw_locked, K0, out):
 
 @njit(cache=True)
 def event_values(y, model, contact, sw_locked, K0, y_fall, y_floor=0.0):
-    """All event functions (N_EV,) at state y; see EV_NAMES. ``y_floor``: the height (m)
-    of the floor under the swing foot (heel strike is its sole reaching it)."""
+    """All event functions (N_EV,) at state y; see EV_NAMES and :func:`mjgait.engines.analytic.events.events_into`.
+    ``y_floor``: the height (m) of the floor under the swing foot (heel strike is its sole reaching it)."""
     _, lam = phase_rhs(y, model, contact, sw_locked, K0)
-    return _event_values(y, lam, model, contact, y_fall, y_floor)
-
-
-@njit(cache=True)
-def _event_values(y, lam, model, contact, y_fall, y_floor):
-    """Event functions at y, given the constraint multipliers lam at y."""
-    sc = model.scalars[0]
-    g = np.empty(9)
-    g[0] = -y[S1] - sc.toe_arc_angle_rad
-    g[1] = y[T2] - y[S2] - sc.crouch_rad
-    h = sole_lowest(y[:6], model.pa, model.pb, model.scalars, 1)[1] - y_floor
-    g[2] = h
-    # re-arm a little above the floor, so that the restart right after a skipped
-    # crossing (h ~ 0, of either sign after round-off) is always on the negative side
-    g[3] = h - REARM_HEIGHT_M
-    g[4] = -lam[1] if contact == CONTACT_ARC or contact == CONTACT_TOE else 1.0  # no stance contact: none to lift
-    g[5] = y[IY] - y_fall
-    g[6] = y[6 + IX]
-    g[7] = y[6 + T2] - y[6 + S2]
-    g[8] = lam[2]
+    g = np.empty(N_EV)
+    events_into(g, y, lam, model.flat, contact, y_fall, y_floor)
     return g
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _stages(y, h, K, s_from, s_to, model, contact, sw_locked, K0, yy):
     """Stages s_from..s_to-1 of DOP853 (its extended tableau) into K, from the stages before them.
 
@@ -170,12 +152,23 @@ def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
         for j in range(_NS):
             acc += _B[j] * K[j, i]
         y_new[i] = y[i] + h * acc
+    if n == 12 and not model.torque_on:  # the last stage on the flat array, as _stages computes the others
+        work = model.work
+        rhs_state_into(y_new, model.flat, work, contact, sw_locked)
+        for i in range(6):
+            K[_NS, i] = y_new[6 + i]
+            K[_NS, 6 + i] = work[132 + i]
+        lam = np.empty(3)
+        lam[0] = work[138]
+        lam[1] = work[139]
+        lam[2] = work[143]
+        return y_new, lam
     dy, lam = phase_rhs(y_new, model, contact, sw_locked, K0)
     K[_NS] = dy
     return y_new, lam
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _err_norm(y, y_new, K, h, rtol, atol):
     n = y.shape[0]
     e5 = 0.0
@@ -204,7 +197,7 @@ def _record(rec_t, rec_y, n_rec, t, y):
     return n_rec
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy):
     """The continuous extension of the accepted step y -> y_new (size h) into F (7, n).
 
@@ -225,7 +218,7 @@ def _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy):
             F[3 + r, i] = h * acc
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dense_at(y, F, x, out):
     """The continuous extension at the step fraction x in [0, 1] into ``out`` (n,)."""
     n = y.shape[0]
@@ -257,29 +250,28 @@ def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf, closed=Fa
 
 
 @njit(cache=True)
-def _event_on_extension(e, y, F, x, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam):
-    """Event function ``e`` at the step fraction x of the continuous extension F of the step from y."""
+def _event_on_extension(e, y, F, x, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam, g):
+    """Event function ``e`` at the step fraction x of the continuous extension F of the step from y
+    (``buf``, ``g``: buffers for the state and the event functions there)."""
     _dense_at(y, F, x, buf)
     if e == EV_STANCE_LIFT or e == EV_KNEE_RELEASE:  # the reactions need the right-hand side there
         lam = phase_rhs(buf, model, contact, sw_locked, K0)[1]
-    return _event_values(buf, lam, model, contact, y_fall, y_floor)[e]
+    events_into(g, buf, lam, model.flat, contact, y_fall, y_floor)
+    return g[e]
 
 
 @njit(cache=True)
-def _is_before(g, g0):
-    """Whether an event value g lies on the side of g0 (the step's start): the event is still ahead."""
-    return (g > 0.0) == (g0 > 0.0) and g != 0.0
-
-
-@njit(cache=True)
-def _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy):
-    """A fresh DOP853 step of length hm from y: (the state there, event ``e``'s value there)."""
+def _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy, g):
+    """A fresh DOP853 step of length hm from y: (the state there, event ``e``'s value there); ``g``: a
+    buffer for the event functions."""
     ym, lam_m = _rk_step(y, k0, hm, model, contact, sw_locked, K0, Kt, yy)
-    return ym, _event_values(ym, lam_m, model, contact, y_fall, y_floor)[e]
+    events_into(g, ym, lam_m, model.flat, contact, y_fall, y_floor)
+    return ym, g[e]
 
 
 @njit(cache=True)
-def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy, buf):
+def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy, buf,
+                  gbuf):
     """The step length in (0, h] at which event ``e`` (value g0 at the step's start, g1 at its end,
     on the other side) is reached, and the state there from a fresh DOP853 step of that length (so
     an event state has the integrator's full accuracy, not the interpolant's).
@@ -300,8 +292,8 @@ def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K
         xm = (xa * gb - xb * ga) / (gb - ga)
         if not (xa < xm < xb):
             xm = 0.5 * (xa + xb)
-        gm = _event_on_extension(e, y, F, xm, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam)
-        if _is_before(gm, g0):
+        gm = _event_on_extension(e, y, F, xm, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam, gbuf)
+        if is_before(gm, g0):
             xa, ga = xm, gm
             if side == -1:
                 gb *= 0.5
@@ -315,8 +307,8 @@ def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K
             break
     # dg/dh there, from the extension (central difference over 1e-6 of the step)
     xl, xr = max(0.0, xb - 1e-6), min(1.0, xb + 1e-6)
-    slope = (_event_on_extension(e, y, F, xr, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam)
-             - _event_on_extension(e, y, F, xl, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam)) \
+    slope = (_event_on_extension(e, y, F, xr, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam, gbuf)
+             - _event_on_extension(e, y, F, xl, model, contact, sw_locked, K0, y_fall, y_floor, buf, lam, gbuf)) \
         / ((xr - xl) * h)
     # 2. fresh steps: at the estimate, then Newton corrections; from before the surface they aim
     # just past it, and a point past it whose correction is below tol ends the search
@@ -327,8 +319,8 @@ def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K
         for _k in range(4):
             if not (a_h < hm <= b_h):
                 break
-            ym, gm = _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy)
-            before = _is_before(gm, g0)
+            ym, gm = _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy, gbuf)
+            before = is_before(gm, g0)
             if before:
                 a_h, ga_h = hm, gm
             else:
@@ -344,8 +336,8 @@ def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K
         hm = (a_h * gb - b_h * ga) / (gb - ga)
         if not (a_h < hm < b_h):
             hm = 0.5 * (a_h + b_h)
-        ym, gm = _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy)
-        if _is_before(gm, g0):
+        ym, gm = _fresh_event_value(e, y, k0, hm, model, contact, sw_locked, K0, y_fall, y_floor, Kt, yy, gbuf)
+        if is_before(gm, g0):
             a_h = hm
             ga = gm
             if side == -1:
@@ -361,14 +353,6 @@ def _locate_event(e, y, k0, h, g0, g1, y_new, F, t, model, contact, sw_locked, K
         if b_h - a_h <= tol or gm == 0.0:
             break
     return b_h, yb
-
-
-@njit(cache=True, nogil=True)
-def _lower(g_min, g):
-    """g_min = min(g_min, g), element by element (the event functions' smallest values, for the margins)."""
-    for e in range(g.shape[0]):
-        if g[e] < g_min[e]:
-            g_min[e] = g[e]
 
 
 @njit(cache=True, nogil=True)
@@ -413,8 +397,12 @@ def integrate_phase(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
     t = t0
     y = y0.copy()
     k0, lam0 = phase_rhs(y, model, contact, sw_locked, K0)
-    g_old = _event_values(y, lam0, model, contact, y_fall, y_floor)
-    _lower(g_min, g_old)
+    fl = model.flat
+    g_old = np.empty(N_EV)  # the event functions at the step's start and end (swapped as it is accepted)
+    g_new = np.empty(N_EV)
+    gbuf = np.empty(N_EV)
+    events_into(g_old, y, lam0, fl, contact, y_fall, y_floor)
+    lower(g_min, g_old)
     h = min(h0, h_max)
     n_rec = _record(rec_t, rec_y, n_rec, t, y)
     while True:
@@ -428,7 +416,7 @@ def integrate_phase(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
             if h < 1e-12:
                 return t, y, -1, h, n_rec, False
             continue
-        g_new = _event_values(y_new, lam_new, model, contact, y_fall, y_floor)
+        events_into(g_new, y_new, lam_new, fl, contact, y_fall, y_floor)
         dense = False  # the continuous extension of this step, formed when first needed
         # earliest event crossing in this step
         best = -1
@@ -445,7 +433,7 @@ def integrate_phase(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
                 _dense_coefficients(y, y_new, h, model, contact, sw_locked, K0, K, F, yy)
                 dense = True
             b_h, yb = _locate_event(e, y, k0, h, g_old[e], g_new[e], y_new, F, t, model, contact, sw_locked,
-                                    K0, y_fall, y_floor, Kt, yy, buf)
+                                    K0, y_fall, y_floor, Kt, yy, buf, gbuf)
             if b_h < best_h or best < 0:
                 best = e
                 best_h = b_h
@@ -462,8 +450,8 @@ def integrate_phase(y0, t0, t_end, h0, model, mode, limits, active, rec, n_rec):
         t += h
         y = y_new
         k0 = K[_NS].copy()
-        g_old = g_new
-        _lower(g_min, g_new)
+        g_old, g_new = g_new, g_old
+        lower(g_min, g_new)
         if not grid:
             n_rec = _record(rec_t, rec_y, n_rec, t, y)
         if t >= t_end:

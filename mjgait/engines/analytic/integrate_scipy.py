@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjgait.engines.analytic.integrate import EV_DIRECTION, N_EV, _lower, _record, event_values, phase_rhs
+from mjgait.engines.analytic.integrate import EV_DIRECTION, N_EV, _record, event_values, lower, phase_rhs
 
 __all__ = ["integrate_phase_scipy"]
 
@@ -47,7 +47,7 @@ def integrate_phase_scipy(y0, t0, t_end, h0, model, mode, limits, active, rec, n
     if sol.status < 0:
         return t0, y0, -1, h0, n_rec, False
     for yy in sol.y.T[:-1] if sol.status == 1 else sol.y.T:  # the accepted steps, the event state excluded
-        _lower(g_min, event_values(yy, model, contact, sw_locked, K0, y_fall, y_floor))
+        lower(g_min, event_values(yy, model, contact, sw_locked, K0, y_fall, y_floor))
     if sol.status == 1:
         times = [(te[0], e, ye[0]) for te, e, ye in zip(sol.t_events, idx, sol.y_events, strict=True) if len(te)]
         end = min(times, key=lambda x: x[0])

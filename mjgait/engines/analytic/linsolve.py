@@ -1,0 +1,125 @@
+"""Small dense linear systems of the analytic engine, compiled: the augmented systems of the impulses
+and the right-hand side's reduced system.
+
+For these sizes (2 to 9 unknowns) a plain partial-pivoting elimination is several times faster than a
+LAPACK call through numba, whose fixed overhead dominates. ``gauss_solve_work`` is the same elimination
+on a scratch array at two offsets, for the right-hand side, which must neither allocate nor make views
+of its scratch array (:mod:`mjgait.engines.analytic.compiled`, on why).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjgait.infra.jit import njit
+
+__all__ = ["gauss_solve", "gauss_solve_work", "augmented", "impulse_solve"]
+
+
+@njit(cache=True)
+def augmented(M, D):
+    """The augmented matrix [[M, D^T], [D, 0]] of eqs. (22), (28) and (31)."""
+    n = M.shape[0]
+    nc = D.shape[0]
+    A = np.zeros((n + nc, n + nc))
+    A[:n, :n] = M
+    A[n:, :n] = D
+    A[:n, n:] = D.T
+    return A
+
+
+@njit(cache=True)
+def gauss_solve(A, b):
+    """Solve A x = b for a small dense system in place (partial pivoting); returns x (= b).
+
+    For the (6 + nc)-square augmented systems this is several times faster than a
+    LAPACK call through numba, whose fixed overhead dominates at this size.
+    """
+    n = b.shape[0]
+    for col in range(n):
+        piv = col
+        best = abs(A[col, col])
+        for r in range(col + 1, n):
+            v = abs(A[r, col])
+            if v > best:
+                best = v
+                piv = r
+        if best == 0.0:
+            raise np.linalg.LinAlgError("singular augmented system")
+        if piv != col:
+            for c in range(col, n):
+                tmp = A[col, c]
+                A[col, c] = A[piv, c]
+                A[piv, c] = tmp
+            tmp = b[col]
+            b[col] = b[piv]
+            b[piv] = tmp
+        inv = 1.0 / A[col, col]
+        for r in range(col + 1, n):
+            fac = A[r, col] * inv
+            if fac != 0.0:
+                for c in range(col + 1, n):
+                    A[r, c] -= fac * A[col, c]
+                b[r] -= fac * b[col]
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        for c in range(r + 1, n):
+            acc -= A[r, c] * b[c]
+        b[r] = acc / A[r, r]
+    return b
+
+
+@njit(cache=True, inline="always")
+def gauss_solve_work(work, a0, b0, n):
+    """:func:`gauss_solve` of the n x n system whose matrix is ``work[a0:a0 + n * n]`` (row-major) and right-hand
+    side ``work[b0:b0 + n]``, in place (the solution left at ``work[b0:b0 + n]``): the same operations in the same
+    order, on the scratch array itself (no views of it, whose creation numba counts as references)."""
+    for col in range(n):
+        piv = col
+        best = abs(work[a0 + col * n + col])
+        for r in range(col + 1, n):
+            v = abs(work[a0 + r * n + col])
+            if v > best:
+                best = v
+                piv = r
+        if best == 0.0:
+            raise np.linalg.LinAlgError("singular augmented system")
+        if piv != col:
+            for c in range(col, n):
+                tmp = work[a0 + col * n + c]
+                work[a0 + col * n + c] = work[a0 + piv * n + c]
+                work[a0 + piv * n + c] = tmp
+            tmp = work[b0 + col]
+            work[b0 + col] = work[b0 + piv]
+            work[b0 + piv] = tmp
+        inv = 1.0 / work[a0 + col * n + col]
+        for r in range(col + 1, n):
+            fac = work[a0 + r * n + col] * inv
+            if fac != 0.0:
+                for c in range(col + 1, n):
+                    work[a0 + r * n + c] -= fac * work[a0 + col * n + c]
+                work[b0 + r] -= fac * work[b0 + col]
+    for r in range(n - 1, -1, -1):
+        acc = work[b0 + r]
+        for c in range(r + 1, n):
+            acc -= work[a0 + r * n + c] * work[b0 + c]
+        work[b0 + r] = acc / work[a0 + r * n + r]
+
+
+@njit(cache=True)
+def impulse_solve(M, D, Qd_minus, gen_impulse):
+    """Velocity after an impulse with constraints D held (eqs. 28, 31 with e = 0).
+
+    Solves ``[[M, D^T], [D, 0]] [Qd+; rho] = [M Qd- + gen_impulse; 0]``.
+    Returns (Qd+ (6,), rho (nc,)); the constraint impulse on the walker is ``-D^T rho``.
+    """
+    nc = D.shape[0]
+    A = augmented(M, D)
+    b = np.zeros(6 + nc)
+    for r in range(6):
+        acc = gen_impulse[r]
+        for c in range(6):
+            acc += M[r, c] * Qd_minus[c]
+        b[r] = acc
+    x = gauss_solve(A, b)
+    return x[:6].copy(), x[6:].copy()
