@@ -29,7 +29,7 @@ from mjgait.engines.analytic import CAPABILITIES
 from mjgait.engines.analytic.impacts import StepFailure, Transition, double_support
 from mjgait.engines.analytic.step import AnalyticStep
 from mjgait.engines.automaton import HEEL_STRIKE, KNEE_STRIKE
-from mjgait.engines.base import EngineOptions, map_threads
+from mjgait.engines.base import EngineOptions
 from mjgait.walker.params import WalkerParams
 from mjgait.walker.results import Status, StepResult
 from mjgait.walker.section import SectionError, heuristic_guess
@@ -118,10 +118,15 @@ class AnalyticEngine:
         return res
 
     def step_many(self, vs: list[np.ndarray], params: WalkerParams, **step_options) -> list[StepResult]:
-        """``[step(v, params, record=False, **step_options) for v in vs]``, on two threads where two
-        cores are free (:func:`mjgait.engines.base.map_threads`): the phases integrate in compiled
-        code without the GIL, each thread with its own scratch arrays, so the results are bit-identical."""
-        return map_threads(lambda v: self.step(v, params, record=False, **step_options), list(vs))
+        """``[step(v, params, record=False, **step_options) for v in vs]``, in this thread.
+
+        The phases integrate in compiled code without the GIL, so these maps could run on two threads
+        (:func:`mjgait.engines.base.map_threads`, as the MuJoCo engine's do, bit for bit the same), but an
+        analytic map is short (about 0.35 ms on a 2-core machine), a third of it Python between its four
+        compiled phases: two threads hand the GIL back and forth at every phase, and measured that way the
+        six Floquet maps took 2.5-3.1 ms (median) against 2.2 ms in one thread, and a continuation point
+        5.4-5.9 ms against 3.8-4.3 ms (docs/performance.md)."""
+        return [self.step(v, params, record=False, **step_options) for v in vs]
 
     def initial_guess(self, params: WalkerParams) -> np.ndarray:
         """A rough section state for a cold start (see mjgait.gait.solve.cold_start)."""
