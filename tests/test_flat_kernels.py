@@ -8,6 +8,8 @@ operations on the same numbers as the forms they replace, so every comparison he
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -67,40 +69,69 @@ def test_last_stage_on_the_flat_array_equals_the_tuple_form(nominal_gait):
     assert not fast.torque_on and not np.any(fast.torque[:, [0, 3, 6, 8]])
     slow = fast._replace(torque_on=True, work=fast.work.copy(), clock=np.zeros(2))
     q, qd = nominal_gait.step.q, nominal_gait.step.qd
-    n = 0
-    for i in range(0, q.shape[0], max(1, q.shape[0] // 12)):
+    rows = range(0, q.shape[0], max(1, q.shape[0] // 12))
+    modes = list(itertools.product(rows, (CONTACT_ARC, CONTACT_TOE, CONTACT_NONE, CONTACT_HELD), (False, True)))
+    assert len(modes) > 50
+    for i, contact, locked in modes:
         y = np.concatenate([q[i], qd[i]])
-        for contact in (CONTACT_ARC, CONTACT_TOE, CONTACT_NONE, CONTACT_HELD):
-            for locked in (False, True):
-                out = []
-                for model in (fast, slow):
-                    k0 = phase_rhs(y, model, contact, locked, 0.01)[0]
-                    K, yy = np.zeros((_NX, 12)), np.zeros(12)
-                    y_new, lam = _rk_step(y, k0, 2e-3, model, contact, locked, 0.01, K, yy)
-                    out.append((y_new, lam, K[:_NS + 1]))
-                for a, b in zip(out[0], out[1], strict=True):
-                    assert np.array_equal(a, b, equal_nan=True), (i, contact, locked)
-                n += 1
-    assert n > 50
+        out = []
+        for model in (fast, slow):
+            k0 = phase_rhs(y, model, contact, locked, 0.01)[0]
+            K, yy = np.zeros((_NX, 12)), np.zeros(12)
+            y_new, lam = _rk_step(y, k0, 2e-3, model, contact, locked, 0.01, K, yy)
+            out.append((y_new, lam, K[:_NS + 1]))
+        for a, b in zip(out[0], out[1], strict=True):
+            assert np.array_equal(a, b, equal_nan=True), (i, contact, locked)
 
 
-def test_gauss_solve_on_the_scratch_array_equals_gauss_solve():
-    """The right-hand side solves its reduced system in place in the scratch array: the same partial
-    pivoting and the same operations as ``gauss_solve`` on a matrix and vector, so the same bits; rows that
-    need a swap are included, and a singular system is refused the same way."""
+def _reference_elimination(A, b):
+    """Gaussian elimination with partial pivoting in plain Python floats (the same IEEE operations, in the
+    same order, as the compiled solver is meant to run): x, or None for a zero pivot column."""
+    n = len(b)
+    A = [list(map(float, row)) for row in A]
+    b = list(map(float, b))
+    for col in range(n):
+        piv = max(range(col, n), key=lambda r: (abs(A[r][col]), -r))
+        if abs(A[piv][col]) == 0.0:
+            return None
+        if piv != col:
+            A[col][col:], A[piv][col:] = A[piv][col:], A[col][col:]
+            b[col], b[piv] = b[piv], b[col]
+        inv = 1.0 / A[col][col]
+        for r in range(col + 1, n):
+            fac = A[r][col] * inv
+            if fac != 0.0:
+                for c in range(col + 1, n):
+                    A[r][c] -= fac * A[col][c]
+                b[r] -= fac * b[col]
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        for c in range(r + 1, n):
+            acc -= A[r][c] * b[c]
+        b[r] = acc / A[r][r]
+    return np.array(b)
+
+
+def test_gauss_solve_on_the_scratch_array_is_the_partial_pivoting_elimination():
+    """The right-hand side solves its reduced system in place in the scratch array (``gauss_solve_work``;
+    ``gauss_solve`` runs it on a copy): both equal a plain-Python elimination with the same pivoting,
+    bit for bit, rows that need a swap included, write nothing outside the system and leave ``gauss_solve``'s
+    matrix as it was; a singular system is refused."""
     rng = np.random.default_rng(7)
     for n in (1, 2, 3, 4, 5):
         for _ in range(40):
             A = rng.normal(size=(n, n))
             A[0, 0] *= 1e-3  # the first pivot is small: rows are swapped
             b = rng.normal(size=n)
+            ref = _reference_elimination(A, b)
             work = np.full(40, np.nan)
             work[3:3 + n * n] = A.ravel()
             work[30:30 + n] = b
             gauss_solve_work(work, 3, 30, n)
-            ref = gauss_solve(A.copy(), b.copy())
             assert work[30:30 + n].tobytes() == ref.tobytes()
             assert np.isnan(work[:3]).all() and np.isnan(work[30 + n:]).all()  # nothing written outside
+            A0 = A.copy()
+            assert gauss_solve(A, b.copy()).tobytes() == ref.tobytes() and np.array_equal(A, A0)
     work = np.zeros(20)
     work[4:8] = [1.0, 2.0, 2.0, 4.0]
     with pytest.raises(np.linalg.LinAlgError):

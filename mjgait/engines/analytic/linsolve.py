@@ -2,9 +2,10 @@
 and the right-hand side's reduced system.
 
 For these sizes (2 to 9 unknowns) a plain partial-pivoting elimination is several times faster than a
-LAPACK call through numba, whose fixed overhead dominates. ``gauss_solve_work`` is the same elimination
-on a scratch array at two offsets, for the right-hand side, which must neither allocate nor make views
-of its scratch array (:mod:`mjgait.engines.analytic.compiled`, on why).
+LAPACK call through numba, whose fixed overhead dominates. ``gauss_solve_work`` is the elimination on
+a scratch array at two offsets, the form the right-hand side calls, which must neither allocate nor make
+views of its scratch array (:mod:`mjgait.engines.analytic.compiled`, on why); ``gauss_solve`` runs it on
+a copy of a matrix and a vector.
 """
 
 from __future__ import annotations
@@ -28,52 +29,13 @@ def augmented(M, D):
     return A
 
 
-@njit(cache=True)
-def gauss_solve(A, b):
-    """Solve A x = b for a small dense system in place (partial pivoting); returns x (= b).
-
-    For the (6 + nc)-square augmented systems this is several times faster than a
-    LAPACK call through numba, whose fixed overhead dominates at this size.
-    """
-    n = b.shape[0]
-    for col in range(n):
-        piv = col
-        best = abs(A[col, col])
-        for r in range(col + 1, n):
-            v = abs(A[r, col])
-            if v > best:
-                best = v
-                piv = r
-        if best == 0.0:
-            raise np.linalg.LinAlgError("singular augmented system")
-        if piv != col:
-            for c in range(col, n):
-                tmp = A[col, c]
-                A[col, c] = A[piv, c]
-                A[piv, c] = tmp
-            tmp = b[col]
-            b[col] = b[piv]
-            b[piv] = tmp
-        inv = 1.0 / A[col, col]
-        for r in range(col + 1, n):
-            fac = A[r, col] * inv
-            if fac != 0.0:
-                for c in range(col + 1, n):
-                    A[r, c] -= fac * A[col, c]
-                b[r] -= fac * b[col]
-    for r in range(n - 1, -1, -1):
-        acc = b[r]
-        for c in range(r + 1, n):
-            acc -= A[r, c] * b[c]
-        b[r] = acc / A[r, r]
-    return b
-
-
 @njit(cache=True, inline="always")
 def gauss_solve_work(work, a0, b0, n):
-    """:func:`gauss_solve` of the n x n system whose matrix is ``work[a0:a0 + n * n]`` (row-major) and right-hand
-    side ``work[b0:b0 + n]``, in place (the solution left at ``work[b0:b0 + n]``): the same operations in the same
-    order, on the scratch array itself (no views of it, whose creation numba counts as references)."""
+    """Solve the n x n system whose matrix is ``work[a0:a0 + n * n]`` (row-major) and right-hand side
+    ``work[b0:b0 + n]`` in place, by Gaussian elimination with partial pivoting: the solution is left at
+    ``work[b0:b0 + n]``, the matrix's entries are overwritten. It works on the scratch array itself, with
+    no views of it, whose creation numba counts as references (the right-hand side calls it ~650 times
+    a step). Raises ``LinAlgError`` on a zero pivot column."""
     for col in range(n):
         piv = col
         best = abs(work[a0 + col * n + col])
@@ -104,6 +66,26 @@ def gauss_solve_work(work, a0, b0, n):
         for c in range(r + 1, n):
             acc -= work[a0 + r * n + c] * work[b0 + c]
         work[b0 + r] = acc / work[a0 + r * n + r]
+
+
+@njit(cache=True)
+def gauss_solve(A, b):
+    """Solve A x = b for a small dense system (partial pivoting): x is written into ``b`` and returned;
+    ``A`` is left as it is. :func:`gauss_solve_work` on a copy of both.
+
+    For the (6 + nc)-square augmented systems this is several times faster than a
+    LAPACK call through numba, whose fixed overhead dominates at this size.
+    """
+    n = b.shape[0]
+    work = np.empty(n * (n + 1))
+    for r in range(n):
+        for c in range(n):
+            work[r * n + c] = A[r, c]
+        work[n * n + r] = b[r]
+    gauss_solve_work(work, 0, n * n, n)
+    for r in range(n):
+        b[r] = work[n * n + r]
+    return b
 
 
 @njit(cache=True)
