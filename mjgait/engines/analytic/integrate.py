@@ -74,12 +74,28 @@ def phase_rhs(y, model, contact, sw_locked, K0):
     """
     dy = np.empty(y.shape[0])
     _rhs_row(y, model, contact, sw_locked, K0, dy)
-    work = model.work
+    return dy, _multipliers(model.work)
+
+
+@njit(cache=True, inline="always")
+def _multipliers(work):
+    """The multipliers (3,) that the last right-hand side left in ``work``: the stance contact's (2) and the
+    locked swing knee's reaction torque."""
     lam = np.empty(3)
     lam[0] = work[138]
     lam[1] = work[139]
     lam[2] = work[143]
-    return dy, lam
+    return lam
+
+
+@njit(cache=True, _nrt=False)
+def _flat_stage(y, fl, work, contact, sw_locked, K, s):
+    """dy/dt at the state y (12,) into row s of K, from :func:`rhs_state_into` on the flat array ``fl``: what
+    :func:`_rhs_row` computes, without passing the walker's tuple of arrays."""
+    rhs_state_into(y, fl, work, contact, sw_locked)
+    for i in range(6):
+        K[s, i] = y[6 + i]
+        K[s, 6 + i] = work[132 + i]
 
 
 @njit(cache=True)
@@ -118,7 +134,7 @@ def _stages(y, h, K, s_from, s_to, model, contact, sw_locked, K0, yy):
     array (what :func:`_rhs_row` computes, without passing the walker's tuple of arrays once per stage:
     see :class:`mjgait.engines.analytic.dynamics.CompiledModel`)."""
     n = y.shape[0]
-    flat = n == 12 and not model.torque_on
+    flat = n == 12 and not model.torque_on  # no joint torques: the flat array (and no time or work entries)
     fl = model.flat
     work = model.work
     for s in range(s_from, s_to):
@@ -128,10 +144,7 @@ def _stages(y, h, K, s_from, s_to, model, contact, sw_locked, K0, yy):
                 acc += _AX[s, j] * K[j, i]
             yy[i] = y[i] + h * acc
         if flat:
-            rhs_state_into(yy, fl, work, contact, sw_locked)
-            for i in range(6):
-                K[s, i] = yy[6 + i]
-                K[s, 6 + i] = work[132 + i]
+            _flat_stage(yy, fl, work, contact, sw_locked, K, s)
         else:
             _rhs_row(yy, model, contact, sw_locked, K0, K[s])
 
@@ -153,16 +166,8 @@ def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
             acc += _B[j] * K[j, i]
         y_new[i] = y[i] + h * acc
     if n == 12 and not model.torque_on:  # the last stage on the flat array, as _stages computes the others
-        work = model.work
-        rhs_state_into(y_new, model.flat, work, contact, sw_locked)
-        for i in range(6):
-            K[_NS, i] = y_new[6 + i]
-            K[_NS, 6 + i] = work[132 + i]
-        lam = np.empty(3)
-        lam[0] = work[138]
-        lam[1] = work[139]
-        lam[2] = work[143]
-        return y_new, lam
+        _flat_stage(y_new, model.flat, model.work, contact, sw_locked, K, _NS)
+        return y_new, _multipliers(model.work)
     dy, lam = phase_rhs(y_new, model, contact, sw_locked, K0)
     K[_NS] = dy
     return y_new, lam
