@@ -220,6 +220,10 @@ def _find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: 
     # walk from a to b: the first step is at most CONTINUATION_STEP in each gait
     # parameter; steps grow by 1.5 on success and halve on failure; each new
     # guess is extrapolated linearly from the last two solved points (secant predictor).
+    # The corrector takes full Newton steps only (no line search): from a prediction whose full step
+    # does not lower the residual, the step halves instead. Near an edge a backtracking corrector
+    # spent up to 11 maps an iteration on steps of 1/1024 and failed all the same (about 40 maps a
+    # failure, 2 s of MuJoCo each); a walk whose correctors all took full steps is the same bit for bit.
     span = float(np.max(np.abs(b - a) / step_max))
     if span <= 1.0:
         # a neighbour: Newton straight from it; only if that finds no fixed point,
@@ -252,7 +256,8 @@ def _find_gait(params: WalkerParams, *, engine: EngineName = "analytic", guess: 
         x = a + s_try * (b - a)
         p_try = params.replace(**{k: float(xk) for k, xk in zip(keys, x, strict=True)})
         pred = v if v_prev is None else v + (v - v_prev) * (s_try - s) / (s - s_prev)
-        g = solve_gait(p_try, pred, engine=eng, with_floquet=False, record=False, step_options=opts)
+        g = solve_gait(p_try, pred, engine=eng, with_floquet=False, record=False, step_options=opts,
+                       line_search=False)
         if g.fixed_point is not None:
             s_prev, v_prev = s, v
             v, s = g.fixed_point, s_try

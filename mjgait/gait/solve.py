@@ -47,7 +47,7 @@ def _section_residual(step: Callable[[np.ndarray], StepResult]) -> Callable[[np.
 
 def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray, *, tol: float = 1e-11,
                        max_iter: int = 25, eps: float = 1e-6, jacobian: np.ndarray | None = None,
-                       first: Any = None, strict: bool = False) -> NewtonResult:
+                       first: Any = None, strict: bool = False, line_search: bool = True) -> NewtonResult:
     """Solve ``S(v) = v`` by Newton's method with a backtracking line search.
 
     ``step(v)`` returns a StepResult whose ``v_end`` is ``S(v)``. The Jacobian is
@@ -58,10 +58,14 @@ def newton_fixed_point(step: Callable[[np.ndarray], StepResult], v0: np.ndarray,
     :class:`Evaluation` at ``v0`` when the caller has it (e.g. a previous result's ``last``).
     ``strict``: every iteration must be a full step that halves the residual, or Newton stops
     (not converged): a start that is not inside Newton's contraction region fails at once.
+    ``line_search=False``: only full steps: an iteration whose full step does not lower the residual ends
+    Newton (not converged) instead of backtracking (a continuation's corrector, whose caller shortens the
+    predictor step instead).
     """
     n = np.asarray(v0).size
     A0 = None if jacobian is None else np.asarray(jacobian, dtype=float) - np.eye(n)
-    kw: dict[str, Any] = {"max_halvings": 0, "stagnation_window": 1} if strict else {}
+    kw: dict[str, Any] = ({"max_halvings": 0, "stagnation_window": 1} if strict
+                          else {} if line_search else {"max_halvings": 0})
     nr = newton(_section_residual(step), v0, tol=tol, max_iter=max_iter, eps=eps, jacobian=A0, first=first, **kw)
     if nr.jacobian is not None:
         nr.jacobian = nr.jacobian + np.eye(n)
@@ -110,13 +114,13 @@ def floquet(step: Callable[[np.ndarray], StepResult], v: np.ndarray, *, eps: flo
 def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | Engine = "analytic",
                tol: float | None = None, with_floquet: bool = True, record: bool = True,
                step_options: dict[str, Any] | None = None, jacobian: np.ndarray | None = None,
-               max_iter: int = 25, strict: bool = False) -> PeriodicGait:
+               max_iter: int = 25, strict: bool = False, line_search: bool = True) -> PeriodicGait:
     """Newton from ``guess`` at ``params`` (no continuation), then Floquet and measures.
 
     ``step_options`` are passed to the engine's ``step`` (e.g. ``pushoff_angle_rad``, a
     push-off direction fixed in space). ``tol``: Newton's residual tolerance, by default
     the engine's ``capabilities.newton_tol`` (the residual its step map can reach). ``max_iter``: Newton
-    iterations (each phase); ``strict``: see :func:`newton_fixed_point`.
+    iterations (each phase); ``strict``, ``line_search``: see :func:`newton_fixed_point`.
     """
     from mjgait.gait.measures import compute_measures
 
@@ -159,22 +163,22 @@ def solve_gait(params: WalkerParams, guess: np.ndarray, *, engine: EngineName | 
             nr, early, early_smooth, fmaps = one.nr, one.floquet, one.smooth, one.maps
         else:
             nr = (newton_fixed_point(newton_step, guess, tol=floquet_at, jacobian=jacobian, max_iter=max_iter,
-                                     strict=strict) if one is None
-                  else _newton_on(newton_step, one.nr, floquet_at, max_iter, strict))
+                                     strict=strict, line_search=line_search) if one is None
+                  else _newton_on(newton_step, one.nr, floquet_at, max_iter, strict, line_search))
             if nr.status == Status.OK and nr.residual > tol:
                 early = floquet(step, nr.x, base=nr.last.payload, step_many=step_many if many else None)
                 fmaps = 2 * nr.x.size
         if early is not None:
             if early[1] is not None:
                 if nr.residual > tol:
-                    nr = _final_newton(final_step, nr, early[1], tol, strict, fmaps)
+                    nr = _final_newton(final_step, nr, early[1], tol, strict, fmaps, line_search)
             else:  # a Floquet map failed: Newton on as before, Floquet again at the fixed point
                 early, early_smooth = None, None
                 nr = newton_fixed_point(newton_step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
-                                        max_iter=max_iter, strict=strict)
+                                        max_iter=max_iter, strict=strict, line_search=line_search)
     else:
         nr = newton_fixed_point(newton_step, guess, tol=tol, jacobian=jacobian, max_iter=max_iter,
-                                strict=strict)
+                                strict=strict, line_search=line_search)
     gait = PeriodicGait(params=params, engine=eng.name, status=nr.status, periodic=nr.status == Status.OK,
                         stable=False, fixed_point=nr.x if nr.status == Status.OK else None,
                         residual=nr.residual, iterations=nr.iterations, reason=nr.reason, trace=nr.trace)
@@ -217,12 +221,12 @@ FLOQUET_AT_RESIDUAL = 1e-7
 
 
 def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J: np.ndarray, tol: float,
-                  strict: bool = False, floquet_maps: int | None = None) -> NewtonResult:
+                  strict: bool = False, floquet_maps: int | None = None, line_search: bool = True) -> NewtonResult:
     """Newton from ``nr.x`` (with its evaluation) to ``tol`` with the Jacobian ``J``; iterations and
     trace continue those of ``nr`` (the Floquet maps, ``floquet_maps``, by default ``2 n``, counted in ``maps``)."""
     n0, maps0, trace0 = nr.iterations, nr.trace[-1]["maps"], nr.trace
     fm = 2 * nr.x.size if floquet_maps is None else floquet_maps
-    nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last, strict=strict)
+    nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=J, first=nr.last, strict=strict, line_search=line_search)
     nr2.iterations += n0
     nr2.trace = trace0 + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0 + fm}
                           for t in nr2.trace[1:]]
@@ -230,12 +234,12 @@ def _final_newton(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, J:
 
 
 def _newton_on(step: Callable[[np.ndarray], StepResult], nr: NewtonResult, tol: float, max_iter: int,
-               strict: bool) -> NewtonResult:
+               strict: bool, line_search: bool = True) -> NewtonResult:
     """The plain Newton from where :func:`mjgait.gait.onesided.newton_floquet` handed over (``nr``: its
     last accepted iterate, evaluation and Jacobian); iterations and trace continue those of ``nr``."""
     n0, maps0 = nr.iterations, nr.trace[-1]["maps"]
     nr2 = newton_fixed_point(step, nr.x, tol=tol, jacobian=nr.jacobian, first=nr.last,
-                             max_iter=max(0, max_iter - n0), strict=strict)
+                             max_iter=max(0, max_iter - n0), strict=strict, line_search=line_search)
     nr2.iterations += n0
     nr2.trace = nr.trace + [{**t, "iteration": t["iteration"] + n0, "maps": t["maps"] + maps0}
                             for t in nr2.trace[1:]]
