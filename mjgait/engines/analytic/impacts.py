@@ -162,9 +162,13 @@ def _leading_rows(Q, model, Dk):
     """The leading foot's rolling rows (x, y) on top of the knee-lock rows ``Dk``."""
     row = CENTRE_ROW + N_POINT_PER_LEG  # the swing leg's arc centre
     D = np.zeros((2 + Dk.shape[0], 6))
-    D[0:2] = point_jac(Q, model.pa[row], model.pb[row])
+    Jp = point_jac(Q, model.pa[row], model.pb[row])
+    for j in range(6):  # element by element (see integrate._record)
+        D[0, j] = Jp[0, j]
+        D[1, j] = Jp[1, j]
+        for k in range(Dk.shape[0]):
+            D[2 + k, j] = Dk[k, j]
     D[0, S2] += model.scalars[0].radius_m  # rolling: centre_x + R * shank, as geometry.rolling_jac
-    D[2:] = Dk
     return D
 
 

@@ -157,7 +157,8 @@ def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
     (from the last, first-same-as-last stage, which the event functions reuse).
     """
     n = y.shape[0]
-    K[0] = k0
+    for i in range(n):  # rows copied element by element (see _record)
+        K[0, i] = k0[i]
     _stages(y, h, K, 1, _NS, model, contact, sw_locked, K0, yy)
     y_new = np.empty(n)
     for i in range(n):
@@ -169,7 +170,8 @@ def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
         _flat_stage(y_new, model.flat, model.work, contact, sw_locked, K, _NS)
         return y_new, _multipliers(model.work)
     dy, lam = phase_rhs(y_new, model, contact, sw_locked, K0)
-    K[_NS] = dy
+    for i in range(n):
+        K[_NS, i] = dy[i]
     return y_new, lam
 
 
@@ -197,7 +199,10 @@ def _record(rec_t, rec_y, n_rec, t, y):
     """Append (t, y) to the record arrays if there is room; returns the new count."""
     if n_rec < rec_t.shape[0]:
         rec_t[n_rec] = t
-        rec_y[n_rec, :12] = y[:12]
+        # element by element: an array assigned to a slice compiles numba's shape-error message (its string
+        # formatting: about 2.5 s of CPU for each compiled entry point that has one)
+        for i in range(12):
+            rec_y[n_rec, i] = y[i]
         n_rec += 1
     return n_rec
 
@@ -248,7 +253,8 @@ def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf, closed=Fa
         if tk > t:  # t / rec_dt may round below a grid time that t is on: that sample is the last step's
             _dense_at(y, F, (tk - t) / h, buf)
             rec_t[n_rec] = tk
-            rec_y[n_rec, :12] = buf[:12]
+            for i in range(12):
+                rec_y[n_rec, i] = buf[i]
             n_rec += 1
         k += 1.0
     return n_rec

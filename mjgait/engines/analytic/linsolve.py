@@ -23,9 +23,13 @@ def augmented(M, D):
     n = M.shape[0]
     nc = D.shape[0]
     A = np.zeros((n + nc, n + nc))
-    A[:n, :n] = M
-    A[n:, :n] = D
-    A[:n, n:] = D.T
+    # element by element (see integrate._record)
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = M[i, j]
+        for k in range(nc):
+            A[n + k, i] = D[k, i]
+            A[i, n + k] = D[k, i]
     return A
 
 
