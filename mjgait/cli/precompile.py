@@ -7,15 +7,17 @@ multipliers, the recorded step and its measures), a step with joint torques (the
 state) and the MuJoCo engine's compiled step loop. ``make`` runs it after installing; the
 wheel's build step runs it in the build tree.
 
-Compiling is single-threaded, so the independent parts compile in parallel processes first
-(:data:`PARTS`: the analytic integrator, the rest of the analytic step, the MuJoCo loop), each
-writing its functions to the cache; the final pass in this process then loads them and compiles
-whatever no part covered. ``--serial`` (or ``MJGAIT_PRECOMPILE_SERIAL=1``) does all of it in this
+Compiling is single-threaded, so the parts compile in parallel processes first, in two stages
+(:data:`STAGES`: the analytic right-hand side beside the MuJoCo loop, then the analytic integrator beside
+the rest of the analytic step, which load the right-hand side they share from the cache), each writing
+its functions to the cache; the final pass in this process then loads them and compiles whatever no part
+covered. ``--serial`` (or ``MJGAIT_PRECOMPILE_SERIAL=1``) does all of it in this
 process only. Where the cache already holds the compiled code for these sources, the parallel parts
 are skipped (they would only load it again).
 
 ``--bytecode`` also writes Python's bytecode (``.pyc``) for every module that mjgait's commands import
-(:func:`write_bytecode`), for an install made with ``pip install --no-compile``, as ``make`` makes
+(:func:`write_bytecode`; in this process while the first stage compiles, and once more at the end for the
+modules compiling imported), for an install made with ``pip install --no-compile``, as ``make`` makes
 it: pip byte-compiles every module of every dependency (some 8000 files, about 26 s of a 39 s install on
 2 cores), of which a run imports about 1650 (about 3 s). Where ``PYTHONDONTWRITEBYTECODE`` is unset, Python
 writes the ``.pyc`` of a module it imports anyway; where it is set, this is what keeps imports fast.
@@ -27,16 +29,22 @@ import os
 import subprocess
 import sys
 import time
+from typing import Callable
 
-__all__ = ["warm_up", "write_bytecode", "compile_part", "PARTS", "BYTECODE_IMPORTS", "main"]
+__all__ = ["warm_up", "write_bytecode", "compile_part", "PARTS", "STAGES", "BYTECODE_IMPORTS", "main"]
 
-#: the parts compiled in parallel processes before the final pass (see :func:`compile_part`)
-PARTS = ("integrator", "step", "mujoco")
+#: the parts compiled in parallel processes before the final pass (see :func:`compile_part`), in stages: the
+#: right-hand side, which both the integrator and the rest of the step call, beside the MuJoCo loop; then the
+#: integrator beside the rest of the step, which load the right-hand side from the cache (compiled in both at
+#: once, it cost about 15 s of CPU twice)
+STAGES = (("rhs", "mujoco"), ("integrator", "step"))
+PARTS = tuple(part for stage in STAGES for part in stage)
 
 #: what :func:`write_bytecode` imports besides a run's analytic and MuJoCo code: the command lines, the
 #: figures and videos, the explorer's server and web framework, the cluster backend (those missing, an
 #: extra not installed, are left out)
 BYTECODE_IMPORTS = (
+    "mjgait.engines.analytic.engine", "mjgait.engines.mujoco.engine", "mjgait.gait.continuation",
     "mjgait.cli", "mjgait.run", "mjgait.cli.paper", "mjgait.cli.sweep", "mjgait.cli.crosscheck", "mjgait.studies",
     "mjgait.viz.render", "mjgait.viz.plots", "mjgait.viz.stick", "mediapy", "matplotlib.pyplot", "tqdm",
     "mjgait.explore.server", "starlette.applications", "starlette.responses", "starlette.routing",
@@ -45,8 +53,10 @@ BYTECODE_IMPORTS = (
 
 
 def compile_part(part: str) -> None:
-    """Compile one of :data:`PARTS` into the cache: ``integrator``, the compiled phase integrator and the
-    right-hand side it inlines (with and without joint torques); ``step``, the rest of an analytic step
+    """Compile one of :data:`PARTS` into the cache: ``rhs``, the right-hand side (with and without joint torques,
+    in each contact and knee mode) and the functions of the walker's geometry that the others share;
+    ``integrator``, the compiled phase integrator and the right-hand side it inlines (with and without joint
+    torques); ``step``, the rest of an analytic step
     (section, impacts, drift projection, the event functions), driven by the SciPy integrator so that the
     compiled integrator is not compiled here too; ``mujoco``, the MuJoCo engine's compiled loop."""
     import numpy as np
@@ -54,7 +64,18 @@ def compile_part(part: str) -> None:
     from mjgait.walker.params import WalkerParams
 
     p = WalkerParams()
-    if part == "integrator":
+    if part == "rhs":
+        from mjgait.engines.analytic.dynamics import CONTACT_ARC, compiled_model
+        from mjgait.engines.analytic.integrate import phase_rhs
+        from mjgait.walker.geometry import model_arrays
+        from mjgait.walker.section import heuristic_guess, section_to_full
+
+        Q, Qd, _ = section_to_full(heuristic_guess(p), p)
+        for q in (p, p.replace(knee_const_Nm=0.5, knee_k_Nm_per_rad=0.1)):  # the modes are flags at run time
+            model = compiled_model(model_arrays(q))
+            y = np.concatenate([Q, Qd, np.zeros(4)]) if model.torque_on else np.concatenate([Q, Qd])
+            phase_rhs(y, model, CONTACT_ARC, False, 0.0)
+    elif part == "integrator":
         from mjgait.engines.analytic.dynamics import compiled_model
         from mjgait.engines.analytic.integrate import N_EV, integrate_phase, phase_limits, phase_mode
         from mjgait.walker.geometry import model_arrays
@@ -85,13 +106,18 @@ def compile_part(part: str) -> None:
         raise ValueError(f"unknown part {part!r} (choose from {', '.join(PARTS)})")
 
 
-def _compile_parts_in_parallel() -> None:
-    """:data:`PARTS` in one child process each, at once; a part that fails is left to the final pass."""
+def _compile_parts_in_parallel(meanwhile: Callable[[], object] | None = None) -> None:
+    """:data:`STAGES` one after the other, each stage's parts in one child process each, at once; a part that
+    fails is left to the final pass. ``meanwhile`` runs in this process while the first stage compiles (its
+    MuJoCo loop takes a third of the right-hand side's time, which leaves a core free)."""
     code = "import sys; from mjgait.cli.precompile import compile_part; compile_part(sys.argv[1])"
-    procs = [subprocess.Popen([sys.executable, "-c", code, part], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL) for part in PARTS]
-    for pr in procs:
-        pr.wait()
+    for i, stage in enumerate(STAGES):
+        procs = [subprocess.Popen([sys.executable, "-c", code, part], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL) for part in stage]
+        if i == 0 and meanwhile is not None:
+            meanwhile()
+        for pr in procs:
+            pr.wait()
 
 
 def _already_cached() -> bool:
@@ -112,12 +138,16 @@ def _already_cached() -> bool:
         return False
 
 
-def warm_up(parallel: bool = True) -> float:
+def warm_up(parallel: bool = True, meanwhile: Callable[[], object] | None = None) -> float:
     """Compile (or load from the cache) the compiled functions of a run; returns the seconds spent.
-    ``parallel``: compile :data:`PARTS` in parallel processes first (see the module docstring)."""
+    ``parallel``: compile :data:`PARTS` in parallel processes first (see the module docstring).
+    ``meanwhile``: other work of this process, run while the first stage of parts compiles (or first, where
+    there are none)."""
     t0 = time.perf_counter()
     if parallel and not _already_cached():
-        _compile_parts_in_parallel()
+        _compile_parts_in_parallel(meanwhile)
+    elif meanwhile is not None:
+        meanwhile()
     from mjgait.engines.registry import get_engine
     from mjgait.gait.continuation import find_gait
     from mjgait.walker.params import WalkerParams
@@ -170,7 +200,8 @@ def _check(argv: list[str] | None, prog: str | None):
 
 def _compile(prog: str, args) -> int:
     serial = args.serial or os.environ.get("MJGAIT_PRECOMPILE_SERIAL", "").strip() not in ("", "0")
-    dt = warm_up(parallel=not serial)
+    # the bytecode first beside the compiling parts, then once more for what compiling imported besides
+    dt = warm_up(parallel=not serial, meanwhile=write_bytecode if args.bytecode else None)
     print(f"{prog}: compiled code ready in {dt:.1f} s", file=sys.stderr)
     if args.bytecode:
         t0 = time.perf_counter()
