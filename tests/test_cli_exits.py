@@ -200,16 +200,27 @@ def _imports_started(pid: int) -> bool:
                                         (["-m", "mjgait.run"], "python -m mjgait.run")])
 def test_ctrl_c_while_importing_is_one_line(argv, prog):
     """SIGINT 0.2 s after the start (later on a loaded machine: once numpy has begun loading, so that
-    it lands in the imports and not in the interpreter's own start-up) gives one line and 130."""
-    p = subprocess.Popen([sys.executable, *argv, "--engine", "analytic"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    time.sleep(0.2)
-    t0 = time.monotonic()
-    while not _imports_started(p.pid) and time.monotonic() - t0 < 20:
-        time.sleep(0.005)
-    p.send_signal(signal.SIGINT)
+    it lands in the imports and not in the interpreter's own start-up) gives one line and 130.
+
+    The status is 130, or an end by SIGINT itself after the same one line, which a shell reports as the same
+    130 (128 + 2): 5 of 150 runs on the 2-core machine ended so, most likely because CPython marks a
+    KeyboardInterrupt as unhandled when it passes out of code run through its C API during an extension's
+    import, and then ends the process by SIGINT at exit whatever exit code was asked for. An attempt whose
+    process had finished before the signal was sent tested nothing and is made again (1 of those 150 runs
+    ended with status 0 and no output)."""
+    for _ in range(3):
+        p = subprocess.Popen([sys.executable, *argv, "--engine", "analytic"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+        time.sleep(0.2)
+        t0 = time.monotonic()
+        while not _imports_started(p.pid) and time.monotonic() - t0 < 20:
+            time.sleep(0.005)
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            break
+        p.communicate(timeout=60)
     out, err = p.communicate(timeout=60)
-    assert p.returncode == 130 and err == f"{prog}: interrupted\n", err
+    assert p.returncode in (130, -signal.SIGINT) and err == f"{prog}: interrupted\n", (p.returncode, err)
 
 
 @pytest.mark.parametrize("cmd", [["-m", "mjgait", "--version"], ["-m", "mjgait", "studies"]])
