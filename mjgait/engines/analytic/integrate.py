@@ -169,10 +169,8 @@ def _rk_step(y, k0, h, model, contact, sw_locked, K0, K, yy):
     if n == 12 and not model.torque_on:  # the last stage on the flat array, as _stages computes the others
         _flat_stage(y_new, model.flat, model.work, contact, sw_locked, K, _NS)
         return y_new, _multipliers(model.work)
-    dy, lam = phase_rhs(y_new, model, contact, sw_locked, K0)
-    for i in range(n):
-        K[_NS, i] = dy[i]
-    return y_new, lam
+    _rhs_row(y_new, model, contact, sw_locked, K0, K[_NS])  # with joint torques, as _stages computes the others
+    return y_new, _multipliers(model.work)
 
 
 @njit(cache=True, _nrt=False)
@@ -252,10 +250,7 @@ def _record_grid(rec_t, rec_y, n_rec, t, h, t_stop, rec_dt, y, F, buf, closed=Fa
             break
         if tk > t:  # t / rec_dt may round below a grid time that t is on: that sample is the last step's
             _dense_at(y, F, (tk - t) / h, buf)
-            rec_t[n_rec] = tk
-            for i in range(12):
-                rec_y[n_rec, i] = buf[i]
-            n_rec += 1
+            n_rec = _record(rec_t, rec_y, n_rec, tk, buf)
         k += 1.0
     return n_rec
 
