@@ -40,9 +40,9 @@ __all__ = ["warm_up", "write_bytecode", "compile_part", "PARTS", "STAGES", "BYTE
 STAGES = (("rhs", "mujoco"), ("integrator", "step"))
 PARTS = tuple(part for stage in STAGES for part in stage)
 
-#: what :func:`write_bytecode` imports besides a run's analytic and MuJoCo code: the command lines, the
-#: figures and videos, the explorer's server and web framework, the cluster backend (those missing, an
-#: extra not installed, are left out)
+#: what :func:`write_bytecode` imports: a run's analytic and MuJoCo code (it may run before the compile has
+#: imported them), the command lines, the figures and videos, the explorer's server and web framework, the
+#: cluster backend (those missing, an extra not installed, are left out)
 BYTECODE_IMPORTS = (
     "mjgait.engines.analytic.engine", "mjgait.engines.mujoco.engine", "mjgait.gait.continuation",
     "mjgait.cli", "mjgait.run", "mjgait.cli.paper", "mjgait.cli.sweep", "mjgait.cli.crosscheck", "mjgait.studies",
@@ -53,10 +53,10 @@ BYTECODE_IMPORTS = (
 
 
 def compile_part(part: str) -> None:
-    """Compile one of :data:`PARTS` into the cache: ``rhs``, the right-hand side (with and without joint torques,
-    in each contact and knee mode) and the functions of the walker's geometry that the others share;
-    ``integrator``, the compiled phase integrator and the right-hand side it inlines (with and without joint
-    torques); ``step``, the rest of an analytic step
+    """Compile one of :data:`PARTS` into the cache: ``rhs``, the right-hand side that the integrator and the
+    rest of the step both call (with and without joint torques; its contact and knee modes are flags at run
+    time, so one compile covers them); ``integrator``, the compiled phase integrator and the right-hand side
+    it inlines (with and without joint torques); ``step``, the rest of an analytic step
     (section, impacts, drift projection, the event functions), driven by the SciPy integrator so that the
     compiled integrator is not compiled here too; ``mujoco``, the MuJoCo engine's compiled loop."""
     import numpy as np
