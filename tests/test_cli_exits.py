@@ -206,8 +206,9 @@ def test_ctrl_c_while_importing_is_one_line(argv, prog):
     130 (128 + 2): 5 of 150 runs on the 2-core machine ended so, most likely because CPython marks a
     KeyboardInterrupt as unhandled when it passes out of code run through its C API during an extension's
     import, and then ends the process by SIGINT at exit whatever exit code was asked for. An attempt whose
-    process had finished before the signal was sent tested nothing and is made again (1 of those 150 runs
-    ended with status 0 and no output)."""
+    process had finished before the signal was sent tests nothing and is made again. (A status 0 with nothing
+    on stderr, 1 in 60 here, was a Ctrl-C lost in the command's lazy imports, with the gait printed: see
+    test_ctrl_c_that_a_command_runs_past_is_still_an_interrupt.)"""
     for _ in range(3):
         p = subprocess.Popen([sys.executable, *argv, "--engine", "analytic"], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
@@ -251,3 +252,59 @@ def test_ctrl_c_that_an_import_turns_into_an_import_error_is_still_an_interrupt(
     with pytest.raises(ImportError, match="no such thing"):
         import_or_interrupt("plain_import_error")
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the handler is put back
+
+
+def test_ctrl_c_that_an_optional_import_swallows_is_still_an_interrupt(tmp_path, monkeypatch):
+    """The same ImportError inside an optional import (``try: import x`` / ``except ImportError``) is lost, and
+    the import ends normally: the command then ran to its end with status 0 (1 of 60 Ctrl-Cs sent to
+    ``python -m mjgait.run`` while it imported, before this was handled). A SIGINT seen during the import is an
+    interrupt all the same; an import that swallows an ImportError of its own without a SIGINT is not."""
+    from mjgait.cli import import_or_interrupt
+
+    (tmp_path / "optional_swallows_sigint.py").write_text(
+        "import os, signal, time\n"
+        "try:\n"
+        "    try:\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "        time.sleep(5)\n"
+        "    except KeyboardInterrupt:\n"
+        "        raise ImportError('could not import module') from None\n"
+        "except ImportError:\n"
+        "    pass\n")
+    (tmp_path / "optional_missing.py").write_text(
+        "try:\n    import no_such_module_here\nexcept ImportError:\n    pass\nVALUE = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(KeyboardInterrupt):
+        import_or_interrupt("optional_swallows_sigint")
+    assert import_or_interrupt("optional_missing").VALUE == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_ctrl_c_that_a_command_runs_past_is_still_an_interrupt(capsys):
+    """A Ctrl-C that a command's code turned into another exception, or lost, during a command (the lazy
+    imports of ``mjgait run``: a SIGINT inside an optional import's C extension let ``python -m mjgait.run``
+    print its gait and end with 0) ends the command as an interrupt: 130 and the one line. Without a SIGINT
+    the same commands keep their own codes."""
+    from mjgait.cli.common import run_command
+
+    def loses_it(_):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            pass
+        return 0
+
+    def turns_it_into_an_import_error(_):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            raise ImportError("could not import module") from None
+
+    for act in (loses_it, turns_it_into_an_import_error):
+        assert run_command("prog", lambda: None, act) == 130
+        assert capsys.readouterr().err == "prog: interrupted\n"
+    assert run_command("prog", lambda: None, lambda _: 1) == 1
+    assert run_command("prog", lambda: None, lambda _: None) == 0
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

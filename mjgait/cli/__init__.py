@@ -17,6 +17,7 @@ is one line and exit 130, as it is later (:func:`mjgait.cli.common.run_command`)
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import signal
 import sys
@@ -25,7 +26,7 @@ from collections.abc import Sequence
 
 from mjgait._version import __version__
 
-__all__ = ["main", "SUBCOMMANDS", "import_or_interrupt"]
+__all__ = ["main", "SUBCOMMANDS", "import_or_interrupt", "sigint_watch"]
 
 #: subcommand -> (module with main(argv, prog) -> int, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
@@ -62,14 +63,18 @@ def interrupted(prog: str) -> int:
     return 130
 
 
-def import_or_interrupt(module: str):
-    """``importlib.import_module(module)``, where a Ctrl-C during the import is a KeyboardInterrupt whatever the
-    importing code made of it: a SIGINT that lands inside a C extension's own import (numpy importing datetime)
-    comes out as an ImportError. A SIGINT seen while importing turns the import's exception back into
-    KeyboardInterrupt; outside the main thread (no signal handlers there) this is a plain import."""
-    if threading.current_thread() is not threading.main_thread():
-        return importlib.import_module(module)
+@contextlib.contextmanager
+def sigint_watch():
+    """A block in which a SIGINT is also recorded: yields the list it is appended to, while the signal raises
+    KeyboardInterrupt as Python's default handler does. Code run in the block may turn that KeyboardInterrupt
+    into something else or lose it (see :func:`import_or_interrupt`); the list says it came. Outside the main
+    thread, or where a handler other than Python's default is installed, nothing is changed (the list stays
+    empty)."""
     seen: list[int] = []
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield seen
+        return
 
     def on_sigint(signum, frame):  # noqa: ANN001 - a signal handler's signature
         seen.append(signum)
@@ -77,13 +82,27 @@ def import_or_interrupt(module: str):
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        return importlib.import_module(module)
-    except Exception:
-        if seen:
-            raise KeyboardInterrupt from None
-        raise
+        yield seen
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def import_or_interrupt(module: str):
+    """``importlib.import_module(module)``, where a Ctrl-C during the import is a KeyboardInterrupt whatever the
+    importing code made of it: a SIGINT that lands inside a C extension's own import (numpy importing datetime)
+    comes out as an ImportError, and where that import was an optional one (``try: import x`` / ``except
+    ImportError``) the import goes on as if nothing had happened. A SIGINT seen while importing
+    (:func:`sigint_watch`) turns the import's exception, or its success, into KeyboardInterrupt."""
+    with sigint_watch() as seen:
+        try:
+            mod = importlib.import_module(module)
+        except Exception:
+            if seen:
+                raise KeyboardInterrupt from None
+            raise
+    if seen:  # lost on its way out: the command would have run to its end
+        raise KeyboardInterrupt
+    return mod
 
 
 def main(argv: Sequence[str] | None = None, prog: str = "mjgait") -> int:

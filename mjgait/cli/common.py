@@ -247,18 +247,26 @@ def run_command(prog: str, check: Callable[[], _T], act: Callable[[_T], int | No
     each with one line on stderr: bad input (BadInput, ParamError, StudyError; any ValueError while
     checking) 2; OSError (``io_what`` says what failed) and InfrastructureError 3; an unexpected
     internal error 4 (the traceback in a log file); KeyboardInterrupt 130 (``interrupted`` is
-    the line). stdout is flushed before returning: a failed flush is an I/O failure (3)."""
+    the line), also where the command's code turned a Ctrl-C into another exception or lost it (a SIGINT
+    inside an optional import's C extension: :func:`mjgait.cli.sigint_watch`). stdout is flushed before
+    returning: a failed flush is an I/O failure (3)."""
+    from mjgait.cli import sigint_watch
+
     phase = "check"
-    try:
-        checked = check()
-        phase = "act"
-        code = int(act(checked) or 0)
-    except SystemExit as e:  # argparse after --help: its status, stdout flushed here too
-        code = e.code if isinstance(e.code, int) else 0 if e.code is None else 2
-        if isinstance(e.code, str):
-            say(prog, e.code)
-    except (Exception, KeyboardInterrupt) as e:
-        code = _exit_code(prog, e, phase=phase, io_what=io_what, interrupted=interrupted)
-        flush_stdout(prog, quiet=True)
-        return code
+    with sigint_watch() as seen:
+        try:
+            checked = check()
+            phase = "act"
+            code = int(act(checked) or 0)
+        except SystemExit as e:  # argparse after --help: its status, stdout flushed here too
+            code = e.code if isinstance(e.code, int) else 0 if e.code is None else 2
+            if isinstance(e.code, str):
+                say(prog, e.code)
+        except (Exception, KeyboardInterrupt) as e:
+            code = _exit_code(prog, KeyboardInterrupt() if seen else e, phase=phase, io_what=io_what,
+                              interrupted=interrupted)
+            flush_stdout(prog, quiet=True)
+            return code
+    if seen and code != 130:  # a Ctrl-C that the command ran past
+        code = _exit_code(prog, KeyboardInterrupt(), phase=phase, io_what=io_what, interrupted=interrupted)
     return code if flush_stdout(prog) else 3
