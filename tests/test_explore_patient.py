@@ -198,10 +198,16 @@ def test_the_seed_is_the_periodic_analytic_gait_or_nothing():
 
 
 @pytest.mark.slow  # its own server and two workers, one MuJoCo cross-check: ~15 s idle, a minute loaded
-def test_bench_explore_start_reports_both_keys():
+@pytest.mark.parametrize("with_bare", [False, True])
+def test_bench_explore_start_reports_both_keys(with_bare):
+    """Both keys; with a bare-loop timer also the cross-check over the bare loop timed just before it
+    (a timer that says 25 ms: one point, so the ratio is that cross-check's time over 25 ms)."""
     from mjgait.explore.latency import bench_explore_start
 
-    out = bench_explore_start(points=(12.0,))
-    assert set(out) == {"explore_first_gait_ms", "explore_crosscheck_ms"}
+    out = bench_explore_start(points=(12.0,), bare_ms=(lambda: 25.0) if with_bare else None)
+    keys = {"explore_first_gait_ms", "explore_crosscheck_ms"}
+    assert set(out) == (keys | {"explore_crosscheck_maps"} if with_bare else keys)
     # positive and finite; an answer that took no time at all would mean it was not measured
     assert all(0.0 < v < 600e3 for v in out.values()), out
+    if with_bare:
+        assert out["explore_crosscheck_maps"] == pytest.approx(out["explore_crosscheck_ms"] / 25.0, rel=1e-12)

@@ -15,8 +15,9 @@ says), with the machine's core count and the library versions:
   step map, a bare ``mj_step`` loop over the same simulated time, and their ratio;
   ``mujoco_cycle_s``: the MuJoCo periodic gait from the analytic fixed point and Jacobian (as
   ``find_gait(engine="mujoco")`` starts; MuJoCo's own Floquet multipliers included);
-* ``mujoco_cycle_maps``: ``mujoco_cycle_s`` over ``mujoco_bare_step_ms``, the MuJoCo gait's cost in bare step
-  maps (Floquet multipliers included), a ratio that does not depend on how fast the machine is;
+* ``mujoco_cycle_maps``: the MuJoCo gait's cost in bare step maps (Floquet multipliers included), the median
+  over the gaits timed of each gait's time over a bare loop timed just before it (this machine's speed moves
+  by a third within minutes, so a ratio to a bare loop timed minutes away moved with it);
 * ``mujoco_walk_20_s``: a 20-step MuJoCo walk with the swing foot's floor contact (as
   ``mjgait walk --engine mujoco --floor-contact``), from the analytic fixed point and Jacobian to
   the 20th step (the MuJoCo periodic gait solved as ``find_gait(engine="mujoco")`` does, then the
@@ -44,7 +45,8 @@ says), with the machine's core count and the library versions:
 * ``explore_first_gait_ms``: the first ``/api/gait`` after the explorer's server is up (the page's
   first request); ``explore_crosscheck_ms``: the explorer's MuJoCo cross-check (``/api/compare``) of
   a point whose analytic gait is on screen, workers warmed as a started server has them, and
-  ``explore_crosscheck_maps`` (it divided by ``mujoco_bare_step_ms``: bare step maps per cross-check);
+  ``explore_crosscheck_maps`` (bare step maps per cross-check: the median of each cross-check over a bare
+  loop timed just before it);
 * with ``--paper``: ``paper_total_s`` (``python -m mjgait.cli.paper``, analytic, every
   study, the walk studies of "Beyond the paper" included), ``paper_studies_s`` (the same with
   ``--no-beyond``: the sweeps and grids, the paper's and the what-if ones), ``paper_own_studies_s`` (only
@@ -211,20 +213,18 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     ga = find_gait(p, engine="analytic")
     v = ga.fixed_point
     eng = get_engine("mujoco")
-    r = eng.step(v, p, record=False)
     out: dict[str, float] = {}
     out["mujoco_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 3 if quick else 9)
-    bare = getattr(eng, "bare_step_loop", None)
-    if bare is not None and r.ok:
-        out["mujoco_bare_step_ms"] = 1e3 * _median_time(lambda: bare(p, r.step_time_s), 3 if quick else 9)
+    bare = bare_loop_timer()
+    if bare is not None:
+        out["mujoco_bare_step_ms"] = statistics.median([bare() for _ in range(3 if quick else 9)])
         out["mujoco_overhead_ratio"] = out["mujoco_step_map_ms"] / out["mujoco_bare_step_ms"]
-    cyc = []
-    for _ in range(1 if quick else 3):
-        t0 = time.perf_counter()
-        g = solve_gait(p, v, engine=eng, jacobian=ga.jacobian)  # as find_gait(engine="mujoco") starts
-        cyc.append(time.perf_counter() - t0)
+    # as find_gait(engine="mujoco") starts; each beside a bare loop: the machine's speed moves within minutes
+    cyc, ratios, g = timed_beside(bare, lambda: solve_gait(p, v, engine=eng, jacobian=ga.jacobian), 1 if quick else 3)
     out["mujoco_cycle_s"] = statistics.median(cyc)
     out["mujoco_cycle_periodic"] = bool(g.periodic)
+    if ratios:
+        out["mujoco_cycle_maps"] = statistics.median(ratios)
     if not quick:
         out.update(bench_mujoco_walk(p, ga))
         out.update(bench_mujoco_sweep())
@@ -253,10 +253,52 @@ def bench_mujoco_dt_residual() -> dict[str, float]:
     return out
 
 
+def bare_loop_timer() -> Callable[[], float] | None:
+    """A callable that runs the bare ``mj_step`` loop over the nominal MuJoCo step's simulated time once and
+    returns its wall time (ms), the reference of the benchmark's MuJoCo ratios; None without MuJoCo."""
+    try:
+        from mjgait.engines.mujoco.engine import MujocoEngine  # noqa: F401
+    except ImportError:
+        return None
+    from mjgait.engines.registry import get_engine
+    from mjgait.gait.continuation import find_gait
+    from mjgait.walker.params import WalkerParams
+
+    p = WalkerParams()
+    eng = get_engine("mujoco")
+    bare = getattr(eng, "bare_step_loop", None)
+    r = eng.step(find_gait(p, engine="analytic").fixed_point, p, record=False)
+    if bare is None or not r.ok:
+        return None
+
+    def timer() -> float:
+        t0 = time.perf_counter()
+        bare(p, r.step_time_s)
+        return 1e3 * (time.perf_counter() - t0)
+
+    return timer
+
+
+def timed_beside(bare: Callable[[], float] | None, fn: Callable[[], Any], n: int,
+                 clock: Callable[[], float] = time.perf_counter) -> tuple[list[float], list[float], Any]:
+    """``n`` timings (s) of ``fn``, each just after one run of ``bare`` (a timer giving ms, or None):
+    (the times, each time over its own bare loop, ``fn``'s last result)."""
+    times, ratios, res = [], [], None
+    for _ in range(n):
+        b = bare() if bare is not None else None
+        t0 = clock()
+        res = fn()
+        times.append(clock() - t0)
+        if b:
+            ratios.append(1e3 * times[-1] / b)
+    return times, ratios, res
+
+
 def bench_mujoco_cycle_maps(res: dict[str, Any]) -> dict[str, float]:
-    """``mujoco_cycle_maps``: the MuJoCo gait (``mujoco_cycle_s``) in bare step maps (``mujoco_bare_step_ms``)
-    of the same run; {} where either is missing."""
-    if "mujoco_cycle_s" not in res or not res.get("mujoco_bare_step_ms"):
+    """``mujoco_cycle_maps`` where :func:`bench_mujoco` gave none (each gait over the bare loop timed beside
+    it): the MuJoCo gait (``mujoco_cycle_s``) in bare step maps (``mujoco_bare_step_ms``) of the same run;
+    {} where either is missing."""
+    if "mujoco_cycle_maps" in res or "mujoco_cycle_s" not in res or not res.get("mujoco_bare_step_ms"):
         return {}
     return {"mujoco_cycle_maps": 1e3 * res["mujoco_cycle_s"] / res["mujoco_bare_step_ms"]}
 
@@ -424,8 +466,8 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     from mjgait.explore import bench_explore  # warm slider move through the explorer's HTTP API
     res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
     from mjgait.explore import bench_explore_start  # the first gait, the MuJoCo cross-check of the point shown
-    res.update(bench_explore_start())
-    if "explore_crosscheck_ms" in res and res.get("mujoco_bare_step_ms"):
+    res.update(bench_explore_start(bare_ms=bare_loop_timer()))
+    if "explore_crosscheck_maps" not in res and "explore_crosscheck_ms" in res and res.get("mujoco_bare_step_ms"):
         res["explore_crosscheck_maps"] = res["explore_crosscheck_ms"] / res["mujoco_bare_step_ms"]
     if paper:
         res.update(bench_paper())

@@ -33,10 +33,11 @@ def bench_explore(*, moves: int = 20) -> dict[str, float]:
     return _bench(moves=moves)
 
 
-def bench_explore_start() -> dict[str, float]:
+def bench_explore_start(bare_ms=None) -> dict[str, float]:
     """``{"explore_first_gait_ms", "explore_crosscheck_ms"}``: the first gait after the server is up and the
-    MuJoCo cross-check of the point on screen (:func:`mjgait.explore.latency.bench_explore_start`; ``{}``
-    without the ``explore`` extra)."""
+    MuJoCo cross-check of the point on screen, with ``explore_crosscheck_maps`` where ``bare_ms`` times the
+    bare MuJoCo loop (:func:`mjgait.explore.latency.bench_explore_start`; ``{}`` without the ``explore``
+    extra)."""
     try:
         import starlette  # noqa: F401
         import uvicorn  # noqa: F401
@@ -44,4 +45,4 @@ def bench_explore_start() -> dict[str, float]:
         return {}
     from mjgait.explore.latency import bench_explore_start as _bench
 
-    return _bench()
+    return _bench(bare_ms=bare_ms)
