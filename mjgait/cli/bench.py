@@ -200,7 +200,9 @@ def bench_edge_locate(quick: bool) -> dict[str, float]:
     return {"edge_locate_s": _median_time(locate, 1 if quick else 3), "edge_locate_maps": maps}
 
 
-def bench_mujoco(quick: bool) -> dict[str, float]:
+def bench_mujoco(quick: bool, bare: Callable[[], float] | None) -> dict[str, float]:
+    """The MuJoCo keys; ``bare`` (:func:`~mjgait.cli.bench_ratios.bare_loop_timer`, None without it) times
+    the bare loop they are ratios to."""
     try:
         from mjgait.engines.mujoco.engine import MujocoEngine  # noqa: F401
     except ImportError:
@@ -216,7 +218,6 @@ def bench_mujoco(quick: bool) -> dict[str, float]:
     eng = get_engine("mujoco")
     out: dict[str, float] = {}
     out["mujoco_step_map_ms"] = 1e3 * _median_time(lambda: eng.step(v, p, record=False), 3 if quick else 9)
-    bare = bare_loop_timer()
     if bare is not None:
         out["mujoco_bare_step_ms"] = statistics.median([bare() for _ in range(3 if quick else 9)])
         out["mujoco_overhead_ratio"] = out["mujoco_step_map_ms"] / out["mujoco_bare_step_ms"]
@@ -408,7 +409,8 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     res.update(bench_edge_locate(quick))
     if paper:  # make demo in a fresh clone (long)
         res.update(bench_demo_fresh())
-    res.update(bench_mujoco(quick))
+    bare = bare_loop_timer()  # the MuJoCo ratios' reference, for the gaits and the explorer's cross-checks
+    res.update(bench_mujoco(quick, bare))
     res.update(bench_mujoco_cycle_maps(res))
     res.update(bench_render(quick))
     if not quick:
@@ -417,7 +419,7 @@ def run_benchmarks(*, paper: bool = False, quick: bool = False) -> dict[str, Any
     from mjgait.explore import bench_explore  # warm slider move through the explorer's HTTP API
     res.update(bench_explore(moves=8 if quick else 20))  # {} without the explore extra
     from mjgait.explore import bench_explore_start  # the first gait, the MuJoCo cross-check of the point shown
-    res.update(bench_explore_start(bare_ms=bare_loop_timer()))
+    res.update(bench_explore_start(bare_ms=bare))
     if "explore_crosscheck_maps" not in res and "explore_crosscheck_ms" in res and res.get("mujoco_bare_step_ms"):
         res["explore_crosscheck_maps"] = res["explore_crosscheck_ms"] / res["mujoco_bare_step_ms"]
     if paper:

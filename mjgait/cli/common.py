@@ -25,6 +25,7 @@ import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+from mjgait.cli import sigint_watch
 from mjgait.engines.base import ENGINE_NAMES
 from mjgait.infra.outputs import EXIT_EPILOG, EXIT_INTERNAL, flush_stdout, probe_out_dir, probe_output, same_file
 from mjgait.walker.params import ParamError, WalkerParams, range_text
@@ -250,8 +251,6 @@ def run_command(prog: str, check: Callable[[], _T], act: Callable[[_T], int | No
     the line), also where the command's code turned a Ctrl-C into another exception or lost it (a SIGINT
     inside an optional import's C extension: :func:`mjgait.cli.sigint_watch`). stdout is flushed before
     returning: a failed flush is an I/O failure (3)."""
-    from mjgait.cli import sigint_watch
-
     phase = "check"
     with sigint_watch() as seen:
         try:
